@@ -1,0 +1,46 @@
+cmake_minimum_required(VERSION 3.25)
+project(perfuse VERSION 0.1.0 DESCRIPTION "Dynamic facial blood flow for digital faces" LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+
+option(PERFUSE_BUILD_TESTS "Build and register the tests" ON)
+option(PERFUSE_BUILD_BENCH "Build the benchmarks in bench/" ON)
+option(PERFUSE_BUILD_CLI "Build the perfuse command" ON)
+option(PERFUSE_BUILD_BLENDER_ADDON "Package and test the Blender add-on" ON)
+option(PERFUSE_BUILD_MAYA_PLUGIN "Install the Maya plugin" ON)
+option(PERFUSE_BUILD_HOUDINI_HDA "Install the Houdini digital asset" ON)
+
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
+include(PerfuseDependencies)
+
+add_subdirectory(core)
+if(PERFUSE_BUILD_CLI)
+  add_subdirectory(core/cli)
+endif()
+if(PERFUSE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(PERFUSE_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+# Export perfuse::core, perfuse::perfuse (the C ABI) for downstream CMake projects.
+include(CMakePackageConfigHelpers)
+install(EXPORT PerfuseTargets NAMESPACE perfuse:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/Perfuse)
+configure_package_config_file(cmake/PerfuseConfig.cmake.in ${PROJECT_BINARY_DIR}/PerfuseConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/Perfuse)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/PerfuseConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/PerfuseConfig.cmake ${PROJECT_BINARY_DIR}/PerfuseConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/Perfuse)

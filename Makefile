@@ -1,0 +1,34 @@
+# A thin layer over scripts/install_deps.sh and CMake. The README's two commands:
+#   make demo   installs what is missing, builds, and runs the main job on the bundled sample
+#   make test   installs what is missing, builds, and runs every test (ends with ctest's summary)
+BUILD ?= build
+JOBS ?= $(shell nproc)
+CMAKE_FLAGS ?=
+
+.PHONY: all deps configure build demo test bench format clean
+
+all: build
+
+deps:
+	@bash scripts/install_deps.sh
+
+configure: deps
+	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release --log-level=WARNING $(CMAKE_FLAGS)
+
+build: configure
+	@cmake --build $(BUILD) -j $(JOBS)
+
+demo: build
+	@bash scripts/demo.sh $(BUILD)
+
+test: build
+	@cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 900
+
+bench: build
+	@/usr/bin/python3 bench/run_peers.py --build $(BUILD)
+
+format:
+	@git ls-files -- '*.h' '*.cpp' | xargs clang-format -i --style=file
+
+clean:
+	@rm -rf $(BUILD)

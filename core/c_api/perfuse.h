@@ -1,0 +1,100 @@
+/* perfuse.h — the stable C ABI of the Perfuse core.
+ *
+ * Conventions (as in Embree's API):
+ * - Objects are opaque handles with create/retain/release; a handle is reference counted and freed
+ *   when its count drops to zero. Releasing NULL is a no-op.
+ * - Every function that can fail returns a PerfuseError (PERFUSE_OK = 0) and, on failure, sets a
+ *   thread-local last error (code and a one-line message naming the file, channel or parameter) that
+ *   perfuse_last_error_message() returns, and calls the error callback if one is set.
+ * - No C++ exception ever crosses this boundary.
+ * - Strings are UTF-8, NUL-terminated. Returned strings are owned by the library: a handle's strings
+ *   live as long as the handle, others until the next call on the same thread.
+ * - Maps are planar float32: channel c, row y, column x is data[(c * height + y) * width + x].
+ */
+#ifndef PERFUSE_H
+#define PERFUSE_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#if defined(_WIN32)
+#define PERFUSE_API __declspec(dllexport)
+#else
+#define PERFUSE_API __attribute__((visibility("default")))
+#endif
+
+typedef enum PerfuseError {
+  PERFUSE_OK = 0,
+  PERFUSE_ERROR_INVALID_ARGUMENT = 1,
+  PERFUSE_ERROR_FILE_NOT_FOUND = 2,
+  PERFUSE_ERROR_FILE_READ = 3,
+  PERFUSE_ERROR_FILE_WRITE = 4,
+  PERFUSE_ERROR_CHANNEL_NOT_FOUND = 5,
+  PERFUSE_ERROR_COLOR_SPACE = 6,
+  PERFUSE_ERROR_OUT_OF_MEMORY = 7,
+  PERFUSE_ERROR_INTERNAL = 8
+} PerfuseError;
+
+typedef enum PerfusePixelType {
+  PERFUSE_PIXEL_DEFAULT = 0, /* the file's own type when the map was read, else the format's default */
+  PERFUSE_PIXEL_FLOAT = 1,
+  PERFUSE_PIXEL_HALF = 2,
+  PERFUSE_PIXEL_UINT16 = 3,
+  PERFUSE_PIXEL_UINT8 = 4
+} PerfusePixelType;
+
+typedef struct PerfuseMapHandle* PerfuseMap;
+
+typedef void (*PerfuseErrorCallback)(void* user_data, PerfuseError code, const char* message);
+
+/* ---- version and errors ---- */
+PERFUSE_API const char* perfuse_version_string(void);
+PERFUSE_API void perfuse_version(int* major, int* minor, int* patch);
+PERFUSE_API PerfuseError perfuse_last_error(void);
+PERFUSE_API const char* perfuse_last_error_message(void);
+PERFUSE_API const char* perfuse_error_name(PerfuseError code);
+PERFUSE_API void perfuse_set_error_callback(PerfuseErrorCallback callback, void* user_data);
+PERFUSE_API PerfuseError perfuse_set_threads(int nthreads); /* 0 = all cores */
+
+/* ---- maps ---- */
+/* A zero-filled map; channel_names holds `channels` names (NULL: "R", "G", "B", "A" / "Y" / "C0"...). */
+PERFUSE_API PerfuseError perfuse_map_create(int width, int height, int channels, const char* const* channel_names,
+                                            PerfuseMap* out_map);
+PERFUSE_API void perfuse_map_retain(PerfuseMap map);
+PERFUSE_API void perfuse_map_release(PerfuseMap map);
+PERFUSE_API int perfuse_map_width(PerfuseMap map);
+PERFUSE_API int perfuse_map_height(PerfuseMap map);
+PERFUSE_API int perfuse_map_channels(PerfuseMap map);
+PERFUSE_API const char* perfuse_map_channel_name(PerfuseMap map, int channel);
+PERFUSE_API PerfuseError perfuse_map_set_channel_name(PerfuseMap map, int channel, const char* name);
+PERFUSE_API const char* perfuse_map_color_space(PerfuseMap map);
+PERFUSE_API PerfuseError perfuse_map_set_color_space(PerfuseMap map, const char* color_space);
+PERFUSE_API const char* perfuse_map_unit(PerfuseMap map);
+PERFUSE_API PerfuseError perfuse_map_set_unit(PerfuseMap map, const char* unit);
+/* The planar float32 pixels (see the layout above); valid while the map lives. */
+PERFUSE_API float* perfuse_map_data(PerfuseMap map);
+
+/* Reads an image. channels: NULL for all, else `channel_count` names to select (in that order). */
+PERFUSE_API PerfuseError perfuse_map_load(const char* path, const char* const* channels, int channel_count,
+                                          PerfuseMap* out_map);
+/* Reads one quantity ("haemoglobin"): a single-channel file whatever its channel is called, else the
+ * channel of that name. The result has one channel named `quantity`. */
+PERFUSE_API PerfuseError perfuse_map_load_quantity(const char* path, const char* quantity, PerfuseMap* out_map);
+/* Writes atomically (a temporary beside `path`, then a rename); format from the extension. */
+PERFUSE_API PerfuseError perfuse_map_save(PerfuseMap map, const char* path, PerfusePixelType pixel_type);
+
+/* ---- colour ---- */
+/* Transforms the map's R, G, B channels in place from `from_space` (NULL: the map's tag) to `to_space`
+ * and sets the tag. config_path: an OpenColorIO config file; NULL or "" for $OCIO when it is set, else
+ * Perfuse's built-in config. */
+PERFUSE_API PerfuseError perfuse_color_transform(PerfuseMap map, const char* from_space, const char* to_space,
+                                                 const char* config_path);
+/* The colour space names of a config, one per line (valid until the next call on this thread). */
+PERFUSE_API const char* perfuse_color_space_names(const char* config_path);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* PERFUSE_H */

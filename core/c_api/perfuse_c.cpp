@@ -1,0 +1,260 @@
+// The C ABI over the core. Every entry point catches everything: no exception crosses it.
+#include "perfuse.h"
+
+#include <atomic>
+#include <cstdlib>
+#include <mutex>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "perfuse/base/error.h"
+#include "perfuse/base/threads.h"
+#include "perfuse/base/version.h"
+#include "perfuse/color/color_config.h"
+#include "perfuse/image/io.h"
+#include "perfuse/image/map.h"
+
+struct PerfuseMapHandle {
+  perfuse::image::Map map;
+  std::atomic<int> references{1};
+};
+
+namespace {
+
+using perfuse::Error;
+using perfuse::ErrorCode;
+
+static_assert(int(ErrorCode::kInvalidArgument) == PERFUSE_ERROR_INVALID_ARGUMENT &&
+                  int(ErrorCode::kFileNotFound) == PERFUSE_ERROR_FILE_NOT_FOUND &&
+                  int(ErrorCode::kFileRead) == PERFUSE_ERROR_FILE_READ &&
+                  int(ErrorCode::kFileWrite) == PERFUSE_ERROR_FILE_WRITE &&
+                  int(ErrorCode::kChannelNotFound) == PERFUSE_ERROR_CHANNEL_NOT_FOUND &&
+                  int(ErrorCode::kColorSpace) == PERFUSE_ERROR_COLOR_SPACE &&
+                  int(ErrorCode::kOutOfMemory) == PERFUSE_ERROR_OUT_OF_MEMORY &&
+                  int(ErrorCode::kInternal) == PERFUSE_ERROR_INTERNAL,
+              "perfuse::ErrorCode and PerfuseError must agree");
+
+thread_local PerfuseError t_last_error = PERFUSE_OK;
+thread_local std::string t_last_message;
+thread_local std::string t_string_result;
+
+std::mutex g_callback_mutex;
+PerfuseErrorCallback g_callback = nullptr;
+void* g_callback_user_data = nullptr;
+
+PerfuseError set_error(PerfuseError code, const std::string& message) {
+  t_last_error = code;
+  t_last_message = message;
+  PerfuseErrorCallback callback;
+  void* user_data;
+  {
+    std::lock_guard<std::mutex> lock(g_callback_mutex);
+    callback = g_callback;
+    user_data = g_callback_user_data;
+  }
+  if (callback) callback(user_data, code, t_last_message.c_str());
+  return code;
+}
+
+// Runs `body`, turning every exception into an error code and a last-error message.
+template <class Body>
+PerfuseError guarded(const Body& body) noexcept {
+  try {
+    body();
+    t_last_error = PERFUSE_OK;
+    t_last_message.clear();
+    return PERFUSE_OK;
+  } catch (const Error& error) {
+    return set_error(static_cast<PerfuseError>(error.code()), error.what());
+  } catch (const std::bad_alloc&) {
+    return set_error(PERFUSE_ERROR_OUT_OF_MEMORY, "out of memory");
+  } catch (const std::exception& error) {
+    return set_error(PERFUSE_ERROR_INTERNAL, std::string("internal error: ") + error.what());
+  } catch (...) {
+    return set_error(PERFUSE_ERROR_INTERNAL, "internal error: unknown exception");
+  }
+}
+
+void require(bool condition, const char* message) {
+  if (!condition) throw Error(ErrorCode::kInvalidArgument, message);
+}
+
+const perfuse::image::Map& map_of(PerfuseMap map) {
+  require(map != nullptr, "map handle is NULL");
+  return map->map;
+}
+
+PerfuseMap new_handle(perfuse::image::Map&& map) {
+  auto* handle = new PerfuseMapHandle;
+  handle->map = std::move(map);
+  return handle;
+}
+
+std::vector<std::string> names_of(const char* const* names, int count, const char* parameter) {
+  std::vector<std::string> result;
+  for (int i = 0; i < count; ++i) {
+    if (!names[i]) throw Error(ErrorCode::kInvalidArgument, std::string(parameter) + " holds a NULL name");
+    result.emplace_back(names[i]);
+  }
+  return result;
+}
+
+std::vector<std::string> default_channel_names(int channels) {
+  if (channels == 1) return {"Y"};
+  if (channels >= 2 && channels <= 4) {
+    std::vector<std::string> rgba = {"R", "G", "B", "A"};
+    if (channels == 2) return {"R", "G"};
+    rgba.resize(channels);
+    return rgba;
+  }
+  std::vector<std::string> names;
+  for (int c = 0; c < channels; ++c) names.push_back("C" + std::to_string(c));
+  return names;
+}
+
+perfuse::color::Config config_of(const char* path) {
+  return perfuse::color::Config::load(path ? path : "");
+}
+
+}  // namespace
+
+extern "C" {
+
+const char* perfuse_version_string(void) { return perfuse::version_string(); }
+
+void perfuse_version(int* major, int* minor, int* patch) {
+  if (major) *major = perfuse::version_major();
+  if (minor) *minor = perfuse::version_minor();
+  if (patch) *patch = perfuse::version_patch();
+}
+
+PerfuseError perfuse_last_error(void) { return t_last_error; }
+const char* perfuse_last_error_message(void) { return t_last_message.c_str(); }
+
+const char* perfuse_error_name(PerfuseError code) {
+  if (code == PERFUSE_OK) return "ok";
+  return perfuse::error_code_name(static_cast<ErrorCode>(code));
+}
+
+void perfuse_set_error_callback(PerfuseErrorCallback callback, void* user_data) {
+  std::lock_guard<std::mutex> lock(g_callback_mutex);
+  g_callback = callback;
+  g_callback_user_data = user_data;
+}
+
+PerfuseError perfuse_set_threads(int nthreads) {
+  return guarded([&] { perfuse::set_default_threads(nthreads); });
+}
+
+PerfuseError perfuse_map_create(int width, int height, int channels, const char* const* channel_names,
+                                PerfuseMap* out_map) {
+  return guarded([&] {
+    require(out_map != nullptr, "out_map is NULL");
+    *out_map = nullptr;
+    require(channels > 0, "channels must be positive");
+    std::vector<std::string> names =
+        channel_names ? names_of(channel_names, channels, "channel_names") : default_channel_names(channels);
+    *out_map = new_handle(perfuse::image::Map(width, height, std::move(names)));
+  });
+}
+
+void perfuse_map_retain(PerfuseMap map) {
+  if (map) map->references.fetch_add(1);
+}
+
+void perfuse_map_release(PerfuseMap map) {
+  if (map && map->references.fetch_sub(1) == 1) delete map;
+}
+
+int perfuse_map_width(PerfuseMap map) { return map ? map->map.width() : 0; }
+int perfuse_map_height(PerfuseMap map) { return map ? map->map.height() : 0; }
+int perfuse_map_channels(PerfuseMap map) { return map ? map->map.channels() : 0; }
+
+const char* perfuse_map_channel_name(PerfuseMap map, int channel) {
+  if (!map || channel < 0 || channel >= map->map.channels()) return nullptr;
+  return map->map.channel_names()[channel].c_str();
+}
+
+PerfuseError perfuse_map_set_channel_name(PerfuseMap map, int channel, const char* name) {
+  return guarded([&] {
+    require(map != nullptr && name != nullptr, "map and name must not be NULL");
+    map->map.set_channel_name(channel, name);
+  });
+}
+
+const char* perfuse_map_color_space(PerfuseMap map) { return map ? map->map.color_space().c_str() : nullptr; }
+
+PerfuseError perfuse_map_set_color_space(PerfuseMap map, const char* color_space) {
+  return guarded([&] {
+    require(map != nullptr && color_space != nullptr, "map and color_space must not be NULL");
+    map->map.set_color_space(color_space);
+  });
+}
+
+const char* perfuse_map_unit(PerfuseMap map) { return map ? map->map.unit().c_str() : nullptr; }
+
+PerfuseError perfuse_map_set_unit(PerfuseMap map, const char* unit) {
+  return guarded([&] {
+    require(map != nullptr && unit != nullptr, "map and unit must not be NULL");
+    map->map.set_unit(unit);
+  });
+}
+
+float* perfuse_map_data(PerfuseMap map) { return map ? map->map.data() : nullptr; }
+
+PerfuseError perfuse_map_load(const char* path, const char* const* channels, int channel_count,
+                              PerfuseMap* out_map) {
+  return guarded([&] {
+    require(out_map != nullptr, "out_map is NULL");
+    *out_map = nullptr;
+    require(path != nullptr, "path is NULL");
+    perfuse::image::ReadOptions options;
+    if (channels) options.channels = names_of(channels, channel_count, "channels");
+    *out_map = new_handle(perfuse::image::read_map(path, options));
+  });
+}
+
+PerfuseError perfuse_map_load_quantity(const char* path, const char* quantity, PerfuseMap* out_map) {
+  return guarded([&] {
+    require(out_map != nullptr, "out_map is NULL");
+    *out_map = nullptr;
+    require(path != nullptr && quantity != nullptr, "path and quantity must not be NULL");
+    *out_map = new_handle(perfuse::image::read_quantity(path, quantity));
+  });
+}
+
+PerfuseError perfuse_map_save(PerfuseMap map, const char* path, PerfusePixelType pixel_type) {
+  return guarded([&] {
+    require(path != nullptr, "path is NULL");
+    perfuse::image::WriteOptions options;
+    switch (pixel_type) {
+      case PERFUSE_PIXEL_DEFAULT: break;
+      case PERFUSE_PIXEL_FLOAT: options.pixel_type = perfuse::image::PixelType::kFloat; break;
+      case PERFUSE_PIXEL_HALF: options.pixel_type = perfuse::image::PixelType::kHalf; break;
+      case PERFUSE_PIXEL_UINT16: options.pixel_type = perfuse::image::PixelType::kUInt16; break;
+      case PERFUSE_PIXEL_UINT8: options.pixel_type = perfuse::image::PixelType::kUInt8; break;
+      default: throw Error(ErrorCode::kInvalidArgument, "pixel_type is not a PerfusePixelType");
+    }
+    perfuse::image::write_map(map_of(map), path, options);
+  });
+}
+
+PerfuseError perfuse_color_transform(PerfuseMap map, const char* from_space, const char* to_space,
+                                     const char* config_path) {
+  return guarded([&] {
+    require(map != nullptr && to_space != nullptr, "map and to_space must not be NULL");
+    perfuse::color::transform(map->map, from_space ? from_space : "", to_space, config_of(config_path));
+  });
+}
+
+const char* perfuse_color_space_names(const char* config_path) {
+  const PerfuseError status = guarded([&] {
+    std::string joined;
+    for (const auto& name : config_of(config_path).color_space_names()) joined += name + "\n";
+    t_string_result = std::move(joined);
+  });
+  return status == PERFUSE_OK ? t_string_result.c_str() : nullptr;
+}
+
+}  // extern "C"

@@ -1,0 +1,52 @@
+// perfuse/image/io.h — reading and writing Maps through OpenImageIO.
+//
+// EXR keeps channel names, half or float per channel, and metadata; TIFF is written 16-bit by default,
+// PNG and JPEG 8-bit (previews). The format follows the file extension. Every write is atomic (see
+// perfuse/base/atomic_file.h). Every failure throws perfuse::Error naming the file and, where it
+// applies, the channel, and what was expected.
+//
+// Tags: the colour space is stored as the "perfuse:ColorSpace" attribute (and "oiio:ColorSpace"); a file
+// without it gets "Raw" for one channel and OpenImageIO's own guess otherwise ("Linear" → "Linear
+// Rec.709", "sRGB" → "sRGB"). The unit is "perfuse:Unit".
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "perfuse/image/map.h"
+
+namespace perfuse::image {
+
+struct ReadOptions {
+  std::vector<std::string> channels;  // empty: every channel, in file order
+};
+
+struct WriteOptions {
+  // Unset: the map's file pixel types, else float for EXR, uint16 for TIFF, uint8 for PNG and JPEG.
+  std::optional<PixelType> pixel_type;
+  std::string compression;  // OpenImageIO compression name; empty: the format's default (EXR: zip)
+  int jpeg_quality = 95;
+};
+
+// What a file holds, without reading its pixels.
+struct FileInfo {
+  std::string format;  // OpenImageIO format name: "openexr", "tiff", "png", ...
+  int width = 0, height = 0;
+  std::vector<std::string> channel_names;
+  std::vector<PixelType> pixel_types;  // per channel
+  std::string color_space;
+  std::string unit;
+  Metadata metadata;
+};
+
+FileInfo read_file_info(const std::filesystem::path& path);
+Map read_map(const std::filesystem::path& path, const ReadOptions& options = {});
+// One quantity (for example "haemoglobin"): a single-channel file is read whatever its channel is
+// called; a multi-channel file must have a channel of that name (case-insensitive). The result has one
+// channel named `quantity`.
+Map read_quantity(const std::filesystem::path& path, const std::string& quantity);
+void write_map(const Map& map, const std::filesystem::path& path, const WriteOptions& options = {});
+
+}  // namespace perfuse::image

@@ -1,0 +1,72 @@
+"""The ctypes declarations of every symbol in core/c_api/perfuse.h: the only module that knows them.
+
+C types: enums (PerfuseError, PerfusePixelType) are c_int; PerfuseMap is c_void_p (a handle, as an int
+or None); strings are c_char_p (bytes in, bytes or None out); `const char* const*` is
+POINTER(c_char_p); `float*` pixels are c_void_p so the address can be handed to numpy.
+"""
+
+from ctypes import CFUNCTYPE, POINTER, c_char_p, c_int, c_void_p
+
+from ._library import load_library
+
+Status = c_int  # PerfuseError
+PixelTypeCode = c_int  # PerfusePixelType
+MapHandle = c_void_p  # PerfuseMap
+NameArray = POINTER(c_char_p)  # const char* const*
+
+# typedef void (*PerfuseErrorCallback)(void* user_data, PerfuseError code, const char* message);
+ErrorCallback = CFUNCTYPE(None, c_void_p, Status, c_char_p)
+
+# name: (restype, argtypes), in the order of perfuse.h.
+SIGNATURES = {
+    # version and errors
+    "perfuse_version_string": (c_char_p, []),
+    "perfuse_version": (None, [POINTER(c_int), POINTER(c_int), POINTER(c_int)]),
+    "perfuse_last_error": (Status, []),
+    "perfuse_last_error_message": (c_char_p, []),
+    "perfuse_error_name": (c_char_p, [Status]),
+    "perfuse_set_error_callback": (None, [ErrorCallback, c_void_p]),
+    "perfuse_set_threads": (Status, [c_int]),
+    # maps
+    "perfuse_map_create": (Status, [c_int, c_int, c_int, NameArray, POINTER(MapHandle)]),
+    "perfuse_map_retain": (None, [MapHandle]),
+    "perfuse_map_release": (None, [MapHandle]),
+    "perfuse_map_width": (c_int, [MapHandle]),
+    "perfuse_map_height": (c_int, [MapHandle]),
+    "perfuse_map_channels": (c_int, [MapHandle]),
+    "perfuse_map_channel_name": (c_char_p, [MapHandle, c_int]),
+    "perfuse_map_set_channel_name": (Status, [MapHandle, c_int, c_char_p]),
+    "perfuse_map_color_space": (c_char_p, [MapHandle]),
+    "perfuse_map_set_color_space": (Status, [MapHandle, c_char_p]),
+    "perfuse_map_unit": (c_char_p, [MapHandle]),
+    "perfuse_map_set_unit": (Status, [MapHandle, c_char_p]),
+    "perfuse_map_data": (c_void_p, [MapHandle]),
+    "perfuse_map_load": (Status, [c_char_p, NameArray, c_int, POINTER(MapHandle)]),
+    "perfuse_map_load_quantity": (Status, [c_char_p, c_char_p, POINTER(MapHandle)]),
+    "perfuse_map_save": (Status, [MapHandle, c_char_p, PixelTypeCode]),
+    # colour
+    "perfuse_color_transform": (Status, [MapHandle, c_char_p, c_char_p, c_char_p]),
+    "perfuse_color_space_names": (c_char_p, [c_char_p]),
+}
+
+
+def _declare(library):
+    missing = [name for name in SIGNATURES if not hasattr(library, name)]
+    if missing:
+        raise ImportError(
+            f"{library._name} lacks {', '.join(missing)} from perfuse.h: it is an older or partial build; "
+            "rebuild it (`make build`) or point PERFUSE_LIBRARY at a current one"
+        )
+    for name, (restype, argtypes) in SIGNATURES.items():
+        function = getattr(library, name)
+        function.restype = restype
+        function.argtypes = argtypes
+    return library
+
+
+lib = _declare(load_library())
+
+
+def name_array(names):
+    """A `const char* const*` holding `names` (a list of bytes); the result keeps them alive."""
+    return (c_char_p * len(names))(*names)

@@ -1,0 +1,72 @@
+#include "perfuse/base/atomic_file.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <string>
+
+#include "perfuse/base/error.h"
+
+namespace fs = std::filesystem;
+
+namespace perfuse {
+
+namespace {
+
+fs::path parent_or_current(const fs::path& target) {
+  fs::path parent = target.parent_path();
+  return parent.empty() ? fs::path(".") : parent;
+}
+
+}  // namespace
+
+void check_writable_target(const fs::path& target) {
+  if (target.empty()) throw Error(ErrorCode::kFileWrite, "output path is empty");
+  std::error_code ec;
+  if (fs::is_directory(target, ec)) {
+    throw Error(ErrorCode::kFileWrite, "cannot write " + target.string() + ": it is a directory, expected a file");
+  }
+  const fs::path folder = parent_or_current(target);
+  if (!fs::exists(folder, ec)) {
+    throw Error(ErrorCode::kFileWrite,
+                "cannot write " + target.string() + ": folder " + folder.string() + " does not exist");
+  }
+  if (!fs::is_directory(folder, ec)) {
+    throw Error(ErrorCode::kFileWrite,
+                "cannot write " + target.string() + ": " + folder.string() + " is not a folder");
+  }
+  if (::access(folder.c_str(), W_OK | X_OK) != 0) {
+    throw Error(ErrorCode::kFileWrite,
+                "cannot write " + target.string() + ": folder " + folder.string() + " is not writable");
+  }
+}
+
+fs::path temporary_path_beside(const fs::path& target) {
+  static std::atomic<unsigned> counter{0};
+  const std::string name = "." + target.stem().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+                           std::to_string(counter.fetch_add(1)) + target.extension().string();
+  return parent_or_current(target) / name;
+}
+
+void write_atomically(const fs::path& target, const std::function<void(const fs::path& temporary)>& write) {
+  check_writable_target(target);
+  const fs::path temporary = temporary_path_beside(target);
+  try {
+    write(temporary);
+  } catch (...) {
+    std::error_code ignored;
+    fs::remove(temporary, ignored);
+    throw;
+  }
+  std::error_code ec;
+  fs::rename(temporary, target, ec);
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(temporary, ignored);
+    throw Error(ErrorCode::kFileWrite, "cannot write " + target.string() + ": rename failed: " + ec.message());
+  }
+}
+
+}  // namespace perfuse

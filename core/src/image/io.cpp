@@ -1,0 +1,272 @@
+#include "perfuse/image/io.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cstring>
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include "perfuse/base/atomic_file.h"
+#include "perfuse/base/error.h"
+
+namespace fs = std::filesystem;
+
+namespace perfuse::image {
+
+namespace {
+
+constexpr const char* kColorSpaceAttribute = "perfuse:ColorSpace";
+constexpr const char* kUnitAttribute = "perfuse:Unit";
+
+OIIO::TypeDesc to_oiio(PixelType type) {
+  switch (type) {
+    case PixelType::kFloat: return OIIO::TypeDesc::FLOAT;
+    case PixelType::kHalf: return OIIO::TypeDesc::HALF;
+    case PixelType::kUInt16: return OIIO::TypeDesc::UINT16;
+    case PixelType::kUInt8: return OIIO::TypeDesc::UINT8;
+  }
+  return OIIO::TypeDesc::FLOAT;
+}
+
+PixelType from_oiio(OIIO::TypeDesc type) {
+  switch (type.basetype) {
+    case OIIO::TypeDesc::HALF: return PixelType::kHalf;
+    case OIIO::TypeDesc::UINT16: return PixelType::kUInt16;
+    case OIIO::TypeDesc::UINT8: return PixelType::kUInt8;
+    default: return PixelType::kFloat;  // float, and anything wider, is kept as float
+  }
+}
+
+std::string lowercase(std::string text) {
+  std::transform(text.begin(), text.end(), text.begin(), [](unsigned char c) { return std::tolower(c); });
+  return text;
+}
+
+// The input checks every reader shares: the path exists and is a file.
+void check_readable(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such file", path.string()));
+  if (fs::is_directory(path, ec)) {
+    throw Error(ErrorCode::kFileRead, fmt::format("{}: is a directory, expected an image file", path.string()));
+  }
+}
+
+std::unique_ptr<OIIO::ImageInput> open_input(const fs::path& path) {
+  check_readable(path);
+  auto input = OIIO::ImageInput::open(path.string());
+  if (!input) {
+    std::string message = OIIO::geterror();
+    if (message.empty()) message = "not an image OpenImageIO can read";
+    throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot read image: {}", path.string(), message));
+  }
+  return input;
+}
+
+std::string guess_color_space(const OIIO::ImageSpec& spec) {
+  const std::string tagged = spec.get_string_attribute(kColorSpaceAttribute);
+  if (!tagged.empty()) return tagged;
+  if (spec.nchannels == 1) return "Raw";
+  const std::string oiio_space = spec.get_string_attribute("oiio:ColorSpace");
+  if (oiio_space == "Linear" || oiio_space == "linear") return "Linear Rec.709";
+  if (!oiio_space.empty()) return oiio_space;
+  return spec.format == OIIO::TypeDesc::UINT8 ? "sRGB" : "Linear Rec.709";
+}
+
+Metadata metadata_of(const OIIO::ImageSpec& spec) {
+  Metadata metadata;
+  for (const OIIO::ParamValue& param : spec.extra_attribs) {
+    const std::string name = param.name().string();
+    if (name.rfind("oiio:", 0) == 0 || name == kColorSpaceAttribute || name == kUnitAttribute) continue;
+    MetadataValue value;
+    value.type = param.type().c_str();
+    if (param.type() == OIIO::TypeDesc::STRING) {
+      value = MetadataValue::from_string(param.get_string());
+    } else {
+      const auto* bytes = static_cast<const unsigned char*>(param.data());
+      value.bytes.assign(bytes, bytes + param.datasize());
+    }
+    metadata[name] = std::move(value);
+  }
+  return metadata;
+}
+
+FileInfo info_of(const fs::path& path, const OIIO::ImageInput& input) {
+  const OIIO::ImageSpec& spec = input.spec();
+  FileInfo info;
+  info.format = input.format_name();
+  info.width = spec.width;
+  info.height = spec.height;
+  info.channel_names = spec.channelnames;
+  for (int c = 0; c < spec.nchannels; ++c) {
+    info.pixel_types.push_back(from_oiio(spec.channelformat(c)));
+    if (info.channel_names[c].empty()) info.channel_names[c] = fmt::format("C{}", c);
+  }
+  info.color_space = guess_color_space(spec);
+  info.unit = spec.get_string_attribute(kUnitAttribute);
+  info.metadata = metadata_of(spec);
+  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) {
+    throw Error(ErrorCode::kFileRead, fmt::format("{}: image has no pixels", path.string()));
+  }
+  return info;
+}
+
+std::vector<int> channel_indices(const fs::path& path, const FileInfo& info, const std::vector<std::string>& names) {
+  std::vector<int> indices;
+  if (names.empty()) {
+    for (int c = 0; c < static_cast<int>(info.channel_names.size()); ++c) indices.push_back(c);
+    return indices;
+  }
+  for (const auto& name : names) {
+    const auto it = std::find(info.channel_names.begin(), info.channel_names.end(), name);
+    if (it == info.channel_names.end()) {
+      throw Error(ErrorCode::kChannelNotFound, fmt::format("{}: no channel \"{}\" (the file has: {})", path.string(),
+                                                           name, fmt::join(info.channel_names, ", ")));
+    }
+    indices.push_back(static_cast<int>(it - info.channel_names.begin()));
+  }
+  return indices;
+}
+
+}  // namespace
+
+FileInfo read_file_info(const fs::path& path) {
+  auto input = open_input(path);
+  FileInfo info = info_of(path, *input);
+  input->close();
+  return info;
+}
+
+Map read_map(const fs::path& path, const ReadOptions& options) {
+  auto input = open_input(path);
+  const FileInfo info = info_of(path, *input);
+  const std::vector<int> indices = channel_indices(path, info, options.channels);
+
+  // Read every channel interleaved in one pass (a compressed EXR decodes once), then split into planes.
+  const int nchannels = static_cast<int>(info.channel_names.size());
+  const std::size_t pixel_count = std::size_t(info.width) * info.height;
+  std::vector<float> interleaved(pixel_count * nchannels);
+  if (!input->read_image(0, 0, 0, nchannels, OIIO::TypeDesc::FLOAT, interleaved.data())) {
+    std::string message = input->geterror();
+    throw Error(ErrorCode::kFileRead,
+                fmt::format("{}: cannot read pixels: {}", path.string(), message.empty() ? "corrupt file" : message));
+  }
+  input->close();
+
+  std::vector<std::string> names;
+  std::vector<PixelType> types;
+  for (int index : indices) {
+    names.push_back(info.channel_names[index]);
+    types.push_back(info.pixel_types[index]);
+  }
+  Map map(info.width, info.height, names);
+  for (std::size_t i = 0; i < indices.size(); ++i) {
+    float* plane = map.plane(static_cast<int>(i));
+    const int c = indices[i];
+    for (std::size_t p = 0; p < pixel_count; ++p) plane[p] = interleaved[p * nchannels + c];
+  }
+  map.set_file_pixel_types(types);
+  map.set_color_space(info.color_space);
+  map.set_unit(info.unit);
+  map.metadata() = info.metadata;
+  return map;
+}
+
+Map read_quantity(const fs::path& path, const std::string& quantity) {
+  const FileInfo info = read_file_info(path);
+  std::string channel;
+  if (info.channel_names.size() == 1) {
+    channel = info.channel_names[0];
+  } else {
+    for (const auto& name : info.channel_names) {
+      if (lowercase(name) == lowercase(quantity)) channel = name;
+    }
+    if (channel.empty()) {
+      throw Error(ErrorCode::kChannelNotFound,
+                  fmt::format("{}: no channel \"{}\" (the file has: {}); expected a single-channel file or a "
+                              "channel of that name",
+                              path.string(), quantity, fmt::join(info.channel_names, ", ")));
+    }
+  }
+  Map map = read_map(path, ReadOptions{{channel}});
+  map.set_channel_name(0, quantity);
+  return map;
+}
+
+void write_map(const Map& map, const fs::path& path, const WriteOptions& options) {
+  if (map.empty()) throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: cannot write an empty map", path.string()));
+  auto output = OIIO::ImageOutput::create(path.string());
+  if (!output) {
+    throw Error(ErrorCode::kFileWrite,
+                fmt::format("{}: no image format for extension \"{}\" (expected .exr, .tif, .png, .jpg, ...)",
+                            path.string(), path.extension().string()));
+  }
+  const std::string format = output->format_name();
+
+  // Pixel types: asked for, else as read, else the format's default.
+  std::vector<PixelType> types(map.channels());
+  for (int c = 0; c < map.channels(); ++c) {
+    if (options.pixel_type) {
+      types[c] = *options.pixel_type;
+    } else if (!map.file_pixel_types().empty()) {
+      types[c] = map.file_pixel_types()[c];
+    } else {
+      types[c] = format == "openexr" ? PixelType::kFloat : format == "tiff" ? PixelType::kUInt16 : PixelType::kUInt8;
+    }
+  }
+  const bool mixed = std::any_of(types.begin(), types.end(), [&](PixelType t) { return t != types[0]; });
+  if (mixed && !output->supports("channelformats")) std::fill(types.begin(), types.end(), types[0]);
+  if (format != "openexr") {
+    for (PixelType& type : types) {
+      if (type == PixelType::kHalf && format != "tiff") type = PixelType::kFloat;
+    }
+  }
+
+  OIIO::ImageSpec spec(map.width(), map.height(), map.channels(), to_oiio(types[0]));
+  spec.channelnames = map.channel_names();
+  if (mixed && output->supports("channelformats")) {
+    for (PixelType type : types) spec.channelformats.push_back(to_oiio(type));
+  }
+  for (const auto& [name, value] : map.metadata()) {
+    if (value.type == "string") {
+      spec.attribute(name, std::string(value.bytes.begin(), value.bytes.end()));
+      continue;
+    }
+    const OIIO::TypeDesc type(value.type);
+    if (type.basetype == OIIO::TypeDesc::UNKNOWN || type.size() != value.bytes.size()) continue;
+    spec.attribute(name, type, value.bytes.data());
+  }
+  spec.attribute(kColorSpaceAttribute, map.color_space());
+  spec.attribute("oiio:ColorSpace", map.color_space());
+  if (!map.unit().empty()) spec.attribute(kUnitAttribute, map.unit());
+  if (!options.compression.empty()) {
+    spec.attribute("compression", options.compression);
+  } else if (format == "openexr") {
+    spec.attribute("compression", "zip");
+  }
+  if (format == "jpeg") spec.attribute("CompressionQuality", options.jpeg_quality);
+
+  // Interleave the planes for OpenImageIO.
+  const std::size_t pixel_count = map.pixel_count();
+  const int nchannels = map.channels();
+  std::vector<float> interleaved(pixel_count * nchannels);
+  for (int c = 0; c < nchannels; ++c) {
+    const float* plane = map.plane(c);
+    for (std::size_t p = 0; p < pixel_count; ++p) interleaved[p * nchannels + c] = plane[p];
+  }
+
+  write_atomically(path, [&](const fs::path& temporary) {
+    if (!output->open(temporary.string(), spec)) {
+      throw Error(ErrorCode::kFileWrite, fmt::format("{}: cannot write: {}", path.string(), output->geterror()));
+    }
+    const bool written = output->write_image(OIIO::TypeDesc::FLOAT, interleaved.data());
+    const bool closed = output->close();
+    if (!written || !closed) {
+      throw Error(ErrorCode::kFileWrite, fmt::format("{}: cannot write: {}", path.string(), output->geterror()));
+    }
+  });
+}
+
+}  // namespace perfuse::image

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Installs every Debian package Perfuse builds, tests and runs with. Idempotent: when everything is
+# present it only checks and returns; otherwise it runs apt-get (as root, or through sudo).
+set -euo pipefail
+
+packages=(
+  cmake g++ make pkg-config git
+  libopenimageio-dev openimageio-tools libopenexr-dev libopencolorio-dev
+  libeigen3-dev libembree-dev libosd-dev libtbb-dev
+  nlohmann-json3-dev libcli11-dev libfmt-dev
+  libgtest-dev libgmock-dev googletest libbenchmark-dev
+  python3 python3-numpy python3-pytest
+  clang-format
+  blender xvfb xauth
+)
+
+missing=()
+for package in "${packages[@]}"; do
+  status=$(dpkg-query -W -f='${Status}' "$package" 2>/dev/null || true)
+  [[ "$status" == "install ok installed" ]] || missing+=("$package")
+done
+
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "install_deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+echo "install_deps: installing ${missing[*]}"
+if [[ $(id -u) -eq 0 ]]; then
+  run_as_root=()
+elif command -v sudo >/dev/null; then
+  run_as_root=(sudo)
+else
+  echo "install_deps: need root or sudo to install: ${missing[*]}" >&2
+  exit 1
+fi
+export DEBIAN_FRONTEND=noninteractive
+"${run_as_root[@]}" apt-get update -q
+"${run_as_root[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"

@@ -1,0 +1,42 @@
+# Tests mirror sources: tests/core/<module>/<name>_test.cpp for core/src/<module>/<name>.cpp.
+# Every test asserts numbers against an independent expectation (analytic, published, a second method).
+include(GoogleTest)
+
+# perfuse_add_gtest(NAME source... [LIBS lib...]) — one GoogleTest executable, its tests registered with ctest.
+function(perfuse_add_gtest name)
+  cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
+  add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE perfuse::core GTest::gtest_main ${ARG_LIBS})
+  target_compile_definitions(${name} PRIVATE
+    PERFUSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" PERFUSE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cpp)
+endfunction()
+
+# Python and integration tests run in Debian's python3 with the freshly built library and CLI.
+set(PERFUSE_TEST_ENV
+  "PERFUSE_LIBRARY=$<TARGET_FILE:perfuse>"
+  "PERFUSE_CLI=$<TARGET_FILE:perfuse_cli>"
+  "PERFUSE_OIIOTOOL=${PERFUSE_OIIOTOOL}"
+  "PYTHONPATH=${PROJECT_SOURCE_DIR}/core/python"
+  "PYTHONDONTWRITEBYTECODE=1")
+
+# perfuse_add_pytest(NAME path) — a pytest file or folder run by Debian's python3.
+function(perfuse_add_pytest name path)
+  add_test(NAME ${name}
+           COMMAND ${PERFUSE_DEBIAN_PYTHON} -m pytest -q -p no:cacheprovider ${path}
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "${PERFUSE_TEST_ENV}" LABELS python)
+endfunction()
+
+add_subdirectory(core)
+add_subdirectory(python)
+add_subdirectory(integration)
+if(PERFUSE_BUILD_BLENDER_ADDON)
+  add_subdirectory(blender)
+endif()
+
+if(PERFUSE_CLANG_FORMAT)
+  add_test(NAME format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_format.sh ${PERFUSE_CLANG_FORMAT}
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(format PROPERTIES LABELS format)
+endif()

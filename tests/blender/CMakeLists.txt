@@ -1,0 +1,10 @@
+# The binding inside Debian's Blender (its embedded Python 3.11 and Debian's numpy), run headless.
+if(PERFUSE_BLENDER)
+  add_test(NAME blender_binding
+           COMMAND ${PERFUSE_BLENDER} -b --factory-startup --python-exit-code 1
+                   -P ${PROJECT_SOURCE_DIR}/tests/blender/test_binding_blender.py)
+  set_tests_properties(blender_binding PROPERTIES ENVIRONMENT "${PERFUSE_TEST_ENV}" LABELS blender)
+else()
+  message(WARNING "Blender tests skipped: no `blender` program was found on PATH "
+                  "(Debian package blender; ${PERFUSE_INSTALL_HINT}), so tests/blender is not registered.")
+endif()

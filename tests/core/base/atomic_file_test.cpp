@@ -1,0 +1,93 @@
+#include "perfuse/base/atomic_file.h"
+
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <fstream>
+
+#include "perfuse/base/error.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+class AtomicFileTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    folder_ = fs::temp_directory_path() / ("perfuse_atomic_" + std::to_string(::getpid()) + "_" +
+                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(folder_);
+    fs::create_directories(folder_);
+  }
+  void TearDown() override {
+    fs::permissions(folder_, fs::perms::owner_all, fs::perm_options::add);
+    fs::remove_all(folder_);
+  }
+  static std::string contents(const fs::path& path) {
+    std::ifstream in(path);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }
+  static int entries(const fs::path& folder) {
+    return static_cast<int>(std::distance(fs::directory_iterator(folder), fs::directory_iterator()));
+  }
+  fs::path folder_;
+};
+
+TEST_F(AtomicFileTest, WritesThroughATemporaryBesideTheTarget) {
+  const fs::path target = folder_ / "out.txt";
+  fs::path seen_temporary;
+  perfuse::write_atomically(target, [&](const fs::path& temporary) {
+    seen_temporary = temporary;
+    EXPECT_EQ(temporary.parent_path(), target.parent_path());
+    EXPECT_EQ(temporary.extension(), ".txt");
+    EXPECT_FALSE(fs::exists(target)) << "the target must not appear before the write finished";
+    std::ofstream(temporary) << "complete";
+  });
+  EXPECT_EQ(contents(target), "complete");
+  EXPECT_FALSE(fs::exists(seen_temporary));
+  EXPECT_EQ(entries(folder_), 1);
+}
+
+TEST_F(AtomicFileTest, AFailedWriteLeavesTheOldFileAndNoTemporary) {
+  const fs::path target = folder_ / "keep.txt";
+  std::ofstream(target) << "old contents";
+  EXPECT_THROW(perfuse::write_atomically(target,
+                                         [](const fs::path& temporary) {
+                                           std::ofstream(temporary) << "half";
+                                           throw std::runtime_error("interrupted");
+                                         }),
+               std::runtime_error);
+  EXPECT_EQ(contents(target), "old contents");
+  EXPECT_EQ(entries(folder_), 1) << "the temporary must be removed";
+}
+
+TEST_F(AtomicFileTest, NamesAMissingFolder) {
+  const fs::path target = folder_ / "missing" / "out.txt";
+  try {
+    perfuse::write_atomically(target, [](const fs::path&) { FAIL() << "must not be called"; });
+    FAIL() << "expected an error";
+  } catch (const perfuse::Error& error) {
+    EXPECT_EQ(error.code(), perfuse::ErrorCode::kFileWrite);
+    EXPECT_NE(std::string(error.what()).find((folder_ / "missing").string()), std::string::npos) << error.what();
+  }
+}
+
+TEST_F(AtomicFileTest, RefusesADirectoryAsTarget) {
+  fs::create_directories(folder_ / "adir.exr");
+  try {
+    perfuse::check_writable_target(folder_ / "adir.exr");
+    FAIL() << "expected an error";
+  } catch (const perfuse::Error& error) {
+    EXPECT_EQ(error.code(), perfuse::ErrorCode::kFileWrite);
+    EXPECT_NE(std::string(error.what()).find("directory"), std::string::npos) << error.what();
+  }
+}
+
+TEST_F(AtomicFileTest, RefusesAnUnwritableFolder) {
+  if (::geteuid() == 0) GTEST_SKIP() << "root ignores folder permissions; covered by the missing-folder test";
+  fs::permissions(folder_, fs::perms::owner_read | fs::perms::owner_exec);
+  EXPECT_THROW(perfuse::check_writable_target(folder_ / "out.txt"), perfuse::Error);
+}
+
+}  // namespace

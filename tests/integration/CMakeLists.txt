@@ -1,0 +1,1 @@
+perfuse_add_pytest(integration_cli tests/integration)
