@@ -18,7 +18,8 @@ const perfuse::image::Map& source_map() {
     perfuse::image::Map m(kSize, kSize, {"R", "G", "B"});
     std::mt19937 rng(1);
     std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
-    for (std::size_t i = 0; i < m.pixel_count() * kChannels; ++i) m.data()[i] = uniform(rng);
+    for (std::size_t i = 0; i < m.pixel_count() * kChannels; ++i)
+      m.data()[i] = uniform(rng);
     return m;
   }();
   return map;
@@ -30,7 +31,8 @@ const OIIO::ImageBuf& source_buffer() {
     OIIO::ImageBuf b(OIIO::ImageSpec(kSize, kSize, kChannels, OIIO::TypeDesc::FLOAT));
     auto* pixels = static_cast<float*>(b.localpixels());
     for (std::size_t p = 0; p < map.pixel_count(); ++p)
-      for (int c = 0; c < kChannels; ++c) pixels[p * kChannels + c] = map.plane(c)[p];
+      for (int c = 0; c < kChannels; ++c)
+        pixels[p * kChannels + c] = map.plane(c)[p];
     return b;
   }();
   return buffer;
@@ -42,36 +44,42 @@ void set_pixels(benchmark::State& state) {
 
 void downsample_perfuse(benchmark::State& state) {
   const auto& map = source_map();
-  for (auto _ : state) benchmark::DoNotOptimize(perfuse::image::downsample_box(map, 8, 1));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(perfuse::image::downsample_box(map, 8, 1));
   set_pixels(state);
 }
 void downsample_peer_oiio(benchmark::State& state) {
   const auto& buffer = source_buffer();
   const OIIO::ROI roi(0, kSize / 8, 0, kSize / 8, 0, 1, 0, kChannels);
-  for (auto _ : state) benchmark::DoNotOptimize(OIIO::ImageBufAlgo::resize(buffer, "box", 8.0f, false, roi, 1));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(OIIO::ImageBufAlgo::resize(buffer, "box", 1.0f, roi, 1));
   set_pixels(state);
 }
 
 void resample_perfuse(benchmark::State& state) {
   const auto& map = source_map();
-  for (auto _ : state) benchmark::DoNotOptimize(perfuse::image::resample_bilinear(map, 3000, 3000, 1));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(perfuse::image::resample_bilinear(map, 3000, 3000, 1));
   set_pixels(state);
 }
 void resample_peer_oiio(benchmark::State& state) {
   const auto& buffer = source_buffer();
   const OIIO::ROI roi(0, 3000, 0, 3000, 0, 1, 0, kChannels);
-  for (auto _ : state) benchmark::DoNotOptimize(OIIO::ImageBufAlgo::resample(buffer, true, roi, 1));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(OIIO::ImageBufAlgo::resample(buffer, true, roi, 1));
   set_pixels(state);
 }
 
 void stats_perfuse(benchmark::State& state) {
   const auto& map = source_map();
-  for (auto _ : state) benchmark::DoNotOptimize(perfuse::image::channel_stats(map, {}, 1));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(perfuse::image::channel_stats(map, {}, 1));
   set_pixels(state);
 }
 void stats_peer_oiio(benchmark::State& state) {
   const auto& buffer = source_buffer();
-  for (auto _ : state) benchmark::DoNotOptimize(OIIO::ImageBufAlgo::computePixelStats(buffer, {}, 1));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(OIIO::ImageBufAlgo::computePixelStats(buffer, {}, 1));
   set_pixels(state);
 }
 

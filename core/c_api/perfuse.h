@@ -59,8 +59,8 @@ PERFUSE_API PerfuseError perfuse_set_threads(int nthreads); /* 0 = all cores */
 
 /* ---- maps ---- */
 /* A zero-filled map; channel_names holds `channels` names (NULL: "R", "G", "B", "A" / "Y" / "C0"...). */
-PERFUSE_API PerfuseError perfuse_map_create(int width, int height, int channels, const char* const* channel_names,
-                                            PerfuseMap* out_map);
+PERFUSE_API PerfuseError perfuse_map_create(int width, int height, int channels,
+                                            const char* const* channel_names, PerfuseMap* out_map);
 PERFUSE_API void perfuse_map_retain(PerfuseMap map);
 PERFUSE_API void perfuse_map_release(PerfuseMap map);
 PERFUSE_API int perfuse_map_width(PerfuseMap map);
@@ -80,7 +80,8 @@ PERFUSE_API PerfuseError perfuse_map_load(const char* path, const char* const* c
                                           PerfuseMap* out_map);
 /* Reads one quantity ("haemoglobin"): a single-channel file whatever its channel is called, else the
  * channel of that name. The result has one channel named `quantity`. */
-PERFUSE_API PerfuseError perfuse_map_load_quantity(const char* path, const char* quantity, PerfuseMap* out_map);
+PERFUSE_API PerfuseError perfuse_map_load_quantity(const char* path, const char* quantity,
+                                                   PerfuseMap* out_map);
 /* Writes atomically (a temporary beside `path`, then a rename); format from the extension. */
 PERFUSE_API PerfuseError perfuse_map_save(PerfuseMap map, const char* path, PerfusePixelType pixel_type);
 

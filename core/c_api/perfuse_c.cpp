@@ -109,7 +109,8 @@ std::vector<std::string> default_channel_names(int channels) {
     return rgba;
   }
   std::vector<std::string> names;
-  for (int c = 0; c < channels; ++c) names.push_back("C" + std::to_string(c));
+  for (int c = 0; c < channels; ++c)
+    names.push_back("C" + std::to_string(c));
   return names;
 }
 
@@ -121,7 +122,9 @@ perfuse::color::Config config_of(const char* path) {
 
 extern "C" {
 
-const char* perfuse_version_string(void) { return perfuse::version_string(); }
+const char* perfuse_version_string(void) {
+  return perfuse::version_string();
+}
 
 void perfuse_version(int* major, int* minor, int* patch) {
   if (major) *major = perfuse::version_major();
@@ -129,8 +132,12 @@ void perfuse_version(int* major, int* minor, int* patch) {
   if (patch) *patch = perfuse::version_patch();
 }
 
-PerfuseError perfuse_last_error(void) { return t_last_error; }
-const char* perfuse_last_error_message(void) { return t_last_message.c_str(); }
+PerfuseError perfuse_last_error(void) {
+  return t_last_error;
+}
+const char* perfuse_last_error_message(void) {
+  return t_last_message.c_str();
+}
 
 const char* perfuse_error_name(PerfuseError code) {
   if (code == PERFUSE_OK) return "ok";
@@ -167,9 +174,15 @@ void perfuse_map_release(PerfuseMap map) {
   if (map && map->references.fetch_sub(1) == 1) delete map;
 }
 
-int perfuse_map_width(PerfuseMap map) { return map ? map->map.width() : 0; }
-int perfuse_map_height(PerfuseMap map) { return map ? map->map.height() : 0; }
-int perfuse_map_channels(PerfuseMap map) { return map ? map->map.channels() : 0; }
+int perfuse_map_width(PerfuseMap map) {
+  return map ? map->map.width() : 0;
+}
+int perfuse_map_height(PerfuseMap map) {
+  return map ? map->map.height() : 0;
+}
+int perfuse_map_channels(PerfuseMap map) {
+  return map ? map->map.channels() : 0;
+}
 
 const char* perfuse_map_channel_name(PerfuseMap map, int channel) {
   if (!map || channel < 0 || channel >= map->map.channels()) return nullptr;
@@ -183,7 +196,9 @@ PerfuseError perfuse_map_set_channel_name(PerfuseMap map, int channel, const cha
   });
 }
 
-const char* perfuse_map_color_space(PerfuseMap map) { return map ? map->map.color_space().c_str() : nullptr; }
+const char* perfuse_map_color_space(PerfuseMap map) {
+  return map ? map->map.color_space().c_str() : nullptr;
+}
 
 PerfuseError perfuse_map_set_color_space(PerfuseMap map, const char* color_space) {
   return guarded([&] {
@@ -192,7 +207,9 @@ PerfuseError perfuse_map_set_color_space(PerfuseMap map, const char* color_space
   });
 }
 
-const char* perfuse_map_unit(PerfuseMap map) { return map ? map->map.unit().c_str() : nullptr; }
+const char* perfuse_map_unit(PerfuseMap map) {
+  return map ? map->map.unit().c_str() : nullptr;
+}
 
 PerfuseError perfuse_map_set_unit(PerfuseMap map, const char* unit) {
   return guarded([&] {
@@ -201,7 +218,9 @@ PerfuseError perfuse_map_set_unit(PerfuseMap map, const char* unit) {
   });
 }
 
-float* perfuse_map_data(PerfuseMap map) { return map ? map->map.data() : nullptr; }
+float* perfuse_map_data(PerfuseMap map) {
+  return map ? map->map.data() : nullptr;
+}
 
 PerfuseError perfuse_map_load(const char* path, const char* const* channels, int channel_count,
                               PerfuseMap* out_map) {
@@ -229,12 +248,22 @@ PerfuseError perfuse_map_save(PerfuseMap map, const char* path, PerfusePixelType
     require(path != nullptr, "path is NULL");
     perfuse::image::WriteOptions options;
     switch (pixel_type) {
-      case PERFUSE_PIXEL_DEFAULT: break;
-      case PERFUSE_PIXEL_FLOAT: options.pixel_type = perfuse::image::PixelType::kFloat; break;
-      case PERFUSE_PIXEL_HALF: options.pixel_type = perfuse::image::PixelType::kHalf; break;
-      case PERFUSE_PIXEL_UINT16: options.pixel_type = perfuse::image::PixelType::kUInt16; break;
-      case PERFUSE_PIXEL_UINT8: options.pixel_type = perfuse::image::PixelType::kUInt8; break;
-      default: throw Error(ErrorCode::kInvalidArgument, "pixel_type is not a PerfusePixelType");
+      case PERFUSE_PIXEL_DEFAULT:
+        break;
+      case PERFUSE_PIXEL_FLOAT:
+        options.pixel_type = perfuse::image::PixelType::kFloat;
+        break;
+      case PERFUSE_PIXEL_HALF:
+        options.pixel_type = perfuse::image::PixelType::kHalf;
+        break;
+      case PERFUSE_PIXEL_UINT16:
+        options.pixel_type = perfuse::image::PixelType::kUInt16;
+        break;
+      case PERFUSE_PIXEL_UINT8:
+        options.pixel_type = perfuse::image::PixelType::kUInt8;
+        break;
+      default:
+        throw Error(ErrorCode::kInvalidArgument, "pixel_type is not a PerfusePixelType");
     }
     perfuse::image::write_map(map_of(map), path, options);
   });
@@ -251,7 +280,8 @@ PerfuseError perfuse_color_transform(PerfuseMap map, const char* from_space, con
 const char* perfuse_color_space_names(const char* config_path) {
   const PerfuseError status = guarded([&] {
     std::string joined;
-    for (const auto& name : config_of(config_path).color_space_names()) joined += name + "\n";
+    for (const auto& name : config_of(config_path).color_space_names())
+      joined += name + "\n";
     t_string_result = std::move(joined);
   });
   return status == PERFUSE_OK ? t_string_result.c_str() : nullptr;

@@ -14,7 +14,8 @@ constexpr int kExitOk = 0, kExitFailed = 1, kExitUsage = 2;
 }
 
 int main(int argc, char** argv) {
-  CLI::App app{"Perfuse: dynamic facial blood flow — capture, rigs and tools for digital skin colour.", "perfuse"};
+  CLI::App app{"Perfuse: dynamic facial blood flow — capture, rigs and tools for digital skin colour.",
+               "perfuse"};
   app.set_version_flag("--version", std::string("perfuse ") + perfuse::version_string());
   app.require_subcommand(1);
   int threads = 0;

@@ -67,12 +67,14 @@ void run_convert(const ConvertOptions& options) {
 
 Run add_convert(CLI::App& app) {
   auto options = std::make_shared<ConvertOptions>();
-  CLI::App* verb = app.add_subcommand("convert", "Convert an image's format, pixel type, channels or colour space");
+  CLI::App* verb =
+      app.add_subcommand("convert", "Convert an image's format, pixel type, channels or colour space");
   verb->add_option("input", options->input, "Image to read")->required();
   verb->add_option("output", options->output, "Image to write (format from the extension)")->required();
   verb->add_option("--to-space", options->to_space, "Colour space to convert to (an OpenColorIO name)");
   verb->add_option("--from-space", options->from_space, "Colour space of the input (default: its tag)");
-  verb->add_option("--config", options->config, "OpenColorIO config file (default: $OCIO, else Perfuse's own)");
+  verb->add_option("--config", options->config,
+                   "OpenColorIO config file (default: $OCIO, else Perfuse's own)");
   verb->add_option("--pixel-type", options->pixel_type, "float, half, uint16 or uint8 (default: as read)");
   verb->add_option("--channels", options->channels, "Channels to keep, in order")->delimiter(',');
   verb->add_flag("--overwrite", options->overwrite, "Replace OUTPUT if it exists");

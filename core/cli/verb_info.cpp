@@ -64,7 +64,8 @@ void run_info(const InfoOptions& options) {
       out["channels"].push_back(channel);
     }
     nlohmann::json metadata = nlohmann::json::object();
-    for (const auto& [name, value] : info.metadata) metadata[name] = value.to_string();
+    for (const auto& [name, value] : info.metadata)
+      metadata[name] = value.to_string();
     out["metadata"] = metadata;
     std::cout << out.dump(2) << "\n";
     return;
@@ -76,11 +77,12 @@ void run_info(const InfoOptions& options) {
   std::cout << fmt::format("  colour space: {}\n", info.color_space);
   if (!info.unit.empty()) std::cout << fmt::format("  unit: {}\n", info.unit);
   for (std::size_t c = 0; c < info.channel_names.size(); ++c) {
-    std::cout << fmt::format("  {:<12} {:<6}", info.channel_names[c], image::pixel_type_name(info.pixel_types[c]));
+    std::cout << fmt::format("  {:<12} {:<6}", info.channel_names[c],
+                             image::pixel_type_name(info.pixel_types[c]));
     if (options.stats) {
       const image::ChannelStats& s = stats[c];
-      std::cout << fmt::format(" min {:<12.7g} max {:<12.7g} mean {:<12.7g} stddev {:<12.7g}", s.min, s.max, s.mean,
-                               s.stddev);
+      std::cout << fmt::format(" min {:<12.7g} max {:<12.7g} mean {:<12.7g} stddev {:<12.7g}", s.min, s.max,
+                               s.mean, s.stddev);
       if (s.nan_count || s.inf_count) std::cout << fmt::format(" NaN {} Inf {}", s.nan_count, s.inf_count);
     }
     std::cout << "\n";
@@ -94,7 +96,8 @@ void run_info(const InfoOptions& options) {
 
 Run add_info(CLI::App& app) {
   auto options = std::make_shared<InfoOptions>();
-  CLI::App* verb = app.add_subcommand("info", "Size, channels, colour space and per-channel statistics of an image");
+  CLI::App* verb =
+      app.add_subcommand("info", "Size, channels, colour space and per-channel statistics of an image");
   verb->add_option("file", options->file, "Image file (EXR, TIFF, PNG, JPEG, ...)")->required();
   verb->add_flag("--json", options->json, "Machine-readable output");
   verb->add_flag("!--no-stats", options->stats, "Header only: do not read the pixels");

@@ -26,7 +26,8 @@ void check_writable_target(const fs::path& target) {
   if (target.empty()) throw Error(ErrorCode::kFileWrite, "output path is empty");
   std::error_code ec;
   if (fs::is_directory(target, ec)) {
-    throw Error(ErrorCode::kFileWrite, "cannot write " + target.string() + ": it is a directory, expected a file");
+    throw Error(ErrorCode::kFileWrite,
+                "cannot write " + target.string() + ": it is a directory, expected a file");
   }
   const fs::path folder = parent_or_current(target);
   if (!fs::exists(folder, ec)) {
@@ -65,7 +66,8 @@ void write_atomically(const fs::path& target, const std::function<void(const fs:
   if (ec) {
     std::error_code ignored;
     fs::remove(temporary, ignored);
-    throw Error(ErrorCode::kFileWrite, "cannot write " + target.string() + ": rename failed: " + ec.message());
+    throw Error(ErrorCode::kFileWrite,
+                "cannot write " + target.string() + ": rename failed: " + ec.message());
   }
 }
 

@@ -14,8 +14,12 @@ constexpr std::int64_t kRedrawEveryMs = 100;
 constexpr int kBarWidth = 30;
 }  // namespace
 
-void Progress::set_quiet(bool quiet) { g_quiet = quiet; }
-bool Progress::quiet() { return g_quiet; }
+void Progress::set_quiet(bool quiet) {
+  g_quiet = quiet;
+}
+bool Progress::quiet() {
+  return g_quiet;
+}
 
 Progress::Progress(std::string label, std::int64_t total, bool enabled)
     : label_(std::move(label)),
@@ -23,13 +27,16 @@ Progress::Progress(std::string label, std::int64_t total, bool enabled)
       enabled_(enabled && !g_quiet && ::isatty(STDERR_FILENO)),
       start_(std::chrono::steady_clock::now()) {}
 
-Progress::~Progress() { finish(); }
+Progress::~Progress() {
+  finish();
+}
 
 void Progress::advance(std::int64_t units) {
   const std::int64_t done = done_.fetch_add(units) + units;
   if (!enabled_) return;
   const auto elapsed_ms =
-      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - start_).count();
+      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - start_)
+          .count();
   if (elapsed_ms < kShowAfterMs) return;
   std::int64_t last = last_draw_ms_.load();
   if (elapsed_ms - last < kRedrawEveryMs) return;
@@ -47,12 +54,11 @@ void Progress::draw(std::int64_t done, bool final_draw) {
   std::lock_guard<std::mutex> lock(draw_mutex_);
   const double fraction = std::clamp(double(done) / double(total_), 0.0, 1.0);
   const int filled = static_cast<int>(fraction * kBarWidth + 0.5);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   std::string bar(filled, '#');
   bar.resize(kBarWidth, '.');
-  std::fprintf(stderr, "\r%s [%s] %3d%% %.1fs%s", label_.c_str(), bar.c_str(), int(fraction * 100 + 0.5), seconds,
-               final_draw ? "\n" : "");
+  std::fprintf(stderr, "\r%s [%s] %3d%% %.1fs%s", label_.c_str(), bar.c_str(), int(fraction * 100 + 0.5),
+               seconds, final_draw ? "\n" : "");
   std::fflush(stderr);
   shown_ = true;
 }

@@ -20,23 +20,33 @@ namespace {
 
 constexpr const char* kColorSpaceAttribute = "perfuse:ColorSpace";
 constexpr const char* kUnitAttribute = "perfuse:Unit";
+// OpenEXR stores channels sorted by name; this attribute keeps the order the map had, restored on read.
+constexpr const char* kChannelOrderAttribute = "perfuse:ChannelOrder";
 
 OIIO::TypeDesc to_oiio(PixelType type) {
   switch (type) {
-    case PixelType::kFloat: return OIIO::TypeDesc::FLOAT;
-    case PixelType::kHalf: return OIIO::TypeDesc::HALF;
-    case PixelType::kUInt16: return OIIO::TypeDesc::UINT16;
-    case PixelType::kUInt8: return OIIO::TypeDesc::UINT8;
+    case PixelType::kFloat:
+      return OIIO::TypeDesc::FLOAT;
+    case PixelType::kHalf:
+      return OIIO::TypeDesc::HALF;
+    case PixelType::kUInt16:
+      return OIIO::TypeDesc::UINT16;
+    case PixelType::kUInt8:
+      return OIIO::TypeDesc::UINT8;
   }
   return OIIO::TypeDesc::FLOAT;
 }
 
 PixelType from_oiio(OIIO::TypeDesc type) {
   switch (type.basetype) {
-    case OIIO::TypeDesc::HALF: return PixelType::kHalf;
-    case OIIO::TypeDesc::UINT16: return PixelType::kUInt16;
-    case OIIO::TypeDesc::UINT8: return PixelType::kUInt8;
-    default: return PixelType::kFloat;  // float, and anything wider, is kept as float
+    case OIIO::TypeDesc::HALF:
+      return PixelType::kHalf;
+    case OIIO::TypeDesc::UINT16:
+      return PixelType::kUInt16;
+    case OIIO::TypeDesc::UINT8:
+      return PixelType::kUInt8;
+    default:
+      return PixelType::kFloat;  // float, and anything wider, is kept as float
   }
 }
 
@@ -48,9 +58,11 @@ std::string lowercase(std::string text) {
 // The input checks every reader shares: the path exists and is a file.
 void check_readable(const fs::path& path) {
   std::error_code ec;
-  if (!fs::exists(path, ec)) throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such file", path.string()));
+  if (!fs::exists(path, ec))
+    throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such file", path.string()));
   if (fs::is_directory(path, ec)) {
-    throw Error(ErrorCode::kFileRead, fmt::format("{}: is a directory, expected an image file", path.string()));
+    throw Error(ErrorCode::kFileRead,
+                fmt::format("{}: is a directory, expected an image file", path.string()));
   }
 }
 
@@ -79,7 +91,10 @@ Metadata metadata_of(const OIIO::ImageSpec& spec) {
   Metadata metadata;
   for (const OIIO::ParamValue& param : spec.extra_attribs) {
     const std::string name = param.name().string();
-    if (name.rfind("oiio:", 0) == 0 || name == kColorSpaceAttribute || name == kUnitAttribute) continue;
+    if (name.rfind("oiio:", 0) == 0 || name == kColorSpaceAttribute || name == kUnitAttribute ||
+        name == kChannelOrderAttribute) {
+      continue;
+    }
     MetadataValue value;
     value.type = param.type().c_str();
     if (param.type() == OIIO::TypeDesc::STRING) {
@@ -104,6 +119,34 @@ FileInfo info_of(const fs::path& path, const OIIO::ImageInput& input) {
     info.pixel_types.push_back(from_oiio(spec.channelformat(c)));
     if (info.channel_names[c].empty()) info.channel_names[c] = fmt::format("C{}", c);
   }
+  // Restore the written channel order when the attribute names exactly the file's channels.
+  for (int c = 0; c < spec.nchannels; ++c)
+    info.file_channels.push_back(c);
+  const std::string order = spec.get_string_attribute(kChannelOrderAttribute);
+  if (!order.empty()) {
+    std::vector<std::string> names;
+    for (std::size_t begin = 0; begin <= order.size();) {
+      const std::size_t end = std::min(order.find(',', begin), order.size());
+      names.push_back(order.substr(begin, end - begin));
+      begin = end + 1;
+    }
+    std::vector<std::string> sorted_written = names, sorted_file = info.channel_names;
+    std::sort(sorted_written.begin(), sorted_written.end());
+    std::sort(sorted_file.begin(), sorted_file.end());
+    if (sorted_written == sorted_file &&
+        std::adjacent_find(sorted_file.begin(), sorted_file.end()) == sorted_file.end()) {
+      std::vector<PixelType> types;
+      for (std::size_t i = 0; i < names.size(); ++i) {
+        const int c =
+            static_cast<int>(std::find(info.channel_names.begin(), info.channel_names.end(), names[i]) -
+                             info.channel_names.begin());
+        info.file_channels[i] = c;
+        types.push_back(info.pixel_types[c]);
+      }
+      info.channel_names = names;
+      info.pixel_types = types;
+    }
+  }
   info.color_space = guess_color_space(spec);
   info.unit = spec.get_string_attribute(kUnitAttribute);
   info.metadata = metadata_of(spec);
@@ -113,17 +156,21 @@ FileInfo info_of(const fs::path& path, const OIIO::ImageInput& input) {
   return info;
 }
 
-std::vector<int> channel_indices(const fs::path& path, const FileInfo& info, const std::vector<std::string>& names) {
+std::vector<int> channel_indices(const fs::path& path, const FileInfo& info,
+                                 const std::vector<std::string>& names) {
   std::vector<int> indices;
+  // Positions in info's channel list (not the file's).
   if (names.empty()) {
-    for (int c = 0; c < static_cast<int>(info.channel_names.size()); ++c) indices.push_back(c);
+    for (int c = 0; c < static_cast<int>(info.channel_names.size()); ++c)
+      indices.push_back(c);
     return indices;
   }
   for (const auto& name : names) {
     const auto it = std::find(info.channel_names.begin(), info.channel_names.end(), name);
     if (it == info.channel_names.end()) {
-      throw Error(ErrorCode::kChannelNotFound, fmt::format("{}: no channel \"{}\" (the file has: {})", path.string(),
-                                                           name, fmt::join(info.channel_names, ", ")));
+      throw Error(ErrorCode::kChannelNotFound,
+                  fmt::format("{}: no channel \"{}\" (the file has: {})", path.string(), name,
+                              fmt::join(info.channel_names, ", ")));
     }
     indices.push_back(static_cast<int>(it - info.channel_names.begin()));
   }
@@ -150,8 +197,8 @@ Map read_map(const fs::path& path, const ReadOptions& options) {
   std::vector<float> interleaved(pixel_count * nchannels);
   if (!input->read_image(0, 0, 0, nchannels, OIIO::TypeDesc::FLOAT, interleaved.data())) {
     std::string message = input->geterror();
-    throw Error(ErrorCode::kFileRead,
-                fmt::format("{}: cannot read pixels: {}", path.string(), message.empty() ? "corrupt file" : message));
+    throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot read pixels: {}", path.string(),
+                                                  message.empty() ? "corrupt file" : message));
   }
   input->close();
 
@@ -164,8 +211,9 @@ Map read_map(const fs::path& path, const ReadOptions& options) {
   Map map(info.width, info.height, names);
   for (std::size_t i = 0; i < indices.size(); ++i) {
     float* plane = map.plane(static_cast<int>(i));
-    const int c = indices[i];
-    for (std::size_t p = 0; p < pixel_count; ++p) plane[p] = interleaved[p * nchannels + c];
+    const int c = info.file_channels[indices[i]];
+    for (std::size_t p = 0; p < pixel_count; ++p)
+      plane[p] = interleaved[p * nchannels + c];
   }
   map.set_file_pixel_types(types);
   map.set_color_space(info.color_space);
@@ -196,7 +244,8 @@ Map read_quantity(const fs::path& path, const std::string& quantity) {
 }
 
 void write_map(const Map& map, const fs::path& path, const WriteOptions& options) {
-  if (map.empty()) throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: cannot write an empty map", path.string()));
+  if (map.empty())
+    throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: cannot write an empty map", path.string()));
   auto output = OIIO::ImageOutput::create(path.string());
   if (!output) {
     throw Error(ErrorCode::kFileWrite,
@@ -204,6 +253,13 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
                             path.string(), path.extension().string()));
   }
   const std::string format = output->format_name();
+  // OpenImageIO's writers for fixed-layout formats silently drop channels they cannot hold: refuse.
+  const int max_channels = format == "jpeg" ? 3 : output->supports("nchannels") ? 1 << 20 : 4;
+  if (map.channels() > max_channels || (format == "jpeg" && map.channels() == 2)) {
+    throw Error(ErrorCode::kFileWrite,
+                fmt::format("{}: {} cannot hold {} channels ({}); write EXR or TIFF, or pick channels",
+                            path.string(), format, map.channels(), fmt::join(map.channel_names(), ", ")));
+  }
 
   // Pixel types: asked for, else as read, else the format's default.
   std::vector<PixelType> types(map.channels());
@@ -213,7 +269,9 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
     } else if (!map.file_pixel_types().empty()) {
       types[c] = map.file_pixel_types()[c];
     } else {
-      types[c] = format == "openexr" ? PixelType::kFloat : format == "tiff" ? PixelType::kUInt16 : PixelType::kUInt8;
+      types[c] = format == "openexr" ? PixelType::kFloat
+                 : format == "tiff"  ? PixelType::kUInt16
+                                     : PixelType::kUInt8;
     }
   }
   const bool mixed = std::any_of(types.begin(), types.end(), [&](PixelType t) { return t != types[0]; });
@@ -227,7 +285,8 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
   OIIO::ImageSpec spec(map.width(), map.height(), map.channels(), to_oiio(types[0]));
   spec.channelnames = map.channel_names();
   if (mixed && output->supports("channelformats")) {
-    for (PixelType type : types) spec.channelformats.push_back(to_oiio(type));
+    for (PixelType type : types)
+      spec.channelformats.push_back(to_oiio(type));
   }
   for (const auto& [name, value] : map.metadata()) {
     if (value.type == "string") {
@@ -237,6 +296,10 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
     const OIIO::TypeDesc type(value.type);
     if (type.basetype == OIIO::TypeDesc::UNKNOWN || type.size() != value.bytes.size()) continue;
     spec.attribute(name, type, value.bytes.data());
+  }
+  const auto& names = map.channel_names();
+  if (std::none_of(names.begin(), names.end(), [](const std::string& n) { return n.find(',') != n.npos; })) {
+    spec.attribute(kChannelOrderAttribute, fmt::format("{}", fmt::join(names, ",")));
   }
   spec.attribute(kColorSpaceAttribute, map.color_space());
   spec.attribute("oiio:ColorSpace", map.color_space());
@@ -254,17 +317,20 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
   std::vector<float> interleaved(pixel_count * nchannels);
   for (int c = 0; c < nchannels; ++c) {
     const float* plane = map.plane(c);
-    for (std::size_t p = 0; p < pixel_count; ++p) interleaved[p * nchannels + c] = plane[p];
+    for (std::size_t p = 0; p < pixel_count; ++p)
+      interleaved[p * nchannels + c] = plane[p];
   }
 
   write_atomically(path, [&](const fs::path& temporary) {
     if (!output->open(temporary.string(), spec)) {
-      throw Error(ErrorCode::kFileWrite, fmt::format("{}: cannot write: {}", path.string(), output->geterror()));
+      throw Error(ErrorCode::kFileWrite,
+                  fmt::format("{}: cannot write: {}", path.string(), output->geterror()));
     }
     const bool written = output->write_image(OIIO::TypeDesc::FLOAT, interleaved.data());
     const bool closed = output->close();
     if (!written || !closed) {
-      throw Error(ErrorCode::kFileWrite, fmt::format("{}: cannot write: {}", path.string(), output->geterror()));
+      throw Error(ErrorCode::kFileWrite,
+                  fmt::format("{}: cannot write: {}", path.string(), output->geterror()));
     }
   });
 }

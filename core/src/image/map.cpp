@@ -13,10 +13,14 @@ namespace perfuse::image {
 
 const char* pixel_type_name(PixelType type) {
   switch (type) {
-    case PixelType::kFloat: return "float";
-    case PixelType::kHalf: return "half";
-    case PixelType::kUInt16: return "uint16";
-    case PixelType::kUInt8: return "uint8";
+    case PixelType::kFloat:
+      return "float";
+    case PixelType::kHalf:
+      return "half";
+    case PixelType::kUInt16:
+      return "uint16";
+    case PixelType::kUInt8:
+      return "uint8";
   }
   return "unknown";
 }
@@ -117,8 +121,8 @@ Roi Map::resolve(const Roi& roi) const {
 
 MapView Map::view(const Roi& roi) {
   const Roi r = resolve(roi);
-  return MapView(data() + std::size_t(r.y_begin) * width_ + r.x_begin, r.width(), r.height(), channels(), width_,
-                 static_cast<std::ptrdiff_t>(pixel_count()));
+  return MapView(data() + std::size_t(r.y_begin) * width_ + r.x_begin, r.width(), r.height(), channels(),
+                 width_, static_cast<std::ptrdiff_t>(pixel_count()));
 }
 
 ConstMapView Map::view(const Roi& roi) const {
@@ -145,7 +149,8 @@ Map Map::crop(const Roi& roi) const {
 
 Map Map::select_channels(const std::vector<std::string>& names) const {
   std::vector<int> indices;
-  for (const auto& name : names) indices.push_back(channel(name));
+  for (const auto& name : names)
+    indices.push_back(channel(name));
   Map result(width_, height_, names);
   result.color_space_ = color_space_;
   result.unit_ = unit_;

@@ -53,8 +53,8 @@ Roi prepare_destination(Map& dst, const Map& src, int width, int height, const R
     dst = std::move(allocated);
   } else if (dst.width() != width || dst.height() != height || dst.channels() != src.channels()) {
     throw Error(ErrorCode::kInvalidArgument,
-                fmt::format("{}: destination is {} x {} x {}, expected {} x {} x {}", op, dst.width(), dst.height(),
-                            dst.channels(), width, height, src.channels()));
+                fmt::format("{}: destination is {} x {} x {}, expected {} x {} x {}", op, dst.width(),
+                            dst.height(), dst.channels(), width, height, src.channels()));
   }
   return dst.resolve(roi);
 }
@@ -103,7 +103,8 @@ Map resample_bilinear(const Map& src, int width, int height, int nthreads) {
 
 void downsample_box(Map& dst, const Map& src, int factor, Roi roi, int nthreads) {
   if (factor < 1) {
-    throw Error(ErrorCode::kInvalidArgument, fmt::format("downsample_box: factor must be >= 1, got {}", factor));
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("downsample_box: factor must be >= 1, got {}", factor));
   }
   const int width = (src.width() + factor - 1) / factor, height = (src.height() + factor - 1) / factor;
   const Roi region = prepare_destination(dst, src, width, height, roi, nthreads, "downsample_box");
@@ -118,15 +119,18 @@ void downsample_box(Map& dst, const Map& src, int factor, Roi roi, int nthreads)
         for (int sy = sy_begin; sy < sy_end; ++sy) {
           const float* row = src.plane(c) + std::size_t(sy) * src.width();
           for (int i = 0; i < region.width(); ++i) {
-            const int sx_begin = (region.x_begin + i) * factor, sx_end = std::min(sx_begin + factor, src.width());
+            const int sx_begin = (region.x_begin + i) * factor,
+                      sx_end = std::min(sx_begin + factor, src.width());
             double sum = 0;
-            for (int sx = sx_begin; sx < sx_end; ++sx) sum += row[sx];
+            for (int sx = sx_begin; sx < sx_end; ++sx)
+              sum += row[sx];
             sums[i] += sum;
           }
         }
         float* out = &dst.at(region.x_begin, y, c);
         for (int i = 0; i < region.width(); ++i) {
-          const int sx_begin = (region.x_begin + i) * factor, sx_end = std::min(sx_begin + factor, src.width());
+          const int sx_begin = (region.x_begin + i) * factor,
+                    sx_end = std::min(sx_begin + factor, src.width());
           out[i] = static_cast<float>(sums[i] / (double(sx_end - sx_begin) * (sy_end - sy_begin)));
         }
       }

@@ -69,7 +69,8 @@ TEST_F(AtomicFileTest, NamesAMissingFolder) {
     FAIL() << "expected an error";
   } catch (const perfuse::Error& error) {
     EXPECT_EQ(error.code(), perfuse::ErrorCode::kFileWrite);
-    EXPECT_NE(std::string(error.what()).find((folder_ / "missing").string()), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find((folder_ / "missing").string()), std::string::npos)
+        << error.what();
   }
 }
 

@@ -47,10 +47,12 @@ TEST(CApi, CreateWriteSaveLoadRelease) {
   EXPECT_STREQ(perfuse_map_channel_name(map, 1), "haemoglobin");
   EXPECT_EQ(perfuse_map_channel_name(map, 2), nullptr);
   float* data = perfuse_map_data(map);
-  for (int i = 0; i < 5 * 3 * 2; ++i) data[i] = 0.01f * i;
+  for (int i = 0; i < 5 * 3 * 2; ++i)
+    data[i] = 0.01f * i;
   ASSERT_EQ(perfuse_map_set_unit(map, "volume fraction"), PERFUSE_OK);
   const std::string path = scratch("chromophores.exr").string();
-  ASSERT_EQ(perfuse_map_save(map, path.c_str(), PERFUSE_PIXEL_FLOAT), PERFUSE_OK) << perfuse_last_error_message();
+  ASSERT_EQ(perfuse_map_save(map, path.c_str(), PERFUSE_PIXEL_FLOAT), PERFUSE_OK)
+      << perfuse_last_error_message();
 
   PerfuseMap loaded = nullptr;
   ASSERT_EQ(perfuse_map_load(path.c_str(), nullptr, 0, &loaded), PERFUSE_OK) << perfuse_last_error_message();
@@ -99,7 +101,8 @@ TEST(CApi, ErrorsAreCodesMessagesAndCallbacksNeverExceptions) {
   PerfuseMap rgb = nullptr;
   ASSERT_EQ(perfuse_map_create(2, 2, 3, nullptr, &rgb), PERFUSE_OK);
   EXPECT_EQ(perfuse_last_error(), PERFUSE_OK) << "success clears the last error";
-  EXPECT_EQ(perfuse_color_transform(rgb, "Linear Rec.709", "No Such Space", nullptr), PERFUSE_ERROR_COLOR_SPACE);
+  EXPECT_EQ(perfuse_color_transform(rgb, "Linear Rec.709", "No Such Space", nullptr),
+            PERFUSE_ERROR_COLOR_SPACE);
   EXPECT_NE(std::string(perfuse_last_error_message()).find("No Such Space"), std::string::npos);
   const std::string unwritable = scratch("no_folder/out.exr").string();
   EXPECT_EQ(perfuse_map_save(rgb, unwritable.c_str(), PERFUSE_PIXEL_DEFAULT), PERFUSE_ERROR_FILE_WRITE);
@@ -113,13 +116,15 @@ TEST(CApi, ColourTransformOfPrimariesGivesThePublishedMatrix) {
   ASSERT_EQ(perfuse_map_create(3, 1, 3, nullptr, &map), PERFUSE_OK);
   float* data = perfuse_map_data(map);
   std::memset(data, 0, sizeof(float) * 9);
-  for (int i = 0; i < 3; ++i) data[i * 3 + i] = 1.0f;  // pixel i is primary i
+  for (int i = 0; i < 3; ++i)
+    data[i * 3 + i] = 1.0f;  // pixel i is primary i
   ASSERT_EQ(perfuse_color_transform(map, "Linear Rec.709", "CIE XYZ D65", nullptr), PERFUSE_OK)
       << perfuse_last_error_message();
   // IEC 61966-2-1: column j of the Rec.709 → XYZ matrix is primary j's XYZ.
   const double m[3][3] = {{0.4124, 0.3576, 0.1805}, {0.2126, 0.7152, 0.0722}, {0.0193, 0.1192, 0.9505}};
   for (int pixel = 0; pixel < 3; ++pixel)
-    for (int row = 0; row < 3; ++row) EXPECT_NEAR(data[row * 3 + pixel], m[row][pixel], 2e-4);
+    for (int row = 0; row < 3; ++row)
+      EXPECT_NEAR(data[row * 3 + pixel], m[row][pixel], 2e-4);
   EXPECT_STREQ(perfuse_map_color_space(map), "CIE XYZ D65");
   const char* names = perfuse_color_space_names(nullptr);
   ASSERT_NE(names, nullptr);

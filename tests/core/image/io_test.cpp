@@ -1,7 +1,10 @@
 #include "perfuse/image/io.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <unistd.h>
+
+#include <csignal>
 
 #include <Imath/half.h>
 #include <OpenImageIO/imagebuf.h>
@@ -36,7 +39,8 @@ class IoTest : public ::testing::Test {
     Map map(width, height, std::move(names));
     std::mt19937 rng(seed);
     std::uniform_real_distribution<float> uniform(-2.0f, 5.0f);
-    for (std::size_t i = 0; i < map.pixel_count() * map.channels(); ++i) map.data()[i] = uniform(rng);
+    for (std::size_t i = 0; i < map.pixel_count() * map.channels(); ++i)
+      map.data()[i] = uniform(rng);
     return map;
   }
   static int entries(const fs::path& folder) {
@@ -72,7 +76,8 @@ TEST_F(IoTest, FloatExrRoundTripIsBitExactAndKeepsNames) {
 TEST_F(IoTest, HalfExrRoundTripIsBitExactAndStaysHalf) {
   Map map = random_map(20, 11, {"R", "G", "B", "A"});
   // Independent expectation: OpenEXR's own half conversion of each value.
-  for (std::size_t i = 0; i < map.pixel_count() * 4; ++i) map.data()[i] = float(half(map.data()[i]));
+  for (std::size_t i = 0; i < map.pixel_count() * 4; ++i)
+    map.data()[i] = float(half(map.data()[i]));
   const fs::path first = folder_ / "half.exr", second = folder_ / "half_again.exr";
   perfuse::image::WriteOptions options;
   options.pixel_type = PixelType::kHalf;
@@ -86,7 +91,8 @@ TEST_F(IoTest, HalfExrRoundTripIsBitExactAndStaysHalf) {
 
 TEST_F(IoTest, MixedHalfAndFloatChannelsRoundTrip) {
   Map map = random_map(8, 8, {"H", "M"});
-  for (std::size_t i = 0; i < map.pixel_count(); ++i) map.plane(0)[i] = float(half(map.plane(0)[i]));
+  for (std::size_t i = 0; i < map.pixel_count(); ++i)
+    map.plane(0)[i] = float(half(map.plane(0)[i]));
   map.set_file_pixel_types({PixelType::kHalf, PixelType::kFloat});
   perfuse::image::write_map(map, folder_ / "mixed.exr");
   const Map back = perfuse::image::read_map(folder_ / "mixed.exr");
@@ -112,7 +118,8 @@ TEST_F(IoTest, Tiff16AndPng8QuantiseAsExpected) {
   Map map(5, 1, {"R", "G", "B"});
   const float values[5] = {0.0f, 0.25f, 0.5f, 1.0f, 1.5f};
   for (int c = 0; c < 3; ++c)
-    for (int x = 0; x < 5; ++x) map.at(x, 0, c) = values[x];
+    for (int x = 0; x < 5; ++x)
+      map.at(x, 0, c) = values[x];
   perfuse::image::write_map(map, folder_ / "out.tif");
   perfuse::image::write_map(map, folder_ / "out.png");
   const Map tiff = perfuse::image::read_map(folder_ / "out.tif");
@@ -135,7 +142,8 @@ TEST_F(IoTest, AgreesWithOpenImageIOReadingTheSameFile) {
   const Map back = perfuse::image::read_map(folder_ / "check.exr");
   for (int y = 0; y < 9; ++y)
     for (int x = 0; x < 13; ++x)
-      for (int c = 0; c < 3; ++c) ASSERT_EQ(back.at(x, y, c), buffer.getchannel(x, y, 0, c));
+      for (int c = 0; c < 3; ++c)
+        ASSERT_EQ(back.at(x, y, c), buffer.getchannel(x, y, 0, c));
 }
 
 TEST_F(IoTest, ReadQuantityTakesASingleChannelWhateverItsName) {
@@ -170,15 +178,18 @@ TEST_F(IoTest, SelectsChannelsByNameAndNamesAMissingOne) {
 
 TEST_F(IoTest, MissingFileDirectoryAndCorruptFileAreNamed) {
   std::string message;
-  EXPECT_EQ(code_of([&] { perfuse::image::read_map(folder_ / "nope.exr"); }, &message), ErrorCode::kFileNotFound);
+  EXPECT_EQ(code_of([&] { perfuse::image::read_map(folder_ / "nope.exr"); }, &message),
+            ErrorCode::kFileNotFound);
   EXPECT_NE(message.find("nope.exr"), std::string::npos);
 
   fs::create_directories(folder_ / "folder.exr");
-  EXPECT_EQ(code_of([&] { perfuse::image::read_map(folder_ / "folder.exr"); }, &message), ErrorCode::kFileRead);
+  EXPECT_EQ(code_of([&] { perfuse::image::read_map(folder_ / "folder.exr"); }, &message),
+            ErrorCode::kFileRead);
   EXPECT_NE(message.find("is a directory"), std::string::npos) << message;
 
   std::ofstream(folder_ / "garbage.exr") << "this is not an OpenEXR file at all";
-  EXPECT_EQ(code_of([&] { perfuse::image::read_map(folder_ / "garbage.exr"); }, &message), ErrorCode::kFileRead);
+  EXPECT_EQ(code_of([&] { perfuse::image::read_map(folder_ / "garbage.exr"); }, &message),
+            ErrorCode::kFileRead);
   EXPECT_NE(message.find("garbage.exr"), std::string::npos) << message;
 }
 
@@ -201,13 +212,42 @@ TEST_F(IoTest, FailedWritesLeaveNothingBehind) {
   EXPECT_EQ(code_of([&] { perfuse::image::write_map(map, folder_ / "missing" / "out.exr"); }, &message),
             ErrorCode::kFileWrite);
   EXPECT_NE(message.find("missing"), std::string::npos);
-  EXPECT_EQ(code_of([&] { perfuse::image::write_map(map, folder_ / "out.unknownformat"); }), ErrorCode::kFileWrite);
-  // JPEG cannot hold two channels: the writer fails after the temporary was opened.
-  const Map two = random_map(4, 4, {"A", "B"});
+  EXPECT_EQ(code_of([&] { perfuse::image::write_map(map, folder_ / "out.unknownformat"); }),
+            ErrorCode::kFileWrite);
+  // JPEG cannot hold five channels: refused rather than silently dropping two.
+  const Map five = random_map(4, 4, {"C0", "C1", "C2", "C3", "C4"});
   std::ofstream(folder_ / "keep.jpg") << "old";
-  code_of([&] { perfuse::image::write_map(two, folder_ / "keep.jpg"); });
-  EXPECT_EQ(fs::file_size(folder_ / "keep.jpg"), 3u) << "an existing file is replaced only by a whole new one";
+  EXPECT_EQ(code_of([&] { perfuse::image::write_map(five, folder_ / "keep.jpg"); }, &message),
+            ErrorCode::kFileWrite);
+  EXPECT_NE(message.find("keep.jpg: jpeg cannot hold 5 channels"), std::string::npos) << message;
+  EXPECT_EQ(fs::file_size(folder_ / "keep.jpg"), 3u)
+      << "an existing file is replaced only by a whole new one";
   EXPECT_EQ(entries(folder_), 1) << "no temporary may be left behind";
+}
+
+TEST_F(IoTest, AWriteThatFailsHalfwayLeavesTheOldFileWhole) {
+  // A real failure in the middle of writing: the file-size limit makes write(2) fail with EFBIG once
+  // 64 KiB of the 4 MiB temporary are on disk.
+  const Map big = random_map(512, 512, {"R", "G", "B", "A"});
+  const fs::path target = folder_ / "shot.exr";
+  std::ofstream(target) << "the user's previous file";
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit old_limit{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old_limit), 0);
+  rlimit small = old_limit;
+  small.rlim_cur = 64 * 1024;
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  std::string message;
+  perfuse::image::WriteOptions options;
+  options.compression = "none";
+  const ErrorCode code = code_of([&] { perfuse::image::write_map(big, target, options); }, &message);
+  setrlimit(RLIMIT_FSIZE, &old_limit);
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_EQ(code, ErrorCode::kFileWrite) << message;
+  EXPECT_NE(message.find("shot.exr"), std::string::npos) << message;
+  std::ifstream in(target);
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), "the user's previous file");
+  EXPECT_EQ(entries(folder_), 1) << "the half-written temporary must be removed";
 }
 
 }  // namespace

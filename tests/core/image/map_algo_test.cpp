@@ -17,11 +17,13 @@ namespace {
 
 Map random_map(int width, int height, int channels, unsigned seed) {
   std::vector<std::string> names;
-  for (int c = 0; c < channels; ++c) names.push_back("C" + std::to_string(c));
+  for (int c = 0; c < channels; ++c)
+    names.push_back("C" + std::to_string(c));
   Map map(width, height, names);
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
-  for (std::size_t i = 0; i < map.pixel_count() * channels; ++i) map.data()[i] = uniform(rng);
+  for (std::size_t i = 0; i < map.pixel_count() * channels; ++i)
+    map.data()[i] = uniform(rng);
   return map;
 }
 
@@ -31,7 +33,8 @@ TEST(ResampleBilinear, ReproducesALinearFunctionExactly) {
   Map src(w, h, {"Y"});
   auto f = [](double x, double y) { return 0.5 + 0.03 * x - 0.02 * y; };
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) src.at(x, y, 0) = float(f(x, y));
+    for (int x = 0; x < w; ++x)
+      src.at(x, y, 0) = float(f(x, y));
   const int dw = 97, dh = 71;
   const Map dst = perfuse::image::resample_bilinear(src, dw, dh);
   for (int y = 0; y < dh; ++y) {
@@ -46,7 +49,8 @@ TEST(ResampleBilinear, ReproducesALinearFunctionExactly) {
 TEST(ResampleBilinear, SameSizeIsIdentityAndRegionsMatchTheWhole) {
   const Map src = random_map(23, 19, 2, 1);
   const Map same = perfuse::image::resample_bilinear(src, 23, 19);
-  for (std::size_t i = 0; i < src.pixel_count() * 2; ++i) ASSERT_FLOAT_EQ(same.data()[i], src.data()[i]);
+  for (std::size_t i = 0; i < src.pixel_count() * 2; ++i)
+    ASSERT_FLOAT_EQ(same.data()[i], src.data()[i]);
   const Map whole = perfuse::image::resample_bilinear(src, 50, 40, 1);
   Map part(50, 40, src.channel_names(), -7.0f);
   perfuse::image::resample_bilinear(part, src, 50, 40, perfuse::image::Roi{10, 30, 5, 25});
@@ -70,16 +74,18 @@ TEST(DownsampleBox, MatchesBlockMeansAndOpenImageIO) {
       buffer.setpixel(x, y, pixel);
     }
   const OIIO::ImageBuf resized =
-      OIIO::ImageBufAlgo::resize(buffer, "box", 4.0f, false, OIIO::ROI(0, 16, 0, 12, 0, 1, 0, 3));
+      OIIO::ImageBufAlgo::resize(buffer, "box", 1.0f, OIIO::ROI(0, 16, 0, 12, 0, 1, 0, 3));
   for (int y = 0; y < 12; ++y)
     for (int x = 0; x < 16; ++x)
-      for (int c = 0; c < 3; ++c) ASSERT_NEAR(dst.at(x, y, c), resized.getchannel(x, y, 0, c), 1e-5);
+      for (int c = 0; c < 3; ++c)
+        ASSERT_NEAR(dst.at(x, y, c), resized.getchannel(x, y, 0, c), 1e-5);
 }
 
 TEST(DownsampleBox, PartialBorderBlocksAverageWhatTheyHave) {
   Map src(5, 3, {"Y"});
   for (int y = 0; y < 3; ++y)
-    for (int x = 0; x < 5; ++x) src.at(x, y, 0) = float(x + 10 * y);
+    for (int x = 0; x < 5; ++x)
+      src.at(x, y, 0) = float(x + 10 * y);
   const Map dst = perfuse::image::downsample_box(src, 2);
   ASSERT_EQ(dst.width(), 3);
   ASSERT_EQ(dst.height(), 2);
@@ -94,7 +100,8 @@ TEST(ChannelStats, RampHasAnalyticMomentsAndCountsNonFinite) {
   // A ramp 0..n-1 has mean (n-1)/2 and population variance (n²-1)/12.
   const int n = 1000;
   Map map(n, 1, {"Y"});
-  for (int x = 0; x < n; ++x) map.at(x, 0, 0) = float(x);
+  for (int x = 0; x < n; ++x)
+    map.at(x, 0, 0) = float(x);
   auto stats = perfuse::image::channel_stats(map)[0];
   EXPECT_DOUBLE_EQ(stats.mean, (n - 1) / 2.0);
   EXPECT_NEAR(stats.stddev, std::sqrt((double(n) * n - 1) / 12.0), 1e-9);

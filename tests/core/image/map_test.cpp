@@ -11,13 +11,16 @@ using perfuse::image::Roi;
 namespace {
 
 // Pixel value that encodes its own coordinates, so every index can be checked.
-float code(int x, int y, int c) { return float(x + 100 * y + 10000 * c); }
+float code(int x, int y, int c) {
+  return float(x + 100 * y + 10000 * c);
+}
 
 Map coded_map(int width, int height, std::vector<std::string> names) {
   Map map(width, height, std::move(names));
   for (int c = 0; c < map.channels(); ++c)
     for (int y = 0; y < height; ++y)
-      for (int x = 0; x < width; ++x) map.at(x, y, c) = code(x, y, c);
+      for (int x = 0; x < width; ++x)
+        map.at(x, y, c) = code(x, y, c);
   return map;
 }
 
@@ -35,7 +38,8 @@ TEST(Map, PlanarLayoutMatchesTheDocumentedFormula) {
   ASSERT_EQ(map.pixel_count(), 35u);
   for (int c = 0; c < 3; ++c)
     for (int y = 0; y < 5; ++y)
-      for (int x = 0; x < 7; ++x) ASSERT_EQ(map.data()[(c * 5 + y) * 7 + x], code(x, y, c));
+      for (int x = 0; x < 7; ++x)
+        ASSERT_EQ(map.data()[(c * 5 + y) * 7 + x], code(x, y, c));
   EXPECT_EQ(map.plane(2), map.data() + 2 * 35);
 }
 

@@ -50,7 +50,7 @@ class Config {
 // both are the same space.
 void transform(image::Map& map, std::string_view from, std::string_view to, const Config& config,
                int nthreads = 0);
-image::Map transformed(const image::Map& map, std::string_view from, std::string_view to, const Config& config,
-                       int nthreads = 0);
+image::Map transformed(const image::Map& map, std::string_view from, std::string_view to,
+                       const Config& config, int nthreads = 0);
 
 }  // namespace perfuse::color

@@ -7,7 +7,8 @@
 //
 // Tags: the colour space is stored as the "perfuse:ColorSpace" attribute (and "oiio:ColorSpace"); a file
 // without it gets "Raw" for one channel and OpenImageIO's own guess otherwise ("Linear" → "Linear
-// Rec.709", "sRGB" → "sRGB"). The unit is "perfuse:Unit".
+// Rec.709", "sRGB" → "sRGB"). The unit is "perfuse:Unit". OpenEXR sorts channels by name; Perfuse
+// records the map's own order ("perfuse:ChannelOrder") and read_map restores it.
 #pragma once
 
 #include <filesystem>
@@ -34,8 +35,10 @@ struct WriteOptions {
 struct FileInfo {
   std::string format;  // OpenImageIO format name: "openexr", "tiff", "png", ...
   int width = 0, height = 0;
+  // Channels in the order Perfuse wrote them when the file records it, else in file order.
   std::vector<std::string> channel_names;
-  std::vector<PixelType> pixel_types;  // per channel
+  std::vector<PixelType> pixel_types;  // per channel, same order
+  std::vector<int> file_channels;      // per channel, its index in the file
   std::string color_space;
   std::string unit;
   Metadata metadata;

@@ -62,8 +62,8 @@ class BasicMapView {
   T* row(int y, int c) const { return origin_ + c * plane_stride_ + y * row_stride_; }
   // A sub-region, in this view's coordinates.
   BasicMapView sub(const Roi& roi) const {
-    return BasicMapView(origin_ + roi.y_begin * row_stride_ + roi.x_begin, roi.width(), roi.height(), channels_,
-                        row_stride_, plane_stride_);
+    return BasicMapView(origin_ + roi.y_begin * row_stride_ + roi.x_begin, roi.width(), roi.height(),
+                        channels_, row_stride_, plane_stride_);
   }
 
  private:
@@ -110,7 +110,9 @@ class Map {
   float* plane(int channel) { return pixels_.data() + channel * pixel_count(); }
   const float* plane(int channel) const { return pixels_.data() + channel * pixel_count(); }
   float& at(int x, int y, int channel) { return pixels_[(channel * std::size_t(height_) + y) * width_ + x]; }
-  float at(int x, int y, int channel) const { return pixels_[(channel * std::size_t(height_) + y) * width_ + x]; }
+  float at(int x, int y, int channel) const {
+    return pixels_[(channel * std::size_t(height_) + y) * width_ + x];
+  }
 
   // Views of a region (the whole map by default). Throws Error(kInvalidArgument) for a region that is
   // not inside the map.
