@@ -66,6 +66,7 @@ PERFUSE_API void perfuse_map_release(PerfuseMap map);
 PERFUSE_API int perfuse_map_width(PerfuseMap map);
 PERFUSE_API int perfuse_map_height(PerfuseMap map);
 PERFUSE_API int perfuse_map_channels(PerfuseMap map);
+/* NULL for a NULL map or an index outside [0, channels). */
 PERFUSE_API const char* perfuse_map_channel_name(PerfuseMap map, int channel);
 PERFUSE_API PerfuseError perfuse_map_set_channel_name(PerfuseMap map, int channel, const char* name);
 PERFUSE_API const char* perfuse_map_color_space(PerfuseMap map);
@@ -75,23 +76,28 @@ PERFUSE_API PerfuseError perfuse_map_set_unit(PerfuseMap map, const char* unit);
 /* The planar float32 pixels (see the layout above); valid while the map lives. */
 PERFUSE_API float* perfuse_map_data(PerfuseMap map);
 
-/* Reads an image. channels: NULL for all, else `channel_count` names to select (in that order). */
+/* Reads an image. channels: NULL for all (channel_count is then ignored), else `channel_count` >= 1
+ * names to select, in that order. */
 PERFUSE_API PerfuseError perfuse_map_load(const char* path, const char* const* channels, int channel_count,
                                           PerfuseMap* out_map);
 /* Reads one quantity ("haemoglobin"): a single-channel file whatever its channel is called, else the
  * channel of that name. The result has one channel named `quantity`. */
 PERFUSE_API PerfuseError perfuse_map_load_quantity(const char* path, const char* quantity,
                                                    PerfuseMap* out_map);
-/* Writes atomically (a temporary beside `path`, then a rename); format from the extension. */
+/* Writes atomically (a temporary beside `path`, then a rename); format from the extension. A pixel
+ * type the format cannot store (uint8 or uint16 in EXR, half in PNG or JPEG) is an INVALID_ARGUMENT
+ * error, as is a map with more channels than the format holds (FILE_WRITE). */
 PERFUSE_API PerfuseError perfuse_map_save(PerfuseMap map, const char* path, PerfusePixelType pixel_type);
 
 /* ---- colour ---- */
-/* Transforms the map's R, G, B channels in place from `from_space` (NULL: the map's tag) to `to_space`
+/* Transforms the map's colour channels in place — R, G, B by name, or the first three channels not named
+ * A when none is named R, G or B — from `from_space` (NULL: the map's tag) to `to_space`
  * and sets the tag. config_path: an OpenColorIO config file; NULL or "" for $OCIO when it is set, else
  * Perfuse's built-in config. */
 PERFUSE_API PerfuseError perfuse_color_transform(PerfuseMap map, const char* from_space, const char* to_space,
                                                  const char* config_path);
-/* The colour space names of a config, one per line (valid until the next call on this thread). */
+/* The colour space names of a config, one per line (valid until the next call on this thread); NULL on
+ * failure (a missing config file is FILE_NOT_FOUND, a bad one COLOR_SPACE). */
 PERFUSE_API const char* perfuse_color_space_names(const char* config_path);
 
 #ifdef __cplusplus

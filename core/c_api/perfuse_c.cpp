@@ -229,7 +229,10 @@ PerfuseError perfuse_map_load(const char* path, const char* const* channels, int
     *out_map = nullptr;
     require(path != nullptr, "path is NULL");
     perfuse::image::ReadOptions options;
-    if (channels) options.channels = names_of(channels, channel_count, "channels");
+    if (channels) {
+      require(channel_count >= 1, "channel_count must be at least 1 when channels is not NULL");
+      options.channels = names_of(channels, channel_count, "channels");
+    }
     *out_map = new_handle(perfuse::image::read_map(path, options));
   });
 }

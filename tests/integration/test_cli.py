@@ -39,10 +39,9 @@ def oiiotool_stats(path):
 def noise_exr(tmp_path):
     """A 4-channel EXR with named channels, noise, a NaN and an Inf, made by oiiotool alone."""
     path = tmp_path / "noise.exr"
-    oiiotool("--pattern", "noise:type=gaussian:mean=0.4:stddev=0.3:seed=3", "97x61", "4",
-             "--chnames", "melanin,haemoglobin,shading,confidence",
-             "--pattern", "constant:color=nan,inf,0,0", "1x1", "4", "--paste", "+5+7",
-             "-d", "half", "-o", path)
+    oiiotool("--pattern", "constant:color=nan,inf,0,0", "1x1", "4",
+             "--pattern", "noise:type=gaussian:mean=0.4:stddev=0.3:seed=3", "97x61", "4", "--paste", "+5+7",
+             "--chnames", "melanin,haemoglobin,shading,confidence", "-d", "half", "-o", path)
     return path
 
 
@@ -55,8 +54,10 @@ def test_info_json_matches_oiiotool_stats(noise_exr):
     report = json.loads(perfuse("info", "--json", noise_exr, check_rc=0).stdout)
     reference = oiiotool_stats(noise_exr)
     header = oiiotool("--info", "-v", noise_exr)
-    assert [c["name"] for c in report["channels"]] == ["melanin", "haemoglobin", "shading", "confidence"]
-    assert "channel list: melanin, haemoglobin, shading, confidence" in header
+    # OpenEXR stores channels sorted by name; both tools report the file's order.
+    listed = re.search(r"channel list: (.*)", header).group(1).split(", ")
+    assert listed == ["confidence", "haemoglobin", "melanin", "shading"]
+    assert [c["name"] for c in report["channels"]] == listed
     assert (report["width"], report["height"]) == (97, 61)
     for c, channel in enumerate(report["channels"]):
         assert channel["pixel_type"] == "half"
@@ -68,7 +69,8 @@ def test_info_json_matches_oiiotool_stats(noise_exr):
         assert channel["nan_count"] == reference["NanCount"][c]
         assert channel["inf_count"] == reference["InfCount"][c]
         assert channel["finite_count"] == reference["FiniteCount"][c]
-    assert report["channels"][0]["nan_count"] == 1 and report["channels"][1]["inf_count"] == 1
+    by_name = {c["name"]: c for c in report["channels"]}
+    assert by_name["melanin"]["nan_count"] == 1 and by_name["haemoglobin"]["inf_count"] == 1
 
 
 @pytest.mark.parametrize("pixel_type", ["float", "half"])
@@ -128,7 +130,7 @@ def test_truncated_exr_leaves_no_output(tmp_path):
 
 def test_unknown_channel_and_colour_space(noise_exr, tmp_path):
     result = perfuse("convert", noise_exr, tmp_path / "x.exr", "--channels", "melanin,oxygen", check_rc=1)
-    assert '"oxygen"' in result.stderr and "melanin, haemoglobin, shading, confidence" in result.stderr
+    assert '"oxygen"' in result.stderr and "confidence, haemoglobin, melanin, shading" in result.stderr
     rgb = tmp_path / "rgb.exr"
     oiiotool("--pattern", "constant:color=0.2,0.4,0.6", "4x4", "3", "-o", rgb)
     result = perfuse("convert", rgb, tmp_path / "y.exr", "--to-space", "Rec.2020 Linear", check_rc=1)

@@ -21,7 +21,7 @@ int g_threads = 0;
 void set_default_threads(int nthreads) {
   if (nthreads < 0) {
     throw Error(ErrorCode::kInvalidArgument,
-                "--threads must be 0 (all cores) or a positive count, got " + std::to_string(nthreads));
+                "thread count must be 0 (all cores) or positive, got " + std::to_string(nthreads));
   }
   std::lock_guard<std::mutex> lock(g_threads_mutex);
   g_thread_limit.reset();

@@ -50,6 +50,15 @@ PixelType from_oiio(OIIO::TypeDesc type) {
   }
 }
 
+// Whether a format (OpenImageIO's name) stores a pixel type; formats not listed are left to OpenImageIO.
+bool format_stores(const std::string& format, PixelType type) {
+  const bool integer = type == PixelType::kUInt8 || type == PixelType::kUInt16;
+  if (format == "openexr") return !integer;
+  if (format == "png") return integer;
+  if (format == "jpeg") return type == PixelType::kUInt8;
+  return true;
+}
+
 std::string lowercase(std::string text) {
   std::transform(text.begin(), text.end(), text.begin(), [](unsigned char c) { return std::tolower(c); });
   return text;
@@ -266,7 +275,7 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
   for (int c = 0; c < map.channels(); ++c) {
     if (options.pixel_type) {
       types[c] = *options.pixel_type;
-    } else if (!map.file_pixel_types().empty()) {
+    } else if (!map.file_pixel_types().empty() && format_stores(format, map.file_pixel_types()[c])) {
       types[c] = map.file_pixel_types()[c];
     } else {
       types[c] = format == "openexr" ? PixelType::kFloat
@@ -274,13 +283,15 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
                                      : PixelType::kUInt8;
     }
   }
+  if (options.pixel_type && !format_stores(format, *options.pixel_type)) {
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        fmt::format("{}: {} cannot store {} pixels (EXR: half or float; TIFF: any; PNG: uint8 or uint16; "
+                    "JPEG: uint8)",
+                    path.string(), format, pixel_type_name(*options.pixel_type)));
+  }
   const bool mixed = std::any_of(types.begin(), types.end(), [&](PixelType t) { return t != types[0]; });
   if (mixed && !output->supports("channelformats")) std::fill(types.begin(), types.end(), types[0]);
-  if (format != "openexr") {
-    for (PixelType& type : types) {
-      if (type == PixelType::kHalf && format != "tiff") type = PixelType::kFloat;
-    }
-  }
 
   OIIO::ImageSpec spec(map.width(), map.height(), map.channels(), to_oiio(types[0]));
   spec.channelnames = map.channel_names();

@@ -251,3 +251,29 @@ TEST_F(IoTest, AWriteThatFailsHalfwayLeavesTheOldFileWhole) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(IoPixelTypes, ExplicitTypesTheFormatCannotStoreAreRefusedFileTypesFallBack) {
+  const fs::path folder = fs::temp_directory_path() / ("perfuse_io_types_" + std::to_string(::getpid()));
+  fs::create_directories(folder);
+  Map map(4, 4, {"R", "G", "B"}, 0.5f);
+  perfuse::image::WriteOptions as_uint8;
+  as_uint8.pixel_type = PixelType::kUInt8;
+  try {
+    perfuse::image::write_map(map, folder / "x.exr", as_uint8);
+    FAIL() << "uint8 EXR must be refused";
+  } catch (const perfuse::Error& error) {
+    EXPECT_EQ(error.code(), ErrorCode::kInvalidArgument);
+    EXPECT_NE(std::string(error.what()).find("openexr cannot store uint8"), std::string::npos)
+        << error.what();
+  }
+  EXPECT_FALSE(fs::exists(folder / "x.exr"));
+  // A map read from a 16-bit TIFF written to EXR without a type: the EXR default (float), not an error.
+  perfuse::image::write_map(map, folder / "in.tif");
+  perfuse::image::write_map(perfuse::image::read_map(folder / "in.tif"), folder / "out.exr");
+  EXPECT_EQ(perfuse::image::read_file_info(folder / "out.exr").pixel_types[0], PixelType::kFloat);
+  fs::remove_all(folder);
+}
+
+}  // namespace

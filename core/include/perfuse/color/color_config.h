@@ -5,7 +5,9 @@
 // (the sRGB encoding of Rec.709 primaries), ACES2065-1, ACEScg, CIE XYZ D65 and Raw (data, never
 // transformed). Any user config can be used instead: an explicit path, else $OCIO.
 //
-// Every failure throws perfuse::Error(kColorSpace) naming the space or config and what was expected.
+// Failures throw perfuse::Error naming the space or config and what was expected: kColorSpace for an
+// unknown space or a bad config, kFileNotFound / kFileRead for a config file that is missing or unreadable,
+// kInvalidArgument for a map without three colour channels.
 #pragma once
 
 #include <filesystem>
