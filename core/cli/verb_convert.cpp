@@ -51,16 +51,20 @@ void run_convert(const ConvertOptions& options) {
     if (!options.from_space.empty()) config->resolve(options.from_space);
   }
 
-  Progress progress("converting " + options.input, 3);
-  image::Map map = image::read_map(options.input, image::ReadOptions{options.channels});
-  progress.advance();
+  // Progress in thousandths: reading 0-400, the colour transform 400-500, writing 500-1000.
+  Progress progress("converting " + options.input, 1000);
+  image::ReadOptions read_options;
+  read_options.channels = options.channels;
+  read_options.progress = {&progress, 0, 400};
+  image::Map map = image::read_map(options.input, read_options);
   if (!options.from_space.empty()) map.set_color_space(config->resolve(options.from_space));
   if (!options.to_space.empty()) color::transform(map, "", options.to_space, *config);
-  progress.advance();
+  progress.set_done(500);
   image::WriteOptions write_options;
   write_options.pixel_type = pixel_type;
+  write_options.progress = {&progress, 500, 1000};
   image::write_map(map, options.output, write_options);
-  progress.advance();
+  progress.finish();
 }
 
 }  // namespace

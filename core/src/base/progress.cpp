@@ -31,9 +31,20 @@ Progress::~Progress() {
   finish();
 }
 
+void Progress::set_done(std::int64_t units) {
+  std::int64_t done = done_.load();
+  while (units > done && !done_.compare_exchange_weak(done, units)) {
+  }
+  advance(0);
+}
+
+void Progress::set_stage_fraction(std::int64_t begin, std::int64_t end, double fraction) {
+  set_done(begin + static_cast<std::int64_t>(std::clamp(fraction, 0.0, 1.0) * double(end - begin)));
+}
+
 void Progress::advance(std::int64_t units) {
   const std::int64_t done = done_.fetch_add(units) + units;
-  if (!enabled_) return;
+  if (!enabled_ || done >= total_) return;  // the final state is drawn by finish()
   const auto elapsed_ms =
       std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - start_)
           .count();

@@ -11,6 +11,7 @@
 
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/progress.h"
 
 namespace fs = std::filesystem;
 
@@ -48,6 +49,13 @@ PixelType from_oiio(OIIO::TypeDesc type) {
     default:
       return PixelType::kFloat;  // float, and anything wider, is kept as float
   }
+}
+
+// OpenImageIO's progress callback: forwards to a stage of a Progress bar; never cancels.
+bool report_progress(void* stage, float portion) {
+  const auto* s = static_cast<const ProgressStage*>(stage);
+  if (s->progress) s->progress->set_stage_fraction(s->begin, s->end, portion);
+  return false;
 }
 
 // Whether a format (OpenImageIO's name) stores a pixel type; formats not listed are left to OpenImageIO.
@@ -204,7 +212,9 @@ Map read_map(const fs::path& path, const ReadOptions& options) {
   const int nchannels = static_cast<int>(info.channel_names.size());
   const std::size_t pixel_count = std::size_t(info.width) * info.height;
   std::vector<float> interleaved(pixel_count * nchannels);
-  if (!input->read_image(0, 0, 0, nchannels, OIIO::TypeDesc::FLOAT, interleaved.data())) {
+  if (!input->read_image(0, 0, 0, nchannels, OIIO::TypeDesc::FLOAT, interleaved.data(), OIIO::AutoStride,
+                         OIIO::AutoStride, OIIO::AutoStride, report_progress,
+                         const_cast<ProgressStage*>(&options.progress))) {
     std::string message = input->geterror();
     throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot read pixels: {}", path.string(),
                                                   message.empty() ? "corrupt file" : message));
@@ -337,7 +347,9 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
       throw Error(ErrorCode::kFileWrite,
                   fmt::format("{}: cannot write: {}", path.string(), output->geterror()));
     }
-    const bool written = output->write_image(OIIO::TypeDesc::FLOAT, interleaved.data());
+    const bool written =
+        output->write_image(OIIO::TypeDesc::FLOAT, interleaved.data(), OIIO::AutoStride, OIIO::AutoStride,
+                            OIIO::AutoStride, report_progress, const_cast<ProgressStage*>(&options.progress));
     const bool closed = output->close();
     if (!written || !closed) {
       throw Error(ErrorCode::kFileWrite,

@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
+
+#include <cstdlib>
 
 #include <fstream>
 
@@ -32,6 +35,7 @@ class AtomicFileTest : public ::testing::Test {
     return static_cast<int>(std::distance(fs::directory_iterator(folder), fs::directory_iterator()));
   }
   fs::path folder_;
+  const pid_t parent_ = ::getpid();
 };
 
 TEST_F(AtomicFileTest, WritesThroughATemporaryBesideTheTarget) {
@@ -86,9 +90,29 @@ TEST_F(AtomicFileTest, RefusesADirectoryAsTarget) {
 }
 
 TEST_F(AtomicFileTest, RefusesAnUnwritableFolder) {
-  if (::geteuid() == 0) GTEST_SKIP() << "root ignores folder permissions; covered by the missing-folder test";
-  fs::permissions(folder_, fs::perms::owner_read | fs::perms::owner_exec);
-  EXPECT_THROW(perfuse::check_writable_target(folder_ / "out.txt"), perfuse::Error);
+  fs::permissions(folder_, fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read |
+                               fs::perms::group_exec | fs::perms::others_read | fs::perms::others_exec);
+  // Root may write anywhere, so as root the check runs in a child that drops to the "nobody" user.
+  const pid_t child = ::geteuid() == 0 ? ::fork() : 0;
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    if (::geteuid() == 0 && (::setgid(65534) != 0 || ::setuid(65534) != 0)) std::_Exit(3);
+    int status = 2;
+    try {
+      perfuse::write_atomically(folder_ / "out.txt", [](const fs::path&) {});
+    } catch (const perfuse::Error& error) {
+      const bool named = std::string(error.what()).find("is not writable") != std::string::npos;
+      status = error.code() == perfuse::ErrorCode::kFileWrite && named ? 0 : 1;
+    }
+    if (::getpid() != parent_) std::_Exit(status);
+    EXPECT_EQ(status, 0);
+    return;
+  }
+  int status = -1;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "1: wrong error, 2: no error, 3: could not drop privileges";
+  EXPECT_FALSE(fs::exists(folder_ / "out.txt"));
 }
 
 }  // namespace

@@ -21,6 +21,11 @@ class Progress {
   Progress& operator=(const Progress&) = delete;
 
   void advance(std::int64_t units = 1);
+  // Sets the units done so far (never moves backwards).
+  void set_done(std::int64_t units);
+  // A stage of the work, [begin, end) of the total, whose own progress runs 0..1 (for library callbacks
+  // such as OpenImageIO's).
+  void set_stage_fraction(std::int64_t begin, std::int64_t end, double fraction);
   // Draws the final state (when the bar was shown) and ends the line.
   void finish();
 

@@ -11,6 +11,7 @@
 // records the map's own order ("perfuse:ChannelOrder") and read_map restores it.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -18,10 +19,21 @@
 
 #include "perfuse/image/map.h"
 
+namespace perfuse {
+class Progress;
+}
+
 namespace perfuse::image {
+
+// Reports the part [begin, end) of a Progress bar as a read or write goes on (nullptr: none).
+struct ProgressStage {
+  Progress* progress = nullptr;
+  std::int64_t begin = 0, end = 0;
+};
 
 struct ReadOptions {
   std::vector<std::string> channels;  // empty: every channel, in file order
+  ProgressStage progress;
 };
 
 struct WriteOptions {
@@ -29,6 +41,7 @@ struct WriteOptions {
   std::optional<PixelType> pixel_type;
   std::string compression;  // OpenImageIO compression name; empty: the format's default (EXR: zip)
   int jpeg_quality = 95;
+  ProgressStage progress;
 };
 
 // What a file holds, without reading its pixels.
