@@ -8,17 +8,15 @@ configure_file(src/base/version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/ver
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/ocio/perfuse.ocio)
 
 add_library(perfuse_core STATIC
-  src/base/error.cpp
-  src/base/atomic_file.cpp
-  src/base/progress.cpp
-  src/base/threads.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/generated/version.cpp
-  src/image/map.cpp
-  src/image/io.cpp
-  src/image/map_algo.cpp
-  src/color/color_config.cpp
-  ${CMAKE_CURRENT_BINARY_DIR}/generated/builtin_config.cpp
-)
+  ${CMAKE_CURRENT_BINARY_DIR}/generated/builtin_config.cpp)
+# Each runtime module lists its own sources in src/<module>/sources.cmake (target_sources on
+# perfuse_core), so adding a module touches only its own folder. Layers: base <- image <- color <- ...
+foreach(module base image color spectral geometry blend rig)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${module}/sources.cmake)
+    include(src/${module}/sources.cmake)
+  endif()
+endforeach()
 add_library(perfuse::core ALIAS perfuse_core)
 set_target_properties(perfuse_core PROPERTIES EXPORT_NAME core)
 target_include_directories(perfuse_core PUBLIC

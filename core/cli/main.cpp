@@ -1,4 +1,5 @@
 // perfuse — the command line of the Perfuse core. Exit codes: 0 ok, 1 failed, 2 bad usage.
+#include <algorithm>
 #include <cstdio>
 #include <map>
 #include <string>
@@ -8,6 +9,19 @@
 #include "perfuse/base/threads.h"
 #include "perfuse/base/version.h"
 #include "verbs.h"
+
+namespace perfuse::cli {
+
+std::vector<RegisteredVerb>& registered_verbs() {
+  static std::vector<RegisteredVerb> verbs;
+  return verbs;
+}
+
+VerbRegistration::VerbRegistration(const char* name, int order, AddVerb add) {
+  registered_verbs().push_back({name, order, add});
+}
+
+}  // namespace perfuse::cli
 
 namespace {
 constexpr int kExitOk = 0, kExitFailed = 1, kExitUsage = 2;
@@ -23,13 +37,14 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "Worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
   app.add_flag("-q,--quiet", quiet, "No progress bars");
 
+  auto registered = perfuse::cli::registered_verbs();
+  std::sort(registered.begin(), registered.end(),
+            [](const auto& a, const auto& b) { return a.order < b.order; });
   std::map<CLI::App*, perfuse::cli::Run> verbs;
-  auto add = [&](const char* name, perfuse::cli::Run (*add_verb)(CLI::App&)) {
-    perfuse::cli::Run run = add_verb(app);
-    verbs[app.get_subcommand(name)] = std::move(run);
-  };
-  add("info", perfuse::cli::add_info);
-  add("convert", perfuse::cli::add_convert);
+  for (const auto& verb : registered) {
+    perfuse::cli::Run run = verb.add(app);
+    verbs[app.get_subcommand(verb.name)] = std::move(run);
+  }
 
   try {
     app.parse(argc, argv);

@@ -69,6 +69,8 @@ void run_convert(const ConvertOptions& options) {
 
 }  // namespace
 
+namespace {
+
 Run add_convert(CLI::App& app) {
   auto options = std::make_shared<ConvertOptions>();
   CLI::App* verb =
@@ -84,5 +86,9 @@ Run add_convert(CLI::App& app) {
   verb->add_flag("--overwrite", options->overwrite, "Replace OUTPUT if it exists");
   return [options] { run_convert(*options); };
 }
+
+const VerbRegistration registration("convert", 20, add_convert);
+
+}  // namespace
 
 }  // namespace perfuse::cli

@@ -94,6 +94,8 @@ void run_info(const InfoOptions& options) {
 
 }  // namespace
 
+namespace {
+
 Run add_info(CLI::App& app) {
   auto options = std::make_shared<InfoOptions>();
   CLI::App* verb =
@@ -103,5 +105,9 @@ Run add_info(CLI::App& app) {
   verb->add_flag("!--no-stats", options->stats, "Header only: do not read the pixels");
   return [options] { run_info(*options); };
 }
+
+const VerbRegistration registration("info", 10, add_info);
+
+}  // namespace
 
 }  // namespace perfuse::cli

@@ -9,12 +9,26 @@
 #include <CLI/CLI.hpp>
 
 #include <functional>
+#include <vector>
 
 namespace perfuse::cli {
 
-// Each add_* registers a subcommand and returns the function to run when it was chosen.
+// A verb adds its subcommand to the app and returns the function to run when it was chosen.
 using Run = std::function<void()>;
-Run add_info(CLI::App& app);
-Run add_convert(CLI::App& app);
+using AddVerb = Run (*)(CLI::App& app);
+
+// Verbs register themselves from their own file (verb_<name>.cpp), so a new verb touches nothing else:
+//   static const perfuse::cli::VerbRegistration registration("info", 10, add_info);
+// `order` sets where the verb appears in --help.
+struct VerbRegistration {
+  VerbRegistration(const char* name, int order, AddVerb add);
+};
+
+struct RegisteredVerb {
+  const char* name;
+  int order;
+  AddVerb add;
+};
+std::vector<RegisteredVerb>& registered_verbs();
 
 }  // namespace perfuse::cli
