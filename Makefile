@@ -25,6 +25,7 @@ test: build
 	@cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 900
 
 bench: build
+	@bash scripts/install_deps.sh --bench
 	@/usr/bin/python3 bench/run_peers.py --build $(BUILD)
 
 format:

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Installs every Debian package Perfuse builds, tests and runs with. Idempotent: when everything is
-# present it only checks and returns; otherwise it runs apt-get (as root, or through sudo).
+# Installs every Debian package Perfuse builds, tests and runs with (--bench: and the benchmarks' peers).
+# Idempotent: when everything is present it only checks and returns; otherwise it runs apt-get (as
+# root, or through sudo).
 set -euo pipefail
 
 packages=(
@@ -13,6 +14,12 @@ packages=(
   clang-format
   blender xvfb xauth
 )
+
+# Peers that benchmarks compare against (make bench): never dependencies of the product.
+bench_packages=(python3-scipy python3-opencv python3-vtk9 python3-skimage hyperfine)
+if [[ "${1:-}" == "--bench" ]]; then
+  packages+=("${bench_packages[@]}")
+fi
 
 missing=()
 for package in "${packages[@]}"; do
