@@ -10,6 +10,7 @@
 #include <fstream>
 
 #include "perfuse/base/error.h"
+#include "scratch_folder.h"
 
 namespace fs = std::filesystem;
 
@@ -17,24 +18,14 @@ namespace {
 
 class AtomicFileTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    folder_ = fs::temp_directory_path() / ("perfuse_atomic_" + std::to_string(::getpid()) + "_" +
-                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(folder_);
-    fs::create_directories(folder_);
-  }
-  void TearDown() override {
-    fs::permissions(folder_, fs::perms::owner_all, fs::perm_options::add);
-    fs::remove_all(folder_);
-  }
   static std::string contents(const fs::path& path) {
     std::ifstream in(path);
     return std::string(std::istreambuf_iterator<char>(in), {});
   }
-  static int entries(const fs::path& folder) {
-    return static_cast<int>(std::distance(fs::directory_iterator(folder), fs::directory_iterator()));
-  }
-  fs::path folder_;
+  int entries(const fs::path&) const { return scratch_.entries(); }
+
+  perfuse::testing::ScratchFolder scratch_;
+  const fs::path folder_ = scratch_.path();
   const pid_t parent_ = ::getpid();
 };
 

@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <string>
 
+#include "scratch_folder.h"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -25,12 +27,6 @@ void record(void* user_data, PerfuseError code, const char* message) {
   log->message = message;
 }
 
-fs::path scratch(const std::string& name) {
-  fs::path folder = fs::temp_directory_path() / ("perfuse_capi_" + std::to_string(::getpid()));
-  fs::create_directories(folder);
-  return folder / name;
-}
-
 TEST(CApi, VersionAgreesWithItsParts) {
   int major = -1, minor = -1, patch = -1;
   perfuse_version(&major, &minor, &patch);
@@ -39,6 +35,7 @@ TEST(CApi, VersionAgreesWithItsParts) {
 }
 
 TEST(CApi, CreateWriteSaveLoadRelease) {
+  const perfuse::testing::ScratchFolder scratch;
   const char* names[] = {"melanin", "haemoglobin"};
   PerfuseMap map = nullptr;
   ASSERT_EQ(perfuse_map_create(5, 3, 2, names, &map), PERFUSE_OK) << perfuse_last_error_message();
@@ -50,7 +47,7 @@ TEST(CApi, CreateWriteSaveLoadRelease) {
   for (int i = 0; i < 5 * 3 * 2; ++i)
     data[i] = 0.01f * i;
   ASSERT_EQ(perfuse_map_set_unit(map, "volume fraction"), PERFUSE_OK);
-  const std::string path = scratch("chromophores.exr").string();
+  const std::string path = (scratch / "chromophores.exr").string();
   ASSERT_EQ(perfuse_map_save(map, path.c_str(), PERFUSE_PIXEL_FLOAT), PERFUSE_OK)
       << perfuse_last_error_message();
 
@@ -81,10 +78,11 @@ TEST(CApi, CreateWriteSaveLoadRelease) {
 }
 
 TEST(CApi, ErrorsAreCodesMessagesAndCallbacksNeverExceptions) {
+  const perfuse::testing::ScratchFolder scratch;
   CallbackLog log;
   perfuse_set_error_callback(record, &log);
   PerfuseMap map = reinterpret_cast<PerfuseMap>(0x1);
-  const std::string missing = scratch("does_not_exist.exr").string();
+  const std::string missing = (scratch / "does_not_exist.exr").string();
   EXPECT_EQ(perfuse_map_load(missing.c_str(), nullptr, 0, &map), PERFUSE_ERROR_FILE_NOT_FOUND);
   EXPECT_EQ(map, nullptr) << "the out handle is cleared on failure";
   EXPECT_EQ(perfuse_last_error(), PERFUSE_ERROR_FILE_NOT_FOUND);
@@ -104,7 +102,7 @@ TEST(CApi, ErrorsAreCodesMessagesAndCallbacksNeverExceptions) {
   EXPECT_EQ(perfuse_color_transform(rgb, "Linear Rec.709", "No Such Space", nullptr),
             PERFUSE_ERROR_COLOR_SPACE);
   EXPECT_NE(std::string(perfuse_last_error_message()).find("No Such Space"), std::string::npos);
-  const std::string unwritable = scratch("no_folder/out.exr").string();
+  const std::string unwritable = (scratch / "no_folder/out.exr").string();
   EXPECT_EQ(perfuse_map_save(rgb, unwritable.c_str(), PERFUSE_PIXEL_DEFAULT), PERFUSE_ERROR_FILE_WRITE);
   EXPECT_FALSE(fs::exists(unwritable));
   EXPECT_STREQ(perfuse_error_name(PERFUSE_ERROR_FILE_WRITE), "cannot write file");

@@ -17,6 +17,7 @@
 #include <random>
 
 #include "perfuse/base/error.h"
+#include "scratch_folder.h"
 
 namespace fs = std::filesystem;
 using perfuse::ErrorCode;
@@ -27,14 +28,6 @@ namespace {
 
 class IoTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    folder_ = fs::temp_directory_path() / ("perfuse_io_" + std::to_string(::getpid()) + "_" +
-                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(folder_);
-    fs::create_directories(folder_);
-  }
-  void TearDown() override { fs::remove_all(folder_); }
-
   static Map random_map(int width, int height, std::vector<std::string> names, unsigned seed = 7) {
     Map map(width, height, std::move(names));
     std::mt19937 rng(seed);
@@ -43,9 +36,7 @@ class IoTest : public ::testing::Test {
       map.data()[i] = uniform(rng);
     return map;
   }
-  static int entries(const fs::path& folder) {
-    return static_cast<int>(std::distance(fs::directory_iterator(folder), fs::directory_iterator()));
-  }
+  int entries(const fs::path&) const { return scratch_.entries(); }
   static ErrorCode code_of(const std::function<void()>& body, std::string* message = nullptr) {
     try {
       body();
@@ -56,7 +47,8 @@ class IoTest : public ::testing::Test {
     return ErrorCode::kInternal;
   }
 
-  fs::path folder_;
+  perfuse::testing::ScratchFolder scratch_;
+  const fs::path folder_ = scratch_.path();
 };
 
 TEST_F(IoTest, FloatExrRoundTripIsBitExactAndKeepsNames) {
