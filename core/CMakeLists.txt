@@ -39,6 +39,8 @@ target_link_libraries(perfuse PRIVATE perfuse_core)
 target_link_options(perfuse PRIVATE -Wl,--no-undefined -Wl,--exclude-libs,ALL)
 target_compile_options(perfuse PRIVATE -Wall -Wextra)
 
+add_subdirectory(capture)
+
 install(TARGETS perfuse_core perfuse EXPORT PerfuseTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/perfuse DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

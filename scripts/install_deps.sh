@@ -9,6 +9,7 @@ packages=(
   libopenimageio-dev openimageio-tools libopenexr-dev libopencolorio-dev
   libeigen3-dev libembree-dev libosd-dev libtbb-dev
   nlohmann-json3-dev libcli11-dev libfmt-dev
+  libaravis-dev aravis-tools libusb-1.0-0-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   python3 python3-numpy python3-pytest
   clang-format
