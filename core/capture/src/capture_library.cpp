@@ -3,6 +3,8 @@
 
 namespace perfuse::capture {
 
-const char* library_version() { return perfuse::version_string(); }
+const char* library_version() {
+  return perfuse::version_string();
+}
 
 }  // namespace perfuse::capture

@@ -15,13 +15,14 @@ bool Mesh::face_has_uvs(int face) const {
 
 void Mesh::add_face(const std::vector<int>& vertices, const std::vector<int>& uv_indices) {
   if (!uv_indices.empty() && uv_indices.size() != vertices.size()) {
-    throw Error(ErrorCode::kInvalidArgument,
-                fmt::format("add_face: {} UV indices for a face of {} corners", uv_indices.size(),
-                            vertices.size()));
+    throw Error(ErrorCode::kInvalidArgument, fmt::format("add_face: {} UV indices for a face of {} corners",
+                                                         uv_indices.size(), vertices.size()));
   }
+  // The first face with UVs gives every earlier corner a "no UV" entry.
+  const bool with_uvs = !face_uvs.empty() || !uv_indices.empty();
   if (!uv_indices.empty() && face_uvs.empty()) face_uvs.assign(face_vertices.size(), -1);
   face_vertices.insert(face_vertices.end(), vertices.begin(), vertices.end());
-  if (!face_uvs.empty()) {
+  if (with_uvs) {
     if (uv_indices.empty()) {
       face_uvs.insert(face_uvs.end(), vertices.size(), -1);
     } else {
@@ -41,7 +42,8 @@ void check_mesh(const Mesh& mesh, const std::string& what) {
                      mesh.corner_count()));
   }
   for (int f = 0; f < mesh.face_count(); ++f) {
-    if (mesh.face_size(f) < 3) fail(fmt::format("face {} has {} corners, expected at least 3", f, mesh.face_size(f)));
+    if (mesh.face_size(f) < 3)
+      fail(fmt::format("face {} has {} corners, expected at least 3", f, mesh.face_size(f)));
   }
   for (int c = 0; c < mesh.corner_count(); ++c) {
     const int v = mesh.face_vertices[c];
@@ -68,7 +70,8 @@ void check_mesh(const Mesh& mesh, const std::string& what) {
   }
   for (const auto& [name, values] : mesh.face_fields) {
     if (static_cast<int>(values.size()) != mesh.face_count()) {
-      fail(fmt::format("face field \"{}\" has {} values for {} faces", name, values.size(), mesh.face_count()));
+      fail(fmt::format("face field \"{}\" has {} values for {} faces", name, values.size(),
+                       mesh.face_count()));
     }
   }
 }
@@ -90,11 +93,12 @@ void check_same_topology(const Mesh& rest, const Mesh& frame, const std::string&
     }
     detail = fmt::format(" (face {} differs)", f);
   }
-  throw Error(ErrorCode::kInvalidArgument,
-              fmt::format("{} has {} vertices and {} faces but {} has {} vertices and {} faces{}: a frame must "
-                          "have the rest mesh's topology",
-                          frame_name, frame.vertex_count(), frame.face_count(), rest_name, rest.vertex_count(),
-                          rest.face_count(), detail));
+  throw Error(
+      ErrorCode::kInvalidArgument,
+      fmt::format("{} has {} vertices and {} faces but {} has {} vertices and {} faces{}: a frame must "
+                  "have the rest mesh's topology",
+                  frame_name, frame.vertex_count(), frame.face_count(), rest_name, rest.vertex_count(),
+                  rest.face_count(), detail));
 }
 
 }  // namespace perfuse::geometry

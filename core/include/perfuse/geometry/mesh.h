@@ -21,11 +21,11 @@ using Vec3 = std::array<double, 3>;
 using Vec2 = std::array<double, 2>;
 
 struct Mesh {
-  std::vector<Vec3> positions;        // #V vertex positions
-  std::vector<int> face_offsets{0};   // #F + 1 offsets into the corner arrays; face_offsets[0] = 0
-  std::vector<int> face_vertices;     // #corners vertex index per corner
-  std::vector<Vec2> uvs;              // #UV texture coordinates (u right, v up, as OBJ has them)
-  std::vector<int> face_uvs;          // #corners UV index per corner (-1: none), or empty: no UVs at all
+  std::vector<Vec3> positions;       // #V vertex positions
+  std::vector<int> face_offsets{0};  // #F + 1 offsets into the corner arrays; face_offsets[0] = 0
+  std::vector<int> face_vertices;    // #corners vertex index per corner
+  std::vector<Vec2> uvs;             // #UV texture coordinates (u right, v up, as OBJ has them)
+  std::vector<int> face_uvs;         // #corners UV index per corner (-1: none), or empty: no UVs at all
   std::map<std::string, std::vector<double>> vertex_fields;  // name → #V values
   std::map<std::string, std::vector<double>> face_fields;    // name → #F values
 

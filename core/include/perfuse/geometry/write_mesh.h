@@ -16,7 +16,8 @@ namespace perfuse::geometry {
 enum class PlyFormat { kAscii, kBinaryLittleEndian };
 
 // Writes `mesh` to `path` by its extension (.obj or .ply); `ply_format` applies to PLY only.
-void write_mesh(const Mesh& mesh, const std::filesystem::path& path, PlyFormat ply_format = PlyFormat::kAscii);
+void write_mesh(const Mesh& mesh, const std::filesystem::path& path,
+                PlyFormat ply_format = PlyFormat::kAscii);
 void write_obj(const Mesh& mesh, const std::filesystem::path& path);
 void write_ply(const Mesh& mesh, const std::filesystem::path& path, PlyFormat format = PlyFormat::kAscii);
 

@@ -1,0 +1,9 @@
+perfuse_add_gtest(geometry_test
+  mesh_io_test.cpp
+  surface_divergence_test.cpp
+  curvature_test.cpp
+  tangent_frame_test.cpp
+  geometry_image_test.cpp
+  limit_surface_test.cpp
+  divergence_fit_test.cpp
+  ict_face_test.cpp)
