@@ -5,7 +5,7 @@ file(GLOB PERFUSE_BENCHES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.
 foreach(source IN LISTS PERFUSE_BENCHES)
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE perfuse::core benchmark::benchmark OpenImageIO::OpenImageIO)
+  target_link_libraries(${name} PRIVATE perfuse::core perfuse::capture benchmark::benchmark OpenImageIO::OpenImageIO)
   target_compile_definitions(${name} PRIVATE
     PERFUSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" PERFUSE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 endforeach()

@@ -12,7 +12,7 @@ packages=(
   libaravis-dev aravis-tools libusb-1.0-0-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   python3 python3-numpy python3-pytest
-  clang-format
+  clang-format clang libclang-rt-14-dev
   blender xvfb xauth
 )
 

@@ -1,0 +1,120 @@
+// perfuse lut build --model km|mc --camera FILE --light FILE|A|D65|blackbody:T --out lut.exr [--grid N]
+// [--melanin-range a:b] [--haemoglobin-range a:b] [--spacing log|linear] [--photons N] — the RGB skin
+// lookup table of SPEC §3, in camera RGB under the light, as EXR with metadata.
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "perfuse/base/atomic_file.h"
+#include "perfuse/base/error.h"
+#include "perfuse/base/progress.h"
+#include "perfuse/image/io.h"
+#include "perfuse/spectral/light_spectrum.h"
+#include "perfuse/spectral/skin_lut.h"
+#include "verbs.h"
+
+namespace perfuse::cli {
+
+namespace {
+
+struct LutBuildOptions {
+  std::string model = "km", camera, light, out;
+  std::string melanin_range = "0.001:0.5", haemoglobin_range = "0.001:0.1", spacing = "log";
+  std::string wavelengths = "400:700:10";
+  int grid = 256;
+  std::int64_t photons = 1000000;
+  std::uint64_t seed = 1;
+  spectral::SkinParameters skin;
+};
+
+spectral::AxisSpacing parse_spacing(const std::string& text) {
+  if (text == "log") return spectral::AxisSpacing::kLog;
+  if (text == "linear") return spectral::AxisSpacing::kLinear;
+  throw Error(ErrorCode::kInvalidArgument, fmt::format("--spacing must be log or linear, got \"{}\"", text));
+}
+
+void run_lut_build(const LutBuildOptions& options) {
+  spectral::SkinLutOptions lut;
+  lut.model = spectral::parse_skin_model(options.model);
+  lut.grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
+  const spectral::AxisSpacing spacing = parse_spacing(options.spacing);
+  if (options.grid < 2)
+    throw Error(ErrorCode::kInvalidArgument, fmt::format("--grid must be >= 2, got {}", options.grid));
+  lut.melanin =
+      spectral::LutAxis::parse_range(options.melanin_range, "--melanin-range", options.grid, spacing);
+  lut.haemoglobin =
+      spectral::LutAxis::parse_range(options.haemoglobin_range, "--haemoglobin-range", options.grid, spacing);
+  if (options.photons <= 0) {
+    throw Error(ErrorCode::kInvalidArgument, fmt::format("--photons must be > 0, got {}", options.photons));
+  }
+  options.skin.validate();
+  perfuse::check_writable_target(options.out);
+  // Read the inputs first, so a bad file fails before the long part.
+  const spectral::CameraResponse camera = spectral::read_camera_response(options.camera, lut.grid);
+  if (!camera.resampling_note.empty())
+    std::fprintf(stderr, "perfuse: note: %s\n", camera.resampling_note.c_str());
+  std::string light_note;
+  const spectral::Spectrum light = spectral::light_spectrum(options.light, lut.grid, &light_note);
+  if (!light_note.empty()) std::fprintf(stderr, "perfuse: note: %s\n", light_note.c_str());
+
+  const std::int64_t units = lut.model == spectral::SkinModel::kMonteCarlo
+                                 ? spectral::monte_carlo_chunks(options.photons) * lut.grid.size()
+                                 : 1;
+  Progress progress(fmt::format("building {} skin LUT", options.model), units + 1);
+  lut.monte_carlo.photons = options.photons;
+  lut.monte_carlo.seed = options.seed;
+  lut.monte_carlo.progress = &progress;
+  const spectral::SkinReflectanceTable table = spectral::skin_reflectance_table(options.skin, lut);
+  if (lut.model == spectral::SkinModel::kKubelkaMunk) progress.advance();
+  image::Map map =
+      spectral::skin_lut(table, spectral::combined_with_light(camera, light), options.camera, options.light);
+  if (lut.model == spectral::SkinModel::kMonteCarlo) {
+    map.metadata()["perfuse:Photons"] = image::MetadataValue::from_string(std::to_string(options.photons));
+    map.metadata()["perfuse:Seed"] = image::MetadataValue::from_string(std::to_string(options.seed));
+  }
+  image::write_map(map, options.out);
+  progress.advance();
+  progress.finish();
+}
+
+Run add_lut(CLI::App& app) {
+  auto options = std::make_shared<LutBuildOptions>();
+  CLI::App* verb = app.add_subcommand("lut", "Skin lookup tables (SPEC 3)");
+  verb->require_subcommand(1);
+  CLI::App* build =
+      verb->add_subcommand("build", "RGB skin lookup table over (melanin, haemoglobin), as EXR");
+  build->add_option("--model", options->model, "km (Kubelka-Munk) or mc (white Monte Carlo)")
+      ->capture_default_str();
+  build->add_option("--camera", options->camera, "Camera curves, CSV wavelength_nm,R,G,B")->required();
+  build->add_option("--light", options->light, "A, D65, blackbody:T (K) or a CSV file (FILE or FILE:COLUMN)")
+      ->required();
+  build->add_option("--out", options->out, "Output EXR (x = melanin, y = haemoglobin; R, G, B)")->required();
+  build->add_option("--grid", options->grid, "Values per axis")->capture_default_str();
+  build->add_option("--melanin-range", options->melanin_range, "Melanin fraction FIRST:LAST")
+      ->capture_default_str();
+  build->add_option("--haemoglobin-range", options->haemoglobin_range, "Blood fraction FIRST:LAST")
+      ->capture_default_str();
+  build->add_option("--spacing", options->spacing, "log or linear")->capture_default_str();
+  build->add_option("--wavelengths", options->wavelengths, "FIRST:LAST:STEP in nm")->capture_default_str();
+  build->add_option("--photons", options->photons, "Monte Carlo photons per wavelength")
+      ->capture_default_str();
+  build->add_option("--seed", options->seed, "Monte Carlo seed")->capture_default_str();
+  build->add_option("--epidermis-mm", options->skin.epidermis_thickness_mm, "Epidermis thickness in mm")
+      ->capture_default_str();
+  build->add_option("--eumelanin-share", options->skin.eumelanin_share, "Eumelanin share of melanin")
+      ->capture_default_str();
+  build->add_option("--oxygen-saturation", options->skin.oxygen_saturation, "Blood oxygen saturation")
+      ->capture_default_str();
+  return [options, build] {
+    if (build->parsed()) run_lut_build(*options);
+  };
+}
+
+const VerbRegistration registration("lut", 42, add_lut);
+
+}  // namespace
+
+}  // namespace perfuse::cli

@@ -1,0 +1,348 @@
+// perfuse rig build|info|validate|eval — the appearance rig (SPEC §4, §5; docs/rig.md).
+//   perfuse rig build --neutral H.exr --melanin M.exr --expression anger=Ha.exr … [--radius R]
+//                     [--factor F] [--gain NAME=G …] [--angle NAME=DEG …] --out NAME.perfuse
+//   perfuse rig info RIG [--json]
+//   perfuse rig validate RIG
+//   perfuse rig eval RIG (--weights anger=0.3,joy=0.7 | --wheel X,Y | --curve FILE [--frames A-B])
+//                    --out H.exr|H.%04d.exr
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "perfuse/base/atomic_file.h"
+#include "perfuse/base/error.h"
+#include "perfuse/base/progress.h"
+#include "perfuse/image/io.h"
+#include "perfuse/rig/blend_weights.h"
+#include "perfuse/rig/build_rig.h"
+#include "perfuse/rig/haemoglobin.h"
+#include "perfuse/rig/rig_folder.h"
+#include "perfuse/rig/weights_curve.h"
+#include "perfuse/rig/wheel_weights.h"
+#include "verbs.h"
+
+namespace fs = std::filesystem;
+
+namespace perfuse::cli {
+
+namespace {
+
+// NAME=VALUE pairs; a malformed one is a usage error (exit 2).
+std::vector<std::pair<std::string, std::string>> name_values(const std::vector<std::string>& items,
+                                                             const std::string& option) {
+  std::vector<std::pair<std::string, std::string>> pairs;
+  for (const auto& item : items) {
+    const auto eq = item.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == item.size()) {
+      throw CLI::ValidationError(option, fmt::format("\"{}\" is not NAME=VALUE", item));
+    }
+    pairs.emplace_back(item.substr(0, eq), item.substr(eq + 1));
+  }
+  return pairs;
+}
+
+double number(const std::string& text, const std::string& what) {
+  std::size_t used = 0;
+  double value = 0;
+  try {
+    value = std::stod(text, &used);
+  } catch (...) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size())
+    throw CLI::ValidationError(what, fmt::format("\"{}\" is not a number", text));
+  return value;
+}
+
+std::map<std::string, double> named_numbers(const std::vector<std::string>& items,
+                                            const std::string& option) {
+  std::map<std::string, double> out;
+  for (const auto& [name, value] : name_values(items, option)) {
+    if (out.count(name)) throw CLI::ValidationError(option, fmt::format("\"{}\" given twice", name));
+    out[name] = number(value, option);
+  }
+  return out;
+}
+
+// ---- build ----------------------------------------------------------------------------------------
+
+struct BuildOptions {
+  std::string neutral, melanin, out, subject;
+  std::vector<std::string> expressions, gains, angles;
+  int radius = 32, factor = 4;
+  double sigma_floor = -1;
+  bool overwrite = false, json = false;
+  // Parsed in the parse callback (usage errors exit 2).
+  std::map<std::string, double> parsed_gains, parsed_angles;
+  std::vector<std::pair<std::string, std::string>> parsed_expressions;
+};
+
+void check_build_usage(BuildOptions& o) {
+  o.parsed_gains = named_numbers(o.gains, "--gain");
+  o.parsed_angles = named_numbers(o.angles, "--angle");
+  o.parsed_expressions = name_values(o.expressions, "--expression");
+}
+
+void run_build(const BuildOptions& o) {
+  const auto& gains = o.parsed_gains;
+  const auto& angles = o.parsed_angles;
+  const auto& expressions = o.parsed_expressions;
+  std::error_code ec;
+  if (!o.overwrite && fs::exists(o.out, ec)) {
+    throw Error(ErrorCode::kFileWrite,
+                fmt::format("{}: already exists (pass --overwrite to replace it)", o.out));
+  }
+  const int total = 2 + 2 * int(expressions.size()) + 1;
+  Progress progress("building rig " + o.out, total);
+  const image::Map neutral = image::read_quantity(o.neutral, "haemoglobin");
+  progress.advance();
+  const image::Map melanin = image::read_quantity(o.melanin, "melanin");
+  progress.advance();
+  std::vector<rig::NamedMap> maps;
+  for (const auto& [name, path] : expressions) {
+    maps.push_back({name, image::read_quantity(path, "haemoglobin"), path});
+    progress.advance();
+  }
+  rig::RigBuildOptions options;
+  options.radius = o.radius;
+  options.downsample_factor = o.factor;
+  options.gains = gains;
+  options.angles = angles;
+  options.sigma_floor = o.sigma_floor;
+  options.subject = o.subject;
+  options.progress = &progress;
+  rig::RigBuildReport report;
+  rig::Rig rig = rig::build_rig(neutral, melanin, maps, options, &report);
+  rig.provenance["neutral_haemoglobin"] = o.neutral;
+  rig.provenance["neutral_melanin"] = o.melanin;
+  rig::write_rig(rig, o.out, o.overwrite);
+  progress.finish();
+  for (const auto& [input, count] : report.non_finite) {
+    if (count > 0)
+      std::fprintf(stderr, "perfuse: warning: %s: %lld NaN or Inf values, masked\n", input.c_str(),
+                   (long long)count);
+  }
+  if (o.json) {
+    nlohmann::json out = {{"rig", o.out},
+                          {"width", rig.width},
+                          {"height", rig.height},
+                          {"guarded_pixels", report.guarded_pixels},
+                          {"non_finite", report.non_finite}};
+    for (const auto& e : rig.expressions)
+      out["downsample_error"][e.name] = {{"bias", e.bias_error}, {"scale", e.scale_error}};
+    std::cout << out.dump(2) << "\n";
+  } else {
+    std::cout << fmt::format("{}: {} expression{}, {} x {}, radius {}, factor {}\n", o.out,
+                             rig.expressions.size(), rig.expressions.size() == 1 ? "" : "s", rig.width,
+                             rig.height, rig.radius, rig.downsample_factor);
+  }
+}
+
+// ---- info, validate ------------------------------------------------------------------------------
+
+struct InfoOptions {
+  std::string rig;
+  bool json = false;
+};
+
+void run_info(const InfoOptions& o) {
+  const rig::Rig rig = rig::read_rig(o.rig);
+  if (o.json) {
+    std::cout << rig::rig_json(rig);
+    return;
+  }
+  std::cout << fmt::format("{}: {} x {}, radius {}, factor {} (maps {} x {}), subject \"{}\"\n", o.rig,
+                           rig.width, rig.height, rig.radius, rig.downsample_factor, rig.low_width(),
+                           rig.low_height(), rig.subject);
+  for (const auto& e : rig.expressions) {
+    std::cout << fmt::format("  {:<12} {:<12} gain {:<6g} downsampling error: bias {:.3g}, scale {:.3g}\n",
+                             e.name,
+                             e.wheel_angle_degrees ? fmt::format("{:g}°", *e.wheel_angle_degrees) : "(state)",
+                             e.gain, e.bias_error, e.scale_error);
+  }
+}
+
+void run_validate(const InfoOptions& o) {
+  const rig::Rig rig = rig::read_rig(o.rig);
+  std::cout << fmt::format("{}: valid ({} expressions, {} x {})\n", o.rig, rig.expressions.size(), rig.width,
+                           rig.height);
+}
+
+// ---- eval ------------------------------------------------------------------------------------------
+
+struct EvalOptions {
+  std::string rig, out, curve, frames, neutral;
+  std::vector<std::string> weights, wheel, gains;
+  bool clamp_negative = false, overwrite = false;
+  // Parsed in the parse callback (usage errors exit 2).
+  std::map<std::string, double> parsed_weights, parsed_gains;
+  double wheel_x = 0, wheel_y = 0;
+  std::optional<std::pair<int, int>> frame_range;
+};
+
+// The frame-number pattern of a sequence output ("H.%04d.exr").
+const std::regex kFramePattern("%(0?[1-9])?d");
+
+std::string frame_path(const std::string& pattern, int frame) {
+  std::smatch match;
+  if (!std::regex_search(pattern, match, kFramePattern)) return pattern;
+  const int width = match[1].matched ? std::stoi(match[1].str()) : 0;
+  return match.prefix().str() + fmt::format("{:0{}d}", frame, width) + match.suffix().str();
+}
+
+void check_eval_usage(EvalOptions& o) {
+  const int modes = !o.weights.empty() + !o.wheel.empty() + !o.curve.empty();
+  if (modes != 1) throw CLI::ValidationError("rig eval", "give exactly one of --weights, --wheel, --curve");
+  if (!o.frames.empty() && o.curve.empty()) throw CLI::ValidationError("--frames", "needs --curve");
+  const bool sequence = !o.curve.empty();
+  if (sequence != std::regex_search(o.out, kFramePattern)) {
+    throw CLI::ValidationError("--out", sequence ? "a sequence needs a frame pattern such as H.%04d.exr"
+                                                 : "a frame pattern needs --curve");
+  }
+  o.parsed_weights = named_numbers(o.weights, "--weights");
+  o.parsed_gains = named_numbers(o.gains, "--gain");
+  if (!o.wheel.empty()) {
+    if (o.wheel.size() != 2) throw CLI::ValidationError("--wheel", "expected X,Y");
+    o.wheel_x = number(o.wheel[0], "--wheel");
+    o.wheel_y = number(o.wheel[1], "--wheel");
+  }
+  if (!o.frames.empty()) {
+    static const std::regex range("(-?[0-9]+)(-(-?[0-9]+))?");
+    std::smatch match;
+    if (!std::regex_match(o.frames, match, range))
+      throw CLI::ValidationError("--frames", "expected A-B or A");
+    const int a = std::stoi(match[1].str()), b = match[3].matched ? std::stoi(match[3].str()) : a;
+    if (b < a) throw CLI::ValidationError("--frames", fmt::format("{} comes after {}", a, b));
+    o.frame_range = std::make_pair(a, b);
+  }
+}
+
+void run_eval(const EvalOptions& o) {
+  rig::Rig rig = rig::read_rig(o.rig);
+  for (const auto& [name, gain] : o.parsed_gains) {
+    const int index = rig.find_expression(name);
+    if (index < 0)
+      throw Error(ErrorCode::kInvalidArgument, fmt::format("--gain: the rig has no expression \"{}\"", name));
+    if (!(gain > 0)) throw Error(ErrorCode::kInvalidArgument, fmt::format("--gain {}: expected > 0", name));
+    rig.expressions[index].gain = gain;
+  }
+  if (!o.neutral.empty()) rig = rig::transferred_rig(rig, image::read_quantity(o.neutral, "haemoglobin"));
+
+  // Every frame's weights first: bad input fails before anything is written.
+  std::vector<std::pair<std::string, rig::Weights>> frames;
+  auto validate = [&](const rig::Weights& w) {
+    for (const auto& [name, value] : w.expressions) {
+      if (rig.find_expression(name) < 0) {
+        std::string known;
+        for (const auto& e : rig.expressions)
+          known += (known.empty() ? "" : ", ") + e.name;
+        throw Error(ErrorCode::kInvalidArgument,
+                    fmt::format("{}: no expression \"{}\" (it has: {})", o.rig, name, known));
+      }
+    }
+    return w;
+  };
+  if (!o.curve.empty()) {
+    const rig::WeightsCurve curve = rig::read_weights_curve(o.curve);
+    const int first = o.frame_range ? o.frame_range->first : curve.frames.front();
+    const int last = o.frame_range ? o.frame_range->second : curve.frames.back();
+    for (int frame = first; frame <= last; ++frame) {
+      frames.emplace_back(frame_path(o.out, frame),
+                          validate(rig::blend_weights(curve.at(frame), o.clamp_negative)));
+    }
+  } else if (!o.wheel.empty()) {
+    std::vector<rig::WheelSpoke> wheel;
+    for (const auto& e : rig.expressions)
+      if (e.wheel_angle_degrees) wheel.push_back({e.name, *e.wheel_angle_degrees});
+    frames.emplace_back(o.out, validate(rig::wheel_weights(wheel, o.wheel_x, o.wheel_y)));
+  } else {
+    frames.emplace_back(o.out, validate(rig::blend_weights(o.parsed_weights, o.clamp_negative)));
+  }
+  std::error_code ec;
+  for (const auto& [path, weights] : frames) {
+    if (!o.overwrite && fs::exists(path, ec)) {
+      throw Error(ErrorCode::kFileWrite,
+                  fmt::format("{}: already exists (pass --overwrite to replace it)", path));
+    }
+    check_writable_target(path);
+  }
+  Progress progress(fmt::format("evaluating {}", o.rig), std::int64_t(frames.size()));
+  image::Map h;
+  for (const auto& [path, weights] : frames) {
+    rig::haemoglobin(h, rig, weights);
+    image::write_map(h, path);
+    progress.advance();
+  }
+  progress.finish();
+}
+
+Run add_rig(CLI::App& app) {
+  CLI::App* verb = app.add_subcommand("rig", "Appearance rigs: build, inspect, validate, evaluate");
+  verb->require_subcommand(1);
+
+  auto build = std::make_shared<BuildOptions>();
+  CLI::App* b = verb->add_subcommand("build", "Build a rig from neutral and expression haemoglobin maps");
+  b->add_option("--neutral", build->neutral, "Neutral haemoglobin map")->required();
+  b->add_option("--melanin", build->melanin, "Neutral melanin map")->required();
+  b->add_option("--expression", build->expressions, "NAME=FILE, one per expression or state (repeatable)")
+      ->required();
+  b->add_option("--radius", build->radius, "Disc radius of the local statistics, pixels")
+      ->check(CLI::PositiveNumber);
+  b->add_option("--factor", build->factor, "Downsampling factor of the stored scale and bias")
+      ->check(CLI::PositiveNumber);
+  b->add_option("--gain", build->gains,
+                "NAME=G: an expression's global gain (default anger 1.27, fear 0.81)");
+  b->add_option("--angle", build->angles, "NAME=DEGREES: an expression's wheel angle");
+  b->add_option("--sigma-floor", build->sigma_floor,
+                "Absolute σn guard (default 1e-3 × the neutral's stddev)");
+  b->add_option("--subject", build->subject, "Subject name recorded in rig.json");
+  b->add_option("--out", build->out, "Rig folder to write (NAME.perfuse)")->required();
+  b->add_flag("--overwrite", build->overwrite, "Replace an existing rig");
+  b->add_flag("--json", build->json, "Machine-readable output");
+
+  b->callback([build] { check_build_usage(*build); });
+
+  auto info = std::make_shared<InfoOptions>();
+  CLI::App* i = verb->add_subcommand("info", "What a rig holds");
+  i->add_option("rig", info->rig, "Rig folder")->required();
+  i->add_flag("--json", info->json, "Machine-readable output (the validated rig.json)");
+
+  auto validate = std::make_shared<InfoOptions>();
+  CLI::App* v = verb->add_subcommand("validate", "Check a rig; names the first problem");
+  v->add_option("rig", validate->rig, "Rig folder")->required();
+
+  auto eval = std::make_shared<EvalOptions>();
+  CLI::App* e = verb->add_subcommand("eval", "Haemoglobin for weights, a wheel position or a weights curve");
+  e->add_option("rig", eval->rig, "Rig folder")->required();
+  e->add_option("--weights", eval->weights, "NAME=W,… blend-shape weights (Eq 5.1)")->delimiter(',');
+  e->add_option("--wheel", eval->wheel, "X,Y position in the unit wheel")->delimiter(',');
+  e->add_option("--curve", eval->curve, "Weights curve (CSV or JSON: frame, then one column per expression)");
+  e->add_option("--frames", eval->frames, "Frame range A-B of the curve (default: all keyed frames)");
+  e->add_option("--gain", eval->gains, "NAME=G: override an expression's gain")->delimiter(',');
+  e->add_option("--neutral", eval->neutral, "Transfer to another neutral haemoglobin map");
+  e->add_flag("--clamp-negative", eval->clamp_negative, "Count negative weights as 0 instead of failing");
+  e->add_option("--out", eval->out, "Output EXR, or a pattern H.%04d.exr for a curve")->required();
+  e->add_flag("--overwrite", eval->overwrite, "Replace existing outputs");
+  e->callback([eval] { check_eval_usage(*eval); });
+
+  return [=] {
+    if (b->parsed()) run_build(*build);
+    if (i->parsed()) run_info(*info);
+    if (v->parsed()) run_validate(*validate);
+    if (e->parsed()) run_eval(*eval);
+  };
+}
+
+const VerbRegistration registration("rig", 40, add_rig);
+
+}  // namespace
+
+}  // namespace perfuse::cli

@@ -1,0 +1,73 @@
+// perfuse/rig/rig.h — the appearance rig (SPEC §4, Eq 4.15 = Eq 5.2; DESIGN "The appearance rig on disk").
+//
+// From a neutral haemoglobin map Hn and per-expression maps Hi (aligned to the neutral's UV), with μ, σ
+// the disc statistics of radius r (perfuse/blend/disc_statistics.h):
+//
+//   bias0 = μn, scale0 = 1;   biasi = μi, scalei = σi / σn   (stored downsampled by f, box filter)
+//   H0 = Hn − up(bias0)                                      (full resolution)
+//   H  = up(Σ wi gi biasi) + H0 · up(Σ wi gi scalei)         (Σ wi = 1, g0 = 1; up = bilinear)
+//
+// H0 is taken against the *upsampled* stored bias0, so that the neutral's weight alone gives back Hn
+// exactly (to float rounding) at any f; with f = 1 it is the mean-free neutral Hn − μn of the SPEC.
+// gi is the expression's global gain (anger 1.27, fear 0.81 by default, §4): it multiplies that
+// expression's whole contribution, bias and scale, and is applied at evaluation, so it can be changed
+// without rebuilding (set it to 1 to get the captured map back).
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "perfuse/image/map.h"
+
+namespace perfuse::rig {
+
+constexpr int kRigSchemaVersion = 1;
+
+// A map of the rig: its file name inside the rig folder and its channel there.
+struct RigFile {
+  std::string file;
+  std::string channel;
+};
+
+struct RigExpression {
+  std::string name;  // [A-Za-z0-9_-]+, not "neutral"
+  // Angle on the wheel (degrees, counter-clockwise from +x); none for an extra state (exercise,
+  // alcohol, …) that is blended by weight only.
+  std::optional<double> wheel_angle_degrees;
+  double gain = 1.0;  // global gain g (finite, > 0)
+  image::Map bias;    // w × h × 1 ("bias"): μi, downsampled
+  image::Map scale;   // w × h × 1 ("scale"): σi / σn, downsampled
+  // Largest |up(stored) − full-resolution| over the map, measured when the rig was built.
+  double bias_error = 0, scale_error = 0;
+  std::string source;  // what it was built from (provenance; may be empty)
+  RigFile bias_file, scale_file;
+};
+
+struct Rig {
+  std::string subject;
+  int width = 0, height = 0;  // UV resolution W × H of the neutral maps and H0
+  int radius = 0;             // disc radius r the statistics used
+  int downsample_factor = 1;  // f: bias and scale maps are ceil(W/f) × ceil(H/f)
+  double sigma_floor = 0;     // the σn guard used (absolute; see perfuse/blend/gaussian_match.h)
+  std::string color_space = "Raw";
+  std::string haemoglobin_unit = "volume fraction", melanin_unit = "volume fraction";
+  image::Map neutral_haemoglobin;  // W × H × 1 ("haemoglobin")
+  image::Map neutral_melanin;      // W × H × 1 ("melanin")
+  image::Map h0;                   // W × H × 1 ("h0")
+  image::Map neutral_bias;         // w × h × 1 ("bias"): μn, downsampled
+  std::vector<RigExpression> expressions;
+  std::map<std::string, std::string> provenance;  // tool, created, inputs, calibration, skin model, …
+  RigFile neutral_haemoglobin_file, neutral_melanin_file, h0_file, neutral_bias_file;
+
+  int low_width() const { return (width + downsample_factor - 1) / downsample_factor; }
+  int low_height() const { return (height + downsample_factor - 1) / downsample_factor; }
+  // The index of an expression, or -1.
+  int find_expression(const std::string& name) const;
+};
+
+// Whether `name` may name an expression: [A-Za-z0-9_-]+, at most 64 characters, not "neutral".
+bool valid_expression_name(const std::string& name);
+
+}  // namespace perfuse::rig

@@ -1,0 +1,1 @@
+perfuse_add_gtest(blend_test disc_statistics_test.cpp match_test.cpp)
