@@ -45,6 +45,8 @@ typedef enum PerfusePixelType {
 } PerfusePixelType;
 
 typedef struct PerfuseMapHandle* PerfuseMap;
+typedef struct PerfuseRigHandle* PerfuseRig;
+typedef struct PerfuseDivergenceHandle* PerfuseDivergence;
 
 typedef void (*PerfuseErrorCallback)(void* user_data, PerfuseError code, const char* message);
 
@@ -99,6 +101,44 @@ PERFUSE_API PerfuseError perfuse_color_transform(PerfuseMap map, const char* fro
 /* The colour space names of a config, one per line (valid until the next call on this thread); NULL on
  * failure (a missing config file is FILE_NOT_FOUND, a bad one COLOR_SPACE). */
 PERFUSE_API const char* perfuse_color_space_names(const char* config_path);
+
+/* ---- the appearance rig (SPEC §4; docs/rig.md) ---- */
+/* Loads and validates a rig folder (NAME.perfuse/ with rig.json and its EXR maps); the first problem
+ * found is the error message. */
+PERFUSE_API PerfuseError perfuse_rig_load(const char* folder, PerfuseRig* out_rig);
+PERFUSE_API void perfuse_rig_retain(PerfuseRig rig);
+PERFUSE_API void perfuse_rig_release(PerfuseRig rig);
+PERFUSE_API int perfuse_rig_width(PerfuseRig rig); /* UV resolution of H0 and the output */
+PERFUSE_API int perfuse_rig_height(PerfuseRig rig);
+PERFUSE_API int perfuse_rig_expression_count(PerfuseRig rig);
+/* NULL for an index outside [0, count). */
+PERFUSE_API const char* perfuse_rig_expression_name(PerfuseRig rig, int index);
+/* The rig's manifest as JSON (what rig.json holds, including the host graph "graph": {ops, output});
+ * valid while the rig lives. Hosts build their shading nodes from its graph. */
+PERFUSE_API const char* perfuse_rig_json(PerfuseRig rig);
+/* Haemoglobin for blend-shape weights: names[i] has weight weights[i] (i < count); the neutral takes
+ * max(0, 1 - sum), then all are normalised to sum to one. A weight below -1e-6 is an error unless
+ * clamp_negative is non-zero (then it counts as 0). The result is width x height x 1 ("haemoglobin"). */
+PERFUSE_API PerfuseError perfuse_rig_evaluate(PerfuseRig rig, const char* const* names, const double* weights,
+                                              int count, int clamp_negative, PerfuseMap* out_map);
+/* A wheel position (x, y) in the unit disc -> normalised weights over the rig's wheel expressions:
+ * *out_neutral, and out_weights[i] for expression i (perfuse_rig_expression_count entries; 0 for extra
+ * states, which are not on the wheel). */
+PERFUSE_API PerfuseError perfuse_rig_wheel_weights(PerfuseRig rig, double x, double y, double* out_neutral,
+                                                   double* out_weights);
+
+/* ---- surface divergence (SPEC §5, §6; docs/geometry.md) ---- */
+/* Precomputes the divergence operator of a rest (neutral) mesh: rest_xyz holds vertex_count x 3 floats;
+ * face_sizes[f] corners per face (>= 3), face_vertices the faces' vertex indices one after another. */
+PERFUSE_API PerfuseError perfuse_divergence_create(const float* rest_xyz, int vertex_count,
+                                                   const int* face_sizes, int face_count,
+                                                   const int* face_vertices,
+                                                   PerfuseDivergence* out_divergence);
+PERFUSE_API void perfuse_divergence_release(PerfuseDivergence divergence);
+/* Per-vertex surface divergence of a deformed frame (vertex_count x 3 floats, the rest's topology)
+ * relative to the rest mesh, into out_per_vertex (vertex_count floats). */
+PERFUSE_API PerfuseError perfuse_divergence_per_vertex(PerfuseDivergence divergence, const float* xyz,
+                                                       int vertex_count, float* out_per_vertex);
 
 #ifdef __cplusplus
 }

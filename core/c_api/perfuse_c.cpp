@@ -3,6 +3,8 @@
 
 #include <atomic>
 #include <cstdlib>
+#include <map>
+#include <memory>
 #include <mutex>
 #include <new>
 #include <string>
@@ -12,12 +14,30 @@
 #include "perfuse/base/threads.h"
 #include "perfuse/base/version.h"
 #include "perfuse/color/color_config.h"
+#include "perfuse/geometry/mesh.h"
+#include "perfuse/geometry/surface_divergence.h"
 #include "perfuse/image/io.h"
 #include "perfuse/image/map.h"
+#include "perfuse/rig/blend_weights.h"
+#include "perfuse/rig/haemoglobin.h"
+#include "perfuse/rig/rig.h"
+#include "perfuse/rig/rig_folder.h"
+#include "perfuse/rig/wheel_weights.h"
 
 struct PerfuseMapHandle {
   perfuse::image::Map map;
   std::atomic<int> references{1};
+};
+
+struct PerfuseRigHandle {
+  perfuse::rig::Rig rig;
+  std::string json;
+  std::atomic<int> references{1};
+};
+
+struct PerfuseDivergenceHandle {
+  perfuse::geometry::DivergenceOperator divergence;
+  perfuse::geometry::DivergenceFrame frame;  // reused from call to call
 };
 
 namespace {
@@ -288,6 +308,125 @@ const char* perfuse_color_space_names(const char* config_path) {
     t_string_result = std::move(joined);
   });
   return status == PERFUSE_OK ? t_string_result.c_str() : nullptr;
+}
+
+// ---- the appearance rig ----
+
+PerfuseError perfuse_rig_load(const char* folder, PerfuseRig* out_rig) {
+  return guarded([&] {
+    require(out_rig != nullptr, "out_rig is NULL");
+    *out_rig = nullptr;
+    require(folder != nullptr, "folder is NULL");
+    auto handle = std::make_unique<PerfuseRigHandle>();
+    handle->rig = perfuse::rig::read_rig(folder);
+    handle->json = perfuse::rig::rig_json(handle->rig);
+    *out_rig = handle.release();
+  });
+}
+
+void perfuse_rig_retain(PerfuseRig rig) {
+  if (rig) rig->references.fetch_add(1);
+}
+
+void perfuse_rig_release(PerfuseRig rig) {
+  if (rig && rig->references.fetch_sub(1) == 1) delete rig;
+}
+
+int perfuse_rig_width(PerfuseRig rig) {
+  return rig ? rig->rig.width : 0;
+}
+int perfuse_rig_height(PerfuseRig rig) {
+  return rig ? rig->rig.height : 0;
+}
+int perfuse_rig_expression_count(PerfuseRig rig) {
+  return rig ? static_cast<int>(rig->rig.expressions.size()) : 0;
+}
+
+const char* perfuse_rig_expression_name(PerfuseRig rig, int index) {
+  if (!rig || index < 0 || index >= perfuse_rig_expression_count(rig)) return nullptr;
+  return rig->rig.expressions[index].name.c_str();
+}
+
+const char* perfuse_rig_json(PerfuseRig rig) {
+  return rig ? rig->json.c_str() : nullptr;
+}
+
+PerfuseError perfuse_rig_evaluate(PerfuseRig rig, const char* const* names, const double* weights, int count,
+                                  int clamp_negative, PerfuseMap* out_map) {
+  return guarded([&] {
+    require(out_map != nullptr, "out_map is NULL");
+    *out_map = nullptr;
+    require(rig != nullptr, "rig handle is NULL");
+    require(count >= 0, "count must not be negative");
+    require(count == 0 || (names != nullptr && weights != nullptr), "names and weights must not be NULL");
+    std::map<std::string, double> blend_shape_weights;
+    const std::vector<std::string> expression_names = names_of(names, count, "names");
+    for (int i = 0; i < count; ++i)
+      blend_shape_weights[expression_names[i]] = weights[i];
+    const perfuse::rig::Weights normalised =
+        perfuse::rig::blend_weights(blend_shape_weights, clamp_negative != 0);
+    *out_map = new_handle(perfuse::rig::haemoglobin(rig->rig, normalised));
+  });
+}
+
+PerfuseError perfuse_rig_wheel_weights(PerfuseRig rig, double x, double y, double* out_neutral,
+                                       double* out_weights) {
+  return guarded([&] {
+    require(rig != nullptr && out_neutral != nullptr, "rig and out_neutral must not be NULL");
+    const auto& expressions = rig->rig.expressions;
+    require(expressions.empty() || out_weights != nullptr, "out_weights must not be NULL");
+    std::vector<perfuse::rig::WheelSpoke> wheel;
+    for (const auto& expression : expressions) {
+      if (expression.wheel_angle_degrees) wheel.push_back({expression.name, *expression.wheel_angle_degrees});
+    }
+    const perfuse::rig::Weights weights = perfuse::rig::wheel_weights(wheel, x, y);
+    *out_neutral = weights.neutral;
+    for (std::size_t i = 0; i < expressions.size(); ++i) {
+      const auto it = weights.expressions.find(expressions[i].name);
+      out_weights[i] = it == weights.expressions.end() ? 0.0 : it->second;
+    }
+  });
+}
+
+// ---- surface divergence ----
+
+PerfuseError perfuse_divergence_create(const float* rest_xyz, int vertex_count, const int* face_sizes,
+                                       int face_count, const int* face_vertices,
+                                       PerfuseDivergence* out_divergence) {
+  return guarded([&] {
+    require(out_divergence != nullptr, "out_divergence is NULL");
+    *out_divergence = nullptr;
+    require(vertex_count > 0 && face_count > 0, "vertex_count and face_count must be positive");
+    require(rest_xyz != nullptr && face_sizes != nullptr && face_vertices != nullptr,
+            "rest_xyz, face_sizes and face_vertices must not be NULL");
+    perfuse::geometry::Mesh rest;
+    rest.positions.resize(vertex_count);
+    for (int v = 0; v < vertex_count; ++v) {
+      rest.positions[v] = {rest_xyz[3 * v], rest_xyz[3 * v + 1], rest_xyz[3 * v + 2]};
+    }
+    for (int f = 0; f < face_count; ++f) {
+      require(face_sizes[f] >= 3, "every face needs at least 3 corners");
+      rest.face_offsets.push_back(rest.face_offsets.back() + face_sizes[f]);
+    }
+    rest.face_vertices.assign(face_vertices, face_vertices + rest.face_offsets.back());
+    *out_divergence = new PerfuseDivergenceHandle{perfuse::geometry::DivergenceOperator(rest), {}};
+  });
+}
+
+void perfuse_divergence_release(PerfuseDivergence divergence) {
+  delete divergence;
+}
+
+PerfuseError perfuse_divergence_per_vertex(PerfuseDivergence divergence, const float* xyz, int vertex_count,
+                                           float* out_per_vertex) {
+  return guarded([&] {
+    require(divergence != nullptr && xyz != nullptr && out_per_vertex != nullptr,
+            "divergence, xyz and out_per_vertex must not be NULL");
+    divergence->divergence.apply(xyz, vertex_count, divergence->frame, true);
+    const auto& values = divergence->frame.vertex;
+    for (std::size_t v = 0; v < values.size(); ++v)
+      out_per_vertex[v] = static_cast<float>(values[v]);
+  });
 }
 
 }  // extern "C"

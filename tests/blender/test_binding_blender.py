@@ -71,11 +71,35 @@ def check_blender_image(image_map):
         bpy.data.images.remove(image)
 
 
+def check_divergence_of_a_blender_mesh():
+    """The geometric model's host path: a Blender mesh's arrays → per-vertex divergence (2(s − 1) for a
+    uniform scale s, analytic)."""
+    import bmesh
+
+    mesh = bpy.data.meshes.new("perfuse_grid")
+    builder = bmesh.new()
+    bmesh.ops.create_grid(builder, x_segments=10, y_segments=8, size=1.0)
+    builder.to_mesh(mesh)
+    builder.free()
+    positions = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+    mesh.vertices.foreach_get("co", positions)
+    sizes = np.empty(len(mesh.polygons), dtype=np.int32)
+    mesh.polygons.foreach_get("loop_total", sizes)
+    corners = np.empty(len(mesh.loops), dtype=np.int32)
+    mesh.loops.foreach_get("vertex_index", corners)
+    positions = positions.reshape(-1, 3)
+    divergence = perfuse.Divergence(positions, sizes, corners)
+    values = divergence.per_vertex(positions * 1.25)
+    check(np.allclose(values, 0.5, atol=1e-5), f"uniform scale 1.25 gave {values.min()}..{values.max()}, expected 0.5")
+    bpy.data.meshes.remove(mesh)
+
+
 def main():
     version = check_version()
     with tempfile.TemporaryDirectory(prefix="perfuse_blender_") as folder:
         loaded = check_exr_round_trip(Path(folder))
     check_red_to_xyz()
+    check_divergence_of_a_blender_mesh()
     check_blender_image(loaded)
     print(f"PASS blender_binding: perfuse {version} in Blender {bpy.app.version_string} "
           f"(Python {sys.version.split()[0]}, numpy {np.__version__})", flush=True)

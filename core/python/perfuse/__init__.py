@@ -30,11 +30,12 @@ from .errors import (
     PerfuseError,
 )
 from .map import Map, PixelType, load, load_quantity
+from .rig import Divergence, Rig
 
 __all__ = [
-    "ChannelNotFoundError", "ColorSpaceError", "ErrorCode", "FileReadError", "FileWriteError", "InternalError",
+    "ChannelNotFoundError", "ColorSpaceError", "Divergence", "ErrorCode", "FileReadError", "FileWriteError", "InternalError",
     "InvalidArgumentError", "Map", "MissingFileError", "OutOfMemoryError", "PerfuseError",
-    "PerfuseLibraryNotFound", "PixelType", "color_spaces", "load", "load_quantity", "set_error_callback",
+    "PerfuseLibraryNotFound", "PixelType", "Rig", "color_spaces", "load", "load_quantity", "set_error_callback",
     "set_threads", "version", "version_info",
 ]
 

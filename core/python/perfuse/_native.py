@@ -5,13 +5,15 @@ or None); strings are c_char_p (bytes in, bytes or None out); `const char* const
 POINTER(c_char_p); `float*` pixels are c_void_p so the address can be handed to numpy.
 """
 
-from ctypes import CFUNCTYPE, POINTER, c_char_p, c_int, c_void_p
+from ctypes import CFUNCTYPE, POINTER, c_char_p, c_double, c_float, c_int, c_void_p
 
 from ._library import load_library
 
 Status = c_int  # PerfuseError
 PixelTypeCode = c_int  # PerfusePixelType
 MapHandle = c_void_p  # PerfuseMap
+RigHandle = c_void_p  # PerfuseRig
+DivergenceHandle = c_void_p  # PerfuseDivergence
 NameArray = POINTER(c_char_p)  # const char* const*
 
 # typedef void (*PerfuseErrorCallback)(void* user_data, PerfuseError code, const char* message);
@@ -47,6 +49,22 @@ SIGNATURES = {
     # colour
     "perfuse_color_transform": (Status, [MapHandle, c_char_p, c_char_p, c_char_p]),
     "perfuse_color_space_names": (c_char_p, [c_char_p]),
+    # the appearance rig
+    "perfuse_rig_load": (Status, [c_char_p, POINTER(RigHandle)]),
+    "perfuse_rig_retain": (None, [RigHandle]),
+    "perfuse_rig_release": (None, [RigHandle]),
+    "perfuse_rig_width": (c_int, [RigHandle]),
+    "perfuse_rig_height": (c_int, [RigHandle]),
+    "perfuse_rig_expression_count": (c_int, [RigHandle]),
+    "perfuse_rig_expression_name": (c_char_p, [RigHandle, c_int]),
+    "perfuse_rig_json": (c_char_p, [RigHandle]),
+    "perfuse_rig_evaluate": (Status, [RigHandle, NameArray, POINTER(c_double), c_int, c_int, POINTER(MapHandle)]),
+    "perfuse_rig_wheel_weights": (Status, [RigHandle, c_double, c_double, POINTER(c_double), POINTER(c_double)]),
+    # surface divergence
+    "perfuse_divergence_create": (Status, [POINTER(c_float), c_int, POINTER(c_int), c_int, POINTER(c_int),
+                                           POINTER(DivergenceHandle)]),
+    "perfuse_divergence_release": (None, [DivergenceHandle]),
+    "perfuse_divergence_per_vertex": (Status, [DivergenceHandle, POINTER(c_float), c_int, POINTER(c_float)]),
 }
 
 

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "scratch_folder.h"
 
@@ -128,6 +129,46 @@ TEST(CApi, ColourTransformOfPrimariesGivesThePublishedMatrix) {
   ASSERT_NE(names, nullptr);
   EXPECT_NE(std::string(names).find("ACEScg\n"), std::string::npos);
   perfuse_map_release(map);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(CApi, DivergenceOfAUniformScaleIsTwiceTheStretch) {
+  // A 3 x 3 vertex grid of four quads in the plane z = 0; scaling by s gives 2(s - 1) at every vertex.
+  std::vector<float> rest, scaled;
+  for (int y = 0; y < 3; ++y)
+    for (int x = 0; x < 3; ++x)
+      rest.insert(rest.end(), {float(x), float(y), 0.0f});
+  for (float v : rest)
+    scaled.push_back(1.2f * v);
+  const int sizes[] = {4, 4, 4, 4};
+  const int corners[] = {0, 1, 4, 3, 1, 2, 5, 4, 3, 4, 7, 6, 4, 5, 8, 7};
+  PerfuseDivergence divergence = nullptr;
+  ASSERT_EQ(perfuse_divergence_create(rest.data(), 9, sizes, 4, corners, &divergence), PERFUSE_OK)
+      << perfuse_last_error_message();
+  float out[9];
+  ASSERT_EQ(perfuse_divergence_per_vertex(divergence, scaled.data(), 9, out), PERFUSE_OK);
+  for (float value : out)
+    EXPECT_NEAR(value, 0.4f, 1e-5f);
+  EXPECT_EQ(perfuse_divergence_per_vertex(divergence, scaled.data(), 8, out), PERFUSE_ERROR_INVALID_ARGUMENT);
+  perfuse_divergence_release(divergence);
+  const int bad_corners[] = {0, 1, 4, 3, 1, 2, 5, 4, 3, 4, 7, 6, 4, 5, 8, 99};
+  EXPECT_NE(perfuse_divergence_create(rest.data(), 9, sizes, 4, bad_corners, &divergence), PERFUSE_OK);
+  EXPECT_EQ(divergence, nullptr);
+}
+
+TEST(CApi, RigLoadNamesAMissingFolder) {
+  const perfuse::testing::ScratchFolder scratch;
+  PerfuseRig rig = reinterpret_cast<PerfuseRig>(0x1);
+  const std::string folder = (scratch / "absent.perfuse").string();
+  EXPECT_NE(perfuse_rig_load(folder.c_str(), &rig), PERFUSE_OK);
+  EXPECT_EQ(rig, nullptr);
+  EXPECT_NE(std::string(perfuse_last_error_message()).find("absent.perfuse"), std::string::npos)
+      << perfuse_last_error_message();
+  EXPECT_EQ(perfuse_rig_expression_count(nullptr), 0);
+  perfuse_rig_release(nullptr);
 }
 
 }  // namespace

@@ -1,0 +1,153 @@
+"""The appearance rig and the surface divergence, as hosts use them (perfuse.h's rig and divergence entries).
+
+    rig = perfuse.Rig.load("subject.perfuse")
+    rig.expressions                       # ["anger", "joy", ...]
+    h = rig.evaluate({"joy": 0.6, "anger": 0.4})   # a Map, width x height x 1 ("haemoglobin")
+    rig.graph                             # the host graph: {"ops": [...], "output": n}
+
+    divergence = perfuse.Divergence(rest_positions, face_sizes, face_vertices)
+    per_vertex = divergence.per_vertex(frame_positions)   # numpy float32, one value per vertex
+"""
+
+import ctypes
+import json
+import os
+
+import numpy
+
+from . import _native
+from ._convert import check, path_in, text_in, text_out
+from .map import Map
+
+_DOUBLES = ctypes.POINTER(ctypes.c_double)
+_FLOATS = ctypes.POINTER(ctypes.c_float)
+_INTS = ctypes.POINTER(ctypes.c_int)
+
+
+class Rig:
+    """A loaded, validated appearance rig folder (NAME.perfuse/). Make one with Rig.load."""
+
+    def __init__(self, *args, **kwargs):
+        raise TypeError("load a rig with perfuse.Rig.load(folder)")
+
+    @classmethod
+    def load(cls, folder):
+        """Loads and validates `folder`; the first problem found is the error (a PerfuseError)."""
+        handle = ctypes.c_void_p()
+        check(_native.lib.perfuse_rig_load(path_in(folder, "folder"), ctypes.byref(handle)),
+              filename=os.fspath(folder))
+        self = cls.__new__(cls)
+        self._handle = handle.value
+        self._release = _native.lib.perfuse_rig_release
+        return self
+
+    def close(self):
+        """Releases the rig now (idempotent); otherwise it is released when garbage-collected."""
+        handle, self._handle = self._handle, None
+        if handle is not None:
+            self._release(handle)
+
+    def __del__(self):
+        if getattr(self, "_handle", None) is not None:
+            self.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc_info):
+        self.close()
+
+    def _live(self):
+        if self._handle is None:
+            raise ValueError("the rig is closed")
+        return self._handle
+
+    @property
+    def width(self):
+        return _native.lib.perfuse_rig_width(self._live())
+
+    @property
+    def height(self):
+        return _native.lib.perfuse_rig_height(self._live())
+
+    @property
+    def expressions(self):
+        """The rig's expression (and extra state) names, in rig order."""
+        handle = self._live()
+        count = _native.lib.perfuse_rig_expression_count(handle)
+        return [text_out(_native.lib.perfuse_rig_expression_name(handle, i)) for i in range(count)]
+
+    @property
+    def manifest(self):
+        """rig.json as a dict (what the library validated)."""
+        return json.loads(text_out(_native.lib.perfuse_rig_json(self._live())))
+
+    @property
+    def graph(self):
+        """The host graph: {"ops": [...], "output": index}; hosts build their shading nodes from it."""
+        return self.manifest["graph"]
+
+    def evaluate(self, weights, clamp_negative=False):
+        """Haemoglobin for blend-shape weights {expression: weight}: the neutral takes max(0, 1 - sum),
+        then all are normalised to sum to one. Returns a Map (width x height x 1, "haemoglobin")."""
+        names = [text_in(name, "expression name") for name in weights]
+        values = (ctypes.c_double * len(names))(*[float(weights[name]) for name in weights])
+        handle = ctypes.c_void_p()
+        check(_native.lib.perfuse_rig_evaluate(self._live(), _native.name_array(names), values, len(names),
+                                               int(bool(clamp_negative)), ctypes.byref(handle)))
+        return Map._adopt(handle.value)
+
+    def wheel_weights(self, x, y):
+        """A wheel position (x, y) in the unit disc -> {"neutral": w0, expression: w, ...} summing to one."""
+        names = self.expressions
+        neutral = ctypes.c_double()
+        values = (ctypes.c_double * max(1, len(names)))()
+        check(_native.lib.perfuse_rig_wheel_weights(self._live(), float(x), float(y), ctypes.byref(neutral), values))
+        result = {"neutral": neutral.value}
+        result.update({name: values[i] for i, name in enumerate(names)})
+        return result
+
+
+def _contiguous(array, dtype, parameter, columns=None):
+    result = numpy.ascontiguousarray(array, dtype=dtype)
+    if columns is not None and (result.ndim != 2 or result.shape[1] != columns):
+        raise ValueError(f"{parameter} must have shape (N, {columns}), got {numpy.shape(array)}")
+    return result
+
+
+class Divergence:
+    """The surface divergence operator of a rest mesh, built once and applied per frame (fast)."""
+
+    def __init__(self, rest_positions, face_sizes, face_vertices):
+        """rest_positions: (V, 3) floats; face_sizes: corners per face; face_vertices: the faces' vertex
+        indices one after another (as Blender's polygon loop_total / loop vertices hold them)."""
+        self._handle = None
+        rest = _contiguous(rest_positions, numpy.float32, "rest_positions", 3)
+        sizes = _contiguous(face_sizes, numpy.intc, "face_sizes")
+        corners = _contiguous(face_vertices, numpy.intc, "face_vertices")
+        if sizes.ndim != 1 or corners.ndim != 1 or int(sizes.sum()) != corners.size:
+            raise ValueError(f"face_sizes must sum to the number of face_vertices ({int(sizes.sum())} != "
+                             f"{corners.size})")
+        self.vertex_count = rest.shape[0]
+        handle = ctypes.c_void_p()
+        check(_native.lib.perfuse_divergence_create(rest.ctypes.data_as(_FLOATS), rest.shape[0],
+                                                    sizes.ctypes.data_as(_INTS), sizes.size,
+                                                    corners.ctypes.data_as(_INTS), ctypes.byref(handle)))
+        self._handle = handle.value
+        self._release = _native.lib.perfuse_divergence_release
+
+    def __del__(self):
+        if getattr(self, "_handle", None) is not None:
+            self._release(self._handle)
+            self._handle = None
+
+    def per_vertex(self, positions, out=None):
+        """Per-vertex divergence of a frame ((V, 3) floats, the rest's topology) relative to the rest."""
+        frame = _contiguous(positions, numpy.float32, "positions", 3)
+        if out is None:
+            out = numpy.empty(self.vertex_count, dtype=numpy.float32)
+        elif out.dtype != numpy.float32 or out.shape != (self.vertex_count,) or not out.flags.c_contiguous:
+            raise ValueError(f"out must be a contiguous float32 array of shape ({self.vertex_count},)")
+        check(_native.lib.perfuse_divergence_per_vertex(self._handle, frame.ctypes.data_as(_FLOATS), frame.shape[0],
+                                                        out.ctypes.data_as(_FLOATS)))
+        return out

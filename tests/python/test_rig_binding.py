@@ -1,0 +1,123 @@
+"""The rig and divergence entries of the binding, as the hosts use them.
+
+The rig is built by the `perfuse rig build` CLI (PERFUSE_CLI), a second path to the same core: the
+binding's evaluation must agree with `perfuse rig eval`, and with the rig's defining properties.
+"""
+import math
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import perfuse
+
+CLI = os.environ.get("PERFUSE_CLI", "build/bin/perfuse")
+
+
+def smooth_field(rng, size, scale):
+    y, x = np.mgrid[0:size, 0:size] / size
+    return scale * (1 + 0.3 * np.sin(6 * x + rng.random()) * np.cos(5 * y + rng.random())) + \
+        0.002 * rng.standard_normal((size, size))
+
+
+@pytest.fixture(scope="module")
+def rig_folder(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("rig")
+    rng = np.random.default_rng(4)
+    maps = {"neutral": smooth_field(rng, 48, 0.02), "melanin": smooth_field(rng, 48, 0.05),
+            "joy": smooth_field(rng, 48, 0.03), "anger": smooth_field(rng, 48, 0.025),
+            "fear": smooth_field(rng, 48, 0.015)}
+    for name, values in maps.items():
+        perfuse.Map.from_array(values.astype(np.float32), ["Y"]).save(folder / f"{name}.exr")
+    rig = folder / "subject.perfuse"
+    subprocess.run([CLI, "rig", "build", "--neutral", folder / "neutral.exr", "--melanin", folder / "melanin.exr",
+                    "--expression", f"joy={folder / 'joy.exr'}", "--expression", f"anger={folder / 'anger.exr'}",
+                    "--expression", f"fear={folder / 'fear.exr'}",
+                    # Three spokes 120° apart: a wheel needs its neighbours under 180° apart.
+                    "--angle", "joy=0", "--angle", "fear=120", "--angle", "anger=240",
+                    "--radius", "4", "--out", rig], check=True, capture_output=True)
+    return folder, rig, maps
+
+
+def test_rig_loads_with_its_expressions_and_graph(rig_folder):
+    _, path, _ = rig_folder
+    with perfuse.Rig.load(path) as rig:
+        assert (rig.width, rig.height) == (48, 48)
+        assert sorted(rig.expressions) == ["anger", "fear", "joy"]
+        ops = rig.graph["ops"]
+        assert 0 <= rig.graph["output"] < len(ops)
+        assert {op["op"] for op in ops} >= {"texture_fetch", "weight_input", "multiply", "add"}
+        assert {op["weight"] for op in ops if op["op"] == "weight_input"} == {"neutral", "anger", "fear", "joy"}
+
+
+def test_neutral_alone_gives_back_the_neutral_map(rig_folder):
+    _, path, maps = rig_folder
+    rig = perfuse.Rig.load(path)
+    h = rig.evaluate({})
+    assert list(h.channel_names) == ["haemoglobin"]
+    np.testing.assert_allclose(h.array[0], maps["neutral"].astype(np.float32), atol=1e-6)
+
+
+def test_evaluation_agrees_with_the_cli(rig_folder, tmp_path):
+    _, path, _ = rig_folder
+    out = tmp_path / "h.exr"
+    subprocess.run([CLI, "rig", "eval", path, "--weights", "joy=0.6,anger=0.4", "--out", out],
+                   check=True, capture_output=True)
+    cli = perfuse.load(out).array[0]
+    ours = perfuse.Rig.load(path).evaluate({"joy": 0.6, "anger": 0.4}).array[0]
+    np.testing.assert_allclose(ours, cli, rtol=0, atol=1e-7)
+
+
+def test_wheel_weights_are_barycentric(rig_folder):
+    _, path, _ = rig_folder
+    rig = perfuse.Rig.load(path)
+    centre = rig.wheel_weights(0, 0)
+    assert centre["neutral"] == pytest.approx(1) and centre["joy"] == pytest.approx(0)
+    joy_angle = math.radians(rig.manifest["expressions"][rig.expressions.index("joy")]["wheel_angle_degrees"])
+    halfway = rig.wheel_weights(0.5 * math.cos(joy_angle), 0.5 * math.sin(joy_angle))
+    assert halfway["joy"] == pytest.approx(0.5) and halfway["neutral"] == pytest.approx(0.5)
+    assert halfway["fear"] == pytest.approx(0, abs=1e-12)
+    assert sum(halfway.values()) == pytest.approx(1)
+
+
+def test_rig_errors_name_the_problem(rig_folder, tmp_path):
+    _, path, _ = rig_folder
+    with pytest.raises(perfuse.MissingFileError):
+        perfuse.Rig.load(tmp_path / "absent.perfuse")
+    rig = perfuse.Rig.load(path)
+    with pytest.raises(perfuse.PerfuseError, match="frown"):
+        rig.evaluate({"frown": 1.0})
+    with pytest.raises(perfuse.InvalidArgumentError):
+        rig.evaluate({"joy": -0.5})
+    assert rig.evaluate({"joy": -0.5}, clamp_negative=True).array[0].shape == (48, 48)
+
+
+def grid_mesh(n):
+    """An n x n quad grid in the z = 0 plane, as a host hands it over."""
+    y, x = np.mgrid[0:n, 0:n]
+    positions = np.stack([x.ravel(), y.ravel(), np.zeros(n * n)], axis=1).astype(np.float32) / (n - 1)
+    faces = [(j * n + i, j * n + i + 1, (j + 1) * n + i + 1, (j + 1) * n + i) for j in range(n - 1) for i in range(n - 1)]
+    return positions, np.full(len(faces), 4), np.array(faces).ravel()
+
+
+def test_divergence_of_uniform_scale_and_rigid_motion():
+    positions, sizes, corners = grid_mesh(12)
+    divergence = perfuse.Divergence(positions, sizes, corners)
+    # Analytic: a uniform scale s gives 2(s - 1) everywhere; a rotation plus translation gives 0.
+    np.testing.assert_allclose(divergence.per_vertex(positions * 1.1), 0.2, atol=1e-5)
+    angle = 0.7
+    rotation = np.array([[math.cos(angle), -math.sin(angle), 0], [math.sin(angle), math.cos(angle), 0], [0, 0, 1]])
+    np.testing.assert_allclose(divergence.per_vertex(positions @ rotation.T + [3, -1, 2]), 0, atol=1e-5)
+    # A stretch by eps along x alone gives eps.
+    stretched = positions * [1.05, 1, 1]
+    np.testing.assert_allclose(divergence.per_vertex(stretched), 0.05, atol=1e-5)
+
+
+def test_divergence_errors():
+    positions, sizes, corners = grid_mesh(4)
+    with pytest.raises(ValueError, match="face_sizes"):
+        perfuse.Divergence(positions, sizes, corners[:-1])
+    divergence = perfuse.Divergence(positions, sizes, corners)
+    with pytest.raises(perfuse.InvalidArgumentError):
+        divergence.per_vertex(positions[:-1])
