@@ -15,20 +15,9 @@ from pathlib import Path
 
 import pytest
 
-CLI = os.environ.get("PERFUSE_CLI", "build/bin/perfuse")
-OIIOTOOL = os.environ.get("PERFUSE_OIIOTOOL", "oiiotool")
+from cli_helpers import CLI, OIIOTOOL, oiiotool, perfuse  # noqa: F401
 SIZE = "96x64"
 
-
-def perfuse(*args, check_rc=None):
-    result = subprocess.run([CLI, *map(str, args)], capture_output=True, text=True, stdin=subprocess.DEVNULL)
-    if check_rc is not None:
-        assert result.returncode == check_rc, (result.returncode, result.stdout, result.stderr)
-    return result
-
-
-def oiiotool(*args):
-    return subprocess.run([OIIOTOOL, *map(str, args)], check=True, capture_output=True, text=True).stdout
 
 
 def max_abs_difference(a, b):

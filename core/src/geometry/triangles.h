@@ -60,28 +60,14 @@ inline Triangles fan_triangles(const Mesh& mesh) {
 
 }  // namespace perfuse::geometry::detail
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
+#include "perfuse/base/parallel.h"
 
 namespace perfuse::geometry::detail {
 
-// Runs body(begin, end) over [0, count) on nthreads threads (0: the process default, 1: this thread).
+// Runs body(begin, end) over [0, count) on nthreads threads (perfuse/base/parallel.h).
 template <class Body>
 void parallel_ranges(int count, int nthreads, int grain, const Body& body) {
-  if (nthreads == 1 || count <= grain) {
-    body(0, count);
-    return;
-  }
-  auto run = [&] {
-    tbb::parallel_for(tbb::blocked_range<int>(0, count, grain),
-                      [&](const tbb::blocked_range<int>& range) { body(range.begin(), range.end()); });
-  };
-  if (nthreads > 1) {
-    tbb::task_arena(nthreads).execute(run);
-  } else {
-    run();
-  }
+  perfuse::parallel_chunks(count, grain, nthreads, body);
 }
 
 // The squared diagonal of the bounding box of the finite positions (1 when there are none).

@@ -1,7 +1,6 @@
 #include "perfuse/image/map_algo.h"
 
 #include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
 
@@ -12,27 +11,16 @@
 #include <fmt/format.h>
 
 #include "perfuse/base/error.h"
+#include "perfuse/base/parallel.h"
 
 namespace perfuse::image {
 
 namespace {
 
-// Runs body(y_begin, y_end) over the rows [0, rows), on nthreads threads (0: the process default).
+// Runs body(y_begin, y_end) over the rows [0, rows), 8 rows at least per chunk.
 template <class Body>
 void parallel_rows(int rows, int nthreads, const Body& body) {
-  if (nthreads == 1 || rows < 2) {
-    body(0, rows);
-    return;
-  }
-  auto run = [&] {
-    tbb::parallel_for(tbb::blocked_range<int>(0, rows, 8),
-                      [&](const tbb::blocked_range<int>& range) { body(range.begin(), range.end()); });
-  };
-  if (nthreads > 1) {
-    tbb::task_arena(nthreads).execute(run);
-  } else {
-    run();
-  }
+  parallel_chunks(rows, 8, nthreads, body);
 }
 
 // The one prep helper of every op: validates `nthreads`, allocates an empty destination like `src`
