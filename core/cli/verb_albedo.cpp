@@ -1,4 +1,5 @@
 // perfuse albedo --melanin M.exr --haemoglobin H.exr [--space ACEScg] --out albedo.exr [--lut-out LUT.exr]
+// [--params FILE|thesis|default]
 // — forward albedo for lookdev: melanin and haemoglobin maps → diffuse albedo in a render working space
 // (reflectance × D65 → CIE XYZ → OpenColorIO), through an albedo LUT that hosts can also sample.
 #include <memory>
@@ -12,6 +13,7 @@
 #include "perfuse/color/color_config.h"
 #include "perfuse/image/io.h"
 #include "perfuse/spectral/albedo.h"
+#include "perfuse/spectral/skin_presets.h"
 #include "verbs.h"
 
 namespace perfuse::cli {
@@ -21,6 +23,7 @@ namespace {
 struct AlbedoOptions {
   std::string melanin, haemoglobin, out, lut_out;
   std::string space = "ACEScg", config, model = "km";
+  std::string params = spectral::kVerbDefaultSkinParameters;
   std::string melanin_range = "0.001:0.5", haemoglobin_range = "0.001:0.1", spacing = "log";
   int grid = 256;
   std::int64_t photons = 1000000;
@@ -29,6 +32,7 @@ struct AlbedoOptions {
 void run_albedo(const AlbedoOptions& options) {
   const color::Config config = color::Config::load(options.config);
   config.resolve(options.space);  // fail fast on a typo
+  const spectral::SkinParameters skin = spectral::skin_parameters_from(options.params, "--params");
   spectral::SkinLutOptions lut;
   lut.model = spectral::parse_skin_model(options.model);
   if (options.spacing != "log" && options.spacing != "linear") {
@@ -49,8 +53,7 @@ void run_albedo(const AlbedoOptions& options) {
   const image::Map melanin = image::read_quantity(options.melanin, "melanin");
   const image::Map haemoglobin = image::read_quantity(options.haemoglobin, "haemoglobin");
   progress.advance();
-  const spectral::SkinReflectanceTable table =
-      spectral::skin_reflectance_table(spectral::SkinParameters(), lut);
+  const spectral::SkinReflectanceTable table = spectral::skin_reflectance_table(skin, lut);
   const image::Map albedo_lut = spectral::albedo_lut(table, options.space, config);
   progress.advance();
   image::Map albedo = spectral::albedo(melanin, haemoglobin, albedo_lut, lut.melanin, lut.haemoglobin);
@@ -80,6 +83,9 @@ Run add_albedo(CLI::App& app) {
   verb->add_option("--lut-out", options->lut_out,
                    "Also write the albedo LUT texture (x = melanin, y = haemoglobin) that hosts sample");
   verb->add_option("--model", options->model, "km (Kubelka-Munk) or mc (white Monte Carlo)")
+      ->capture_default_str();
+  verb->add_option("--params", options->params,
+                   "Skin structural parameters: thesis, default (fitted to real skin) or a JSON file")
       ->capture_default_str();
   verb->add_option("--grid", options->grid, "LUT values per axis")->capture_default_str();
   verb->add_option("--melanin-range", options->melanin_range, "LUT melanin range FIRST:LAST")

@@ -1,5 +1,6 @@
 // perfuse lut build --model km|mc --camera FILE --light FILE|A|D65|blackbody:T --out lut.exr [--grid N]
-// [--melanin-range a:b] [--haemoglobin-range a:b] [--spacing log|linear] [--photons N] — the RGB skin
+// [--melanin-range a:b] [--haemoglobin-range a:b] [--spacing log|linear] [--photons N]
+// [--params FILE|thesis|default] — the RGB skin
 // lookup table of SPEC §3, in camera RGB under the light, as EXR with metadata.
 #include <cstdio>
 #include <iostream>
@@ -14,6 +15,7 @@
 #include "perfuse/image/io.h"
 #include "perfuse/spectral/light_spectrum.h"
 #include "perfuse/spectral/skin_lut.h"
+#include "perfuse/spectral/skin_presets.h"
 #include "verbs.h"
 
 namespace perfuse::cli {
@@ -27,7 +29,19 @@ struct LutBuildOptions {
   int grid = 256;
   std::int64_t photons = 1000000;
   std::uint64_t seed = 1;
-  spectral::SkinParameters skin;
+  std::string params = spectral::kVerbDefaultSkinParameters;
+  // Given on the command line, these override the --params preset or file.
+  CLI::Option *epidermis = nullptr, *eumelanin_share = nullptr, *oxygen_saturation = nullptr;
+  double epidermis_mm = 0, eumelanin_share_value = 0, oxygen_saturation_value = 0;
+
+  spectral::SkinParameters skin() const {
+    spectral::SkinParameters out = spectral::skin_parameters_from(params, "--params");
+    if (epidermis && epidermis->count()) out.epidermis_thickness_mm = epidermis_mm;
+    if (eumelanin_share && eumelanin_share->count()) out.eumelanin_share = eumelanin_share_value;
+    if (oxygen_saturation && oxygen_saturation->count()) out.oxygen_saturation = oxygen_saturation_value;
+    out.validate();
+    return out;
+  }
 };
 
 spectral::AxisSpacing parse_spacing(const std::string& text) {
@@ -50,7 +64,7 @@ void run_lut_build(const LutBuildOptions& options) {
   if (options.photons <= 0) {
     throw Error(ErrorCode::kInvalidArgument, fmt::format("--photons must be > 0, got {}", options.photons));
   }
-  options.skin.validate();
+  const spectral::SkinParameters skin = options.skin();
   perfuse::check_writable_target(options.out);
   // Read the inputs first, so a bad file fails before the long part.
   const spectral::CameraResponse camera = spectral::read_camera_response(options.camera, lut.grid);
@@ -67,7 +81,7 @@ void run_lut_build(const LutBuildOptions& options) {
   lut.monte_carlo.photons = options.photons;
   lut.monte_carlo.seed = options.seed;
   lut.monte_carlo.progress = &progress;
-  const spectral::SkinReflectanceTable table = spectral::skin_reflectance_table(options.skin, lut);
+  const spectral::SkinReflectanceTable table = spectral::skin_reflectance_table(skin, lut);
   if (lut.model == spectral::SkinModel::kKubelkaMunk) progress.advance();
   image::Map map =
       spectral::skin_lut(table, spectral::combined_with_light(camera, light), options.camera, options.light);
@@ -102,12 +116,16 @@ Run add_lut(CLI::App& app) {
   build->add_option("--photons", options->photons, "Monte Carlo photons per wavelength")
       ->capture_default_str();
   build->add_option("--seed", options->seed, "Monte Carlo seed")->capture_default_str();
-  build->add_option("--epidermis-mm", options->skin.epidermis_thickness_mm, "Epidermis thickness in mm")
+  build
+      ->add_option("--params", options->params,
+                   "Skin structural parameters: thesis, default (fitted to real skin) or a JSON file")
       ->capture_default_str();
-  build->add_option("--eumelanin-share", options->skin.eumelanin_share, "Eumelanin share of melanin")
-      ->capture_default_str();
-  build->add_option("--oxygen-saturation", options->skin.oxygen_saturation, "Blood oxygen saturation")
-      ->capture_default_str();
+  options->epidermis = build->add_option("--epidermis-mm", options->epidermis_mm,
+                                         "Epidermis thickness in mm (overrides --params)");
+  options->eumelanin_share = build->add_option("--eumelanin-share", options->eumelanin_share_value,
+                                               "Eumelanin share of melanin (overrides --params)");
+  options->oxygen_saturation = build->add_option("--oxygen-saturation", options->oxygen_saturation_value,
+                                                 "Blood oxygen saturation (overrides --params)");
   return [options, build] {
     if (build->parsed()) run_lut_build(*options);
   };

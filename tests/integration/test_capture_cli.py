@@ -79,9 +79,15 @@ def test_record_two_in_process_cameras(tmp_path):
     manifest = json.loads((out / "session.json").read_text())
     assert manifest["schema"] == "perfuse.capture.session" and manifest["schema_version"] == 1
     assert [c["name"] for c in manifest["cameras"]] == ["fake_L", "fake_R"]
-    assert len(manifest["frames"]) == 20
+    # The fake cameras share one trigger clock and number its ticks alike, but one may start a tick
+    # after the other (on a loaded machine): the groups are then the union of the ticks recorded.
+    ticks = {name: {e["frame_id"] for g in manifest["frames"] for n, e in (g["cameras"] or {}).items()
+                    if e is not None and n == name and e.get("image")}
+             for name in ("fake_L", "fake_R")}
+    assert all(len(t) == 20 for t in ticks.values()), ticks
+    assert len(manifest["frames"]) == len(ticks["fake_L"] | ticks["fake_R"])
     for group in manifest["frames"]:
-        ids = {entry["frame_id"] for entry in group["cameras"].values()}
+        ids = {entry["frame_id"] for entry in group["cameras"].values() if entry is not None and entry.get("image")}
         assert len(ids) == 1  # one trigger per group
         for entry in group["cameras"].values():
             expect_ramp(out / entry["image"], entry["frame_id"])

@@ -26,5 +26,7 @@ target_sources(perfuse_core PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/light_spectrum.cpp
   ${CMAKE_CURRENT_LIST_DIR}/tristimulus.cpp
   ${CMAKE_CURRENT_LIST_DIR}/skin_lut.cpp
-  ${CMAKE_CURRENT_LIST_DIR}/albedo.cpp)
-target_link_libraries(perfuse_core PRIVATE Eigen3::Eigen)
+  ${CMAKE_CURRENT_LIST_DIR}/albedo.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/skin_presets.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/skin_fit.cpp)
+target_link_libraries(perfuse_core PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)

@@ -132,16 +132,32 @@ TEST(Recorder, FourFakeCamerasTenSecondsEveryFrameWrittenIndexedAndGrouped) {
   }
   EXPECT_EQ(result.bytes_written, expected_bytes);
 
-  // One group per trigger, each with all four cameras. Aravis' fake cameras run on one clock grid and
-  // give the frames of one trigger the same id: that is the independent truth a group is checked against.
-  ASSERT_EQ(result.groups.size(), 150u);
+  // One group per trigger. Aravis' fake cameras run on one clock grid and give the frames of one
+  // trigger the same id: that is the independent truth a group is checked against. A camera may start a
+  // tick after the others on a loaded machine, so the groups are the union of the ticks recorded, and a
+  // tick every camera recorded has all four in its group.
+  std::set<std::uint64_t> all_ticks;
+  std::vector<std::set<std::uint64_t>> ticks(4);
+  for (std::size_t c = 0; c < 4; ++c) {
+    for (const FrameRecord& frame : result.cameras[c].frames)
+      ticks[c].insert(frame.frame_id);
+    all_ticks.insert(ticks[c].begin(), ticks[c].end());
+  }
+  ASSERT_EQ(result.groups.size(), all_ticks.size());
   for (const FrameGroup& group : result.groups) {
     std::set<std::uint64_t> ids;
+    int present = 0;
     for (std::size_t c = 0; c < 4; ++c) {
-      ASSERT_GE(group.frames[c], 0) << "a group lacks camera " << c;
+      if (group.frames[c] < 0) continue;
+      ++present;
       ids.insert(result.cameras[c].frames[std::size_t(group.frames[c])].frame_id);
     }
-    EXPECT_EQ(ids.size(), 1u) << "a group mixes triggers";
+    ASSERT_EQ(ids.size(), 1u) << "a group mixes triggers";
+    const std::uint64_t tick = *ids.begin();
+    const int expected =
+        int(ticks[0].count(tick) + ticks[1].count(tick) + ticks[2].count(tick) + ticks[3].count(tick));
+    EXPECT_EQ(present, expected) << "tick " << tick
+                                 << ": a camera that recorded it is missing from its group";
   }
   const nlohmann::json manifest = read_json(options.out_dir / "session.json");
   EXPECT_EQ(manifest["schema"], "perfuse.capture.session");

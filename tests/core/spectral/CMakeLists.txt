@@ -4,4 +4,5 @@ perfuse_add_gtest(spectral_test
   monte_carlo_test.cpp
   path_length_histogram_test.cpp
   skin_lut_test.cpp
-  albedo_test.cpp)
+  albedo_test.cpp
+  skin_fit_test.cpp)

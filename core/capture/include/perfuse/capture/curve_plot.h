@@ -1,0 +1,27 @@
+// perfuse/capture/curve_plot.h — a line plot of spectral curves as an RGB Map (for PNG): axes with ticks
+// and numbers, a title, a legend; true curves solid, recovered curves dashed (thesis Fig 3.7b–3.11).
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "perfuse/image/map.h"
+#include "perfuse/spectral/spectrum.h"
+
+namespace perfuse::capture {
+
+struct PlotSeries {
+  spectral::Spectrum curve;
+  std::string label;            // legend text (letters, digits, " .,:+-=()/")
+  std::array<float, 3> colour;  // linear RGB in [0, 1]
+  bool dashed = false;
+};
+
+// All series on one grid. x: wavelength in nm, ticks every 50 nm; y: the values, 0 to 1.1 × the largest.
+// Throws Error(kInvalidArgument) for no series or series on different grids.
+image::Map plot_curves(const std::vector<PlotSeries>& series, const std::string& title,
+                       const std::string& y_label = "RELATIVE SENSITIVITY", int width = 720,
+                       int height = 420);
+
+}  // namespace perfuse::capture

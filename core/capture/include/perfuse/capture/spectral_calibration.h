@@ -1,0 +1,68 @@
+// perfuse/capture/spectral_calibration.h — the combined camera × light curves from chart observations:
+// the Finlayson–Hubel solver (SPEC §2.1, Eq 3.7 and 3.10) with uneven-illumination correction (§3.2.5).
+//
+// Per channel c: minimise ‖D f − P_c‖² + ‖σ' S f‖² + ‖α' M f‖² subject to f ≥ 0 (NNLS), where
+// D = Rᵀ Δλ (n patches × l wavelengths), S the second-difference operator, M the rows of the clamped
+// ends. The weights are made dimensionless: σ' = σ · d / √6 and α' = α · d, d the RMS row norm of D, so
+// σ = 1 weighs a unit second difference as much as an average patch. The result is proportional to the
+// true curves (the scale cancels in §3's normalisation).
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "perfuse/capture/chart.h"
+#include "perfuse/capture/chart_sampling.h"
+#include "perfuse/spectral/camera_response.h"
+
+namespace perfuse::capture {
+
+struct CalibrationOptions {
+  spectral::WavelengthGrid grid;  // must be the chart's grid
+  std::optional<double> sigma;    // smoothness; unset: leave-patches-out cross-validation per channel
+  double alpha = 1.0;             // end clamping weight
+  // free_ends[c][0 / 1]: channel c (R, G, B) is not clamped at the first / last wavelength. Default: the
+  // thesis' choice, red free at the long end.
+  std::array<std::array<bool, 2>, 3> free_ends{{{false, true}, {false, false}, {false, false}}};
+  bool correct_illumination = true;
+  // Refinements of the neutral patches' irradiance with the curves found (0: the SPEC's |RGB| / mean
+  // neutral reflectance only). Each costs one solve (the last one with cross-validation).
+  int illumination_iterations = 3;
+  std::vector<double> sigma_candidates;  // empty: 1e-4 … 10 in steps of ×√10
+  int folds = 8;
+  // σ chosen: the largest candidate whose held-out RMS is within (1 + slack) of the smallest.
+  double cross_validation_slack = 0.05;  // cross-validation folds (patches i with i mod folds == k)
+};
+
+struct CalibrationResult {
+  spectral::CameraResponse response;  // R, G, B curves on the grid (relative)
+  std::array<double, 3> sigma{};      // per channel, given or chosen
+  bool sigma_cross_validated = false;
+  std::array<double, 3> cross_validation_rms{};  // held-out patch RMS / mean observation, at the chosen σ
+  std::array<double, 3> residual_rms{};          // fit RMS / mean observation, all used patches
+  std::vector<int> used_patches;                 // 0-based
+  std::vector<std::array<double, 3>> observed;   // per used patch, after illumination correction
+  std::vector<std::array<double, 3>> predicted;  // per used patch, D f
+  std::vector<double> irradiance;                // per chart patch (1 = mean over the neutral patches)
+  int chart_rank = 0;                            // independent patch spectra among the used patches
+  std::vector<std::string> warnings;             // excluded patches, resampling, rank
+};
+
+// Throws Error(kInvalidArgument) when the samples are not of this chart, fewer than 3 patches are usable,
+// or σ = 0 is asked for with fewer independent patches than wavelengths (the message suggests σ).
+CalibrationResult calibrate_camera(const Chart& chart, const ChartSamples& samples,
+                                   const CalibrationOptions& options = {});
+
+// camera.json (docs/calibration.md): curves on the grid, σ, residuals, provenance.
+std::string calibration_json(const CalibrationResult& result, const Chart& chart, const ChartSamples& samples,
+                             const CalibrationOptions& options);
+// A camera file given as the CLI's --camera: camera.json (a calibration result) or a CSV
+// `wavelength_nm,R,G,B` (spectral::read_camera_response), on `grid`.
+spectral::CameraResponse read_camera(const std::string& path, const spectral::WavelengthGrid& grid);
+
+// "R:long,B:short" → per-channel end flags; "" → all clamped.
+std::array<std::array<bool, 2>, 3> parse_free_ends(const std::string& text);
+
+}  // namespace perfuse::capture

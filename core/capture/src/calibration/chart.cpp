@@ -1,0 +1,288 @@
+// Colour charts: layout and per-patch reference spectra (SPEC §2.1).
+#include "perfuse/capture/chart.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "perfuse/base/error.h"
+#include "perfuse/spectral/spectral_table.h"
+
+namespace perfuse::capture {
+
+namespace detail {
+extern const char* const kColorChecker24;  // core/data/charts/colorchecker24.csv, compiled in
+}
+
+namespace {
+
+std::string trim(std::string_view text) {
+  std::size_t begin = 0, end = text.size();
+  while (begin < end && std::isspace(static_cast<unsigned char>(text[begin])))
+    ++begin;
+  while (end > begin && std::isspace(static_cast<unsigned char>(text[end - 1])))
+    --end;
+  return std::string(text.substr(begin, end - begin));
+}
+
+std::string lower(std::string text) {
+  for (char& c : text)
+    c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return text;
+}
+
+int parse_positive_int(const std::string& text, const std::string& origin, const std::string& key) {
+  char* end = nullptr;
+  const long value = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || end != text.c_str() + text.size() || value <= 0)
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("{}: '{}' must be a positive whole number, got '{}'", origin, key, text));
+  return static_cast<int>(value);
+}
+
+std::vector<int> parse_neutral_list(const std::string& text, const std::string& origin) {
+  std::vector<int> patches;
+  std::stringstream stream(text);
+  std::string item;
+  while (std::getline(stream, item, ','))
+    patches.push_back(parse_positive_int(trim(item), origin, "neutral") - 1);
+  return patches;
+}
+
+// Fills in the layout (given or default), checks it, and resamples the columns onto the grid.
+Chart make_chart(const spectral::SpectralTable& table, int rows, int columns, std::vector<int> neutral,
+                 const std::string& name, const spectral::WavelengthGrid& grid) {
+  Chart chart;
+  chart.name = name;
+  chart.origin = table.origin;
+  chart.source = table.source;
+  const int count = static_cast<int>(table.column_names.size());
+  if (count < 1) throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: no patch columns", table.origin));
+  if (rows == 0 && columns == 0) {
+    chart_layout(count, &rows, &columns);
+  } else if (rows == 0 || columns == 0) {
+    const int known = rows ? rows : columns;
+    (rows ? columns : rows) = count / known;
+  }
+  if (rows * columns != count)
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("{}: the layout is {} rows x {} columns = {} patches, but the file has {} patch "
+                            "columns (a patch is missing or extra)",
+                            table.origin, rows, columns, rows * columns, count));
+  chart.rows = rows;
+  chart.columns = columns;
+  chart.patch_names = table.column_names;
+  for (int p = 0; p < count; ++p)
+    chart.reflectances.push_back(table.resampled(table.column_names[p], grid));
+  // Every grid wavelength among the table's: the "resampling" only picks samples, exactly.
+  bool exact = true;
+  for (int k = 0; k < grid.size(); ++k)
+    exact = exact && std::any_of(table.wavelengths_nm.begin(), table.wavelengths_nm.end(),
+                                 [&](double nm) { return std::abs(nm - grid.nm(k)) < 1e-9; });
+  if (!exact) chart.resampling_note = table.resampling_note(grid);
+  if (neutral.empty()) neutral = flat_patches(chart.reflectances);
+  for (int patch : neutral)
+    if (patch < 0 || patch >= count)
+      throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: neutral patch {} is not a patch number 1..{}",
+                                                           table.origin, patch + 1, count));
+  chart.neutral_patches = neutral;
+  return chart;
+}
+
+}  // namespace
+
+double Chart::mean_reflectance(int patch) const {
+  const auto& values = reflectances.at(patch).values();
+  double sum = 0;
+  for (double v : values)
+    sum += v;
+  return sum / values.size();
+}
+
+void chart_layout(int patch_count, int* rows, int* columns) {
+  if (patch_count == 24) {
+    *rows = 4, *columns = 6;
+    return;
+  }
+  int best = 1;
+  for (int r = 1; r * r <= patch_count; ++r)
+    if (patch_count % r == 0) best = r;
+  *rows = best;
+  *columns = patch_count / best;
+}
+
+std::vector<int> flat_patches(const std::vector<spectral::Spectrum>& reflectances, double tolerance) {
+  std::vector<int> flat;
+  for (std::size_t p = 0; p < reflectances.size(); ++p) {
+    const auto& values = reflectances[p].values();
+    double sum = 0, low = values.front(), high = values.front();
+    for (double v : values)
+      sum += v, low = std::min(low, v), high = std::max(high, v);
+    const double mean = sum / values.size();
+    if (mean > 0 && (high - low) <= tolerance * mean) flat.push_back(static_cast<int>(p));
+  }
+  return flat;
+}
+
+Chart parse_chart_csv(std::string_view text, const std::string& origin,
+                      const spectral::WavelengthGrid& grid) {
+  // Layout header lines ("# rows: 4"), then the table itself in the spectral module's format.
+  int rows = 0, columns = 0;
+  std::vector<int> neutral;
+  std::string name;
+  std::stringstream stream{std::string(text)};
+  std::string line;
+  while (std::getline(stream, line)) {
+    const std::string trimmed = trim(line);
+    if (trimmed.empty() || trimmed[0] != '#') continue;
+    const std::string comment = trim(std::string_view(trimmed).substr(1));
+    const std::size_t colon = comment.find(':');
+    if (colon == std::string::npos) continue;
+    const std::string key = lower(trim(std::string_view(comment).substr(0, colon)));
+    const std::string value = trim(std::string_view(comment).substr(colon + 1));
+    if (key == "rows") rows = parse_positive_int(value, origin, "rows");
+    if (key == "columns") columns = parse_positive_int(value, origin, "columns");
+    if (key == "neutral") neutral = parse_neutral_list(value, origin);
+    if (key == "name") name = value;
+  }
+  const spectral::SpectralTable table = spectral::parse_spectral_table(text, origin);
+  if (name.empty()) name = std::filesystem::path(origin).stem().string();
+  return make_chart(table, rows, columns, std::move(neutral), name, grid);
+}
+
+Chart parse_chart_cgats(std::string_view text, const std::string& origin,
+                        const spectral::WavelengthGrid& grid) {
+  // CGATS.17 / IT8.7: keywords, BEGIN_DATA_FORMAT field names END_DATA_FORMAT, BEGIN_DATA rows END_DATA.
+  // Spectral fields are SPECTRAL_NM380 (or SPECTRAL_380, nm_380) in %; values > 1.5 mean percent.
+  std::vector<std::string> tokens_format;
+  std::vector<std::vector<std::string>> data_rows;
+  int declared_sets = -1, rows = 0, columns = 0;
+  std::string source;
+  std::stringstream stream{std::string(text)};
+  std::string line;
+  enum { kHeader, kFormat, kData } state = kHeader;
+  int line_number = 0;
+  while (std::getline(stream, line)) {
+    ++line_number;
+    std::string trimmed = trim(line);
+    if (trimmed.empty() || trimmed[0] == '#') continue;
+    std::stringstream fields(trimmed);
+    std::vector<std::string> words;
+    std::string word;
+    while (fields >> word)
+      words.push_back(word);
+    if (state == kHeader) {
+      if (words[0] == "BEGIN_DATA_FORMAT")
+        state = kFormat;
+      else if (words[0] == "BEGIN_DATA")
+        state = kData;
+      else if (words[0] == "NUMBER_OF_SETS" && words.size() > 1)
+        declared_sets = parse_positive_int(words[1], origin, "NUMBER_OF_SETS");
+      else if (words[0] == "LGOROWLENGTH" && words.size() > 1)
+        columns = parse_positive_int(words[1], origin, "LGOROWLENGTH");
+      else if ((words[0] == "ORIGINATOR" || words[0] == "DESCRIPTOR") && source.empty())
+        source = trim(std::string_view(trimmed).substr(words[0].size()));
+    } else if (state == kFormat) {
+      if (words[0] == "END_DATA_FORMAT")
+        state = kHeader;
+      else
+        tokens_format.insert(tokens_format.end(), words.begin(), words.end());
+    } else {
+      if (words[0] == "END_DATA") {
+        state = kHeader;
+        continue;
+      }
+      if (words.size() != tokens_format.size())
+        throw Error(ErrorCode::kInvalidArgument,
+                    fmt::format("{}: line {}: {} values, expected {} (one per DATA_FORMAT field): a value is "
+                                "missing",
+                                origin, line_number, words.size(), tokens_format.size()));
+      data_rows.push_back(words);
+    }
+  }
+  // Spectral fields and their wavelengths.
+  std::vector<std::pair<double, int>> spectral_fields;
+  int name_field = -1;
+  for (std::size_t f = 0; f < tokens_format.size(); ++f) {
+    const std::string field = tokens_format[f];
+    if (field == "SAMPLE_NAME" || (field == "SAMPLE_ID" && name_field < 0)) name_field = static_cast<int>(f);
+    std::string digits;
+    for (const char* prefix : {"SPECTRAL_NM_", "SPECTRAL_NM", "SPECTRAL_", "NM_"})
+      if (field.rfind(prefix, 0) == 0) {
+        digits = field.substr(std::string(prefix).size());
+        break;
+      }
+    if (digits.empty()) continue;
+    char* end = nullptr;
+    const double nm = std::strtod(digits.c_str(), &end);
+    if (end == digits.c_str() + digits.size()) spectral_fields.push_back({nm, static_cast<int>(f)});
+  }
+  if (spectral_fields.size() < 2)
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("{}: no SPECTRAL_NM... / SPECTRAL_... fields in BEGIN_DATA_FORMAT (expected a "
+                            "CGATS / IT8 file with spectral data)",
+                            origin));
+  if (data_rows.empty())
+    throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: no BEGIN_DATA rows", origin));
+  if (declared_sets >= 0 && declared_sets != static_cast<int>(data_rows.size()))
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("{}: NUMBER_OF_SETS is {} but BEGIN_DATA holds {} patches (a patch is missing)",
+                            origin, declared_sets, data_rows.size()));
+  std::sort(spectral_fields.begin(), spectral_fields.end());
+  // Build the spectral table: one column per patch.
+  spectral::SpectralTable table;
+  table.origin = origin;
+  table.source = source;
+  for (const auto& field : spectral_fields)
+    table.wavelengths_nm.push_back(field.first);
+  double largest = 0;
+  for (std::size_t p = 0; p < data_rows.size(); ++p) {
+    table.column_names.push_back(name_field >= 0 ? data_rows[p][name_field] : fmt::format("patch{}", p + 1));
+    std::vector<double> column;
+    for (const auto& field : spectral_fields) {
+      const std::string& cell = data_rows[p][field.second];
+      char* end = nullptr;
+      const double value = std::strtod(cell.c_str(), &end);
+      if (end != cell.c_str() + cell.size() || !std::isfinite(value) || value < 0)
+        throw Error(ErrorCode::kInvalidArgument,
+                    fmt::format("{}: patch {} ({}) at {} nm: '{}' is not a non-negative number", origin,
+                                p + 1, table.column_names.back(), field.first, cell));
+      column.push_back(value);
+      largest = std::max(largest, value);
+    }
+    table.columns.push_back(std::move(column));
+  }
+  if (largest > 1.5)  // percent reflectance (CGATS's usual unit)
+    for (auto& column : table.columns)
+      for (double& v : column)
+        v /= 100.0;
+  if (columns > 0) rows = static_cast<int>(data_rows.size()) / columns;
+  return make_chart(table, rows, columns, {}, std::filesystem::path(origin).stem().string(), grid);
+}
+
+Chart read_chart(std::string_view chart, const spectral::WavelengthGrid& grid) {
+  if (lower(std::string(chart)) == "colorchecker24") {
+    return parse_chart_csv(detail::kColorChecker24, "built-in colorchecker24", grid);
+  }
+  const std::filesystem::path path{std::string(chart)};
+  if (!std::filesystem::exists(path))
+    throw Error(ErrorCode::kFileNotFound,
+                fmt::format("chart '{}': no such file (expected colorchecker24, a CSV or a CGATS / IT8 file)",
+                            path.string()));
+  std::ifstream file(path, std::ios::binary);
+  std::stringstream contents;
+  contents << file.rdbuf();
+  if (!file && !file.eof()) throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot read", path.string()));
+  const std::string text = contents.str();
+  const std::string extension = lower(path.extension().string());
+  const bool cgats = extension == ".txt" || extension == ".cgats" || extension == ".it8" ||
+                     extension == ".cie" || text.find("BEGIN_DATA_FORMAT") != std::string::npos;
+  return cgats ? parse_chart_cgats(text, path.string(), grid) : parse_chart_csv(text, path.string(), grid);
+}
+
+}  // namespace perfuse::capture

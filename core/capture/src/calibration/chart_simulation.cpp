@@ -1,0 +1,160 @@
+// A synthetic chart photo: Eq 3.6 per patch, a perspective, uneven illumination, Eq 3.12 noise, n bits.
+#include "perfuse/capture/chart_simulation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include <fmt/format.h>
+
+#include "perfuse/base/error.h"
+
+namespace perfuse::capture {
+
+namespace {
+
+void check_options(const ChartPhotoOptions& o) {
+  auto fail = [](const std::string& what) {
+    throw Error(ErrorCode::kInvalidArgument, "simulate chart: " + what);
+  };
+  if (o.patch_pitch_px < 8) fail(fmt::format("patch pitch must be >= 8 pixels, got {}", o.patch_pitch_px));
+  if (!(o.patch_fraction > 0 && o.patch_fraction <= 1)) fail("patch fraction must be in (0, 1]");
+  if (!(o.perspective >= 0 && o.perspective < 0.8)) fail("perspective must be in [0, 0.8)");
+  if (!(o.illumination_falloff >= 0 && o.illumination_falloff_vertical >= 0 &&
+        o.illumination_falloff + o.illumination_falloff_vertical < 1))
+    fail("illumination falloffs must be >= 0 with a sum below 1");
+  if (!(o.exposure > 0)) fail("exposure must be > 0");
+  if (o.bits < 1 || o.bits > 16) fail(fmt::format("bits must be 1..16, got {}", o.bits));
+  if (!(o.noise_photon >= 0) || !(o.noise_thermal >= 0)) fail("noise sigmas must be >= 0");
+}
+
+}  // namespace
+
+ChartPhoto simulate_chart_photo(const Chart& chart, const spectral::CameraResponse& filters,
+                                const ChartPhotoOptions& options) {
+  check_options(options);
+  if (filters.curves[0].grid() != chart.grid())
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("simulate chart: the camera is on {} but the chart on {}",
+                            filters.curves[0].grid().to_string(), chart.grid().to_string()));
+  // Patch RGB (Eq 3.6), scaled so the brightest channel of the brightest patch is `exposure`.
+  std::vector<std::array<double, 3>> patch_rgb;
+  double brightest = 0;
+  for (const auto& reflectance : chart.reflectances) {
+    patch_rgb.push_back(spectral::camera_rgb(reflectance, filters));
+    for (double v : patch_rgb.back())
+      brightest = std::max(brightest, v);
+  }
+  if (!(brightest > 0))
+    throw Error(ErrorCode::kInvalidArgument, "simulate chart: the camera sees no patch (all zero)");
+  const std::array<double, 3> surround_rgb =
+      spectral::camera_rgb(spectral::Spectrum(chart.grid(), options.surround_reflectance), filters);
+
+  // Chart board corners (grid units) → photo, the left edge shortened by the perspective.
+  const int pitch = options.patch_pitch_px;
+  const int width = (chart.columns + 2) * pitch, height = (chart.rows + 2) * pitch;
+  const double border = 0.25, inset = 0.5 * options.perspective * chart.rows * pitch;
+  const std::array<Point2, 4> board = {Point2{-border, -border}, Point2{chart.columns + border, -border},
+                                       Point2{chart.columns + border, chart.rows + border},
+                                       Point2{-border, chart.rows + border}};
+  const double left = pitch * (1 - border), right = width - pitch * (1 - border);
+  const double top = pitch * (1 - border), bottom = height - pitch * (1 - border);
+  const std::array<Point2, 4> photo_board = {Point2{left, top + inset}, Point2{right, top},
+                                             Point2{right, bottom}, Point2{left, bottom - inset}};
+  const Homography to_photo = homography(board, photo_board);
+  const Homography to_chart = to_photo.inverse();
+
+  // Irradiance: a light to one side, quadratic falloff from an off-centre point (1 − falloff at the far
+  // edge), and optionally a vertical falloff (which a chart with neutral patches in one row cannot see).
+  const double cx = 0.35 * width, cy = 0.4 * height;
+  const double x_far = std::max(cx, width - cx), y_far = std::max(cy, height - cy);
+  auto irradiance = [&](double x, double y) {
+    return 1 - options.illumination_falloff * std::pow((x - cx) / x_far, 2) -
+           options.illumination_falloff_vertical * std::pow((y - cy) / y_far, 2);
+  };
+
+  ChartPhoto photo;
+  photo.image = image::Map(width, height, {"R", "G", "B"});
+  photo.image.set_color_space("Raw");
+  std::mt19937_64 random(options.seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const double levels = std::pow(2.0, options.bits) - 1;
+  const double half_patch = 0.5 * options.patch_fraction;
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const Point2 g = to_chart.apply({x + 0.5, y + 0.5});
+      const int column = static_cast<int>(std::floor(g.x)), row = static_cast<int>(std::floor(g.y));
+      const std::array<double, 3>* rgb = nullptr;
+      if (column >= 0 && column < chart.columns && row >= 0 && row < chart.rows &&
+          std::abs(g.x - column - 0.5) <= half_patch && std::abs(g.y - row - 0.5) <= half_patch)
+        rgb = &patch_rgb[row * chart.columns + column];
+      const bool on_board =
+          g.x >= -border && g.x <= chart.columns + border && g.y >= -border && g.y <= chart.rows + border;
+      const double e = irradiance(x + 0.5, y + 0.5) * options.exposure / brightest;
+      for (int c = 0; c < 3; ++c) {
+        const double value = (rgb ? (*rgb)[c] : on_board ? surround_rgb[c] : 0.5 * surround_rgb[c]) * e;
+        photo.image.at(x, y, c) = static_cast<float>(value);
+      }
+    }
+  // Eq 3.12 noise, n = N(0, σp) · sqrt(i) + N(0, σt), on each RGB sample or on the RGGB mosaic (then
+  // demosaiced); SNR = 20 log10(mean signal / std noise) over the samples that got noise.
+  const bool noisy = options.noise_photon > 0 || options.noise_thermal > 0;
+  double signal_sum = 0, noise_squares = 0;
+  std::int64_t samples = 0;
+  auto sensor_value = [&](double value) {
+    if (noisy) {
+      const double noise = normal(random) * options.noise_photon * std::sqrt(std::max(value, 0.0)) +
+                           normal(random) * options.noise_thermal;
+      signal_sum += value, noise_squares += noise * noise, ++samples;
+      value += noise;
+    }
+    return std::round(std::clamp(value, 0.0, 1.0) * levels) / levels;
+  };
+  auto site_channel = [](int x, int y) { return (y % 2 == 0) ? (x % 2 == 0 ? 0 : 1) : (x % 2 == 0 ? 1 : 2); };
+  if (!options.bayer) {
+    for (int c = 0; c < 3; ++c)
+      for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x)
+          photo.image.at(x, y, c) = static_cast<float>(sensor_value(photo.image.at(x, y, c)));
+  } else {
+    image::Map mosaic(width, height, {"raw"});
+    for (int y = 0; y < height; ++y)
+      for (int x = 0; x < width; ++x)
+        mosaic.at(x, y, 0) = static_cast<float>(sensor_value(photo.image.at(x, y, site_channel(x, y))));
+    // Bilinear demosaic: each missing channel is the mean of the 3 × 3 neighbours that sample it.
+    for (int y = 0; y < height; ++y)
+      for (int x = 0; x < width; ++x)
+        for (int c = 0; c < 3; ++c) {
+          if (site_channel(x, y) == c) {
+            photo.image.at(x, y, c) = mosaic.at(x, y, 0);
+            continue;
+          }
+          double sum = 0;
+          int count = 0;
+          for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx) {
+              const int nx = x + dx, ny = y + dy;
+              if (nx < 0 || ny < 0 || nx >= width || ny >= height || site_channel(nx, ny) != c) continue;
+              sum += mosaic.at(nx, ny, 0), ++count;
+            }
+          photo.image.at(x, y, c) = static_cast<float>(sum / count);
+        }
+  }
+  photo.snr_db = samples > 0 && noise_squares > 0
+                     ? 20 * std::log10((signal_sum / samples) / std::sqrt(noise_squares / samples))
+                     : std::numeric_limits<double>::infinity();
+  const std::array<Point2, 4> corners = {Point2{0.5, 0.5}, Point2{chart.columns - 0.5, 0.5},
+                                         Point2{chart.columns - 0.5, chart.rows - 0.5},
+                                         Point2{0.5, chart.rows - 0.5}};
+  for (int i = 0; i < 4; ++i)
+    photo.corner_centres[i] = to_photo.apply(corners[i]);
+  for (int r = 0; r < chart.rows; ++r)
+    for (int c = 0; c < chart.columns; ++c) {
+      const Point2 centre = to_photo.apply({c + 0.5, r + 0.5});
+      photo.irradiance.push_back(irradiance(centre.x, centre.y));
+    }
+  return photo;
+}
+
+}  // namespace perfuse::capture

@@ -1,0 +1,381 @@
+// The Finlayson–Hubel solver (SPEC §2.1, Eq 3.7 and 3.10) with uneven-illumination correction.
+#include "perfuse/capture/spectral_calibration.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <Eigen/Dense>
+
+#include "perfuse/base/error.h"
+#include "perfuse/base/version.h"
+#include "perfuse/capture/nnls.h"
+#include "perfuse/capture/spring_interpolation.h"
+#include "perfuse/spectral/spectral_table.h"
+
+namespace perfuse::capture {
+
+namespace {
+
+const char* const kChannelNames[3] = {"R", "G", "B"};
+
+// The regularised system of Eq 3.10 for one channel: data rows of `patches`, then σ' S, then α' M.
+struct ChannelSystem {
+  Eigen::MatrixXd A;
+  Eigen::VectorXd b;
+};
+
+ChannelSystem channel_system(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const std::vector<int>& rows,
+                             double sigma, double alpha, const std::array<bool, 2>& free_end,
+                             double row_norm) {
+  const int l = static_cast<int>(D.cols());
+  const int clamped = (free_end[0] ? 0 : 1) + (free_end[1] ? 0 : 1);
+  const int n = static_cast<int>(rows.size());
+  ChannelSystem system{Eigen::MatrixXd::Zero(n + (l - 2) + clamped, l),
+                       Eigen::VectorXd::Zero(n + (l - 2) + clamped)};
+  for (int i = 0; i < n; ++i) {
+    system.A.row(i) = D.row(rows[i]);
+    system.b[i] = P[rows[i]];
+  }
+  const double smooth = sigma * row_norm / std::sqrt(6.0);
+  for (int k = 0; k < l - 2; ++k) {
+    system.A(n + k, k) = smooth;
+    system.A(n + k, k + 1) = -2 * smooth;
+    system.A(n + k, k + 2) = smooth;
+  }
+  int row = n + l - 2;
+  if (!free_end[0]) system.A(row++, 0) = alpha * row_norm;
+  if (!free_end[1]) system.A(row++, l - 1) = alpha * row_norm;
+  return system;
+}
+
+std::vector<double> default_sigma_candidates() {
+  std::vector<double> candidates;
+  for (int k = -8; k <= 2; ++k)
+    candidates.push_back(std::pow(10.0, k / 2.0));
+  return candidates;
+}
+
+// Irradiance per patch from the neutral patches (|rgb| / neutral reflectance), spring-interpolated.
+std::vector<double> patch_irradiance(const Chart& chart, const ChartSamples& samples,
+                                     const std::vector<bool>& usable, std::vector<std::string>& warnings) {
+  const int count = chart.patch_count();
+  std::vector<double> values(count, 0.0);
+  std::vector<bool> known(count, false);
+  double sum = 0;
+  int knowns = 0;
+  for (int patch : chart.neutral_patches) {
+    if (!usable[patch]) continue;
+    const auto& rgb = samples.patches[patch].rgb;
+    const double length = std::sqrt(rgb[0] * rgb[0] + rgb[1] * rgb[1] + rgb[2] * rgb[2]);
+    const double reflectance = chart.mean_reflectance(patch);
+    if (length <= 0 || reflectance <= 0) continue;
+    values[patch] = length / reflectance;
+    known[patch] = true;
+    sum += values[patch];
+    ++knowns;
+  }
+  if (knowns == 0) {
+    warnings.push_back("no usable neutral patch: uneven illumination not corrected");
+    return std::vector<double>(count, 1.0);
+  }
+  for (int p = 0; p < count; ++p)
+    if (known[p]) values[p] /= sum / knowns;
+  return spring_interpolation(chart.rows, chart.columns, values, known);
+}
+
+int matrix_rank(const Eigen::MatrixXd& D, const std::vector<int>& rows) {
+  Eigen::MatrixXd used(rows.size(), D.cols());
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    used.row(i) = D.row(rows[i]);
+  const Eigen::VectorXd singular = Eigen::JacobiSVD<Eigen::MatrixXd>(used).singularValues();
+  int rank = 0;
+  for (int k = 0; k < singular.size(); ++k)
+    if (singular[k] > 1e-3 * singular[0]) ++rank;
+  return rank;
+}
+
+}  // namespace
+
+CalibrationResult calibrate_camera(const Chart& chart, const ChartSamples& samples,
+                                   const CalibrationOptions& options) {
+  const spectral::WavelengthGrid& grid = chart.grid();
+  if (grid != options.grid)
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("calibration: the chart {} is on {} but the calibration grid is {}", chart.origin,
+                            grid.to_string(), options.grid.to_string()));
+  if (static_cast<int>(samples.patches.size()) != chart.patch_count())
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        fmt::format("calibration: the samples hold {} patches but the chart {} has {} ({} x {}): samples of "
+                    "another chart?",
+                    samples.patches.size(), chart.origin, chart.patch_count(), chart.rows, chart.columns));
+  if (!(options.alpha >= 0) || (options.sigma && !(*options.sigma >= 0)))
+    throw Error(ErrorCode::kInvalidArgument, "calibration: sigma and alpha must be >= 0");
+  CalibrationResult result;
+  if (!chart.resampling_note.empty()) result.warnings.push_back(chart.resampling_note);
+
+  // Saturated or empty patches are excluded, never used silently.
+  std::vector<bool> usable(chart.patch_count(), true);
+  for (int p = 0; p < chart.patch_count(); ++p) {
+    const PatchSample& sample = samples.patches[p];
+    if (sample.saturated_pixels > 0) {
+      usable[p] = false;
+      result.warnings.push_back(fmt::format("patch {} ({}): {} of {} pixels saturated: excluded", p + 1,
+                                            chart.patch_names[p], sample.saturated_pixels, sample.pixels));
+    } else if (sample.pixels <= 0) {
+      usable[p] = false;
+      result.warnings.push_back(
+          fmt::format("patch {} ({}): no pixels sampled: excluded", p + 1, chart.patch_names[p]));
+    } else {
+      result.used_patches.push_back(p);
+    }
+  }
+  const int n = static_cast<int>(result.used_patches.size());
+  if (n < 3)
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("calibration: only {} usable patches (expected at least 3; saturated patches are "
+                            "excluded: lower the exposure)",
+                            n));
+
+  result.irradiance = options.correct_illumination ? patch_irradiance(chart, samples, usable, result.warnings)
+                                                   : std::vector<double>(chart.patch_count(), 1.0);
+
+  // D = Rᵀ Δλ over all patches; P per channel, divided by the irradiance.
+  const int l = grid.size();
+  Eigen::MatrixXd D(chart.patch_count(), l);
+  for (int p = 0; p < chart.patch_count(); ++p)
+    for (int k = 0; k < l; ++k)
+      D(p, k) = chart.reflectances[p][k] * grid.step_nm();
+  std::array<Eigen::VectorXd, 3> P;
+  double row_norm = 0;
+  for (int p : result.used_patches)
+    row_norm += D.row(p).squaredNorm();
+  row_norm = std::sqrt(row_norm / n);
+
+  result.chart_rank = matrix_rank(D, result.used_patches);
+  if (result.chart_rank < l) {
+    if (options.sigma && *options.sigma == 0)
+      throw Error(
+          ErrorCode::kInvalidArgument,
+          fmt::format("calibration: the chart gives only {} independent patch spectra for {} wavelengths "
+                      "({}): too few patches for this resolution; give sigma > 0 (for example 0.01, or "
+                      "leave it out to cross-validate) or a coarser --wavelengths",
+                      result.chart_rank, l, grid.to_string()));
+    result.warnings.push_back(
+        fmt::format("the chart gives {} independent patch spectra for {} wavelengths: the "
+                    "curves are shaped by the smoothness sigma",
+                    result.chart_rank, l));
+  }
+
+  const std::vector<double> candidates =
+      options.sigma
+          ? std::vector<double>{*options.sigma}
+          : (options.sigma_candidates.empty() ? default_sigma_candidates() : options.sigma_candidates);
+  result.sigma_cross_validated = !options.sigma;
+  const int folds = std::max(2, std::min(options.folds, n));
+  // Solves every channel for the current irradiance; σ cross-validated when `cross_validate`.
+  auto solve = [&](bool cross_validate) {
+    for (int c = 0; c < 3; ++c) {
+      P[c] = Eigen::VectorXd::Zero(chart.patch_count());
+      for (int p : result.used_patches)
+        P[c][p] = samples.patches[p].rgb[c] / result.irradiance[p];
+      double mean_observation = 0;
+      for (int p : result.used_patches)
+        mean_observation += std::abs(P[c][p]);
+      mean_observation = std::max(mean_observation / n, 1e-300);
+      if (cross_validate) {
+        // Leave-patches-out cross-validation of σ.
+        std::vector<double> errors;
+        for (double sigma : candidates) {
+          double squared = 0;
+          for (int fold = 0; fold < folds; ++fold) {
+            std::vector<int> train, held_out;
+            for (int i = 0; i < n; ++i)
+              (i % folds == fold ? held_out : train).push_back(result.used_patches[i]);
+            const ChannelSystem system =
+                channel_system(D, P[c], train, sigma, options.alpha, options.free_ends[c], row_norm);
+            const Eigen::VectorXd f = nnls(system.A, system.b);
+            for (int p : held_out)
+              squared += std::pow(D.row(p).dot(f) - P[c][p], 2);
+          }
+          errors.push_back(std::sqrt(squared / n) / mean_observation);
+        }
+        // The smoothest σ whose held-out error is within `cross_validation_slack` of the best: with 24
+        // patches the error is flat over decades of σ, and the smallest σ there over-fits the curve.
+        const double minimum = *std::min_element(errors.begin(), errors.end());
+        double best_sigma = candidates.front(), best_error = errors.front();
+        for (std::size_t k = 0; k < candidates.size(); ++k)
+          if (errors[k] <= minimum * (1 + options.cross_validation_slack) && candidates[k] >= best_sigma)
+            best_sigma = candidates[k], best_error = errors[k];
+        result.cross_validation_rms[c] = best_error;
+        result.sigma[c] = best_sigma;
+      } else if (candidates.size() == 1) {
+        result.sigma[c] = candidates.front();
+      }
+      const ChannelSystem system = channel_system(D, P[c], result.used_patches, result.sigma[c],
+                                                  options.alpha, options.free_ends[c], row_norm);
+      const Eigen::VectorXd f = nnls(system.A, system.b);
+      result.response.curves[c] = spectral::Spectrum(grid, std::vector<double>(f.data(), f.data() + l));
+      double squared = 0;
+      for (int p : result.used_patches)
+        squared += std::pow(D.row(p).dot(f) - P[c][p], 2);
+      result.residual_rms[c] = std::sqrt(squared / n) / mean_observation;
+    }
+  };
+  solve(candidates.size() > 1);
+  // The neutral patches are not perfectly flat: refine their irradiance as |observed| / |predicted at unit
+  // irradiance| with the curves just found, spring-interpolate again and re-solve (a fixed point).
+  if (options.correct_illumination && !result.irradiance.empty()) {
+    for (int iteration = 0; iteration < options.illumination_iterations; ++iteration) {
+      std::vector<double> values(chart.patch_count(), 0.0);
+      std::vector<bool> known(chart.patch_count(), false);
+      double sum = 0;
+      int knowns = 0;
+      for (int p : chart.neutral_patches) {
+        if (!usable[p]) continue;
+        double observed = 0, predicted = 0;
+        for (int c = 0; c < 3; ++c) {
+          const double unit =
+              D.row(p).dot(Eigen::Map<const Eigen::VectorXd>(result.response.curves[c].values().data(), l));
+          observed += std::pow(samples.patches[p].rgb[c], 2);
+          predicted += unit * unit;
+        }
+        if (!(predicted > 0) || !(observed > 0)) continue;
+        values[p] = std::sqrt(observed / predicted);
+        known[p] = true;
+        sum += values[p];
+        ++knowns;
+      }
+      if (knowns == 0) break;
+      for (int p = 0; p < chart.patch_count(); ++p)
+        if (known[p]) values[p] /= sum / knowns;
+      result.irradiance = spring_interpolation(chart.rows, chart.columns, values, known);
+      solve(candidates.size() > 1 && iteration + 1 == options.illumination_iterations);
+    }
+  }
+  for (int p : result.used_patches) {
+    std::array<double, 3> observed{}, predicted{};
+    for (int c = 0; c < 3; ++c) {
+      observed[c] = P[c][p];
+      predicted[c] =
+          D.row(p).dot(Eigen::Map<const Eigen::VectorXd>(result.response.curves[c].values().data(), l));
+    }
+    result.observed.push_back(observed);
+    result.predicted.push_back(predicted);
+  }
+  result.response.origin =
+      "calibration from " + (samples.photo.empty() ? std::string("samples") : samples.photo);
+  return result;
+}
+
+std::string calibration_json(const CalibrationResult& result, const Chart& chart, const ChartSamples& samples,
+                             const CalibrationOptions& options) {
+  nlohmann::json out;
+  out["format"] = "perfuse camera 1";
+  out["kind"] = "camera x light (relative)";
+  out["grid"] = chart.grid().to_string();
+  out["wavelengths_nm"] = chart.grid().wavelengths_nm();
+  nlohmann::json curves, sigma, cv, residual, ends;
+  for (int c = 0; c < 3; ++c) {
+    curves[kChannelNames[c]] = result.response.curves[c].values();
+    sigma[kChannelNames[c]] = result.sigma[c];
+    cv[kChannelNames[c]] = result.cross_validation_rms[c];
+    residual[kChannelNames[c]] = result.residual_rms[c];
+    ends[kChannelNames[c]] = {{"first_free", options.free_ends[c][0]},
+                              {"last_free", options.free_ends[c][1]}};
+  }
+  out["curves"] = curves;
+  out["sigma"] = sigma;
+  out["sigma_cross_validated"] = result.sigma_cross_validated;
+  out["alpha"] = options.alpha;
+  out["end_flags"] = ends;
+  out["residual_rms_relative"] = residual;
+  if (result.sigma_cross_validated) out["cross_validation_rms_relative"] = cv;
+  nlohmann::json patches = nlohmann::json::array();
+  for (std::size_t i = 0; i < result.used_patches.size(); ++i) {
+    const int p = result.used_patches[i];
+    patches.push_back({{"patch", p + 1},
+                       {"name", chart.patch_names[p]},
+                       {"irradiance", result.irradiance[p]},
+                       {"observed", result.observed[i]},
+                       {"predicted", result.predicted[i]}});
+  }
+  out["patches"] = patches;
+  out["chart_rank"] = result.chart_rank;
+  out["warnings"] = result.warnings;
+  out["provenance"] = {{"chart", chart.origin},
+                       {"chart_source", chart.source},
+                       {"photo", samples.photo},
+                       {"points",
+                        {samples.points[0].x, samples.points[0].y, samples.points[1].x, samples.points[1].y,
+                         samples.points[2].x, samples.points[2].y, samples.points[3].x, samples.points[3].y}},
+                       {"illumination_corrected", options.correct_illumination},
+                       {"perfuse_version", version_string()}};
+  return out.dump(2) + "\n";
+}
+
+spectral::CameraResponse read_camera(const std::string& path, const spectral::WavelengthGrid& grid) {
+  const std::filesystem::path file(path);
+  if (file.extension() != ".json") return spectral::read_camera_response(file, grid);
+  std::ifstream stream(file);
+  if (!stream) throw Error(ErrorCode::kFileNotFound, fmt::format("camera '{}': no such file", path));
+  nlohmann::json in;
+  try {
+    stream >> in;
+  } catch (const std::exception& e) {
+    throw Error(ErrorCode::kFileRead, fmt::format("{}: not valid JSON ({})", path, e.what()));
+  }
+  if (in.value("format", "") != "perfuse camera 1" || !in.contains("curves") ||
+      !in.contains("wavelengths_nm"))
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        fmt::format("{}: expected a camera.json written by 'perfuse calibrate' (format 'perfuse camera 1')",
+                    path));
+  spectral::SpectralTable table;
+  table.origin = path;
+  table.wavelengths_nm = in["wavelengths_nm"].get<std::vector<double>>();
+  for (const char* name : kChannelNames) {
+    table.column_names.push_back(name);
+    table.columns.push_back(in["curves"].at(name).get<std::vector<double>>());
+    if (table.columns.back().size() != table.wavelengths_nm.size())
+      throw Error(ErrorCode::kInvalidArgument,
+                  fmt::format("{}: curve {} has {} values for {} wavelengths", path, name,
+                              table.columns.back().size(), table.wavelengths_nm.size()));
+  }
+  spectral::CameraResponse response;
+  for (int c = 0; c < 3; ++c)
+    response.curves[c] = table.resampled(kChannelNames[c], grid);
+  response.origin = path;
+  response.resampling_note = table.resampling_note(grid);
+  return response;
+}
+
+std::array<std::array<bool, 2>, 3> parse_free_ends(const std::string& text) {
+  std::array<std::array<bool, 2>, 3> ends{};
+  std::stringstream stream(text);
+  std::string item;
+  while (std::getline(stream, item, ',')) {
+    if (item.empty()) continue;
+    const std::size_t colon = item.find(':');
+    const std::string channel = item.substr(0, colon);
+    const std::string end = colon == std::string::npos ? "" : item.substr(colon + 1);
+    const int c = channel == "R" ? 0 : channel == "G" ? 1 : channel == "B" ? 2 : -1;
+    const int e = end == "short" ? 0 : end == "long" ? 1 : -1;
+    if (c < 0 || e < 0)
+      throw Error(
+          ErrorCode::kInvalidArgument,
+          fmt::format("--free-ends: '{}' is not CHANNEL:END (expected R, G or B, then short or long, e.g. "
+                      "R:long,B:short)",
+                      item));
+    ends[c][e] = true;
+  }
+  return ends;
+}
+
+}  // namespace perfuse::capture

@@ -1,0 +1,111 @@
+// perfuse calibrate --samples samples.json --chart C --out camera.json — camera × light curves from chart
+// samples by the Finlayson–Hubel solver (SPEC §2.1, Eq 3.10).
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "perfuse/base/atomic_file.h"
+#include "perfuse/base/error.h"
+#include "perfuse/base/progress.h"
+#include "perfuse/capture/spectral_calibration.h"
+#include "verbs.h"
+
+namespace perfuse::cli {
+
+namespace {
+
+struct CalibrateOptions {
+  std::string samples, chart = "colorchecker24", out, wavelengths = "400:700:10", free_ends = "R:long";
+  double sigma = -1, alpha = 1;
+  bool no_illumination = false, json = false;
+};
+
+std::string read_text(const std::string& path) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) throw Error(ErrorCode::kFileNotFound, fmt::format("--samples '{}': no such file", path));
+  std::stringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+std::string camera_csv(const capture::CalibrationResult& result, const capture::Chart& chart) {
+  std::string text =
+      "# Camera x light curves (relative) from 'perfuse calibrate', chart " + chart.origin + "\n";
+  text += "wavelength_nm,R,G,B\n";
+  for (int k = 0; k < chart.grid().size(); ++k)
+    text += fmt::format("{},{:.9g},{:.9g},{:.9g}\n", chart.grid().nm(k), result.response.curves[0][k],
+                        result.response.curves[1][k], result.response.curves[2][k]);
+  return text;
+}
+
+void run_calibrate(const CalibrateOptions& options) {
+  Progress progress("calibrating from " + options.samples, 2);
+  capture::CalibrationOptions calibration;
+  calibration.grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
+  if (options.sigma >= 0) calibration.sigma = options.sigma;
+  calibration.alpha = options.alpha;
+  calibration.free_ends = capture::parse_free_ends(options.free_ends);
+  calibration.correct_illumination = !options.no_illumination;
+  const capture::Chart chart = capture::read_chart(options.chart, calibration.grid);
+  const capture::ChartSamples samples =
+      capture::parse_samples_json(read_text(options.samples), options.samples);
+  progress.advance();
+  const capture::CalibrationResult result = capture::calibrate_camera(chart, samples, calibration);
+  const bool csv = std::filesystem::path(options.out).extension() == ".csv";
+  const std::string text =
+      csv ? camera_csv(result, chart) : capture::calibration_json(result, chart, samples, calibration);
+  write_atomically(options.out, [&](const std::filesystem::path& temporary) {
+    std::ofstream file(temporary, std::ios::binary);
+    file << text;
+    if (!file.flush()) throw Error(ErrorCode::kFileWrite, fmt::format("{}: cannot write", options.out));
+  });
+  progress.advance();
+  progress.finish();
+  for (const std::string& warning : result.warnings)
+    std::cerr << "perfuse: warning: " << warning << "\n";
+  if (options.json) {
+    nlohmann::json summary = {{"out", options.out},
+                              {"sigma", result.sigma},
+                              {"sigma_cross_validated", result.sigma_cross_validated},
+                              {"residual_rms_relative", result.residual_rms},
+                              {"used_patches", result.used_patches.size()},
+                              {"chart_rank", result.chart_rank},
+                              {"warnings", result.warnings}};
+    std::cout << summary.dump(2) << "\n";
+  } else {
+    std::cout << fmt::format(
+        "{}: {} patches, sigma R {:.3g} G {:.3g} B {:.3g}{}, residual RMS {:.2f}% {:.2f}% {:.2f}%\n",
+        options.out, result.used_patches.size(), result.sigma[0], result.sigma[1], result.sigma[2],
+        result.sigma_cross_validated ? " (cross-validated)" : "", 100 * result.residual_rms[0],
+        100 * result.residual_rms[1], 100 * result.residual_rms[2]);
+  }
+}
+
+Run add_calibrate(CLI::App& app) {
+  auto options = std::make_shared<CalibrateOptions>();
+  CLI::App* verb =
+      app.add_subcommand("calibrate", "Camera x light curves from chart samples (Finlayson-Hubel)");
+  verb->add_option("--samples", options->samples, "samples.json from 'perfuse chart sample'")->required();
+  verb->add_option("--chart", options->chart, "colorchecker24, or a chart CSV / CGATS file")
+      ->capture_default_str();
+  verb->add_option("--out", options->out, "camera.json (or .csv: wavelength_nm,R,G,B)")->required();
+  verb->add_option("--wavelengths", options->wavelengths, "FIRST:LAST:STEP in nm")->capture_default_str();
+  verb->add_option("--sigma", options->sigma, "Smoothness (default: leave-patches-out cross-validation)");
+  verb->add_option("--alpha", options->alpha, "End clamping weight")->capture_default_str();
+  verb->add_option("--free-ends", options->free_ends, "Unclamped ends, e.g. R:long,B:short ('' for none)")
+      ->capture_default_str();
+  verb->add_flag("--no-illumination-correction", options->no_illumination, "Assume even light");
+  verb->add_flag("--json", options->json, "Machine-readable summary");
+  return [options] { run_calibrate(*options); };
+}
+
+const VerbRegistration registration("calibrate", 62, add_calibrate);
+
+}  // namespace
+
+}  // namespace perfuse::cli

@@ -1,0 +1,314 @@
+// The Finlayson–Hubel solver through the whole path a technician takes: simulate a chart photo
+// (16-bit TIFF) → sample the patches from four points → calibrate, and compare the recovered curves with
+// the true camera × light curves (green peak matched, as the thesis scales them).
+#include "perfuse/capture/spectral_calibration.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "perfuse/base/error.h"
+#include "perfuse/capture/chart_simulation.h"
+#include "perfuse/capture/curve_plot.h"
+#include "perfuse/image/io.h"
+#include "perfuse/spectral/light_spectrum.h"
+
+namespace perfuse::capture {
+namespace {
+
+using spectral::CameraResponse;
+using spectral::Spectrum;
+using spectral::WavelengthGrid;
+
+CameraResponse gaussian_camera(const WavelengthGrid& grid) {
+  CameraResponse camera;
+  const double centre[3] = {600, 540, 460}, width[3] = {30, 32, 25};
+  for (int c = 0; c < 3; ++c) {
+    camera.curves[c] = Spectrum(grid);
+    for (int k = 0; k < grid.size(); ++k)
+      camera.curves[c][k] = std::exp(-0.5 * std::pow((grid.nm(k) - centre[c]) / width[c], 2));
+  }
+  return camera;
+}
+
+// RMS error per channel relative to the true curve's peak, after one scale that matches the green peaks.
+std::array<double, 3> curve_errors(const CameraResponse& truth, const CameraResponse& recovered) {
+  const double scale = truth.curves[1].max_value() / recovered.curves[1].max_value();
+  std::array<double, 3> errors{};
+  for (int c = 0; c < 3; ++c) {
+    double squared = 0;
+    for (int k = 0; k < truth.curves[c].size(); ++k)
+      squared += std::pow(scale * recovered.curves[c][k] - truth.curves[c][k], 2);
+    errors[c] = std::sqrt(squared / truth.curves[c].size()) / truth.curves[c].max_value();
+  }
+  return errors;
+}
+
+std::filesystem::path temporary_file(const std::string& name) {
+  return std::filesystem::temp_directory_path() / ("perfuse_calibration_test_" + name);
+}
+
+// simulate → write 16-bit TIFF → read → sample → calibrate.
+CalibrationResult calibrate_through_photo(const Chart& chart, const CameraResponse& filters,
+                                          const ChartPhotoOptions& photo_options,
+                                          const CalibrationOptions& options,
+                                          ChartSamples* samples_out = nullptr) {
+  const ChartPhoto photo = simulate_chart_photo(chart, filters, photo_options);
+  const std::filesystem::path tiff = temporary_file("chart.tif");
+  image::write_map(photo.image, tiff);
+  const image::Map read = image::read_map(tiff);
+  std::filesystem::remove(tiff);
+  ChartSamples samples = sample_chart(read, chart, photo.corner_centres);
+  if (samples_out) *samples_out = samples;
+  return calibrate_camera(chart, samples, options);
+}
+
+TEST(SpectralCalibration, RecoversAnAnalyticCameraUnderCieA) {
+  const WavelengthGrid grid;
+  const Chart chart = read_chart("colorchecker24", grid);
+  const CameraResponse filters =
+      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  CalibrationOptions options;
+  options.grid = grid;
+  ChartPhotoOptions photo_options;
+  photo_options.illumination_falloff = 0;
+  const CalibrationResult result = calibrate_through_photo(chart, filters, photo_options, options);
+  const auto errors = curve_errors(filters, result.response);
+  EXPECT_TRUE(result.sigma_cross_validated);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_LT(errors[c], 0.05) << "channel " << c << " sigma " << result.sigma[c];
+    EXPECT_LT(result.residual_rms[c], 0.05) << "channel " << c;
+  }
+}
+
+TEST(SpectralCalibration, IlluminationCorrectionUsesTheNeutralPatches) {
+  // The recovered irradiance at the neutral patches is the simulated one (up to a common scale).
+  const WavelengthGrid grid;
+  const Chart chart = read_chart("colorchecker24", grid);
+  const CameraResponse filters =
+      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  ChartPhotoOptions photo_options;
+  photo_options.illumination_falloff = 0.3;
+  const ChartPhoto photo = simulate_chart_photo(chart, filters, photo_options);
+  const ChartSamples samples = sample_chart(photo.image, chart, photo.corner_centres);
+  CalibrationOptions options;
+  options.grid = grid;
+  options.sigma = 0.01;
+  const CalibrationResult result = calibrate_camera(chart, samples, options);
+  // The neutral row (where the irradiance is measured) matches the truth up to one scale; the rows above
+  // are spring-interpolated, which smooths a falloff along the row (docs/calibration.md).
+  double truth_mean = 0, recovered_mean = 0;
+  for (int p : chart.neutral_patches) {
+    truth_mean += photo.irradiance[p] / chart.neutral_patches.size();
+    recovered_mean += result.irradiance[p] / chart.neutral_patches.size();
+  }
+  for (int p : chart.neutral_patches)
+    EXPECT_NEAR(result.irradiance[p] / recovered_mean, photo.irradiance[p] / truth_mean, 5e-3) << p;
+  // Without the correction the same photo fits worse.
+  options.correct_illumination = false;
+  const CalibrationResult uncorrected = calibrate_camera(chart, samples, options);
+  EXPECT_GT(uncorrected.residual_rms[1], result.residual_rms[1]);
+}
+
+class RealCameraCalibration : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(RealCameraCalibration, RecoversTheMeasuredCurvesUnderCieA) {
+  const std::filesystem::path file =
+      std::filesystem::path(PERFUSE_SHARED_DATA_DIR) / "cameras/ampas" / GetParam();
+  if (!std::filesystem::exists(file)) GTEST_SKIP() << "skipped: camera curves " << file << " are absent";
+  const WavelengthGrid grid;
+  const Chart chart = read_chart("colorchecker24", grid);
+  const CameraResponse filters = spectral::combined_with_light(spectral::read_camera_response(file, grid),
+                                                               spectral::light_spectrum("A", grid));
+  CalibrationOptions options;
+  options.grid = grid;
+  options.free_ends = {
+      {{false, true}, {false, false}, {true, false}}};  // red at 700, blue at 400 do not vanish
+  ChartPhotoOptions photo_options;
+  photo_options.illumination_falloff = 0;  // even light: the correction must then change nothing
+  const CalibrationResult result = calibrate_through_photo(chart, filters, photo_options, options);
+  const auto errors = curve_errors(filters, result.response);
+  for (int c = 0; c < 3; ++c)
+    EXPECT_LT(errors[c], 0.05) << GetParam() << " channel " << c;
+}
+
+INSTANTIATE_TEST_SUITE_P(Ampas, RealCameraCalibration,
+                         ::testing::Values("Nikon_D850_380_780_5.csv", "Canon_EOS_5D_Mark_III_380_780_5.csv",
+                                           "Sony_ILCE-7M3_380_780_5.csv"));
+
+TEST(SpectralCalibration, SaturatedPatchesAreExcludedWithAWarning) {
+  const WavelengthGrid grid;
+  const Chart chart = read_chart("colorchecker24", grid);
+  const CameraResponse filters =
+      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  ChartPhotoOptions photo_options;
+  photo_options.exposure = 1.4;  // the white patch clips
+  CalibrationOptions options;
+  options.grid = grid;
+  options.sigma = 0.01;
+  ChartSamples samples;
+  const CalibrationResult result = calibrate_through_photo(chart, filters, photo_options, options, &samples);
+  EXPECT_GT(samples.patches[18].saturated_pixels, 0);
+  EXPECT_EQ(std::count(result.used_patches.begin(), result.used_patches.end(), 18), 0);
+  bool warned = false;
+  for (const auto& warning : result.warnings)
+    warned = warned || warning.find("patch 19") != std::string::npos;
+  EXPECT_TRUE(warned);
+  for (const auto& patch : samples.patches)
+    if (patch.saturated_pixels == 0)
+      EXPECT_LT(*std::max_element(patch.rgb.begin(), patch.rgb.end()), samples.saturation_level);
+}
+
+TEST(SpectralCalibration, TooFewPatchesForTheResolutionSaysSo) {
+  const WavelengthGrid grid;
+  const Chart chart = read_chart("colorchecker24", grid);
+  const CameraResponse filters =
+      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  const ChartPhoto photo = simulate_chart_photo(chart, filters);
+  const ChartSamples samples = sample_chart(photo.image, chart, photo.corner_centres);
+  CalibrationOptions options;
+  options.grid = grid;
+  options.sigma = 0.0;
+  try {
+    calibrate_camera(chart, samples, options);
+    FAIL() << "expected an error: 24 patches (rank < 31) cannot give 31 wavelengths without smoothness";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("sigma"), std::string::npos) << e.what();
+  }
+  // A chart on another grid than the calibration's is refused, naming both.
+  options.grid = WavelengthGrid(400, 700, 5);
+  EXPECT_THROW(calibrate_camera(chart, samples, options), Error);
+}
+
+TEST(SpectralCalibration, ResampledChartIsReported) {
+  // The ColorChecker at 20 nm, read onto 400:700:10, is resampled and the calibration says so.
+  const WavelengthGrid grid;
+  const Chart reference = read_chart("colorchecker24", grid);
+  std::string text = "# rows: 4\n# columns: 6\n# neutral: 19,20,21,22,23,24\nwavelength_nm";
+  for (int p = 0; p < 24; ++p)
+    text += ",p" + std::to_string(p + 1);
+  for (int k = 0; k < grid.size(); k += 2) {
+    text += "\n" + std::to_string(int(grid.nm(k)));
+    for (int p = 0; p < 24; ++p)
+      text += "," + std::to_string(reference.reflectances[p][k]);
+  }
+  const Chart chart = parse_chart_csv(text + "\n", "chart20nm.csv", grid);
+  ASSERT_FALSE(chart.resampling_note.empty());
+  EXPECT_TRUE(read_chart("colorchecker24", grid).resampling_note.empty());  // 5 nm onto 10 nm: exact
+  const CameraResponse filters =
+      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  const ChartPhoto photo = simulate_chart_photo(chart, filters);
+  CalibrationOptions options;
+  options.grid = grid;
+  options.sigma = 0.01;
+  const CalibrationResult result =
+      calibrate_camera(chart, sample_chart(photo.image, chart, photo.corner_centres), options);
+  ASSERT_FALSE(result.warnings.empty());
+  EXPECT_NE(result.warnings.front().find("chart20nm.csv"), std::string::npos) << result.warnings.front();
+}
+
+TEST(ChartSampling, PointsOutsideOrOutOfOrderAreErrors) {
+  const WavelengthGrid grid;
+  const Chart chart = read_chart("colorchecker24", grid);
+  const CameraResponse filters =
+      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  const ChartPhoto photo = simulate_chart_photo(chart, filters);
+  std::array<Point2, 4> outside = photo.corner_centres;
+  outside[1].x = photo.image.width() + 3;
+  EXPECT_THROW(sample_chart(photo.image, chart, outside), Error);
+  std::array<Point2, 4> swapped = photo.corner_centres;
+  std::swap(swapped[1], swapped[2]);
+  try {
+    sample_chart(photo.image, chart, swapped);
+    FAIL() << "expected an error for points out of order";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("order"), std::string::npos) << e.what();
+  }
+  std::array<Point2, 4> reversed = {photo.corner_centres[1], photo.corner_centres[0], photo.corner_centres[3],
+                                    photo.corner_centres[2]};
+  EXPECT_THROW(sample_chart(photo.image, chart, reversed), Error);
+}
+
+TEST(ChartSampling, PatchCentresAndMeansAreTheSimulatedOnes) {
+  // Noise-free, no falloff: every sampled mean is the patch's Eq 3.6 value times the exposure scale.
+  const WavelengthGrid grid;
+  const Chart chart = read_chart("colorchecker24", grid);
+  const CameraResponse filters =
+      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  ChartPhotoOptions photo_options;
+  photo_options.illumination_falloff = 0;
+  const ChartPhoto photo = simulate_chart_photo(chart, filters, photo_options);
+  const ChartSamples samples = sample_chart(photo.image, chart, photo.corner_centres);
+  double brightest = 0;
+  for (const auto& r : chart.reflectances)
+    for (double v : spectral::camera_rgb(r, filters))
+      brightest = std::max(brightest, v);
+  for (int p = 0; p < chart.patch_count(); ++p) {
+    const auto expected = spectral::camera_rgb(chart.reflectances[p], filters);
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(samples.patches[p].rgb[c], photo_options.exposure * expected[c] / brightest, 1.0 / 65535)
+          << p;
+    EXPECT_GT(samples.patches[p].pixels, 50);
+  }
+  // A JSON round trip keeps every number.
+  const ChartSamples again = parse_samples_json(samples_json(samples), "samples.json");
+  ASSERT_EQ(again.patches.size(), samples.patches.size());
+  EXPECT_EQ(again.patches[7].rgb, samples.patches[7].rgb);
+  EXPECT_EQ(again.points[2].x, samples.points[2].x);
+}
+
+TEST(ChartSimulation, BayerMosaicNoiseAndSnr) {
+  // Without noise, the demosaiced patch interiors are the RGB render's (flat patches demosaic exactly).
+  const WavelengthGrid grid;
+  const Chart chart = read_chart("colorchecker24", grid);
+  const CameraResponse filters =
+      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  ChartPhotoOptions rgb_options;
+  rgb_options.illumination_falloff = 0;
+  ChartPhotoOptions bayer_options = rgb_options;
+  bayer_options.bayer = true;
+  const ChartPhoto rgb = simulate_chart_photo(chart, filters, rgb_options);
+  const ChartPhoto bayer = simulate_chart_photo(chart, filters, bayer_options);
+  const ChartSamples rgb_samples = sample_chart(rgb.image, chart, rgb.corner_centres);
+  const ChartSamples bayer_samples = sample_chart(bayer.image, chart, bayer.corner_centres);
+  for (int p = 0; p < chart.patch_count(); ++p)
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(bayer_samples.patches[p].rgb[c], rgb_samples.patches[p].rgb[c], 1e-6);
+  // Thermal noise only: SNR = 20 log10(mean signal / σt), the mean taken from the noise-free mosaic.
+  bayer_options.noise_thermal = 0.01;
+  const ChartPhoto noisy = simulate_chart_photo(chart, filters, bayer_options);
+  double sum = 0;
+  for (int y = 0; y < bayer.image.height(); ++y)
+    for (int x = 0; x < bayer.image.width(); ++x)
+      sum += bayer.image.at(x, y, (y % 2 == 0) ? (x % 2 == 0 ? 0 : 1) : (x % 2 == 0 ? 1 : 2));
+  const double mean = sum / bayer.image.pixel_count();
+  EXPECT_NEAR(noisy.snr_db, 20 * std::log10(mean / 0.01), 0.1);
+  EXPECT_TRUE(std::isinf(bayer.snr_db));
+}
+
+TEST(CurvePlot, DrawsEveryCurveInItsColour) {
+  const WavelengthGrid grid;
+  const CameraResponse camera = gaussian_camera(grid);
+  std::vector<PlotSeries> series;
+  const std::array<std::array<float, 3>, 3> colours = {{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}};
+  for (int c = 0; c < 3; ++c)
+    series.push_back({camera.curves[c], "CURVE", colours[c], c == 1});
+  const image::Map plot = plot_curves(series, "TEST");
+  EXPECT_EQ(plot.width(), 720);
+  EXPECT_EQ(plot.height(), 420);
+  for (int c = 0; c < 3; ++c) {
+    int count = 0;
+    for (int y = 0; y < plot.height(); ++y)
+      for (int x = 0; x < plot.width(); ++x)
+        count += plot.at(x, y, 0) == colours[c][0] && plot.at(x, y, 1) == colours[c][1] &&
+                 plot.at(x, y, 2) == colours[c][2];
+    EXPECT_GT(count, 200) << c;  // the curve (≥ 2 px thick over its width) and its legend line
+  }
+  series[1].curve = Spectrum(WavelengthGrid(400, 700, 5));
+  EXPECT_THROW(plot_curves(series, "TEST"), Error);
+}
+
+}  // namespace
+}  // namespace perfuse::capture
