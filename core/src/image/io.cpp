@@ -12,6 +12,7 @@
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
+#include "perfuse/base/text.h"
 
 namespace fs = std::filesystem;
 
@@ -65,11 +66,6 @@ bool format_stores(const std::string& format, PixelType type) {
   if (format == "png") return integer;
   if (format == "jpeg") return type == PixelType::kUInt8;
   return true;
-}
-
-std::string lowercase(std::string text) {
-  std::transform(text.begin(), text.end(), text.begin(), [](unsigned char c) { return std::tolower(c); });
-  return text;
 }
 
 // The input checks every reader shares: the path exists and is a file.

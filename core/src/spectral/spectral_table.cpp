@@ -1,6 +1,7 @@
 // spectral_table.cpp — tabulated curves and their resampling; the contract is in
 // perfuse/spectral/spectral_table.h.
 #include "perfuse/spectral/spectral_table.h"
+#include "perfuse/base/text.h"
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -28,21 +29,6 @@ extern const char* const kCieIlluminants;
 
 namespace {
 
-std::string trim(std::string_view text) {
-  std::size_t begin = 0, end = text.size();
-  while (begin < end && std::isspace(static_cast<unsigned char>(text[begin])))
-    ++begin;
-  while (end > begin && std::isspace(static_cast<unsigned char>(text[end - 1])))
-    --end;
-  return std::string(text.substr(begin, end - begin));
-}
-
-std::string lower(std::string text) {
-  for (char& c : text)
-    c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return text;
-}
-
 std::vector<std::string> split_csv(const std::string& line) {
   std::vector<std::string> fields;
   std::string field;
@@ -64,9 +50,9 @@ std::vector<std::string> split_csv(const std::string& line) {
 }  // namespace
 
 int SpectralTable::column(std::string_view name) const {
-  const std::string wanted = lower(std::string(name));
+  const std::string wanted = lowercase(std::string(name));
   for (std::size_t c = 0; c < column_names.size(); ++c) {
-    if (lower(column_names[c]) == wanted) return static_cast<int>(c);
+    if (lowercase(column_names[c]) == wanted) return static_cast<int>(c);
   }
   throw Error(ErrorCode::kInvalidArgument,
               fmt::format("{}: no column \"{}\" (columns: {})", origin, name, fmt::join(column_names, ", ")));
@@ -131,7 +117,7 @@ SpectralTable parse_spectral_table(std::string_view text, const std::string& ori
     }
     const std::vector<std::string> fields = split_csv(trimmed);
     if (!have_header) {
-      if (fields.size() < 2 || lower(fields[0]).rfind("wavelength", 0) != 0) {
+      if (fields.size() < 2 || lowercase(fields[0]).rfind("wavelength", 0) != 0) {
         throw Error(ErrorCode::kInvalidArgument,
                     fmt::format("{}:{}: expected a header row \"wavelength_nm,NAME,...\", got \"{}\"", origin,
                                 line_number, trimmed));

@@ -1,5 +1,6 @@
 // Colour charts: layout and per-patch reference spectra (SPEC §2.1).
 #include "perfuse/capture/chart.h"
+#include "perfuse/base/text.h"
 
 #include <algorithm>
 #include <cctype>
@@ -20,21 +21,6 @@ extern const char* const kColorChecker24;  // core/data/charts/colorchecker24.cs
 }
 
 namespace {
-
-std::string trim(std::string_view text) {
-  std::size_t begin = 0, end = text.size();
-  while (begin < end && std::isspace(static_cast<unsigned char>(text[begin])))
-    ++begin;
-  while (end > begin && std::isspace(static_cast<unsigned char>(text[end - 1])))
-    --end;
-  return std::string(text.substr(begin, end - begin));
-}
-
-std::string lower(std::string text) {
-  for (char& c : text)
-    c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return text;
-}
 
 int parse_positive_int(const std::string& text, const std::string& origin, const std::string& key) {
   char* end = nullptr;
@@ -143,7 +129,7 @@ Chart parse_chart_csv(std::string_view text, const std::string& origin,
     const std::string comment = trim(std::string_view(trimmed).substr(1));
     const std::size_t colon = comment.find(':');
     if (colon == std::string::npos) continue;
-    const std::string key = lower(trim(std::string_view(comment).substr(0, colon)));
+    const std::string key = lowercase(trim(std::string_view(comment).substr(0, colon)));
     const std::string value = trim(std::string_view(comment).substr(colon + 1));
     if (key == "rows") rows = parse_positive_int(value, origin, "rows");
     if (key == "columns") columns = parse_positive_int(value, origin, "columns");
@@ -266,7 +252,7 @@ Chart parse_chart_cgats(std::string_view text, const std::string& origin,
 }
 
 Chart read_chart(std::string_view chart, const spectral::WavelengthGrid& grid) {
-  if (lower(std::string(chart)) == "colorchecker24") {
+  if (lowercase(std::string(chart)) == "colorchecker24") {
     return parse_chart_csv(detail::kColorChecker24, "built-in colorchecker24", grid);
   }
   const std::filesystem::path path{std::string(chart)};
@@ -279,7 +265,7 @@ Chart read_chart(std::string_view chart, const spectral::WavelengthGrid& grid) {
   contents << file.rdbuf();
   if (!file && !file.eof()) throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot read", path.string()));
   const std::string text = contents.str();
-  const std::string extension = lower(path.extension().string());
+  const std::string extension = lowercase(path.extension().string());
   const bool cgats = extension == ".txt" || extension == ".cgats" || extension == ".it8" ||
                      extension == ".cie" || text.find("BEGIN_DATA_FORMAT") != std::string::npos;
   return cgats ? parse_chart_cgats(text, path.string(), grid) : parse_chart_csv(text, path.string(), grid);
