@@ -690,3 +690,25 @@ TEST(Recorder, ByteSizesParse) {
 
 }  // namespace
 }  // namespace perfuse::capture
+
+namespace {
+
+TEST(Recorder, EqualIdsDecideWhenArrivalTimesJitterByAPeriod) {
+  // Two cameras on one trigger clock (equal ids), the second's frames arriving 30 ms late at 20 fps —
+  // past half a period, so arrival times alone would pair each frame with the next trigger's.
+  const std::uint64_t period = 50'000'000;
+  std::vector<std::vector<perfuse::capture::FrameStamp>> frames(2);
+  for (std::uint64_t i = 0; i < 10; ++i) {
+    frames[0].push_back({1'000'000'000 + i * period, 100 + i, true});
+    frames[1].push_back({1'000'000'000 + i * period + 30'000'000, 100 + i, true});
+  }
+  const auto groups = perfuse::capture::group_frames(frames, period);
+  ASSERT_EQ(groups.size(), 10u);
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    ASSERT_EQ(groups[g].frames.size(), 2u);
+    EXPECT_EQ(groups[g].frames[0], std::int64_t(g));
+    EXPECT_EQ(groups[g].frames[1], std::int64_t(g));
+  }
+}
+
+}  // namespace

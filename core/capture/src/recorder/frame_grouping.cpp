@@ -1,7 +1,9 @@
 // Grouping frames across cameras (recorder.h): one group per trigger.
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <map>
+#include <optional>
 #include <tuple>
 
 #include "perfuse/capture/recorder.h"
@@ -105,6 +107,24 @@ std::int64_t sequence_offset(const std::vector<FrameStamp>& reference,
   return votes[votes.size() / 2];
 }
 
+// The offset that gives equal frame ids equal keys: cameras on one trigger clock number its ticks alike.
+// Empty when either camera has no id.
+std::optional<std::int64_t> same_id_offset(const std::vector<FrameStamp>& reference,
+                                           const std::vector<std::int64_t>& reference_sequence,
+                                           const std::vector<FrameStamp>& camera,
+                                           const std::vector<std::int64_t>& camera_sequence) {
+  auto first_id = [](const std::vector<FrameStamp>& frames,
+                     const std::vector<std::int64_t>& sequence) -> std::optional<std::uint64_t> {
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      if (sequence[i] == 0 && frames[i].frame_id_known) return frames[i].frame_id;
+    }
+    return std::nullopt;
+  };
+  const auto a = first_id(reference, reference_sequence), b = first_id(camera, camera_sequence);
+  if (!a || !b) return std::nullopt;
+  return *b >= *a ? std::int64_t(*b - *a) : -std::int64_t(*a - *b);
+}
+
 std::vector<FrameGroup> group_by_id(const std::vector<std::vector<FrameStamp>>& frames) {
   std::vector<std::vector<std::int64_t>> sequences;
   for (const auto& camera : frames)
@@ -117,9 +137,14 @@ std::vector<FrameGroup> group_by_id(const std::vector<std::vector<FrameStamp>>& 
   }
   std::map<std::int64_t, FrameGroup> by_key;
   for (std::size_t c = 0; c < frames.size() && reference < frames.size(); ++c) {
-    const std::int64_t offset =
-        c == reference ? 0
-                       : sequence_offset(frames[reference], sequences[reference], frames[c], sequences[c]);
+    std::int64_t offset = 0;
+    if (c != reference) {
+      offset = sequence_offset(frames[reference], sequences[reference], frames[c], sequences[c]);
+      // Arrival times on a loaded host jitter by up to a period, ids do not: when the ids agree with
+      // the arrival-time alignment to within one trigger, the ids decide.
+      const auto by_id = same_id_offset(frames[reference], sequences[reference], frames[c], sequences[c]);
+      if (by_id && std::abs(*by_id - offset) <= 1) offset = *by_id;
+    }
     for (std::size_t i = 0; i < frames[c].size(); ++i) {
       if (sequences[c][i] < 0) continue;
       FrameGroup& group = by_key[sequences[c][i] + offset];
