@@ -13,6 +13,7 @@ import os
 import numpy
 
 from . import _native
+from ._handle import OwnedHandle
 from ._convert import check, int_in, optional_path_in, optional_text_in, path_in, text_in, text_out
 
 _FLOAT32 = numpy.dtype(numpy.float32)
@@ -63,7 +64,7 @@ class _Pixels:
         self._release(self._handle)
 
 
-class Map:
+class Map(OwnedHandle):
     """A planar float32 image: channels × height × width, channel names, colour-space and unit tags.
 
     Make one with Map.create, Map.from_array, perfuse.load or perfuse.load_quantity. close() (or a
@@ -73,13 +74,12 @@ class Map:
     def __init__(self, *args, **kwargs):
         raise TypeError("make a Map with Map.create, Map.from_array, perfuse.load or perfuse.load_quantity")
 
+    _what = "perfuse.Map"
+
     @classmethod
     def _adopt(cls, handle):
         """A Map owning `handle` (one reference, which it releases)."""
-        self = cls.__new__(cls)
-        self._handle = handle
-        self._release = _native.lib.perfuse_map_release
-        return self
+        return cls.__new__(cls)._own(handle, _native.lib.perfuse_map_release)
 
     # ---- construction ----
 
@@ -121,33 +121,6 @@ class Map:
             result.close()
             raise
         return result
-
-    # ---- lifetime ----
-
-    def close(self):
-        """Releases this Map's reference to its handle (views from .array keep theirs). Idempotent."""
-        handle, self._handle = self._handle, None
-        if handle is not None:
-            self._release(handle)
-
-    @property
-    def closed(self):
-        return self._handle is None
-
-    def __del__(self):
-        if getattr(self, "_handle", None) is not None:
-            self._release(self._handle)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc_info):
-        self.close()
-
-    def _live(self):
-        if self._handle is None:
-            raise ValueError("operation on a closed perfuse.Map")
-        return self._handle
 
     # ---- shape and tags ----
 

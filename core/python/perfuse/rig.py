@@ -16,6 +16,7 @@ import os
 import numpy
 
 from . import _native
+from ._handle import OwnedHandle
 from ._convert import check, path_in, text_in, text_out
 from .map import Map
 
@@ -24,8 +25,10 @@ _FLOATS = ctypes.POINTER(ctypes.c_float)
 _INTS = ctypes.POINTER(ctypes.c_int)
 
 
-class Rig:
+class Rig(OwnedHandle):
     """A loaded, validated appearance rig folder (NAME.perfuse/). Make one with Rig.load."""
+
+    _what = "perfuse.Rig"
 
     def __init__(self, *args, **kwargs):
         raise TypeError("load a rig with perfuse.Rig.load(folder)")
@@ -36,31 +39,7 @@ class Rig:
         handle = ctypes.c_void_p()
         check(_native.lib.perfuse_rig_load(path_in(folder, "folder"), ctypes.byref(handle)),
               filename=os.fspath(folder))
-        self = cls.__new__(cls)
-        self._handle = handle.value
-        self._release = _native.lib.perfuse_rig_release
-        return self
-
-    def close(self):
-        """Releases the rig now (idempotent); otherwise it is released when garbage-collected."""
-        handle, self._handle = self._handle, None
-        if handle is not None:
-            self._release(handle)
-
-    def __del__(self):
-        if getattr(self, "_handle", None) is not None:
-            self.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc_info):
-        self.close()
-
-    def _live(self):
-        if self._handle is None:
-            raise ValueError("the rig is closed")
-        return self._handle
+        return cls.__new__(cls)._own(handle.value, _native.lib.perfuse_rig_release)
 
     @property
     def width(self):
