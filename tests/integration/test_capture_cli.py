@@ -71,7 +71,8 @@ def test_list_finds_the_simulated_camera():
 
 def test_record_two_in_process_cameras(tmp_path):
     out = tmp_path / "take"
-    result = perfuse("capture", "record", "--camera", "fake:L", "--camera", "fake:R", "--frames", 20, "--fps", 20,
+    # 5 fps: a period (200 ms) well above the arrival jitter of a loaded CI host (seen up to 50 ms).
+    result = perfuse("capture", "record", "--camera", "fake:L", "--camera", "fake:R", "--frames", 20, "--fps", 5,
                      "--region", "0,0,40,10", "--pixel-format", "Mono8", "--out-dir", out, "--json", check_rc=0)
     report = json.loads(result.stdout)
     assert report["summary"]["frames_written"] == 40
