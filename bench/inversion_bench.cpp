@@ -3,6 +3,7 @@
 // Sibson coordinates against CGAL's (speed, and agreement on the table's interior).
 //
 //   build/bin/inversion_bench                          Google Benchmark (BM_*/perfuse, BM_*/peer_*)
+//   build/bin/inversion_bench --write-photo=DIR        lut.exr and a 16-bit photo.tif (bench/invert_verb.py)
 //   build/bin/inversion_bench --dump=DIR               writes the table and pixels for
 //   bench/inversion_peers.py build/bin/inversion_bench --agreement              CGAL vs Perfuse Sibson
 //   interpolation, max |difference|
@@ -15,6 +16,7 @@
 #include <tbb/task_arena.h>
 #include <nanoflann.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -25,6 +27,7 @@
 
 #include "perfuse/capture/delaunay_triangulation.h"
 #include "perfuse/capture/skin_inversion.h"
+#include "perfuse/image/io.h"
 #include "perfuse/spectral/camera_response.h"
 #include "perfuse/spectral/light_spectrum.h"
 #include "perfuse/spectral/skin_lut.h"
@@ -322,6 +325,26 @@ int dump(const std::string& folder) {
   return 0;
 }
 
+// The same table and photo as files, for timing the whole verb (bench/invert_verb.py): lut.exr as
+// `perfuse lut build` writes it, photo.tif 16-bit linear (the photo scaled by 1 / its brightest value).
+int write_photo(const std::string& folder) {
+  Fixture& f = fixture();
+  std::filesystem::create_directories(folder);
+  image::write_map(f.lut, folder + "/lut.exr");
+  image::Map photo = f.photo;
+  const std::size_t values = photo.pixel_count() * photo.channels();
+  const float brightest = *std::max_element(photo.data(), photo.data() + values);
+  for (std::size_t i = 0; i < values; ++i)
+    photo.data()[i] /= brightest;
+  photo.set_color_space("Raw");
+  image::WriteOptions tiff;
+  tiff.pixel_type = image::PixelType::kUInt16;
+  image::write_map(photo, folder + "/photo.tif", tiff);
+  std::printf("{\"lut\": \"%s/lut.exr\", \"photo\": \"%s/photo.tif\", \"width\": %d, \"height\": %d}\n",
+              folder.c_str(), folder.c_str(), kWidth, kHeight);
+  return 0;
+}
+
 }  // namespace
 
 BENCHMARK_CAPTURE(BM_invert_lookup, mesh_grid1024 / perfuse, perfuse::capture::InversionMethod::kMesh, 1024)
@@ -370,6 +393,7 @@ BENCHMARK(BM_sibson_peer_cgal)->Name("BM_sibson/peer_cgal")->Unit(benchmark::kMi
 int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::strncmp(argv[i], "--dump=", 7) == 0) return dump(argv[i] + 7);
+    if (std::strncmp(argv[i], "--write-photo=", 14) == 0) return write_photo(argv[i] + 14);
 #ifdef PERFUSE_HAVE_CGAL
     if (std::strcmp(argv[i], "--agreement") == 0) return agreement();
 #endif

@@ -6,9 +6,11 @@
 // `%04d`) with --frames: one set of outputs per frame, named melanin.0001.exr and so on.
 #include <algorithm>
 #include <cctype>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <iterator>
 #include <memory>
@@ -21,6 +23,7 @@
 
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/parallel.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/base/text.h"
 #include "perfuse/capture/inversion_plots.h"
@@ -179,40 +182,55 @@ void write_png(const image::Map& rgb, const fs::path& path) {
   image::write_map(rgb, path, options);
 }
 
-void write_previews(const capture::InversionMaps& maps, const capture::NormalisedSkinTable& table,
-                    const fs::path& out_dir, const std::string& suffix) {
+// The four PNG previews, each a job (run_invert writes them beside the EXRs, in parallel).
+std::vector<std::function<void()>> preview_jobs(const capture::InversionMaps& maps,
+                                                const capture::NormalisedSkinTable& table,
+                                                const fs::path& out_dir, const std::string& suffix) {
   const auto& axes = table.axes();
-  write_png(capture::false_colour(maps.melanin, 0, axes.melanin.first, axes.melanin.last,
-                                  axes.melanin.spacing == spectral::AxisSpacing::kLog),
-            out_dir / ("melanin" + suffix + ".png"));
-  write_png(capture::false_colour(maps.haemoglobin, 0, axes.haemoglobin.first, axes.haemoglobin.last,
-                                  axes.haemoglobin.spacing == spectral::AxisSpacing::kLog),
-            out_dir / ("haemoglobin" + suffix + ".png"));
-  // Shading in grey up to its 99th percentile.
-  std::vector<float> finite;
-  for (std::size_t i = 0; i < maps.shading.pixel_count(); ++i)
-    if (std::isfinite(maps.shading.data()[i])) finite.push_back(maps.shading.data()[i]);
-  float top = 1;
-  if (!finite.empty()) {
-    const std::size_t k = std::min(finite.size() - 1, finite.size() * 99 / 100);
-    std::nth_element(finite.begin(), finite.begin() + k, finite.end());
-    top = std::max(finite[k], 1e-12f);
-  }
-  image::Map shading(maps.shading.width(), maps.shading.height(), {"R", "G", "B"});
-  image::Map confidence(shading.width(), shading.height(), {"R", "G", "B"});
-  for (int y = 0; y < shading.height(); ++y)
-    for (int x = 0; x < shading.width(); ++x) {
-      const float d = maps.shading.at(x, y, 0);
-      const float c = maps.confidence.at(x, y, 0);
-      const int flags = static_cast<int>(maps.confidence.at(x, y, 1));
-      for (int k = 0; k < 3; ++k) {
-        shading.at(x, y, k) = std::isfinite(d) ? std::min(d / top, 1.0f) : 0.0f;
-        confidence.at(x, y, k) = c;
-      }
-      if (flags & capture::kFlagFold) confidence.at(x, y, 1) = 0;  // folds magenta-tinted
+  std::vector<std::function<void()>> jobs;
+  jobs.push_back([&maps, &axes, out_dir, suffix] {
+    write_png(capture::false_colour(maps.melanin, 0, axes.melanin.first, axes.melanin.last,
+                                    axes.melanin.spacing == spectral::AxisSpacing::kLog),
+              out_dir / ("melanin" + suffix + ".png"));
+  });
+  jobs.push_back([&maps, &axes, out_dir, suffix] {
+    write_png(capture::false_colour(maps.haemoglobin, 0, axes.haemoglobin.first, axes.haemoglobin.last,
+                                    axes.haemoglobin.spacing == spectral::AxisSpacing::kLog),
+              out_dir / ("haemoglobin" + suffix + ".png"));
+  });
+  jobs.push_back([&maps, out_dir, suffix] {
+    // Shading in grey up to its 99th percentile.
+    std::vector<float> finite;
+    for (std::size_t i = 0; i < maps.shading.pixel_count(); ++i)
+      if (std::isfinite(maps.shading.data()[i])) finite.push_back(maps.shading.data()[i]);
+    float top = 1;
+    if (!finite.empty()) {
+      const std::size_t k = std::min(finite.size() - 1, finite.size() * 99 / 100);
+      std::nth_element(finite.begin(), finite.begin() + k, finite.end());
+      top = std::max(finite[k], 1e-12f);
     }
-  write_png(shading, out_dir / ("shading" + suffix + ".png"));
-  write_png(confidence, out_dir / ("confidence" + suffix + ".png"));
+    image::Map shading(maps.shading.width(), maps.shading.height(), {"R", "G", "B"});
+    for (int y = 0; y < shading.height(); ++y)
+      for (int x = 0; x < shading.width(); ++x) {
+        const float d = maps.shading.at(x, y, 0);
+        for (int k = 0; k < 3; ++k)
+          shading.at(x, y, k) = std::isfinite(d) ? std::min(d / top, 1.0f) : 0.0f;
+      }
+    write_png(shading, out_dir / ("shading" + suffix + ".png"));
+  });
+  jobs.push_back([&maps, out_dir, suffix] {
+    image::Map confidence(maps.confidence.width(), maps.confidence.height(), {"R", "G", "B"});
+    for (int y = 0; y < confidence.height(); ++y)
+      for (int x = 0; x < confidence.width(); ++x) {
+        const float c = maps.confidence.at(x, y, 0);
+        const int flags = static_cast<int>(maps.confidence.at(x, y, 1));
+        for (int k = 0; k < 3; ++k)
+          confidence.at(x, y, k) = c;
+        if (flags & capture::kFlagFold) confidence.at(x, y, 1) = 0;  // folds magenta-tinted
+      }
+    write_png(confidence, out_dir / ("confidence" + suffix + ".png"));
+  });
+  return jobs;
 }
 
 void run_invert(const InvertOptions& options) {
@@ -286,11 +304,17 @@ void run_invert(const InvertOptions& options) {
   Progress build_progress(fmt::format("building the {} inverse ({}² grid)", options.method, options.grid),
                           std::max(1, options.grid));
   inverse_options.progress = &build_progress;
+  const auto started = std::chrono::steady_clock::now();
+  const auto seconds_since = [](std::chrono::steady_clock::time_point start) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
   const capture::SkinInverse inverse(std::move(table), inverse_options);
   build_progress.finish();
+  const double inverse_seconds = seconds_since(started);
 
   capture::InversionMaps maps;  // reused frame to frame
   for (const FrameJob& job : todo) {
+    auto step = std::chrono::steady_clock::now();
     image::Map photo = image::read_map(job.photo);
     const image::FileInfo info = image::read_file_info(job.photo);
     const bool eight_bit = std::all_of(info.pixel_types.begin(), info.pixel_types.end(),
@@ -314,6 +338,8 @@ void run_invert(const InvertOptions& options) {
             job.photo);
       }
     }
+    const double read_seconds = seconds_since(step);
+    step = std::chrono::steady_clock::now();
     capture::InversionOptions invert_options;
     invert_options.dark_level = options.dark;
     if (options.saturation_option && options.saturation_option->count())
@@ -323,6 +349,8 @@ void run_invert(const InvertOptions& options) {
     capture::invert_photo(maps, photo, inverse, mask ? &*mask : nullptr, invert_options, job.photo,
                           options.mask);
     progress.finish();
+    const double invert_seconds = seconds_since(step);
+    step = std::chrono::steady_clock::now();
     for (image::Map* map : {&maps.melanin, &maps.haemoglobin, &maps.shading, &maps.confidence}) {
       image::Metadata& meta = map->metadata();
       meta["perfuse:Kind"] = image::MetadataValue::from_string("chromophore inversion (SPEC 3)");
@@ -335,11 +363,25 @@ void run_invert(const InvertOptions& options) {
     }
     image::WriteOptions exr;
     exr.pixel_type = image::PixelType::kFloat;
-    image::write_map(maps.melanin, out_dir / ("melanin" + job.suffix + ".exr"), exr);
-    image::write_map(maps.haemoglobin, out_dir / ("haemoglobin" + job.suffix + ".exr"), exr);
-    image::write_map(maps.shading, out_dir / ("shading" + job.suffix + ".exr"), exr);
-    image::write_map(maps.confidence, out_dir / ("confidence" + job.suffix + ".exr"), exr);
-    if (!options.no_previews) write_previews(maps, inverse.table(), out_dir, job.suffix);
+    // Each file is compressed mostly on one thread (zlib), so the eight files are written side by side;
+    // each is written beside its final name and renamed, so a failure leaves no half-written output.
+    std::vector<std::function<void()>> writes;
+    const std::pair<const image::Map*, const char*> outputs[] = {{&maps.melanin, "melanin"},
+                                                                 {&maps.haemoglobin, "haemoglobin"},
+                                                                 {&maps.shading, "shading"},
+                                                                 {&maps.confidence, "confidence"}};
+    for (const auto& [map, name] : outputs) {
+      const fs::path path = out_dir / (name + job.suffix + ".exr");
+      writes.push_back([map, path, &exr] { image::write_map(*map, path, exr); });
+    }
+    if (!options.no_previews)
+      for (auto& preview : preview_jobs(maps, inverse.table(), out_dir, job.suffix))
+        writes.push_back(std::move(preview));
+    parallel_chunks(static_cast<int>(writes.size()), 1, 0, [&](int begin, int end) {
+      for (int i = begin; i < end; ++i)
+        writes[i]();
+    });
+    const double write_seconds = seconds_since(step);
     const auto& n = maps.counts;
     const std::int64_t considered = std::max<std::int64_t>(1, n.pixels - n.masked);
     report.push_back({{"photo", job.photo},
@@ -353,7 +395,14 @@ void run_invert(const InvertOptions& options) {
                       {"saturated", n.saturated},
                       {"fold", n.fold},
                       {"out_of_gamut", n.out_of_gamut},
-                      {"solved_exactly", n.exact}});
+                      {"solved_exactly", n.exact},
+                      // Wall time of each step; `inverse` is built once for the whole sequence; `write` is
+                      // the EXRs and the previews, written side by side.
+                      {"seconds",
+                       {{"inverse", inverse_seconds},
+                        {"read", read_seconds},
+                        {"invert", invert_seconds},
+                        {"write", write_seconds}}}});
     if (!options.json) {
       std::cout << fmt::format(
           "{} -> {}: {} x {}; of {} skin pixels: fold {:.2f} %, out of gamut {:.2f} %, dark {:.2f} %, "

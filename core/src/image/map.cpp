@@ -57,6 +57,15 @@ std::string MetadataValue::to_string() const {
 }
 
 Map::Map(int width, int height, std::vector<std::string> channel_names, float fill)
+    : Map(width, height, std::move(channel_names), Unset{}) {
+  std::fill(pixels_.begin(), pixels_.end(), fill);
+}
+
+Map Map::uninitialised(int width, int height, std::vector<std::string> channel_names) {
+  return Map(width, height, std::move(channel_names), Unset{});
+}
+
+Map::Map(int width, int height, std::vector<std::string> channel_names, Unset)
     : width_(width), height_(height), channel_names_(std::move(channel_names)) {
   if (width <= 0 || height <= 0) {
     throw Error(ErrorCode::kInvalidArgument,
@@ -70,7 +79,7 @@ Map::Map(int width, int height, std::vector<std::string> channel_names, float fi
       throw Error(ErrorCode::kInvalidArgument, fmt::format("channel name \"{}\" appears twice", name));
     }
   }
-  pixels_.assign(pixel_count() * channel_names_.size(), fill);
+  pixels_.resize(pixel_count() * channel_names_.size());
 }
 
 void Map::set_channel_name(int channel, std::string name) {

@@ -12,7 +12,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
-#include <string_view>
 #include <vector>
 
 #include <fmt/format.h>
@@ -20,6 +19,7 @@
 
 #include "../blend/parallel.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/simd.h"
 #include "perfuse/blend/disc_statistics.h"
 #include "perfuse/image/map_algo.h"
 
@@ -200,13 +200,6 @@ __attribute__((target("avx2,fma"))) void combine_row_avx2(float* bias, float* sc
   }
 }
 
-// PERFUSE_SIMD=sse in the environment keeps the SSE kernels (benchmarks compare the two in one run).
-bool cpu_has_avx2_fma() {
-  static const bool has =
-      __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
-      !(std::getenv("PERFUSE_SIMD") && std::string_view(std::getenv("PERFUSE_SIMD")) == "sse");
-  return has;
-}
 #endif
 
 void apply_row(float* out, const float* h0, const float* ba, const float* bb, const float* sa,

@@ -2,19 +2,162 @@
 // in perfuse/capture/skin_inversion.h.
 #include <fmt/format.h>
 
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define PERFUSE_INVERT_AVX2 1  // an AVX2 + FMA pass over clean grid cells, chosen at run time
+#endif
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <limits>
+#include <vector>
 
 #include "perfuse/base/error.h"
 #include "perfuse/base/parallel.h"
 #include "perfuse/base/progress.h"
+#include "perfuse/base/simd.h"
 #include "perfuse/capture/skin_inversion.h"
 
 namespace perfuse::capture {
 
 namespace {
+
+// What the vectorised pass reads and writes for one row.
+struct RowPlanes {
+  const float *r, *g, *b, *skin;
+  float *melanin, *haemoglobin, *shading, *confidence, *flags, *solutions;
+};
+
+// The vectorised pass's constants: the normalisation folded into grid coordinates, fx = (x − x0) · sx.
+struct GridPass {
+  SkinInverse::GridView grid;
+  bool cotton = false;
+  float centre[3] = {}, ax[3] = {}, ay[3] = {};  // spherical: fx = (u · ax) + cx with ax scaled by sx
+  float cx = 0, cy = 0;                          // cotton: fx = (g / r) · ax[0] + cx
+  float dark = 0, saturated = 0;
+};
+
+GridPass grid_pass(const SkinInverse& inverse, float dark, float saturated) {
+  GridPass pass;
+  pass.grid = inverse.grid_view();
+  const NormalisedSkinTable& table = inverse.table();
+  pass.cotton = table.normalisation() == Normalisation::kCotton;
+  const auto& g = pass.grid;
+  for (int c = 0; c < 3; ++c) {
+    pass.centre[c] = static_cast<float>(table.centre()[c]);
+    pass.ax[c] = static_cast<float>(table.axis_x()[c] * g.scale_x);
+    pass.ay[c] = static_cast<float>(table.axis_y()[c] * g.scale_y);
+  }
+  if (pass.cotton) pass.ax[0] = static_cast<float>(g.scale_x), pass.ay[0] = static_cast<float>(g.scale_y);
+  pass.cx = static_cast<float>(-g.x0 * g.scale_x), pass.cy = static_cast<float>(-g.y0 * g.scale_y);
+  pass.dark = dark, pass.saturated = saturated;
+  return pass;
+}
+
+#if defined(PERFUSE_INVERT_AVX2)
+// One channel of four grid nodes per lane, blended bilinearly: node (i, j) starts at float 4 (j G + i)
+// (n00), its right neighbour 4 floats on, the node above at n01 = n00 + 4 G.
+__attribute__((target("avx2,fma"))) inline __m256 bilinear_avx2(const float* base, __m256i n00, __m256i n01,
+                                                                __m256 s, __m256 t) {
+  const __m256 v00 = _mm256_i32gather_ps(base, n00, 4), v10 = _mm256_i32gather_ps(base + 4, n00, 4);
+  const __m256 v01 = _mm256_i32gather_ps(base, n01, 4), v11 = _mm256_i32gather_ps(base + 4, n01, 4);
+  const __m256 bottom = _mm256_fmadd_ps(s, _mm256_sub_ps(v10, v00), v00);
+  const __m256 top = _mm256_fmadd_ps(s, _mm256_sub_ps(v11, v01), v01);
+  return _mm256_fmadd_ps(t, _mm256_sub_ps(top, bottom), bottom);
+}
+
+// Pixels [begin, end) of one row, 8 at a time: every pixel whose colour falls in a grid cell the grid
+// blends (valid, unmasked, normalisable, inside the grid) gets its answer here, in single precision; the
+// lanes that need more (masked, invalid, exact cells) are returned in `rest` for the scalar path, whose
+// answer overwrites what this pass stored there. Returns the first pixel not handled (the row's tail).
+__attribute__((target("avx2,fma"))) std::size_t invert_clean_avx2(const GridPass& pass, const RowPlanes& p,
+                                                                  std::size_t begin, std::size_t end,
+                                                                  std::vector<std::size_t>& rest,
+                                                                  std::int64_t* dark_count,
+                                                                  std::int64_t* saturated_count) {
+  const int G = pass.grid.resolution;
+  const float* nodes = pass.grid.nodes;
+  const int* cells = reinterpret_cast<const int*>(pass.grid.blend_cells);
+  const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+  const __m256 limit = _mm256_set1_ps(static_cast<float>(G - 1));
+  const __m256 half = _mm256_set1_ps(0.5f), inf = _mm256_set1_ps(INFINITY);
+  const __m256 dark = _mm256_set1_ps(pass.dark), saturated = _mm256_set1_ps(pass.saturated);
+  const __m256 ax0 = _mm256_set1_ps(pass.ax[0]), ax1 = _mm256_set1_ps(pass.ax[1]),
+               ax2 = _mm256_set1_ps(pass.ax[2]);
+  const __m256 ay0 = _mm256_set1_ps(pass.ay[0]), ay1 = _mm256_set1_ps(pass.ay[1]),
+               ay2 = _mm256_set1_ps(pass.ay[2]);
+  const __m256 c0 = _mm256_set1_ps(pass.centre[0]), c1 = _mm256_set1_ps(pass.centre[1]),
+               c2 = _mm256_set1_ps(pass.centre[2]);
+  const __m256 cx = _mm256_set1_ps(pass.cx), cy = _mm256_set1_ps(pass.cy);
+  const __m256 dark_flag = _mm256_set1_ps(kFlagDark), saturated_flag = _mm256_set1_ps(kFlagSaturated);
+  const __m256i row_stride = _mm256_set1_epi32(G), cell_stride = _mm256_set1_epi32(G - 1);
+  const __m256i byte = _mm256_set1_epi32(0xff);
+  std::int64_t darks = 0, saturateds = 0;
+  std::size_t i = begin;
+  for (; i + 8 <= end; i += 8) {
+    const __m256 R = _mm256_loadu_ps(p.r + i), Gr = _mm256_loadu_ps(p.g + i), B = _mm256_loadu_ps(p.b + i);
+    // Valid: every channel >= 0 and the sum finite (NaN fails the ordered compares).
+    __m256 ok =
+        _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(R, zero, _CMP_GE_OQ), _mm256_cmp_ps(Gr, zero, _CMP_GE_OQ)),
+                      _mm256_cmp_ps(B, zero, _CMP_GE_OQ));
+    ok = _mm256_and_ps(ok, _mm256_cmp_ps(_mm256_add_ps(_mm256_add_ps(R, Gr), B), inf, _CMP_LT_OQ));
+    if (p.skin) ok = _mm256_and_ps(ok, _mm256_cmp_ps(_mm256_loadu_ps(p.skin + i), half, _CMP_GT_OQ));
+    const __m256 length = _mm256_sqrt_ps(_mm256_fmadd_ps(R, R, _mm256_fmadd_ps(Gr, Gr, _mm256_mul_ps(B, B))));
+    __m256 fx, fy;
+    if (pass.cotton) {
+      ok = _mm256_and_ps(ok, _mm256_cmp_ps(R, zero, _CMP_GT_OQ));
+      const __m256 inv = _mm256_div_ps(one, R);
+      fx = _mm256_fmadd_ps(_mm256_mul_ps(Gr, inv), ax0, cx);
+      fy = _mm256_fmadd_ps(_mm256_mul_ps(B, inv), ay0, cy);
+    } else {
+      const __m256 facing = _mm256_fmadd_ps(R, c0, _mm256_fmadd_ps(Gr, c1, _mm256_mul_ps(B, c2)));
+      ok = _mm256_and_ps(ok, _mm256_cmp_ps(facing, zero, _CMP_GT_OQ));
+      const __m256 inv = _mm256_div_ps(one, length);
+      fx = _mm256_fmadd_ps(_mm256_fmadd_ps(R, ax0, _mm256_fmadd_ps(Gr, ax1, _mm256_mul_ps(B, ax2))), inv, cx);
+      fy = _mm256_fmadd_ps(_mm256_fmadd_ps(R, ay0, _mm256_fmadd_ps(Gr, ay1, _mm256_mul_ps(B, ay2))), inv, cy);
+    }
+    ok = _mm256_and_ps(
+        ok, _mm256_and_ps(_mm256_cmp_ps(fx, zero, _CMP_GE_OQ), _mm256_cmp_ps(fy, zero, _CMP_GE_OQ)));
+    ok = _mm256_and_ps(
+        ok, _mm256_and_ps(_mm256_cmp_ps(fx, limit, _CMP_LT_OQ), _mm256_cmp_ps(fy, limit, _CMP_LT_OQ)));
+    // Lanes already out read cell 0 (a valid address); their answers are replaced by the scalar path's.
+    const __m256i okm = _mm256_castps_si256(ok);
+    const __m256i ci = _mm256_and_si256(_mm256_cvttps_epi32(fx), okm);
+    const __m256i cj = _mm256_and_si256(_mm256_cvttps_epi32(fy), okm);
+    const __m256i cell = _mm256_add_epi32(_mm256_mullo_epi32(cj, cell_stride), ci);
+    const __m256i blend = _mm256_and_si256(_mm256_i32gather_epi32(cells, cell, 1), byte);
+    const __m256i clean = _mm256_and_si256(okm, _mm256_cmpgt_epi32(blend, _mm256_setzero_si256()));
+    const int clean_bits = _mm256_movemask_ps(_mm256_castsi256_ps(clean));
+    if (clean_bits != 0xff) {
+      for (int lane = 0; lane < 8; ++lane)
+        if (!(clean_bits >> lane & 1)) rest.push_back(i + lane);
+    }
+    if (clean_bits == 0) continue;
+    const __m256 s = _mm256_sub_ps(fx, _mm256_cvtepi32_ps(ci)), t = _mm256_sub_ps(fy, _mm256_cvtepi32_ps(cj));
+    const __m256i n00 = _mm256_slli_epi32(_mm256_add_epi32(_mm256_mullo_epi32(cj, row_stride), ci), 2);
+    const __m256i n01 = _mm256_add_epi32(n00, _mm256_slli_epi32(row_stride, 2));
+    const __m256 m = bilinear_avx2(nodes, n00, n01, s, t), h = bilinear_avx2(nodes + 1, n00, n01, s, t);
+    const __m256 k = bilinear_avx2(nodes + 2, n00, n01, s, t);
+    const __m256 brightest = _mm256_max_ps(_mm256_max_ps(R, Gr), B);
+    const __m256 is_dark = _mm256_cmp_ps(brightest, dark, _CMP_LT_OQ);
+    const __m256 is_saturated = _mm256_cmp_ps(brightest, saturated, _CMP_GE_OQ);
+    const __m256 flags =
+        _mm256_or_ps(_mm256_and_ps(is_dark, dark_flag), _mm256_and_ps(is_saturated, saturated_flag));
+    _mm256_storeu_ps(p.melanin + i, m);
+    _mm256_storeu_ps(p.haemoglobin + i, h);
+    _mm256_storeu_ps(p.shading + i, _mm256_div_ps(length, k));
+    _mm256_storeu_ps(p.flags + i, flags);
+    _mm256_storeu_ps(p.solutions + i, one);
+    _mm256_storeu_ps(p.confidence + i, _mm256_andnot_ps(_mm256_or_ps(is_dark, is_saturated), one));
+    darks += __builtin_popcount(_mm256_movemask_ps(is_dark) & clean_bits);
+    saturateds += __builtin_popcount(_mm256_movemask_ps(is_saturated) & clean_bits);
+  }
+  *dark_count += darks, *saturated_count += saturateds;
+  return i;
+}
+#endif
 
 bool integer_pixels(const image::Map& photo) {
   const auto& types = photo.file_pixel_types();
@@ -61,7 +204,9 @@ void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse
                                 : (integer_pixels(photo) ? 0.998 : std::numeric_limits<double>::infinity());
 
   const auto fresh = [&](image::Map& map, std::vector<std::string> names) {
-    if (map.width() != W || map.height() != H || map.channel_names() != names) map = image::Map(W, H, names);
+    // Every pixel of every plane is written below, by the threads that compute it.
+    if (map.width() != W || map.height() != H || map.channel_names() != names)
+      map = image::Map::uninitialised(W, H, names);
     map.metadata().clear();
   };
   fresh(out.melanin, {"melanin"});
@@ -94,6 +239,8 @@ void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse
   const float saturated = static_cast<float>(std::min(saturation, 3.0e38));
   const float nan = std::numeric_limits<float>::quiet_NaN();
 
+  [[maybe_unused]] const GridPass pass = grid_pass(inverse, dark, saturated);
+  [[maybe_unused]] const bool vectorised = pass.grid.nodes != nullptr && cpu_has_avx2_fma();
   std::atomic<std::int64_t> masked{0}, invalid{0}, dark_count{0}, saturated_count{0}, fold{0}, gamut{0},
       exact{0};
   parallel_chunks(H, 8, options.nthreads, [&](int begin, int end) {
@@ -111,50 +258,67 @@ void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse
     const float* const g_p = g;
     const float* const b_p = b;
     const float* const skin_p = skin;
-    for (int y = begin; y < end; ++y) {
-      for (std::size_t p = std::size_t(y) * W, row_end = p + W; p < row_end; ++p) {
-        std::uint8_t flags = 0;
-        const float R = r_p[p], G = g_p[p], B = b_p[p];
-        if (skin_p && !(skin_p[p] > 0.5f)) {
-          flags = kFlagMasked;
-        } else if (!(R >= 0 && G >= 0 && B >= 0) || !std::isfinite(R + G + B)) {
-          flags = kFlagInvalid;
-        }
-        double x = 0, yy = 0;
-        if (flags == 0 && !table.normalise(R, G, B, &x, &yy)) flags = kFlagInvalid;
-        if (flags != 0) {
-          melanin_p[p] = haemoglobin_p[p] = shading_p[p] = nan;
-          confidence_p[p] = 0, flags_p[p] = flags, solutions_p[p] = 0;
-          if (flags == kFlagMasked)
-            ++local.masked;
-          else
-            ++local.invalid;
-          continue;
-        }
-        if (std::max({R, G, B}) < dark) flags |= kFlagDark;
-        if (R >= saturated || G >= saturated || B >= saturated) flags |= kFlagSaturated;
-        float m, h, k;
-        int solutions = 1;
-        if (!inverse.grid_values(x, yy, &m, &h, &k) && !inverse.clean_cell_nearest(x, yy, &m, &h, &k)) {
-          const InverseSample s = inverse.solve(x, yy, *workspace);
-          m = static_cast<float>(axes.melanin.value_at(s.melanin_index));
-          h = static_cast<float>(axes.haemoglobin.value_at(s.haemoglobin_index));
-          k = static_cast<float>(table.rgb_length(s.melanin_index, s.haemoglobin_index));
-          flags |= s.flags;
-          solutions = s.solutions;
-          ++local.exact;
-        }
-        melanin_p[p] = m, haemoglobin_p[p] = h;
-        shading_p[p] = std::sqrt(R * R + G * G + B * B) / k;
-        flags_p[p] = flags, solutions_p[p] = static_cast<float>(solutions);
-        confidence_p[p] = (flags & (kFlagOutOfGamut | kFlagDark | kFlagSaturated)) ? 0.0f
-                          : (flags & kFlagFold) ? 1.0f / std::max(2, solutions)
-                                                : 1.0f;
-        local.dark += (flags & kFlagDark) != 0;
-        local.saturated += (flags & kFlagSaturated) != 0;
-        local.fold += (flags & kFlagFold) != 0;
-        local.out_of_gamut += (flags & kFlagOutOfGamut) != 0;
+    const auto scalar_pixel = [&](std::size_t p) {
+      std::uint8_t flags = 0;
+      const float R = r_p[p], G = g_p[p], B = b_p[p];
+      if (skin_p && !(skin_p[p] > 0.5f)) {
+        flags = kFlagMasked;
+      } else if (!(R >= 0 && G >= 0 && B >= 0) || !std::isfinite(R + G + B)) {
+        flags = kFlagInvalid;
       }
+      double x = 0, yy = 0;
+      if (flags == 0 && !table.normalise(R, G, B, &x, &yy)) flags = kFlagInvalid;
+      if (flags != 0) {
+        melanin_p[p] = haemoglobin_p[p] = shading_p[p] = nan;
+        confidence_p[p] = 0, flags_p[p] = flags, solutions_p[p] = 0;
+        if (flags == kFlagMasked)
+          ++local.masked;
+        else
+          ++local.invalid;
+        return;
+      }
+      if (std::max({R, G, B}) < dark) flags |= kFlagDark;
+      if (R >= saturated || G >= saturated || B >= saturated) flags |= kFlagSaturated;
+      float m, h, k;
+      int solutions = 1;
+      if (!inverse.grid_values(x, yy, &m, &h, &k) && !inverse.clean_cell_nearest(x, yy, &m, &h, &k)) {
+        const InverseSample s = inverse.solve(x, yy, *workspace);
+        m = static_cast<float>(axes.melanin.value_at(s.melanin_index));
+        h = static_cast<float>(axes.haemoglobin.value_at(s.haemoglobin_index));
+        k = static_cast<float>(table.rgb_length(s.melanin_index, s.haemoglobin_index));
+        flags |= s.flags;
+        solutions = s.solutions;
+        ++local.exact;
+      }
+      melanin_p[p] = m, haemoglobin_p[p] = h;
+      shading_p[p] = std::sqrt(R * R + G * G + B * B) / k;
+      flags_p[p] = flags, solutions_p[p] = static_cast<float>(solutions);
+      confidence_p[p] = (flags & (kFlagOutOfGamut | kFlagDark | kFlagSaturated)) ? 0.0f
+                        : (flags & kFlagFold) ? 1.0f / std::max(2, solutions)
+                                              : 1.0f;
+      local.dark += (flags & kFlagDark) != 0;
+      local.saturated += (flags & kFlagSaturated) != 0;
+      local.fold += (flags & kFlagFold) != 0;
+      local.out_of_gamut += (flags & kFlagOutOfGamut) != 0;
+    };
+#if defined(PERFUSE_INVERT_AVX2)
+    const RowPlanes planes{r_p,           g_p,       b_p,          skin_p,  melanin_p,
+                           haemoglobin_p, shading_p, confidence_p, flags_p, solutions_p};
+    std::vector<std::size_t> rest;
+#endif
+    for (int y = begin; y < end; ++y) {
+      std::size_t p = std::size_t(y) * W;
+      const std::size_t row_end = p + W;
+#if defined(PERFUSE_INVERT_AVX2)
+      if (vectorised) {
+        rest.clear();
+        p = invert_clean_avx2(pass, planes, p, row_end, rest, &local.dark, &local.saturated);
+        for (const std::size_t q : rest)
+          scalar_pixel(q);
+      }
+#endif
+      for (; p < row_end; ++p)
+        scalar_pixel(p);
       if (options.progress) options.progress->advance();
     }
     masked += local.masked, invalid += local.invalid, dark_count += local.dark;

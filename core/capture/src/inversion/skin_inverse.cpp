@@ -272,6 +272,7 @@ SkinInverse::SkinInverse(SkinInverse&& other) noexcept
       impl_(std::move(other.impl_)),
       grid_(std::move(other.grid_)),
       grid_exact_cell_(std::move(other.grid_exact_cell_)),
+      grid_blend_cell_(std::move(other.grid_blend_cell_)),
       grid_x0_(other.grid_x0_),
       grid_y0_(other.grid_y0_),
       grid_scale_x_(other.grid_scale_x_),
@@ -455,6 +456,28 @@ void SkinInverse::build_grid(const InverseOptions& options) {
     mark_points({h * M, (h + 1) * M});
     mark_points({h * M + M - 1, (h + 1) * M + M - 1});
   }
+  // The cells grid_values() blends, for the vectorised pass (the same test, precomputed).
+  grid_blend_cell_.assign(std::size_t(G - 1) * (G - 1) + 3, 0);
+  if (method_ != InversionMethod::kNearest) {
+    for (int j = 0; j + 1 < G; ++j)
+      for (int i = 0; i + 1 < G; ++i) {
+        const GridNode* n00 = &grid_[std::size_t(j) * G + i];
+        grid_blend_cell_[std::size_t(j) * (G - 1) + i] =
+            !grid_exact_cell_[std::size_t(j) * (G - 1) + i] &&
+            (n00->key | n00[1].key | n00[G].key | n00[G + 1].key) >= 0;
+      }
+  }
+}
+
+SkinInverse::GridView SkinInverse::grid_view() const {
+  GridView view;
+  if (grid_resolution_ < 2 || method_ == InversionMethod::kNearest) return view;
+  static_assert(sizeof(GridNode) == 4 * sizeof(float), "GridView reads nodes as four floats");
+  view.nodes = reinterpret_cast<const float*>(grid_.data());
+  view.blend_cells = grid_blend_cell_.data();
+  view.resolution = grid_resolution_;
+  view.x0 = grid_x0_, view.y0 = grid_y0_, view.scale_x = grid_scale_x_, view.scale_y = grid_scale_y_;
+  return view;
 }
 
 }  // namespace perfuse::capture

@@ -80,6 +80,9 @@ class Map {
   // A map filled with `fill`. Throws Error(kInvalidArgument) for a non-positive size, no channels,
   // or an empty or repeated channel name.
   Map(int width, int height, std::vector<std::string> channel_names, float fill = 0.0f);
+  // A map whose pixels are left unset, for an op that writes every one of them (in parallel, so the
+  // memory is first touched by the threads that fill it, not zeroed by one). Same checks as above.
+  static Map uninitialised(int width, int height, std::vector<std::string> channel_names);
 
   int width() const { return width_; }
   int height() const { return height_; }
@@ -128,7 +131,27 @@ class Map {
  private:
   int width_ = 0, height_ = 0;
   std::vector<std::string> channel_names_;
-  std::vector<float> pixels_;
+  // Value-initialising allocations are zero-filled, resize() of an uninitialised() map is not.
+  template <class T>
+  struct DefaultInitAllocator : std::allocator<T> {
+    template <class U>
+    struct rebind {
+      using other = DefaultInitAllocator<U>;
+    };
+    using std::allocator<T>::allocator;
+    template <class U>
+    void construct(U* p) noexcept {
+      ::new (static_cast<void*>(p)) U;
+    }
+    template <class U, class... Args>
+    void construct(U* p, Args&&... args) {
+      ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+    }
+  };
+  struct Unset {};
+  Map(int width, int height, std::vector<std::string> channel_names, Unset);
+
+  std::vector<float, DefaultInitAllocator<float>> pixels_;
   std::string color_space_ = "Raw";
   std::string unit_;
   Metadata metadata_;

@@ -183,6 +183,91 @@ TEST_F(SkinInversionAccuracy, DenseGridAgreesWithTheExactInverse) {
   EXPECT_LT(percentile(difference, 0.95), 1e-2);
 }
 
+// invert_photo's whole-photo pass (8 lanes at a time where the CPU has AVX2, PERFUSE_SIMD=sse forces the
+// scalar path; ctest runs this test both ways) against a plain per-pixel reference written here from the
+// contract: normalise in double, the grid where its cell is clean, else the exact solve. The photo carries
+// every case a lane can leave the fast path by: masked, NaN, negative, dark, saturated, and a width that
+// is not a multiple of 8.
+TEST_F(SkinInversionAccuracy, PhotoPassEqualsThePerPixelPath) {
+  image::Map photo = truth_->photo;
+  image::Map mask(photo.width(), photo.height(), {"Y"}, 1.0f);
+  for (std::size_t p = 0; p < photo.pixel_count(); ++p) {
+    float* r = photo.plane(0) + p;
+    float* g = photo.plane(1) + p;
+    if (p % 37 == 0) *r = NAN;
+    if (p % 41 == 0) *g = -0.01f;
+    if (p % 53 == 0) *r *= 1e-3f, *g *= 1e-3f, photo.plane(2)[p] *= 1e-3f;
+    if (p % 59 == 0) *r = 1.0f;
+    if (p % 7 == 3) mask.data()[p] = 0;
+  }
+  InversionOptions options;
+  options.dark_level = 1e-3;
+  options.saturation_level = 0.998;
+  struct Case {
+    Normalisation normalisation;
+    InversionMethod method;
+    int grid;
+  };
+  for (const Case& c : {Case{Normalisation::kSpherical, InversionMethod::kMesh, 1024},
+                        Case{Normalisation::kSpherical, InversionMethod::kNatural, 256},
+                        Case{Normalisation::kCotton, InversionMethod::kBilinear, 512},
+                        Case{Normalisation::kCotton, InversionMethod::kMesh, 64}}) {
+    const SkinInverse inverse(NormalisedSkinTable(*lut_, c.normalisation, "LUT"),
+                              InverseOptions{c.method, c.grid});
+    const std::string name =
+        std::string(normalisation_name(c.normalisation)) + " " + inversion_method_name(c.method);
+    const image::Map* const skins[] = {nullptr, &mask};
+    for (const image::Map* skin : skins) {
+      const InversionMaps maps = invert_photo(photo, inverse, skin, options);
+      const auto workspace = inverse.workspace();
+      const auto& axes = inverse.table().axes();
+      std::int64_t close = 0, compared = 0, flagged = 0;
+      for (std::size_t p = 0; p < photo.pixel_count(); ++p) {
+        const double R = photo.plane(0)[p], G = photo.plane(1)[p], B = photo.plane(2)[p];
+        int flags = 0;
+        double x = 0, y = 0;
+        if (skin && !(mask.data()[p] > 0.5f))
+          flags = kFlagMasked;
+        else if (!(R >= 0 && G >= 0 && B >= 0) || !std::isfinite(R + G + B) ||
+                 !inverse.table().normalise(R, G, B, &x, &y))
+          flags = kFlagInvalid;
+        const float flags_out = maps.confidence.plane(1)[p];
+        if (flags != 0) {
+          ASSERT_EQ(flags_out, flags) << name << " pixel " << p;
+          ASSERT_TRUE(std::isnan(maps.melanin.data()[p])) << name << " pixel " << p;
+          continue;
+        }
+        if (std::max({R, G, B}) < 1e-3) flags |= kFlagDark;
+        if (std::max({R, G, B}) >= 0.998) flags |= kFlagSaturated;
+        float m, h, k;
+        if (!inverse.grid_values(x, y, &m, &h, &k)) {
+          const InverseSample s = inverse.solve(x, y, *workspace);
+          m = static_cast<float>(axes.melanin.value_at(s.melanin_index));
+          h = static_cast<float>(axes.haemoglobin.value_at(s.haemoglobin_index));
+          k = static_cast<float>(inverse.table().rgb_length(s.melanin_index, s.haemoglobin_index));
+          flags |= s.flags;
+        }
+        ASSERT_EQ(flags_out, flags) << name << " pixel " << p;
+        flagged += flags != 0;
+        const double d = std::sqrt(R * R + G * G + B * B) / k;
+        const double worst = std::max({std::abs(double(maps.melanin.data()[p]) - m) / m,
+                                       std::abs(double(maps.haemoglobin.data()[p]) - h) / h,
+                                       std::abs(double(maps.shading.data()[p]) - d) / d});
+        ++compared;
+        close += worst <= 1e-4;
+        ASSERT_LE(worst, 2e-2) << name << " pixel " << p;
+        const double confidence = (flags & (kFlagDark | kFlagSaturated | kFlagOutOfGamut)) ? 0.0
+                                  : (flags & kFlagFold)                                    ? 0.5
+                                                                                           : 1.0;
+        if (!(flags & kFlagFold)) ASSERT_EQ(maps.confidence.data()[p], confidence) << name << " pixel " << p;
+      }
+      EXPECT_GT(compared, std::int64_t(photo.pixel_count()) / 2) << name;
+      EXPECT_GT(flagged, 100) << name << ": the dark and saturated pixels";
+      EXPECT_GE(close, compared - compared / 1000) << name << ": within 1e-4 of the double-precision path";
+    }
+  }
+}
+
 // RGB = (1, 1 + t, 3 + g(s)) with g(s) = s³ − 0.75 s over s ∈ [−1.5, 1.5] (x) and t ∈ [0, 1] (y): in
 // Cotton space (G/R, B/R) = (1 + t, 3 + g(s)). g is not monotonic on (−0.5, 0.5), so every colour with
 // |g| < 0.25 has three preimages s (two at the creases): the fold region is |s| < 1.

@@ -83,6 +83,10 @@ class NormalisedSkinTable {
   }
 
   Normalisation normalisation() const { return normalisation_; }
+  // The spherical projection's frame (the table's mean direction and the tangent plane's axes).
+  const std::array<double, 3>& centre() const { return centre_; }
+  const std::array<double, 3>& axis_x() const { return axis_x_; }
+  const std::array<double, 3>& axis_y() const { return axis_y_; }
   const spectral::SkinLutAxes& axes() const { return axes_; }
   int melanin_count() const { return axes_.melanin.count; }
   int haemoglobin_count() const { return axes_.haemoglobin.count; }
@@ -163,6 +167,18 @@ class SkinInverse {
   // The dense grid's values at (x, y) where its cell is clean (four clean nodes; for nearest, four nodes
   // with one nearest table point): melanin, haemoglobin and |k| blended bilinearly. False otherwise (then
   // solve()). The per-pixel hot path.
+  // The dense grid as the vectorised per-pixel pass reads it (invert_photo): nodes of four floats
+  // (melanin, haemoglobin, |k|, key) row by row, and per cell 1 where grid_values() blends the four nodes
+  // (stored with three bytes of padding, so a 32-bit gather may read any cell). Empty (nodes = nullptr)
+  // without a grid and for nearest, whose grid answers are not blends.
+  struct GridView {
+    const float* nodes = nullptr;
+    const std::uint8_t* blend_cells = nullptr;
+    int resolution = 0;
+    double x0 = 0, y0 = 0, scale_x = 1, scale_y = 1;
+  };
+  GridView grid_view() const;
+
   bool grid_values(double x, double y, float* melanin, float* haemoglobin, float* rgb_length) const {
     if (grid_resolution_ < 2) return false;
     const double fx = (x - grid_x0_) * grid_scale_x_, fy = (y - grid_y0_) * grid_scale_y_;
@@ -201,6 +217,7 @@ class SkinInverse {
   std::unique_ptr<Impl> impl_;
   std::vector<GridNode> grid_;
   std::vector<std::uint8_t> grid_exact_cell_;  // (resolution − 1)² cells: 1 = solve every pixel
+  std::vector<std::uint8_t> grid_blend_cell_;  // (resolution − 1)² + 3: 1 = four clean nodes (not nearest)
   double grid_x0_ = 0, grid_y0_ = 0, grid_scale_x_ = 1, grid_scale_y_ = 1, grid_step_x_ = 1, grid_step_y_ = 1;
 };
 
