@@ -445,7 +445,7 @@ Run add_invert(CLI::App& app) {
       verb->add_option("--saturation", options->saturation,
                        "A channel at or above this is flagged saturated (default 0.998 for integer photos)");
   verb->add_flag("--no-previews", options->no_previews, "No PNG previews");
-  verb->add_flag("--json", options->json, "Per-frame counts as JSON");
+  verb->add_flag("--json", options->json, "Per-frame counts and the time of each step as JSON");
   return [options] { run_invert(*options); };
 }
 

@@ -1,7 +1,9 @@
 #include "perfuse/blend/disc_statistics.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <vector>
@@ -34,13 +36,14 @@ __attribute__((always_inline)) inline void accumulate_pairs_generic(T* acc, cons
                                                                     int width) {
   typedef T Vector __attribute__((vector_size(32)));
   constexpr int kLanes = sizeof(Vector) / sizeof(T);
-  constexpr int kBlock = 4 * kLanes;
+  constexpr int kVectors = 8;
+  constexpr int kBlock = kVectors * kLanes;
   const int blocked = width / kBlock * kBlock;
   for (int group = 0; group < pairs; group += kPairGroup) {
     const int group_end = std::min(group + kPairGroup, pairs);
     for (int i = 0; i < blocked; i += kBlock) {
-      Vector a[4];
-      for (int v = 0; v < 4; ++v) {
+      Vector a[kVectors];
+      for (int v = 0; v < kVectors; ++v) {
         if (group == 0) {
           a[v] = Vector{};
         } else {
@@ -50,14 +53,14 @@ __attribute__((always_inline)) inline void accumulate_pairs_generic(T* acc, cons
       for (int p = group; p < group_end; ++p) {
         const T* hi = base + plus[p] + i;
         const T* lo = base + minus[p] + i;
-        for (int v = 0; v < 4; ++v) {
+        for (int v = 0; v < kVectors; ++v) {
           Vector x, y;
           std::memcpy(&x, hi + v * kLanes, sizeof(Vector));
           std::memcpy(&y, lo + v * kLanes, sizeof(Vector));
           a[v] += x - y;
         }
       }
-      for (int v = 0; v < 4; ++v)
+      for (int v = 0; v < kVectors; ++v)
         std::memcpy(acc + i + v * kLanes, &a[v], sizeof(Vector));
     }
   }
@@ -136,7 +139,9 @@ bool is_valid(const ChannelPlan& plan, std::size_t index) {
 // values as differences of P (the values were added to P as they are, so this is exact to P's own
 // rounding), G from P.
 template <class T>
-void column_and_area_planes(T* base, int rows, std::ptrdiff_t stride, int value_columns) {
+__attribute__((always_inline)) inline void column_and_area_planes_generic(T* base, int rows,
+                                                                          std::ptrdiff_t stride,
+                                                                          int value_columns) {
   T* c = base + std::size_t(rows) * stride;
   T* g = base + std::size_t(2 * rows + 1) * stride;
   std::fill(c, c + stride, T(0));
@@ -152,6 +157,76 @@ void column_and_area_planes(T* base, int rows, std::ptrdiff_t stride, int value_
     c_row[value_columns] = T(0);
     for (int j = 0; j < stride; ++j)
       g_row[j] = g_above[j] + p[j];
+  }
+}
+__attribute__((target_clones("avx2", "default"))) void column_and_area_planes(float* base, int rows,
+                                                                              std::ptrdiff_t stride,
+                                                                              int value_columns) {
+  column_and_area_planes_generic(base, rows, stride, value_columns);
+}
+__attribute__((target_clones("avx2", "default"))) void column_and_area_planes(double* base, int rows,
+                                                                              std::ptrdiff_t stride,
+                                                                              int value_columns) {
+  column_and_area_planes_generic(base, rows, stride, value_columns);
+}
+
+// The planes P of the value and of its centred square for `rows` source rows (first source row y_first,
+// mirrored), every value valid. Four rows at a time, each running sum in a register: eight independent
+// addition chains instead of one chain through memory per row.
+template <class T>
+void row_running_sums(const float* values, const int* columns, int y_first, int rows, int source_columns,
+                      int width, int height, T offset, T square_offset, T* sums, T* squares,
+                      std::ptrdiff_t stride) {
+  constexpr int kRows = 4;
+  bool contiguous = true;  // an interior tile: the mirror maps its columns onto one run of the row
+  for (int j = 1; j < source_columns && contiguous; ++j)
+    contiguous = columns[j] == columns[0] + j;
+  int k = 0;
+  for (; k + kRows <= rows; k += kRows) {
+    const float* row[kRows];
+    T *s[kRows], *q[kRows];
+    T run_s[kRows], run_q[kRows];
+    for (int r = 0; r < kRows; ++r) {
+      row[r] = values + std::size_t(mirror_index(y_first + k + r, height)) * width;
+      s[r] = sums + std::ptrdiff_t(k + r) * stride;
+      q[r] = squares + std::ptrdiff_t(k + r) * stride;
+      s[r][0] = q[r][0] = run_s[r] = run_q[r] = T(0);
+    }
+    if (contiguous) {
+      for (int r = 0; r < kRows; ++r)
+        row[r] += columns[0];
+      for (int j = 0; j < source_columns; ++j)
+        for (int r = 0; r < kRows; ++r) {
+          const T v = T(row[r][j]) - offset;
+          run_s[r] += v;
+          run_q[r] += v * v - square_offset;
+          s[r][j + 1] = run_s[r];
+          q[r][j + 1] = run_q[r];
+        }
+    } else {
+      for (int j = 0; j < source_columns; ++j)
+        for (int r = 0; r < kRows; ++r) {
+          const T v = T(row[r][columns[j]]) - offset;
+          run_s[r] += v;
+          run_q[r] += v * v - square_offset;
+          s[r][j + 1] = run_s[r];
+          q[r][j + 1] = run_q[r];
+        }
+    }
+  }
+  for (; k < rows; ++k) {
+    const float* row = values + std::size_t(mirror_index(y_first + k, height)) * width;
+    T* s = sums + std::ptrdiff_t(k) * stride;
+    T* q = squares + std::ptrdiff_t(k) * stride;
+    T run_s = 0, run_q = 0;
+    s[0] = q[0] = T(0);
+    for (int j = 0; j < source_columns; ++j) {
+      const T v = T(row[columns[j]]) - offset;
+      run_s += v;
+      run_q += v * v - square_offset;
+      s[j + 1] = run_s;
+      q[j + 1] = run_q;
+    }
   }
 }
 
@@ -206,30 +281,30 @@ void tile_statistics(const ChannelPlan& plan, int width, int height, int radius,
   T* sums = prefix.data();
   T* squares = sums + planes;
   T* counts = plan.any_excluded ? squares + planes : nullptr;
-  for (int k = 0; k < rows; ++k) {
+  const int source_columns = tile_width + 2 * radius;
+  for (int k = 0; counts && k < rows; ++k) {
     const std::size_t row_start = std::size_t(mirror_index(y0 - radius + k, height)) * width;
     T* s = sums + k * stride;
     T* q = squares + k * stride;
     s[0] = q[0] = T(0);
-    if (counts) {
+    {
       T* n = counts + k * stride;
       n[0] = T(0);
-      for (int j = 0; j < tile_width + 2 * radius; ++j) {
+      T run_s = 0, run_q = 0, run_n = 0;
+      for (int j = 0; j < source_columns; ++j) {
         const std::size_t index = row_start + columns[j];
         const bool valid = is_valid(plan, index);
         const T v = valid ? T(plan.values[index]) - offset : T(0);
-        s[j + 1] = s[j] + v;
-        q[j + 1] = q[j] + (valid ? v * v - square_offset : T(0));
-        n[j + 1] = n[j] + (valid ? T(1) : T(0));
-      }
-    } else {
-      for (int j = 0; j < tile_width + 2 * radius; ++j) {
-        const T v = T(plan.values[row_start + columns[j]]) - offset;
-        s[j + 1] = s[j] + v;
-        q[j + 1] = q[j] + (v * v - square_offset);
+        run_s += v;
+        run_q += valid ? v * v - square_offset : T(0);
+        run_n += valid ? T(1) : T(0);
+        s[j + 1] = run_s, q[j + 1] = run_q, n[j + 1] = run_n;
       }
     }
   }
+  if (!counts)
+    row_running_sums(plan.values, columns.data(), y0 - radius, rows, source_columns, width, height, offset,
+                     square_offset, sums, squares, stride);
 
   for (T* base : {sums, squares, counts})
     if (base) column_and_area_planes(base, rows, stride, tile_width + 2 * radius);
@@ -343,9 +418,14 @@ std::int64_t disc_statistics(Map& mean, Map& stddev, const Map& src, const DiscS
     ChannelPlan plan;
     plan.values = src.plane(c);
     plan.mask = mask ? mask->plane(0) : nullptr;
-    std::int64_t excluded = 0;
-    for (std::size_t i = 0; i < src.pixel_count(); ++i)
-      excluded += !is_valid(plan, i);
+    std::atomic<std::int64_t> excluded{0};
+    detail::parallel_chunks(src.height(), 64, nthreads, [&](int begin, int end) {
+      std::int64_t count = 0;
+      for (std::size_t i = std::size_t(begin) * src.width(), last = std::size_t(end) * src.width(); i < last;
+           ++i)
+        count += !is_valid(plan, i);
+      excluded += count;
+    });
     excluded_total += excluded;
     plan.any_excluded = excluded > 0;
     float* mean_plane = mean_out.plane(c);
