@@ -23,6 +23,7 @@
 
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/frame_list.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/geometry/bake_vertex_values.h"
 #include "perfuse/geometry/dilate_map.h"
@@ -347,35 +348,6 @@ void run_curvature(const CurvatureOptions& options) {
 
 // ---------------------------------------------------------------------------------------------------
 
-// "0-149", "3", "0-10,20-30", "0-148:2": the frame numbers, in order.
-std::vector<int> parse_frames(const std::string& text) {
-  static const std::regex range(R"(\s*(-?\d+)(?:\s*-\s*(-?\d+)(?::(\d+))?)?\s*)");
-  std::vector<int> frames;
-  std::size_t start = 0;
-  while (start <= text.size()) {
-    const std::size_t comma = text.find(',', start);
-    const std::string part =
-        text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    std::smatch match;
-    if (!std::regex_match(part, match, range)) {
-      throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("--frames \"{}\": \"{}\" is not N, A-B or A-B:STEP", text, part));
-    }
-    const int first = std::stoi(match[1]);
-    const int last = match[2].matched ? std::stoi(match[2]) : first;
-    const int step = match[3].matched ? std::stoi(match[3]) : 1;
-    if (last < first || step <= 0 || (last - first) / step > 1000000) {
-      throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("--frames \"{}\": \"{}\" is an empty range", text, part));
-    }
-    for (int f = first; f <= last; f += step)
-      frames.push_back(f);
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
-  return frames;
-}
-
 // A file name pattern with one printf-style integer field (%d, %04d) for the frame number.
 std::string frame_path(const std::string& pattern, int frame, const char* option) {
   static const std::regex field(R"(%(0?\d*)d)");
@@ -402,7 +374,7 @@ struct FitOptions {
 void run_fit(const FitOptions& options) {
   require_float_image(options.out, "--out");
   if (!options.pcc.empty()) require_float_image(options.pcc, "--pcc");
-  const std::vector<int> frames = parse_frames(options.frames);
+  const std::vector<int> frames = parse_frame_list(options.frames, {"--frames", true});
   if (frames.size() < 2) {
     throw Error(ErrorCode::kInvalidArgument,
                 fmt::format("--frames \"{}\": the fit needs at least 2 frames", options.frames));
@@ -570,7 +542,7 @@ Run add_geo(CLI::App& app) {
   f->add_option("--haemoglobin", fit->haemoglobin, "Haemoglobin maps, a pattern such as 'H.%04d.exr'")
       ->required();
   f->add_option("--frames", fit->frames,
-                "Frames: N, A-B, A-B:STEP, comma-separated; the first is the reference")
+                "Frames: N, A-B, A-BxSTEP (or A-B:STEP), comma-separated; the first is the reference")
       ->required();
   f->add_option(
       "--channel", fit->channel,

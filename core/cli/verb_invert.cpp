@@ -23,6 +23,7 @@
 
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/frame_list.h"
 #include "perfuse/base/parallel.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/base/text.h"
@@ -75,35 +76,6 @@ FramePattern frame_pattern(const std::string& path) {
     if (k < path.size() && path[k] == 'd') return {path.substr(0, percent), path.substr(k + 1), width, true};
   }
   return pattern;
-}
-
-// "1-150", "1-150x2", "7", "1,3,5-9".
-std::vector<int> parse_frames(const std::string& text) {
-  std::vector<int> frames;
-  const auto bad = [&] {
-    return Error(ErrorCode::kInvalidArgument,
-                 fmt::format("--frames must be FIRST-LAST[xSTEP] or a comma list of them, got \"{}\"", text));
-  };
-  std::size_t start = 0;
-  while (start <= text.size()) {
-    const std::size_t comma = std::min(text.find(',', start), text.size());
-    const std::string part = text.substr(start, comma - start);
-    int first = 0, last = 0, step = 1;
-    char tail = 0;
-    if (std::sscanf(part.c_str(), "%d-%dx%d%c", &first, &last, &step, &tail) == 3 ||
-        (step = 1, std::sscanf(part.c_str(), "%d-%d%c", &first, &last, &tail) == 2)) {
-    } else if (std::sscanf(part.c_str(), "%d%c", &first, &tail) == 1) {
-      last = first;
-    } else {
-      throw bad();
-    }
-    if (first < 0 || last < first || step < 1) throw bad();
-    for (int f = first; f <= last; f += step)
-      frames.push_back(f);
-    start = comma + 1;
-  }
-  if (frames.empty()) throw bad();
-  return frames;
 }
 
 // Whether two descriptions of a camera or light name the same one: equal text (built-in lights compare
@@ -256,7 +228,7 @@ void run_invert(const InvertOptions& options) {
           ErrorCode::kInvalidArgument,
           fmt::format("PHOTO '{}' has a frame pattern: give --frames (for example 1-150)", options.photo));
     }
-    for (int frame : parse_frames(options.frames))
+    for (int frame : parse_frame_list(options.frames))
       jobs.push_back({pattern.format(frame), fmt::format(".{:0{}d}", frame, std::max(pattern.width, 4))});
   } else {
     if (!options.frames.empty()) {

@@ -51,6 +51,7 @@
 
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/frame_list.h"
 #include "perfuse/base/version.h"
 #include "perfuse/capture/mesh_icp.h"
 #include "perfuse/capture/mesh_refinement.h"
@@ -102,34 +103,10 @@ struct SessionOptions {
   bool overwrite = false;
 };
 
-// "1-150", "7", "1-10,20,30-40" → the sorted set of ids (text not empty).
+// "1-150", "7", "1-10,20,30-40x2" (perfuse/base/frame_list.h) → the sorted set of ids.
 std::set<int> parse_frame_ids(const std::string& text) {
-  std::set<int> ids;
-  std::size_t start = 0;
-  while (start <= text.size()) {
-    const std::size_t comma = text.find(',', start);
-    const std::string part =
-        text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    int first = 0, last = 0;
-    char dash = 0, extra = 0;
-    const int fields = std::sscanf(part.c_str(), "%d%c%d%c", &first, &dash, &last, &extra);
-    if (fields == 1) {
-      last = first;
-    } else if (!(fields == 3 && dash == '-')) {
-      throw Error(
-          ErrorCode::kInvalidArgument,
-          fmt::format("--frames \"{}\": expected a list of ids and ranges like 1-150 or 1-10,20", text));
-    }
-    if (first < 0 || last < first || last - first > 10000000) {
-      throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("--frames \"{}\": range {}-{} is empty or negative", text, first, last));
-    }
-    for (int id = first; id <= last; ++id)
-      ids.insert(id);
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
-  return ids;
+  const std::vector<int> frames = parse_frame_list(text);
+  return std::set<int>(frames.begin(), frames.end());
 }
 
 // As parse_frame_ids; empty: every frame of the session.
@@ -683,7 +660,8 @@ Run add_session(CLI::App& app) {
       session->add_subcommand("project", "Project every camera into UV space, one EXR per frame");
   project->add_option("SESSION", project_options->session, "Session folder or its perfuse_session.json")
       ->required();
-  project->add_option("--frames", project_options->frames, "Frame ids: 1-150, 7, 1-10,20 (default all)");
+  project->add_option("--frames", project_options->frames,
+                      "Frame ids: 1-150, 1-150x2, 7, 1-10,20 (default all)");
   project->add_option("--out-dir", project_options->out_dir, "Folder for frame_NNNN.exr")->required();
   project->add_flag("--skip-existing", project_options->skip_existing, "Keep frames already written");
   project->add_flag("--allow-missing-frames", project_options->allow_missing_frames,
@@ -710,7 +688,7 @@ Run add_session(CLI::App& app) {
   CLI::App* align = session->add_subcommand("align", "Rigid ICP of each frame's mesh to the first frame's");
   align->add_option("SESSION", align_options->session, "Session folder or its perfuse_session.json")
       ->required();
-  align->add_option("--frames", align_options->frames, "Frame ids: 1-150, 7, 1-10,20 (default all)");
+  align->add_option("--frames", align_options->frames, "Frame ids: 1-150, 1-150x2, 7, 1-10,20 (default all)");
   align->add_option("--out-dir", align_options->out_dir, "Folder for align_NNNN.json")->required();
   align->add_flag("--skip-existing", align_options->skip_existing, "Keep frames already written");
   align->add_flag("--json", align_options->json, "Machine-readable summary on stdout");
@@ -727,7 +705,8 @@ Run add_session(CLI::App& app) {
   CLI::App* refine = session->add_subcommand("refine", "Photometric refinement of each frame's mesh");
   refine->add_option("SESSION", refine_options->session, "Session folder or its perfuse_session.json")
       ->required();
-  refine->add_option("--frames", refine_options->frames, "Frame ids: 1-150, 7, 1-10,20 (default all)");
+  refine->add_option("--frames", refine_options->frames,
+                     "Frame ids: 1-150, 1-150x2, 7, 1-10,20 (default all)");
   refine->add_option("--out-dir", refine_options->out_dir, "Folder for refined_NNNN.obj")->required();
   refine->add_flag("--skip-existing", refine_options->skip_existing, "Keep frames already written");
 
