@@ -234,7 +234,7 @@ TEST(Haemoglobin, RegionsThreadsAndTransfer) {
     for (int x = 0; x < kW; ++x) {
       ASSERT_EQ(threaded.at(x, y, 0), whole.at(x, y, 0));
       const bool inside = x >= 10 && x < 50 && y >= 7 && y < 30;
-      ASSERT_EQ(part.at(x, y, 0), inside ? whole.at(x, y, 0) : -1.0f);
+      ASSERT_EQ(part.at(x, y, 0), inside ? whole.at(x, y, 0) : -1.0f) << x << "," << y;
     }
   // Transfer to a painted neutral: the neutral alone gives the painted map back.
   Map painted = in.neutral;
