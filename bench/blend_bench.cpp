@@ -95,6 +95,20 @@ void eval_perfuse(benchmark::State& state) {
   set_pixels(state);
 }
 
+// The neutral alone (one low-resolution plane instead of 13): what the Eq 4.15 pass costs without the
+// expressions' planes, for telling memory from arithmetic.
+void eval_neutral_perfuse(benchmark::State& state) {
+  const auto& rig = bench_rig();
+  Map out;
+  const perfuse::rig::Weights neutral{1.0, {}};
+  perfuse::rig::haemoglobin(out, rig, neutral);
+  for (auto _ : state) {
+    perfuse::rig::haemoglobin(out, rig, neutral);
+    benchmark::ClobberMemory();
+  }
+  set_pixels(state);
+}
+
 // The same bytes streamed: H0 in, H out, on the same threads (oneTBB, default arena).
 void eval_peer_memcpy(benchmark::State& state) {
   const auto& rig = bench_rig();
@@ -259,6 +273,10 @@ void build_perfuse(benchmark::State& state) {
 
 // Threads: the process default (all cores) on both sides of each pair.
 BENCHMARK(eval_perfuse)->Name("BM_rig_eval_4096_6expr/perfuse")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(eval_neutral_perfuse)
+    ->Name("BM_rig_eval_4096_neutral_only/perfuse")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(eval_peer_memcpy)
     ->Name("BM_rig_eval_4096_6expr/peer_memcpy")
     ->Unit(benchmark::kMillisecond)
