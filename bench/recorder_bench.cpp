@@ -9,6 +9,9 @@
 //                            accounted; counters give MB/s received and written, frames lost, the ring's
 //                            peak, and the longest disk stall the ring absorbs at that rate.
 //
+//   BM_demosaic/perfuse      developing one frame of the rig (2448 × 2050 RGGB) with demosaic_bilinear,
+//   BM_demosaic/previous_loop  and with the per-pixel 3 × 3 loop it replaced (the same bits; 2 threads).
+//
 // A ratio BM_write_path perfuse / peer_dd near 1 means the disk, not the recorder, is the bottleneck.
 // Sizes: PERFUSE_RECORDER_BENCH_FRAMES (frames per camera, default 24), PERFUSE_RECORDER_BENCH_SECONDS
 // (rig duration, default 4), PERFUSE_RECORDER_BENCH_BUFFER (default 2G), PERFUSE_RECORDER_BENCH_DIR
@@ -25,6 +28,10 @@
 #include <thread>
 #include <vector>
 
+#include <random>
+
+#include "perfuse/base/parallel.h"
+#include "perfuse/capture/raw_development.h"
 #include "perfuse/capture/recorder.h"
 
 namespace {
@@ -211,8 +218,59 @@ void BM_rig_15fps_perfuse(benchmark::State& state) {
   }
 }
 
+perfuse::image::Map bench_mosaic() {
+  perfuse::image::Map mosaic(kWidth, kHeight, {"raw"});
+  std::mt19937 random(3);
+  std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
+  for (std::size_t i = 0; i < mosaic.pixel_count(); ++i)
+    mosaic.data()[i] = uniform(random);
+  return mosaic;
+}
+
+void BM_demosaic_perfuse(benchmark::State& state) {
+  const perfuse::image::Map mosaic = bench_mosaic();
+  for (auto _ : state)
+    benchmark::DoNotOptimize(demosaic_bilinear(mosaic, BayerPattern::kRGGB, 2));
+}
+
+// The loop demosaic_bilinear replaced, verbatim (rgb written through at(), 3 × 3 tests per channel).
+void BM_demosaic_previous_loop(benchmark::State& state) {
+  const perfuse::image::Map mosaic = bench_mosaic();
+  const int W = kWidth, H = kHeight;
+  const int sites[2][2] = {{0, 1}, {1, 2}};  // RGGB
+  const float* samples = mosaic.data();
+  for (auto _ : state) {
+    perfuse::image::Map rgb(W, H, {"R", "G", "B"});
+    perfuse::parallel_chunks(H, 16, 2, [&](int y0, int y1) {
+      for (int y = y0; y < y1; ++y)
+        for (int x = 0; x < W; ++x)
+          for (int c = 0; c < 3; ++c) {
+            if (sites[y & 1][x & 1] == c) {
+              rgb.at(x, y, c) = samples[std::size_t(y) * W + x];
+              continue;
+            }
+            double sum = 0;
+            int count = 0;
+            for (int dy = -1; dy <= 1; ++dy)
+              for (int dx = -1; dx <= 1; ++dx) {
+                const int nx = x + dx, ny = y + dy;
+                if (nx < 0 || ny < 0 || nx >= W || ny >= H || sites[ny & 1][nx & 1] != c) continue;
+                sum += samples[std::size_t(ny) * W + nx], ++count;
+              }
+            rgb.at(x, y, c) = static_cast<float>(count ? sum / count : 0);
+          }
+    });
+    benchmark::DoNotOptimize(rgb.data());
+  }
+}
+
 }  // namespace
 
+BENCHMARK(BM_demosaic_perfuse)->Name("BM_demosaic/perfuse")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_demosaic_previous_loop)
+    ->Name("BM_demosaic/previous_loop")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_write_path_perfuse)
     ->Name("BM_write_path/perfuse")
     ->UseManualTime()

@@ -68,32 +68,35 @@ TEST(RawDevelopment, BilinearDemosaicReproducesALinearRampInTheInterior) {
 // The loop chart_simulation.cpp and inversion_evaluation.cpp had before they called demosaic_bilinear:
 // their figures stay only if it gives the same bits, borders included.
 TEST(RawDevelopment, BilinearDemosaicEqualsTheStraightforwardLoopBitForBit) {
-  const int W = 7, H = 6;
-  std::mt19937 random(7);
-  std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
-  image::Map mosaic(W, H, {"raw"});
-  for (std::size_t i = 0; i < mosaic.pixel_count(); ++i)
-    mosaic.data()[i] = uniform(random);
-  for (const auto& [pattern, name] :
-       {std::pair{BayerPattern::kRGGB, "RGGB"}, std::pair{BayerPattern::kBGGR, "BGGR"}}) {
-    const image::Map rgb = demosaic_bilinear(mosaic, pattern, 2);
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x)
-        for (int c = 0; c < 3; ++c) {
-          float expected = mosaic.at(x, y, 0);
-          if (site_from_name(name, x, y) != c) {
-            double sum = 0;
-            int count = 0;
-            for (int dy = -1; dy <= 1; ++dy)
-              for (int dx = -1; dx <= 1; ++dx) {
-                const int nx = x + dx, ny = y + dy;
-                if (nx < 0 || ny < 0 || nx >= W || ny >= H || site_from_name(name, nx, ny) != c) continue;
-                sum += mosaic.at(nx, ny, 0), ++count;
-              }
-            expected = static_cast<float>(sum / count);
+  for (const auto [W, H] : {std::pair{7, 6}, std::pair{37, 23}, std::pair{2, 5}}) {
+    std::mt19937 random(7);
+    std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
+    image::Map mosaic(W, H, {"raw"});
+    for (std::size_t i = 0; i < mosaic.pixel_count(); ++i)
+      mosaic.data()[i] = uniform(random);
+    for (const auto& [pattern, name] :
+         {std::pair{BayerPattern::kRGGB, "RGGB"}, std::pair{BayerPattern::kBGGR, "BGGR"},
+          std::pair{BayerPattern::kGRBG, "GRBG"}, std::pair{BayerPattern::kGBRG, "GBRG"}}) {
+      const image::Map rgb = demosaic_bilinear(mosaic, pattern, 2);
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+          for (int c = 0; c < 3; ++c) {
+            float expected = mosaic.at(x, y, 0);
+            if (site_from_name(name, x, y) != c) {
+              double sum = 0;
+              int count = 0;
+              for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                  const int nx = x + dx, ny = y + dy;
+                  if (nx < 0 || ny < 0 || nx >= W || ny >= H || site_from_name(name, nx, ny) != c) continue;
+                  sum += mosaic.at(nx, ny, 0), ++count;
+                }
+              expected = static_cast<float>(sum / count);
+            }
+            ASSERT_EQ(rgb.at(x, y, c), expected)
+                << name << " " << W << " x " << H << " pixel " << x << ", " << y << " channel " << c;
           }
-          EXPECT_EQ(rgb.at(x, y, c), expected) << name << " pixel " << x << ", " << y << " channel " << c;
-        }
+    }
   }
 }
 

@@ -69,29 +69,78 @@ image::Map demosaic_bilinear(const image::Map& mosaic, BayerPattern pattern, int
   if (pattern == BayerPattern::kMono)
     throw Error(ErrorCode::kInvalidArgument, "demosaic: a mono frame has no colour pattern");
   const int W = mosaic.width(), H = mosaic.height();
-  image::Map rgb(W, H, {"R", "G", "B"});
+  image::Map rgb = image::Map::uninitialised(W, H, {"R", "G", "B"});  // every pixel is written below
   rgb.set_color_space(mosaic.color_space());
   rgb.metadata() = mosaic.metadata();
   const float* samples = mosaic.data();
   const auto& sites = kSites[static_cast<int>(pattern)];
+  // Any pixel: the mean of the 3 × 3 neighbours inside the frame that carry the channel (the border).
+  const auto general = [&](int x, int y, int c) {
+    if (sites[y & 1][x & 1] == c) return samples[std::size_t(y) * W + x];
+    double sum = 0;
+    int count = 0;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int nx = x + dx, ny = y + dy;
+        if (nx < 0 || ny < 0 || nx >= W || ny >= H || sites[ny & 1][nx & 1] != c) continue;
+        sum += samples[std::size_t(ny) * W + nx], ++count;
+      }
+    return static_cast<float>(count ? sum / count : 0);
+  };
+  // Inside, a channel missing at a site comes from whole classes of neighbours that share a parity: the
+  // two horizontal ones, the two vertical ones or the four diagonal ones. Per site parity and channel,
+  // which classes: the same sums in double as `general` (exact for 2–4 floats unless their exponents are
+  // more than 29 binary orders apart), so the same bits.
+  enum : int { kOwn = 1, kHorizontal = 2, kVertical = 4, kDiagonal = 8 };
+  int classes[2][2][3];
+  for (int py = 0; py < 2; ++py)
+    for (int px = 0; px < 2; ++px)
+      for (int c = 0; c < 3; ++c)
+        classes[py][px][c] = sites[py][px] == c ? kOwn
+                                                : (sites[py][px ^ 1] == c ? kHorizontal : 0) |
+                                                      (sites[py ^ 1][px] == c ? kVertical : 0) |
+                                                      (sites[py ^ 1][px ^ 1] == c ? kDiagonal : 0);
   parallel_chunks(H, 16, nthreads, [&](int y0, int y1) {
-    for (int y = y0; y < y1; ++y)
-      for (int x = 0; x < W; ++x)
-        for (int c = 0; c < 3; ++c) {
-          if (sites[y & 1][x & 1] == c) {
-            rgb.at(x, y, c) = samples[std::size_t(y) * W + x];
-            continue;
+    for (int y = y0; y < y1; ++y) {
+      if (y == 0 || y == H - 1 || W < 3) {
+        for (int x = 0; x < W; ++x)
+          for (int c = 0; c < 3; ++c)
+            rgb.at(x, y, c) = general(x, y, c);
+        continue;
+      }
+      const float* up = samples + std::size_t(y - 1) * W;
+      const float* row = up + W;
+      const float* down = row + W;
+      for (int c = 0; c < 3; ++c) {
+        float* out = rgb.plane(c) + std::size_t(y) * W;
+        out[0] = general(0, y, c);
+        out[W - 1] = general(W - 1, y, c);
+        // Columns of one parity share their classes: one branch-free loop (stride 2) per parity.
+        for (int parity = 0; parity < 2; ++parity) {
+          const int k = classes[y & 1][parity][c];
+          const int first = parity == 1 ? 1 : 2;
+          if (k == kOwn) {
+            for (int x = first; x < W - 1; x += 2)
+              out[x] = row[x];
+          } else if (k == kDiagonal) {
+            for (int x = first; x < W - 1; x += 2)
+              out[x] = static_cast<float>((double(up[x - 1]) + up[x + 1] + down[x - 1] + down[x + 1]) / 4);
+          } else if (k == kVertical) {
+            for (int x = first; x < W - 1; x += 2)
+              out[x] = static_cast<float>((double(up[x]) + down[x]) / 2);
+          } else if (k == kHorizontal) {
+            for (int x = first; x < W - 1; x += 2)
+              out[x] = static_cast<float>((double(row[x - 1]) + row[x + 1]) / 2);
+          } else if (k == (kHorizontal | kVertical)) {  // green at a red or blue site
+            for (int x = first; x < W - 1; x += 2)
+              out[x] = static_cast<float>((double(up[x]) + down[x] + row[x - 1] + row[x + 1]) / 4);
+          } else {  // no Bayer pattern gives another set; kept general all the same
+            for (int x = first; x < W - 1; x += 2)
+              out[x] = general(x, y, c);
           }
-          double sum = 0;
-          int count = 0;
-          for (int dy = -1; dy <= 1; ++dy)
-            for (int dx = -1; dx <= 1; ++dx) {
-              const int nx = x + dx, ny = y + dy;
-              if (nx < 0 || ny < 0 || nx >= W || ny >= H || sites[ny & 1][nx & 1] != c) continue;
-              sum += samples[std::size_t(ny) * W + nx], ++count;
-            }
-          rgb.at(x, y, c) = static_cast<float>(count ? sum / count : 0);
         }
+      }
+    }
   });
   return rgb;
 }
