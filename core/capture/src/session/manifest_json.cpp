@@ -62,6 +62,21 @@ std::int64_t integer_value(const json& value, const std::string& key, std::int64
   return number;
 }
 
+std::string string_at(const json& object, const std::string& key, const std::string& where,
+                      const fs::path& manifest) {
+  return string_value(required(object, key, where, manifest), key_name(where, key), manifest);
+}
+
+double number_at(const json& object, const std::string& key, const std::string& where,
+                 const fs::path& manifest) {
+  return number_value(required(object, key, where, manifest), key_name(where, key), manifest);
+}
+
+std::int64_t integer_at(const json& object, const std::string& key, const std::string& where,
+                        const fs::path& manifest, std::int64_t low, std::int64_t high) {
+  return integer_value(required(object, key, where, manifest), key_name(where, key), low, high, manifest);
+}
+
 fs::path confined_path(const json& value, const std::string& key, const fs::path& folder,
                        const std::string& folder_word, const fs::path& manifest) {
   const std::string text = string_value(value, key, manifest);

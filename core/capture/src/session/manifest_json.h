@@ -32,6 +32,15 @@ double number_value(const json& value, const std::string& key, const std::filesy
 std::int64_t integer_value(const json& value, const std::string& key, std::int64_t low, std::int64_t high,
                            const std::filesystem::path& manifest);
 
+// object[key] (required) as a string / a number / an integer in [low, high], the key named as
+// "where.key" in errors.
+std::string string_at(const json& object, const std::string& key, const std::string& where,
+                      const std::filesystem::path& manifest);
+double number_at(const json& object, const std::string& key, const std::string& where,
+                 const std::filesystem::path& manifest);
+std::int64_t integer_at(const json& object, const std::string& key, const std::string& where,
+                        const std::filesystem::path& manifest, std::int64_t low, std::int64_t high);
+
 // A path string relative to `folder` and inside it: not empty, not absolute, no "..", and (where it
 // exists) its real path inside the folder's real path, so a symlink out is caught too. `folder_word`
 // names the folder in messages ("session folder", "take folder"). Returns folder / path.

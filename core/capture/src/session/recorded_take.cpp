@@ -18,35 +18,20 @@ using json = nlohmann::json;
 namespace fs = std::filesystem;
 
 using detail::bad;
-using detail::key_name;
+using detail::integer_at;
+using detail::number_at;
 using detail::required;
-
-std::string text_at(const json& object, const std::string& key, const std::string& where,
-                    const fs::path& manifest) {
-  return detail::string_value(required(object, key, where, manifest), key_name(where, key), manifest);
-}
-
-double number_at(const json& object, const std::string& key, const std::string& where,
-                 const fs::path& manifest) {
-  return detail::number_value(required(object, key, where, manifest), key_name(where, key), manifest);
-}
-
-std::int64_t integer_at(const json& object, const std::string& key, const std::string& where,
-                        const fs::path& manifest, std::int64_t low, std::int64_t high) {
-  return detail::integer_value(required(object, key, where, manifest), key_name(where, key), low, high,
-                               manifest);
-}
 
 TakeCamera parse_camera(const json& entry, const std::string& where, const fs::path& manifest) {
   TakeCamera camera;
-  camera.name = text_at(entry, "name", where, manifest);
+  camera.name = detail::string_at(entry, "name", where, manifest);
   if (camera.name.empty() || camera.name.find('/') != std::string::npos || camera.name == "." ||
       camera.name == "..")
     bad(manifest, fmt::format("{}.name \"{}\": expected a folder name", where, camera.name));
-  camera.serial = text_at(entry, "serial", where, manifest);
-  camera.pixel_format = text_at(entry, "pixel_format", where, manifest);
+  camera.serial = detail::string_at(entry, "serial", where, manifest);
+  camera.pixel_format = detail::string_at(entry, "pixel_format", where, manifest);
   camera.significant_bits = static_cast<int>(integer_at(entry, "significant_bits", where, manifest, 1, 16));
-  const std::string storage = text_at(entry, "storage", where, manifest);
+  const std::string storage = detail::string_at(entry, "storage", where, manifest);
   if (storage != "tiff-uint16-raw")
     bad(manifest, fmt::format("{}.storage is \"{}\", expected \"tiff-uint16-raw\"", where, storage));
   const json& region = required(entry, "region", where, manifest);
@@ -94,7 +79,7 @@ TakeFrame parse_frame(const json& entry, const std::string& where, const fs::pat
 
 RecordedTake parse_take(const json& doc, const fs::path& folder, const fs::path& manifest) {
   if (!doc.is_object()) bad(manifest, "expected a JSON object");
-  const std::string schema = text_at(doc, "schema", "", manifest);
+  const std::string schema = detail::string_at(doc, "schema", "", manifest);
   if (schema != kTakeSchema) {
     bad(manifest,
         fmt::format("schema is \"{}\", expected \"{}\" (a take written by perfuse capture record){}", schema,
@@ -105,7 +90,7 @@ RecordedTake parse_take(const json& doc, const fs::path& folder, const fs::path&
     bad(manifest, fmt::format("schema_version {} is newer than this Perfuse reads (1)", version));
   RecordedTake take;
   take.folder = folder, take.manifest = manifest;
-  take.kind = text_at(doc, "kind", "", manifest);
+  take.kind = detail::string_at(doc, "kind", "", manifest);
   if (take.kind == "dark") {
     bad(manifest,
         "kind is \"dark\": this is a dark series (lens-cap frames), not a take of a subject; fit the dark "

@@ -50,7 +50,7 @@ Session parse_session(const json& doc, const fs::path& folder, const fs::path& m
             {"schema", "schema_version", "subject", "uv_resolution", "camera_rig", "calibration",
              "lookup_table", "frames"},
             "", manifest);
-  const std::string schema = string_value(required(doc, "schema", "", manifest), "schema", manifest);
+  const std::string schema = detail::string_at(doc, "schema", "", manifest);
   if (schema != kSessionSchema) {
     bad(manifest,
         fmt::format(
@@ -60,8 +60,7 @@ Session parse_session(const json& doc, const fs::path& folder, const fs::path& m
                   "perfuse session from-take)"
                 : ""));
   }
-  const int version =
-      integer_value(required(doc, "schema_version", "", manifest), "schema_version", 1, 1 << 30, manifest);
+  const int version = detail::integer_at(doc, "schema_version", "", manifest, 1, 1 << 30);
   if (version > kSessionSchemaVersion) {
     bad(manifest, fmt::format("schema_version {} is newer than this Perfuse reads ({})", version,
                               kSessionSchemaVersion));
@@ -79,8 +78,7 @@ Session parse_session(const json& doc, const fs::path& folder, const fs::path& m
   const json& rig = required(doc, "camera_rig", "", manifest);
   if (!rig.is_object()) bad(manifest, fmt::format("camera_rig must be an object, got {}", rig.type_name()));
   only_keys(rig, {"format", "path"}, "camera_rig", manifest);
-  session.rig_format =
-      string_value(required(rig, "format", "camera_rig", manifest), "camera_rig.format", manifest);
+  session.rig_format = detail::string_at(rig, "format", "camera_rig", manifest);
   session.rig_path =
       confined_path(required(rig, "path", "camera_rig", manifest), "camera_rig.path", folder, manifest);
   if (session.rig_format == "colmap") {
@@ -106,8 +104,7 @@ Session parse_session(const json& doc, const fs::path& folder, const fs::path& m
       bad(manifest, fmt::format("{} must be an object, got {}", where, entry.type_name()));
     only_keys(entry, {"id", "mesh", "images"}, where, manifest);
     SessionFrame frame;
-    frame.id =
-        integer_value(required(entry, "id", where, manifest), key_name(where, "id"), 0, 1 << 30, manifest);
+    frame.id = detail::integer_at(entry, "id", where, manifest, 0, 1 << 30);
     if (!session.frames.empty() && frame.id <= session.frames.back().id) {
       bad(manifest, fmt::format("{}.id is {}, expected ids strictly increasing (previous {})", where,
                                 frame.id, session.frames.back().id));

@@ -281,8 +281,7 @@ void write_contact_sheet(const std::vector<Camera>& cameras,
   for (const image::Map* view : views)
     width += view->width() + kGap;
   image::Map sheet(width, kSheetHeight, {"R", "G", "B"});
-  sheet.set_color_space("Linear Rec.709");
-  std::fill(sheet.data(), sheet.data() + sheet.pixel_count() * 3, 0.0f);
+  sheet.set_color_space("Linear Rec.709");  // black where no view is drawn (a new map is zero)
   int x0 = 0;
   for (const image::Map* view : views) {
     for (int c = 0; c < 3; ++c) {

@@ -184,15 +184,17 @@ class SkinInverse {
     const double fx = (x - grid_x0_) * grid_scale_x_, fy = (y - grid_y0_) * grid_scale_y_;
     if (!(fx >= 0 && fy >= 0 && fx < grid_resolution_ - 1 && fy < grid_resolution_ - 1)) return false;
     const int i = static_cast<int>(fx), j = static_cast<int>(fy);
-    if (grid_exact_cell_[std::size_t(j) * (grid_resolution_ - 1) + i]) return false;
+    const std::size_t cell = std::size_t(j) * (grid_resolution_ - 1) + i;
     const GridNode* n00 = &grid_[std::size_t(j) * grid_resolution_ + i];
     const GridNode *n10 = n00 + 1, *n01 = n00 + grid_resolution_, *n11 = n01 + 1;
-    if ((n00->key | n10->key | n01->key | n11->key) < 0) return false;
     if (method_ == InversionMethod::kNearest) {
-      if (n00->key != n10->key || n00->key != n01->key || n00->key != n11->key) return false;
+      if (grid_exact_cell_[cell] || n00->key < 0 || n00->key != n10->key || n00->key != n01->key ||
+          n00->key != n11->key)
+        return false;
       *melanin = n00->melanin, *haemoglobin = n00->haemoglobin, *rgb_length = n00->rgb_length;
       return true;
     }
+    if (!grid_blend_cell_[cell]) return false;  // the one definition of a cell the grid blends
     const float s = static_cast<float>(fx - i), t = static_cast<float>(fy - j);
     const float w00 = (1 - s) * (1 - t), w10 = s * (1 - t), w01 = (1 - s) * t, w11 = s * t;
     *melanin = w00 * n00->melanin + w10 * n10->melanin + w01 * n01->melanin + w11 * n11->melanin;
