@@ -20,6 +20,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "name_values.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
@@ -40,20 +41,6 @@ namespace fs = std::filesystem;
 namespace perfuse::cli {
 
 namespace {
-
-// NAME=VALUE pairs; a malformed one is a usage error (exit 2).
-std::vector<std::pair<std::string, std::string>> name_values(const std::vector<std::string>& items,
-                                                             const std::string& option) {
-  std::vector<std::pair<std::string, std::string>> pairs;
-  for (const auto& item : items) {
-    const auto eq = item.find('=');
-    if (eq == std::string::npos || eq == 0 || eq + 1 == item.size()) {
-      throw CLI::ValidationError(option, fmt::format("\"{}\" is not NAME=VALUE", item));
-    }
-    pairs.emplace_back(item.substr(0, eq), item.substr(eq + 1));
-  }
-  return pairs;
-}
 
 double number(const std::string& text, const std::string& what) {
   const std::optional<double> value = parse_finite_double(text);

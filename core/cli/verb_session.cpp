@@ -49,6 +49,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "name_values.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/frame_list.h"
@@ -100,6 +101,8 @@ struct SessionOptions {
   // from-take
   std::string rig_path, meshes, calibration;
   std::vector<std::string> camera_names, darks;
+  // --camera and --dark split in the parse callback (a malformed one is a usage error, exit 2).
+  std::vector<std::pair<std::string, std::string>> parsed_cameras, parsed_darks;
   bool overwrite = false;
 };
 
@@ -530,15 +533,6 @@ void run_multiplex(const SessionOptions& options) {
   write_text_atomically(out_dir / "multiplex.json", text);
 }
 
-// "NAME=VALUE" of a repeatable option.
-std::pair<std::string, std::string> name_value(const std::string& text, const char* option,
-                                               const char* form) {
-  const std::size_t equals = text.find('=');
-  if (equals == std::string::npos || equals == 0 || equals + 1 == text.size())
-    throw Error(ErrorCode::kInvalidArgument, fmt::format("{} \"{}\": expected {}", option, text, form));
-  return {text.substr(0, equals), text.substr(equals + 1)};
-}
-
 // Exit 1 after the summary when a raw frame the recorder wrote could not be developed: the session is
 // written without it, but a technician must see that something on disk is bad.
 void throw_if_views_failed(const TakeSessionReport& report) {
@@ -550,24 +544,19 @@ void throw_if_views_failed(const TakeSessionReport& report) {
 }
 
 void run_from_take(const SessionOptions& options) {
-  const RecordedTake take = read_recorded_take(options.session);
-  TakeSessionOptions conversion;
+  TakeSessionOptions conversion;  // the options' syntax first (usage errors), then the take
   conversion.rig = options.rig_path;
   conversion.meshes = options.meshes;
   conversion.out_dir = options.out_dir;
-  for (const std::string& text : options.camera_names) {
-    const auto [take_name, rig_name] =
-        name_value(text, "--camera", "REC=RIG (a recorder camera = a rig camera)");
+  for (const auto& [take_name, rig_name] : options.parsed_cameras) {
     if (!conversion.camera_names.emplace(take_name, rig_name).second)
       throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("--camera {}: camera {} is named twice", text, take_name));
+                  fmt::format("--camera {}={}: camera {} is named twice", take_name, rig_name, take_name));
   }
-  for (const std::string& text : options.darks) {
-    const auto [take_name, file] =
-        name_value(text, "--dark", "REC=DARK.exr (a recorder camera = its dark model)");
+  for (const auto& [take_name, file] : options.parsed_darks) {
     if (!conversion.dark.emplace(take_name, file).second)
       throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("--dark {}: camera {} is named twice", text, take_name));
+                  fmt::format("--dark {}={}: camera {} is named twice", take_name, file, take_name));
   }
   if (!options.frames.empty()) conversion.frames = parse_frame_ids(options.frames);
   if (!options.lut.empty()) conversion.lookup_table = fs::path(options.lut);
@@ -575,6 +564,7 @@ void run_from_take(const SessionOptions& options) {
   if (!options.uv_size.empty())
     std::tie(conversion.uv_width, conversion.uv_height) = parse_size(options.uv_size, "--uv-size");
   conversion.overwrite = options.overwrite;
+  const RecordedTake take = read_recorded_take(options.session);
   const TakeSessionReport report = session_from_take(
       take, conversion, [](const TakeFrameReport& frame, std::size_t done, std::size_t total) {
         std::fprintf(stderr, "progress: %zu/%zu frame %d %s %.3f s\n", done, total, frame.id,
@@ -770,6 +760,12 @@ Run add_session(CLI::App& app) {
   from_take->add_flag("--overwrite", take_options->overwrite,
                       "Replace an existing perfuse_session.json, developed images and copies");
   from_take->add_flag("--json", take_options->json, "Machine-readable summary on stdout");
+  from_take->parse_complete_callback([take_options] {
+    take_options->parsed_cameras =
+        name_values(take_options->camera_names, "--camera", "REC=RIG (a recorder camera = a rig camera)");
+    take_options->parsed_darks =
+        name_values(take_options->darks, "--dark", "REC=DARK.exr (a recorder camera = its dark model)");
+  });
 
   return [=] {
     if (validate->parsed()) run_validate(*validate_options);
