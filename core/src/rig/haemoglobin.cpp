@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <numeric>
 #include <vector>
 
 #include <fmt/format.h>
@@ -156,29 +157,8 @@ void apply_row_sse(float* out, const float* h0, const float* ba, const float* bb
 }
 
 #if defined(PERFUSE_RIG_AVX2)
-constexpr int kPrefetchAhead = 1024;  // floats of H0 prefetched ahead of the loads (docs/blend.md)
-
-// The same in 8 lanes with fused multiply-adds (so the last bit may differ from the SSE kernel's).
-__attribute__((target("avx2,fma"))) void apply_row_avx2(float* out, const float* h0, const float* ba,
-                                                        const float* bb, const float* sa, const float* sb,
-                                                        float wy, int columns) {
-  int i = 0;
-  for (; i < columns && (reinterpret_cast<std::uintptr_t>(out + i) & 31) != 0; ++i)
-    out[i] = apply_one(h0, ba, bb, sa, sb, wy, i);
-  const __m256 w = _mm256_set1_ps(wy);
-  for (; i + 8 <= columns; i += 8) {
-    // H0 is the one input that comes from memory; prefetched 4 KB ahead (into the next row at the end)
-    // its loads no longer wait on the hardware prefetcher: 8.3 → 6–7 ms with the neutral alone here.
-    _mm_prefetch(reinterpret_cast<const char*>(h0 + i + kPrefetchAhead), _MM_HINT_T0);
-    const __m256 a = _mm256_loadu_ps(ba + i), b = _mm256_loadu_ps(bb + i);
-    const __m256 c = _mm256_loadu_ps(sa + i), d = _mm256_loadu_ps(sb + i);
-    const __m256 bias = _mm256_fmadd_ps(w, _mm256_sub_ps(b, a), a);
-    const __m256 scale = _mm256_fmadd_ps(w, _mm256_sub_ps(d, c), c);
-    _mm256_stream_ps(out + i, _mm256_fmadd_ps(_mm256_loadu_ps(h0 + i), scale, bias));
-  }
-  for (; i < columns; ++i)
-    out[i] = apply_one(h0, ba, bb, sa, sb, wy, i);
-}
+constexpr int kPrefetchAhead = 1024;  // floats of H0 prefetched ahead of its loads (docs/blend.md)
+constexpr int kPlaneLead = 2;         // low rows past the next whose planes are prefetched into L2
 
 // Σ weight · plane over one low-resolution row, for every term (8 lanes, fused multiply-adds).
 __attribute__((target("avx2,fma"))) void combine_row_avx2(float* bias, float* scale,
@@ -198,21 +178,178 @@ __attribute__((target("avx2,fma"))) void combine_row_avx2(float* bias, float* sc
   }
   for (; i < columns; ++i) {
     float b = 0, s = 0;
-    for (int t = 0; t < terms; ++t)
-      b += weights[t] * biases[t][i], s += scales[t] ? weights[t] * scales[t][i] : weights[t];
+    for (int t = 0; t < terms; ++t) {
+      b = __builtin_fmaf(weights[t], biases[t][i], b);
+      s = scales[t] ? __builtin_fmaf(weights[t], scales[t][i], s) : s + weights[t];
+    }
     bias[i] = b, scale[i] = s;
   }
 }
 
-#endif
+// The AVX2 path interpolates vertically first, at low resolution (two rows of low_w floats per plane,
+// which stay in L1), then horizontally inside the Eq 4.15 kernel: each 8-lane output vector takes its
+// two low-resolution neighbours by permutes from one 8-float load, so no full-width row is built.
+// Bilinear sampling is separable, so this is the same function as the SSE path's horizontal-first
+// order, rounded differently in the last bit; within the AVX2 path every column (vector, border or
+// region) runs the same three fused multiply-adds, so a region equals the same pixels of a whole map.
 
-void apply_row(float* out, const float* h0, const float* ba, const float* bb, const float* sa,
-               const float* sb, float wy, int columns) {
-#if defined(PERFUSE_RIG_AVX2)
-  if (cpu_has_avx2_fma()) return apply_row_avx2(out, h0, ba, bb, sa, sb, wy, columns);
-#endif
-  apply_row_sse(out, h0, ba, bb, sa, sb, wy, columns);
+// The horizontal sampling table read as a repeating pattern of 8-lane permutes: vector v of the run
+// (columns x_begin + 8 v …) takes lanes lower[s] / upper[s] of the 8 floats loaded at low column
+// base + (v / period) · advance + offset[s], s = v mod period, blended by weight[s].
+struct PermutePattern {
+  static constexpr int kMaxPeriod = 4;
+  int x_begin = 0,
+      x_end = 0;   // columns of the region the pattern covers, x_end − x_begin a multiple of 8 · period
+  int period = 0;  // 0: no pattern, every column through the table
+  int advance = 0, base = 0;
+  bool split = false;  // upper lanes from a second load one column on (f = 1: 8 columns need 9 floats)
+  int offset[kMaxPeriod] = {};
+  alignas(32) int lower[kMaxPeriod][8] = {};
+  alignas(32) int upper[kMaxPeriod][8] = {};
+  alignas(32) float weight[kMaxPeriod][8] = {};
+};
+
+// The pattern of the table x0s / x1s / wxs over a region whose first output float sits at `first`
+// (the run starts where the streaming stores are aligned), for an integer factor f whose period,
+// f / gcd(f, 8) vectors, is at most kMaxPeriod; checked against the table at every vector it covers.
+PermutePattern permute_pattern(const std::vector<int>& x0s, const std::vector<int>& x1s,
+                               const std::vector<float>& wxs, int factor, const float* first) {
+  PermutePattern p;
+  const int columns = int(x0s.size());
+  if (factor < 1) return p;
+  const int period = factor / std::gcd(factor, 8);
+  if (period > PermutePattern::kMaxPeriod) return p;
+  int x = 0;
+  while (x < columns && (x < factor || (reinterpret_cast<std::uintptr_t>(first + x) & 31) != 0))
+    ++x;  // past the clamped left border, to an aligned column
+  if (x + 8 * period > columns) return p;
+  const int advance = 8 * period / factor;
+  p.x_begin = x, p.period = period, p.advance = advance, p.base = x0s[x];
+  for (int l = 0; l < 8 * period; ++l)
+    p.split = p.split || x1s[x + l] - x0s[x + 8 * (l / 8)] > 7;
+  auto fits = [&](int column, int base, int slot) {  // vector at `column`, loaded at `base`, as slot says
+    for (int l = 0; l < 8; ++l) {
+      const int lo = x0s[column + l] - base, hi = x1s[column + l] - base - (p.split ? 1 : 0);
+      if (lo < 0 || lo > 7 || hi < 0 || hi > 7 || lo != p.lower[slot][l] || hi != p.upper[slot][l] ||
+          wxs[column + l] != p.weight[slot][l])
+        return false;
+    }
+    return true;
+  };
+  for (int s = 0; s < period; ++s) {  // the slots, read off the first period
+    const int column = x + 8 * s;
+    p.offset[s] = x0s[column] - p.base;
+    for (int l = 0; l < 8; ++l) {
+      p.lower[s][l] = x0s[column + l] - x0s[column];
+      p.upper[s][l] = x1s[column + l] - x0s[column] - (p.split ? 1 : 0);
+      p.weight[s][l] = wxs[column + l];
+    }
+    if (!fits(column, x0s[column], s)) return PermutePattern{};
+  }
+  int end = x, base = p.base;
+  for (; end + 8 * period <= columns; end += 8 * period, base += advance) {
+    bool ok = true;
+    for (int s = 0; s < period && ok; ++s)
+      ok = fits(end + 8 * s, base + p.offset[s], s);
+    if (!ok) break;
+  }
+  p.x_end = end;
+  return p;
 }
+
+// v[k] = a[k] + wy (b[k] − a[k]) for low columns [begin, end), one fused multiply-add each.
+__attribute__((target("avx2,fma"))) void vertical_row_avx2(float* v, const float* a, const float* b, float wy,
+                                                           int begin, int end) {
+  const __m256 w = _mm256_set1_ps(wy);
+  int k = begin;
+  for (; k + 8 <= end; k += 8) {
+    const __m256 lo = _mm256_loadu_ps(a + k);
+    _mm256_storeu_ps(v + k, _mm256_fmadd_ps(w, _mm256_sub_ps(_mm256_loadu_ps(b + k), lo), lo));
+  }
+  for (; k < end; ++k)
+    v[k] = __builtin_fmaf(wy, b[k] - a[k], a[k]);
+}
+
+// One output column through the table: the same three fused multiply-adds as a vector lane.
+__attribute__((target("avx2,fma"))) inline float apply_column_fma(const float* vb, const float* vs, float h0,
+                                                                  int x0, int x1, float wx) {
+  const float bias = __builtin_fmaf(wx, vb[x1] - vb[x0], vb[x0]);
+  const float scale = __builtin_fmaf(wx, vs[x1] - vs[x0], vs[x0]);
+  return __builtin_fmaf(h0, scale, bias);
+}
+
+// Cache lines to prefetch into L2 while a row is evaluated: lines [line_begin, line_end) of each of
+// `count` planes' row, one per output vector, so the 13 planes a later combination reads stream in
+// beside H0 instead of in one burst of misses when it runs (L1 could not hold them).
+struct PrefetchPlan {
+  const char* const* rows = nullptr;  // each plane's low-resolution row
+  int count = 0, line_begin = 0, line_end = 0;
+  int plane = 0, line = 0;
+  void start() { plane = line_begin < line_end ? 0 : count, line = line_begin; }
+  void issue() {
+    if (plane >= count) return;
+    _mm_prefetch(rows[plane] + std::size_t(line) * 64, _MM_HINT_T1);
+    if (++line == line_end) line = line_begin, ++plane;
+  }
+};
+
+// Eq 4.15 for one output row from the vertically interpolated low-resolution rows vb, vs (indexed by
+// low column, readable 8 floats past the last one the table names).
+template <int Period, bool Split, bool Stream>
+__attribute__((target("avx2,fma"))) void apply_run_avx2(float* out, const float* h0, const float* vb,
+                                                        const float* vs, const PermutePattern& p,
+                                                        PrefetchPlan& prefetch) {
+  const int period = Period > 0 ? Period : p.period;
+  int base = p.base;
+  for (int x = p.x_begin; x < p.x_end; x += 8 * period, base += p.advance)
+    for (int s = 0; s < period; ++s) {
+      const int column = x + 8 * s;
+      _mm_prefetch(reinterpret_cast<const char*>(h0 + column + kPrefetchAhead), _MM_HINT_T0);
+      prefetch.issue();
+      const __m256i lower = _mm256_load_si256(reinterpret_cast<const __m256i*>(p.lower[s]));
+      const __m256i upper = _mm256_load_si256(reinterpret_cast<const __m256i*>(p.upper[s]));
+      const __m256 w = _mm256_load_ps(p.weight[s]);
+      const int at = base + p.offset[s];
+      const __m256 b = _mm256_loadu_ps(vb + at), c = _mm256_loadu_ps(vs + at);
+      const __m256 bu = Split ? _mm256_loadu_ps(vb + at + 1) : b,
+                   cu = Split ? _mm256_loadu_ps(vs + at + 1) : c;
+      const __m256 b0 = _mm256_permutevar8x32_ps(b, lower), b1 = _mm256_permutevar8x32_ps(bu, upper);
+      const __m256 c0 = _mm256_permutevar8x32_ps(c, lower), c1 = _mm256_permutevar8x32_ps(cu, upper);
+      const __m256 bias = _mm256_fmadd_ps(w, _mm256_sub_ps(b1, b0), b0);
+      const __m256 scale = _mm256_fmadd_ps(w, _mm256_sub_ps(c1, c0), c0);
+      const __m256 h = _mm256_fmadd_ps(_mm256_loadu_ps(h0 + column), scale, bias);
+      if (Stream)
+        _mm256_stream_ps(out + column, h);
+      else
+        _mm256_storeu_ps(out + column, h);  // a row whose start is not aligned like the first row's
+    }
+}
+
+__attribute__((target("avx2,fma"))) void apply_row_fma(float* out, const float* h0, const float* vb,
+                                                       const float* vs, const std::vector<int>& x0s,
+                                                       const std::vector<int>& x1s,
+                                                       const std::vector<float>& wxs, const PermutePattern& p,
+                                                       PrefetchPlan& prefetch) {
+  const int columns = int(x0s.size());
+  const int run_begin = p.period ? p.x_begin : columns, run_end = p.period ? p.x_end : columns;
+  for (int x = 0; x < run_begin; ++x)
+    out[x] = apply_column_fma(vb, vs, h0[x], x0s[x], x1s[x], wxs[x]);
+  prefetch.start();
+  using Run =
+      void (*)(float*, const float*, const float*, const float*, const PermutePattern&, PrefetchPlan&);
+  static constexpr Run kRuns[2][2][2] = {{{apply_run_avx2<0, false, false>, apply_run_avx2<0, false, true>},
+                                          {apply_run_avx2<0, true, false>, apply_run_avx2<0, true, true>}},
+                                         {{apply_run_avx2<1, false, false>, apply_run_avx2<1, false, true>},
+                                          {apply_run_avx2<1, true, false>, apply_run_avx2<1, true, true>}}};
+  const bool aligned = (reinterpret_cast<std::uintptr_t>(out + p.x_begin) & 31) == 0;
+  if (p.period) kRuns[p.period == 1][p.split][aligned](out, h0, vb, vs, p, prefetch);
+  while (prefetch.plane < prefetch.count)  // what a short row left
+    prefetch.issue();
+  for (int x = run_end; x < columns; ++x)
+    out[x] = apply_column_fma(vb, vs, h0[x], x0s[x], x1s[x], wxs[x]);
+}
+
+#endif
 
 // Σ weight · bias and Σ weight · scale (scale 1 for the neutral) of low-resolution row `offset`.
 void combine_row(const std::vector<Term>& terms, std::size_t offset, int columns, float* bias, float* scale) {
@@ -253,6 +390,82 @@ void check_rig(const Rig& rig) {
   }
 }
 
+#if defined(PERFUSE_RIG_AVX2)
+// Eq 4.15 over `region` with the AVX2 kernels: per task, two combined low-resolution rows (Σ w g bias,
+// Σ w g scale) cached, each output row interpolated vertically at low resolution, then upsampled
+// horizontally and applied in one pass (apply_row_fma).
+void evaluate_avx2(Map& dst, const Rig& rig, const std::vector<Term>& terms, const image::Roi& region,
+                   const std::vector<int>& x0s, const std::vector<int>& x1s, const std::vector<float>& wxs,
+                   int nthreads) {
+  const int low_w = rig.low_width(), low_h = rig.low_height(), width = rig.width;
+  const double scale_y = double(low_h) / rig.height;
+  const int columns = region.width();
+  if (columns <= 0 || region.height() <= 0) return;
+  const int factor = low_w * rig.downsample_factor == width ? rig.downsample_factor : 0;
+  const PermutePattern pattern = permute_pattern(
+      x0s, x1s, wxs, factor, dst.plane(0) + std::size_t(region.y_begin) * width + region.x_begin);
+  const int low_begin = x0s.front(), low_end = x1s.back() + 1;  // the low columns the region samples
+  constexpr int kPad = 9;  // the permute loads read up to 8 floats past the last sampled column
+  // The low-resolution rows' cache lines, spread over the output rows that precede their combination.
+  std::vector<const char*> planes;
+  for (const Term& t : terms) {
+    planes.push_back(reinterpret_cast<const char*>(t.bias));
+    if (t.scale) planes.push_back(reinterpret_cast<const char*>(t.scale));
+  }
+  const std::size_t row_bytes = std::size_t(low_w) * sizeof(float);
+  const int lines = int((row_bytes + 63) / 64), rows_per_low = std::max(1, rig.downsample_factor);
+  const int lines_per_row = (lines + rows_per_low - 1) / rows_per_low;
+  blend::detail::parallel_chunks(region.height(), 128, nthreads, [&](int row_begin, int row_end) {
+    // Two cached low-resolution rows, combined (Σ w g bias, Σ w g scale).
+    std::vector<float> combined_bias[2], combined_scale[2];
+    for (int slot = 0; slot < 2; ++slot)
+      combined_bias[slot].assign(low_w + kPad, 0.0f), combined_scale[slot].assign(low_w + kPad, 0.0f);
+    std::vector<float> vb(low_w + kPad, 0.0f), vs(low_w + kPad, 0.0f);
+    std::vector<const char*> ahead_rows(planes.size());
+    PrefetchPlan prefetch;
+    prefetch.rows = ahead_rows.data();
+    int cached[2] = {-1, -1};
+    auto low_row = [&](int k) -> int {
+      for (int slot = 0; slot < 2; ++slot)
+        if (cached[slot] == k) return slot;
+      const int slot = cached[0] == -1 || (cached[1] != -1 && cached[0] < cached[1]) ? 0 : 1;
+      combine_row(terms, std::size_t(k) * low_w, low_w, combined_bias[slot].data(),
+                  combined_scale[slot].data());
+      cached[slot] = k;
+      return slot;
+    };
+    const double last_sy =
+        std::clamp((region.y_begin + row_end - 1 + 0.5) * scale_y - 0.5, 0.0, double(low_h - 1));
+    const int last_low = std::min(int(last_sy) + 1, low_h - 1);  // the last low row this task reads
+    int group_y0 = -1, group_row = 0;
+    for (int r = row_begin; r < row_end; ++r) {
+      const int y = region.y_begin + r;
+      const double sy = std::clamp((y + 0.5) * scale_y - 0.5, 0.0, double(low_h - 1));
+      const int y0 = static_cast<int>(sy), y1 = std::min(y0 + 1, low_h - 1);
+      const float wy = static_cast<float>(sy - y0);
+      const int a = low_row(y0), b = low_row(y1);
+      if (a == b && y0 != y1) throw Error(ErrorCode::kInternal, "haemoglobin: row cache");
+      group_row = y0 == group_y0 ? group_row + 1 : 0;
+      group_y0 = y0;
+      // A slice of the low row kPlaneLead rows past the next, prefetched into L2 for its combination.
+      const int ahead = y1 + kPlaneLead;
+      prefetch.count = ahead <= last_low && group_row < rows_per_low ? int(planes.size()) : 0;
+      prefetch.line_begin = group_row * lines_per_row;
+      prefetch.line_end = std::min(lines, prefetch.line_begin + lines_per_row);
+      for (std::size_t i = 0; i < planes.size() && prefetch.count; ++i)
+        ahead_rows[i] = planes[i] + std::size_t(ahead) * row_bytes;
+      vertical_row_avx2(vb.data(), combined_bias[a].data(), combined_bias[b].data(), wy, low_begin, low_end);
+      vertical_row_avx2(vs.data(), combined_scale[a].data(), combined_scale[b].data(), wy, low_begin,
+                        low_end);
+      const float* h0 = rig.h0.plane(0) + std::size_t(y) * width + region.x_begin;
+      float* out = dst.plane(0) + std::size_t(y) * width + region.x_begin;
+      apply_row_fma(out, h0, vb.data(), vs.data(), x0s, x1s, wxs, pattern, prefetch);
+    }
+    _mm_sfence();  // streaming stores visible before the task ends
+  });
+}
+#endif
+
 }  // namespace
 
 void haemoglobin(Map& dst, const Rig& rig, const Weights& weights, image::Roi roi, int nthreads) {
@@ -283,6 +496,12 @@ void haemoglobin(Map& dst, const Rig& rig, const Weights& weights, image::Roi ro
     wxs[i] = static_cast<float>(sx - x0s[i]);
   }
 
+#if defined(PERFUSE_RIG_AVX2)
+  if (cpu_has_avx2_fma()) {
+    evaluate_avx2(dst, rig, terms, region, x0s, x1s, wxs, nthreads);
+    return;
+  }
+#endif
   const HorizontalUpsampling upsampling(x0s, x1s, wxs,
                                         region.x_begin == 0 && columns == width ? width / low_w : 0);
   blend::detail::parallel_chunks(region.height(), 64, nthreads, [&](int row_begin, int row_end) {
@@ -314,7 +533,7 @@ void haemoglobin(Map& dst, const Rig& rig, const Weights& weights, image::Roi ro
       const float* sb = rows_scale[b].data();
       const float* h0 = rig.h0.plane(0) + std::size_t(y) * width + region.x_begin;
       float* out = dst.plane(0) + std::size_t(y) * width + region.x_begin;
-      apply_row(out, h0, ba, bb, sa, sb, wy, columns);
+      apply_row_sse(out, h0, ba, bb, sa, sb, wy, columns);
     }
 #if defined(__SSE__)
     _mm_sfence();  // streaming stores visible before the task ends

@@ -141,6 +141,67 @@ TEST(Haemoglobin, EqualsGaussianMatchingAtFullResolution) {
     ASSERT_NEAR(h.data()[i], reference.data()[i], 1e-7) << i;
 }
 
+// Eq 4.15 by the second method: the weighted low-resolution sums, in double, upsampled by
+// image::resample_bilinear, then bias + H0 · scale. Rigs made directly (no build) at widths that are
+// and are not a multiple of 8 and of f, for every factor whose horizontal sampling the evaluator runs as
+// permutes (1, 2, 3, 4, 6, 8), one it runs through the table (5), and one that does not divide the size.
+TEST(Haemoglobin, EqualsBilinearUpsamplingOfTheWeightedSums) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> uniform(0.5f, 1.5f);
+  for (const int width : {96, 300, 77})
+    for (const int factor : {1, 2, 3, 4, 5, 6, 8}) {
+      const int height = 21;
+      Rig rig;
+      rig.width = width, rig.height = height, rig.radius = 4, rig.downsample_factor = factor;
+      rig.h0 = Map(width, height, {"h0"});
+      for (std::size_t i = 0; i < rig.h0.pixel_count(); ++i)
+        rig.h0.data()[i] = 0.01f * (uniform(rng) - 1.0f);
+      const int lw = rig.low_width(), lh = rig.low_height();
+      auto low = [&](const char* name, float base) {
+        Map m(lw, lh, {name});
+        for (std::size_t i = 0; i < m.pixel_count(); ++i)
+          m.data()[i] = base * uniform(rng);
+        return m;
+      };
+      rig.neutral_bias = low("bias", 0.05f);
+      for (const char* name : {"joy", "anger", "fear"}) {
+        perfuse::rig::RigExpression e;
+        e.name = name;
+        e.bias = low("bias", 0.06f);
+        e.scale = low("scale", 1.0f);
+        e.gain = name[0] == 'a' ? 1.27 : name[0] == 'f' ? 0.81 : 1.0;
+        rig.expressions.push_back(std::move(e));
+      }
+      const Weights w{0.2, {{"joy", 0.3}, {"anger", 0.4}, {"fear", 0.1}}};
+      Map bias(lw, lh, {"bias"}), scale(lw, lh, {"scale"});
+      for (std::size_t i = 0; i < bias.pixel_count(); ++i) {
+        double b = w.neutral * rig.neutral_bias.data()[i], s = w.neutral;
+        for (const auto& [name, weight] : w.expressions) {
+          const auto& e = rig.expressions[rig.find_expression(name)];
+          b += weight * e.gain * e.bias.data()[i];
+          s += weight * e.gain * e.scale.data()[i];
+        }
+        bias.data()[i] = float(b), scale.data()[i] = float(s);
+      }
+      const Map up_bias = perfuse::image::resample_bilinear(bias, width, height);
+      const Map up_scale = perfuse::image::resample_bilinear(scale, width, height);
+      const Map h = perfuse::rig::haemoglobin(rig, w);
+      double worst = 0;
+      for (std::size_t i = 0; i < h.pixel_count(); ++i) {
+        const double expected = double(up_bias.data()[i]) + double(rig.h0.data()[i]) * up_scale.data()[i];
+        worst = std::max(worst, std::abs(h.data()[i] - expected));
+      }
+      // Float rounding of sums near 0.06 (ulp 7e-9); a column sampled one low pixel off is ~1e-2 off.
+      EXPECT_LT(worst, 1e-7) << width << " " << factor;
+      // A region gives the same bits as those pixels of the whole map.
+      Map part(width, height, {"haemoglobin"}, -1.0f);
+      perfuse::rig::haemoglobin(part, rig, w, perfuse::image::Roi{3, width - 2, 1, height});
+      for (int y = 1; y < height; ++y)
+        for (int x = 3; x < width - 2; ++x)
+          ASSERT_EQ(part.at(x, y, 0), h.at(x, y, 0)) << width << " " << factor << " " << x << "," << y;
+    }
+}
+
 // The largest difference between 4-neighbours: the per-pixel Lipschitz constant of the bound.
 double lipschitz(const Map& m) {
   double l = 0;
