@@ -26,6 +26,7 @@
 #include "perfuse/base/frame_list.h"
 #include "perfuse/base/parallel.h"
 #include "perfuse/base/progress.h"
+#include "perfuse/base/quantile.h"
 #include "perfuse/base/text.h"
 #include "perfuse/capture/inversion_plots.h"
 #include "perfuse/capture/skin_inversion.h"
@@ -175,12 +176,7 @@ std::vector<std::function<void()>> preview_jobs(const capture::InversionMaps& ma
     std::vector<float> finite;
     for (std::size_t i = 0; i < maps.shading.pixel_count(); ++i)
       if (std::isfinite(maps.shading.data()[i])) finite.push_back(maps.shading.data()[i]);
-    float top = 1;
-    if (!finite.empty()) {
-      const std::size_t k = std::min(finite.size() - 1, finite.size() * 99 / 100);
-      std::nth_element(finite.begin(), finite.begin() + k, finite.end());
-      top = std::max(finite[k], 1e-12f);
-    }
+    const float top = finite.empty() ? 1.0f : std::max(quantile(std::move(finite), 0.99), 1e-12f);
     image::Map shading(maps.shading.width(), maps.shading.height(), {"R", "G", "B"});
     for (int y = 0; y < shading.height(); ++y)
       for (int x = 0; x < shading.width(); ++x) {

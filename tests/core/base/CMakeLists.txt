@@ -1,1 +1,1 @@
-perfuse_add_gtest(base_test atomic_file_test.cpp error_test.cpp frame_list_test.cpp)
+perfuse_add_gtest(base_test atomic_file_test.cpp error_test.cpp frame_list_test.cpp quantile_test.cpp)

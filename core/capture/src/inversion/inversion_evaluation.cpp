@@ -9,6 +9,7 @@
 #include <random>
 
 #include "perfuse/base/error.h"
+#include "perfuse/base/quantile.h"
 #include "perfuse/capture/raw_development.h"
 #include "perfuse/image/io.h"
 
@@ -57,13 +58,6 @@ void mosaic_noise(image::Map& photo, double sigma_photon, double sigma_thermal, 
     }
   const image::Map rgb = demosaic_bilinear(mosaic, BayerPattern::kRGGB);
   std::copy(rgb.data(), rgb.data() + 3 * rgb.pixel_count(), photo.data());
-}
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * v.size()));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
 }
 
 }  // namespace
@@ -127,8 +121,8 @@ InversionErrors inversion_errors(const InversionMaps& maps, const image::Map& me
     out.haemoglobin.data()[p] = static_cast<float>(eh);
     m.push_back(em), h.push_back(eh);
   }
-  out.melanin_median = percentile(m, 0.5), out.melanin_p95 = percentile(m, 0.95);
-  out.haemoglobin_median = percentile(h, 0.5), out.haemoglobin_p95 = percentile(h, 0.95);
+  out.melanin_median = quantile(m, 0.5), out.melanin_p95 = quantile(m, 0.95);
+  out.haemoglobin_median = quantile(h, 0.5), out.haemoglobin_p95 = quantile(h, 0.95);
   out.flagged_fraction = with_truth ? static_cast<double>(flagged) / with_truth : 0;
   return out;
 }

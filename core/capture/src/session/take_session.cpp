@@ -11,6 +11,7 @@
 
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/quantile.h"
 #include "perfuse/capture/raw_development.h"
 #include "perfuse/color/color_config.h"
 #include "perfuse/image/io.h"
@@ -269,12 +270,8 @@ void write_contact_sheet(const std::vector<Camera>& cameras,
   for (const image::Map* view : views)
     for (std::size_t i = 0; i < view->pixel_count() * std::size_t(view->channels()); ++i)
       if (std::isfinite(view->data()[i])) values.push_back(view->data()[i]);
-  float white = 1;
-  if (!values.empty()) {
-    const std::size_t at = std::min(values.size() - 1, std::size_t(0.995 * double(values.size())));
-    std::nth_element(values.begin(), values.begin() + std::ptrdiff_t(at), values.end());
-    if (values[at] > 0) white = values[at];
-  }
+  const float top = values.empty() ? 0.0f : quantile(std::move(values), 0.995);
+  const float white = top > 0 ? top : 1.0f;
   constexpr int kGap = 4;
   constexpr float kGapGrey = 0.1f;  // sRGB-encoded
   int width = -kGap;
