@@ -59,6 +59,17 @@ std::vector<Term> terms_for(const Rig& rig, const Weights& weights) {
   return terms;
 }
 
+// The vertical sampling of output row y (resample_bilinear's rule): low rows y0, y1 and the weight of y1.
+struct VerticalSample {
+  int y0, y1;
+  float wy;
+};
+VerticalSample vertical_sample(int y, double scale_y, int low_h) {
+  const double sy = std::clamp((y + 0.5) * scale_y - 0.5, 0.0, double(low_h - 1));
+  const int y0 = static_cast<int>(sy);
+  return {y0, std::min(y0 + 1, low_h - 1), static_cast<float>(sy - y0)};
+}
+
 // Horizontal bilinear upsampling of one low-resolution row, by the tables of resample_bilinear. For an
 // integer factor f over the whole width, interior columns follow f phases (x = f k + j samples
 // lo[k + o_j] and lo[k + o_j + 1] with a weight w_j): the phase loop gives the same floats without
@@ -434,15 +445,12 @@ void evaluate_avx2(Map& dst, const Rig& rig, const std::vector<Term>& terms, con
       cached[slot] = k;
       return slot;
     };
-    const double last_sy =
-        std::clamp((region.y_begin + row_end - 1 + 0.5) * scale_y - 0.5, 0.0, double(low_h - 1));
-    const int last_low = std::min(int(last_sy) + 1, low_h - 1);  // the last low row this task reads
+    // The last low row this task reads.
+    const int last_low = vertical_sample(region.y_begin + row_end - 1, scale_y, low_h).y1;
     int group_y0 = -1, group_row = 0;
     for (int r = row_begin; r < row_end; ++r) {
       const int y = region.y_begin + r;
-      const double sy = std::clamp((y + 0.5) * scale_y - 0.5, 0.0, double(low_h - 1));
-      const int y0 = static_cast<int>(sy), y1 = std::min(y0 + 1, low_h - 1);
-      const float wy = static_cast<float>(sy - y0);
+      const auto [y0, y1, wy] = vertical_sample(y, scale_y, low_h);
       const int a = low_row(y0), b = low_row(y1);
       if (a == b && y0 != y1) throw Error(ErrorCode::kInternal, "haemoglobin: row cache");
       group_row = y0 == group_y0 ? group_row + 1 : 0;
@@ -522,9 +530,7 @@ void haemoglobin(Map& dst, const Rig& rig, const Weights& weights, image::Roi ro
     };
     for (int r = row_begin; r < row_end; ++r) {
       const int y = region.y_begin + r;
-      const double sy = std::clamp((y + 0.5) * scale_y - 0.5, 0.0, double(low_h - 1));
-      const int y0 = static_cast<int>(sy), y1 = std::min(y0 + 1, low_h - 1);
-      const float wy = static_cast<float>(sy - y0);
+      const auto [y0, y1, wy] = vertical_sample(y, scale_y, low_h);
       const int a = low_row(y0), b = low_row(y1);
       if (a == b && y0 != y1) throw Error(ErrorCode::kInternal, "haemoglobin: row cache");
       const float* ba = rows_bias[a].data();
