@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdint>
 #include <numeric>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -394,6 +395,41 @@ void combine_row(const std::vector<Term>& terms, std::size_t offset, int columns
   }
 }
 
+// One task's combined low-resolution rows (Σ w g bias, Σ w g scale), the last two kept: consecutive
+// output rows read the same pair. `pair` gives the slots of rows y0 and y1, combining those it does not
+// hold and calling on_combined(slot) for each it combined (where the SSE path upsamples it).
+class LowRowCache {
+ public:
+  LowRowCache(const std::vector<Term>& terms, int low_w, int pad) : terms_(terms), low_w_(low_w) {
+    for (int slot = 0; slot < 2; ++slot)
+      bias_[slot].assign(low_w + pad, 0.0f), scale_[slot].assign(low_w + pad, 0.0f);
+  }
+  template <class OnCombined>
+  std::pair<int, int> pair(int y0, int y1, OnCombined&& on_combined) {
+    const int a = slot(y0, on_combined), b = slot(y1, on_combined);
+    if (a == b && y0 != y1) throw Error(ErrorCode::kInternal, "haemoglobin: row cache");
+    return {a, b};
+  }
+  const float* bias(int slot) const { return bias_[slot].data(); }
+  const float* scale(int slot) const { return scale_[slot].data(); }
+
+ private:
+  template <class OnCombined>
+  int slot(int k, OnCombined& on_combined) {
+    for (int slot = 0; slot < 2; ++slot)
+      if (cached_[slot] == k) return slot;
+    const int slot = cached_[0] == -1 || (cached_[1] != -1 && cached_[0] < cached_[1]) ? 0 : 1;
+    combine_row(terms_, std::size_t(k) * low_w_, low_w_, bias_[slot].data(), scale_[slot].data());
+    cached_[slot] = k;
+    on_combined(slot);
+    return slot;
+  }
+  const std::vector<Term>& terms_;
+  int low_w_;
+  std::vector<float> bias_[2], scale_[2];
+  int cached_[2] = {-1, -1};
+};
+
 void check_rig(const Rig& rig) {
   if (rig.h0.empty() || rig.h0.width() != rig.width || rig.h0.height() != rig.height ||
       rig.neutral_bias.width() != rig.low_width() || rig.neutral_bias.height() != rig.low_height()) {
@@ -427,32 +463,18 @@ void evaluate_avx2(Map& dst, const Rig& rig, const std::vector<Term>& terms, con
   const int lines = int((row_bytes + 63) / 64), rows_per_low = std::max(1, rig.downsample_factor);
   const int lines_per_row = (lines + rows_per_low - 1) / rows_per_low;
   blend::detail::parallel_chunks(region.height(), 128, nthreads, [&](int row_begin, int row_end) {
-    // Two cached low-resolution rows, combined (Σ w g bias, Σ w g scale).
-    std::vector<float> combined_bias[2], combined_scale[2];
-    for (int slot = 0; slot < 2; ++slot)
-      combined_bias[slot].assign(low_w + kPad, 0.0f), combined_scale[slot].assign(low_w + kPad, 0.0f);
+    LowRowCache low_rows(terms, low_w, kPad);
     std::vector<float> vb(low_w + kPad, 0.0f), vs(low_w + kPad, 0.0f);
     std::vector<const char*> ahead_rows(planes.size());
     PrefetchPlan prefetch;
     prefetch.rows = ahead_rows.data();
-    int cached[2] = {-1, -1};
-    auto low_row = [&](int k) -> int {
-      for (int slot = 0; slot < 2; ++slot)
-        if (cached[slot] == k) return slot;
-      const int slot = cached[0] == -1 || (cached[1] != -1 && cached[0] < cached[1]) ? 0 : 1;
-      combine_row(terms, std::size_t(k) * low_w, low_w, combined_bias[slot].data(),
-                  combined_scale[slot].data());
-      cached[slot] = k;
-      return slot;
-    };
     // The last low row this task reads.
     const int last_low = vertical_sample(region.y_begin + row_end - 1, scale_y, low_h).y1;
     int group_y0 = -1, group_row = 0;
     for (int r = row_begin; r < row_end; ++r) {
       const int y = region.y_begin + r;
       const auto [y0, y1, wy] = vertical_sample(y, scale_y, low_h);
-      const int a = low_row(y0), b = low_row(y1);
-      if (a == b && y0 != y1) throw Error(ErrorCode::kInternal, "haemoglobin: row cache");
+      const auto [a, b] = low_rows.pair(y0, y1, [](int) {});
       group_row = y0 == group_y0 ? group_row + 1 : 0;
       group_y0 = y0;
       // A slice of the low row kPlaneLead rows past the next, prefetched into L2 for its combination.
@@ -462,9 +484,8 @@ void evaluate_avx2(Map& dst, const Rig& rig, const std::vector<Term>& terms, con
       prefetch.line_end = std::min(lines, prefetch.line_begin + lines_per_row);
       for (std::size_t i = 0; i < planes.size() && prefetch.count; ++i)
         ahead_rows[i] = planes[i] + std::size_t(ahead) * row_bytes;
-      vertical_row_avx2(vb.data(), combined_bias[a].data(), combined_bias[b].data(), wy, low_begin, low_end);
-      vertical_row_avx2(vs.data(), combined_scale[a].data(), combined_scale[b].data(), wy, low_begin,
-                        low_end);
+      vertical_row_avx2(vb.data(), low_rows.bias(a), low_rows.bias(b), wy, low_begin, low_end);
+      vertical_row_avx2(vs.data(), low_rows.scale(a), low_rows.scale(b), wy, low_begin, low_end);
       const float* h0 = rig.h0.plane(0) + std::size_t(y) * width + region.x_begin;
       float* out = dst.plane(0) + std::size_t(y) * width + region.x_begin;
       apply_row_fma(out, h0, vb.data(), vs.data(), x0s, x1s, wxs, pattern, prefetch);
@@ -513,26 +534,18 @@ void haemoglobin(Map& dst, const Rig& rig, const Weights& weights, image::Roi ro
   const HorizontalUpsampling upsampling(x0s, x1s, wxs,
                                         region.x_begin == 0 && columns == width ? width / low_w : 0);
   blend::detail::parallel_chunks(region.height(), 64, nthreads, [&](int row_begin, int row_end) {
-    // Two cached low-resolution rows, combined (Σ w g bias, Σ w g scale) then upsampled horizontally.
-    std::vector<float> combined_bias(low_w), combined_scale(low_w);
+    // Two cached low-resolution rows, combined then upsampled horizontally.
+    LowRowCache low_rows(terms, low_w, 0);
     std::vector<float> rows_bias[2] = {std::vector<float>(columns), std::vector<float>(columns)};
     std::vector<float> rows_scale[2] = {std::vector<float>(columns), std::vector<float>(columns)};
-    int cached[2] = {-1, -1};
-    auto low_row = [&](int k) -> int {
-      for (int slot = 0; slot < 2; ++slot)
-        if (cached[slot] == k) return slot;
-      const int slot = cached[0] == -1 || (cached[1] != -1 && cached[0] < cached[1]) ? 0 : 1;
-      combine_row(terms, std::size_t(k) * low_w, low_w, combined_bias.data(), combined_scale.data());
-      upsampling.row(combined_bias.data(), rows_bias[slot].data());
-      upsampling.row(combined_scale.data(), rows_scale[slot].data());
-      cached[slot] = k;
-      return slot;
+    const auto upsample = [&](int slot) {
+      upsampling.row(low_rows.bias(slot), rows_bias[slot].data());
+      upsampling.row(low_rows.scale(slot), rows_scale[slot].data());
     };
     for (int r = row_begin; r < row_end; ++r) {
       const int y = region.y_begin + r;
       const auto [y0, y1, wy] = vertical_sample(y, scale_y, low_h);
-      const int a = low_row(y0), b = low_row(y1);
-      if (a == b && y0 != y1) throw Error(ErrorCode::kInternal, "haemoglobin: row cache");
+      const auto [a, b] = low_rows.pair(y0, y1, upsample);
       const float* ba = rows_bias[a].data();
       const float* bb = rows_bias[b].data();
       const float* sa = rows_scale[a].data();
