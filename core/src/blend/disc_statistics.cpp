@@ -192,27 +192,21 @@ void row_running_sums(const float* values, const int* columns, int y_first, int 
       q[r] = squares + std::ptrdiff_t(k + r) * stride;
       s[r][0] = q[r][0] = run_s[r] = run_q[r] = T(0);
     }
-    if (contiguous) {
-      for (int r = 0; r < kRows; ++r)
-        row[r] += columns[0];
+    // column(j): the source column of running-sum column j (a direct index where contiguous).
+    const auto sweep = [&](auto column) {
       for (int j = 0; j < source_columns; ++j)
         for (int r = 0; r < kRows; ++r) {
-          const T v = T(row[r][j]) - offset;
+          const T v = T(row[r][column(j)]) - offset;
           run_s[r] += v;
           run_q[r] += v * v - square_offset;
           s[r][j + 1] = run_s[r];
           q[r][j + 1] = run_q[r];
         }
-    } else {
-      for (int j = 0; j < source_columns; ++j)
-        for (int r = 0; r < kRows; ++r) {
-          const T v = T(row[r][columns[j]]) - offset;
-          run_s[r] += v;
-          run_q[r] += v * v - square_offset;
-          s[r][j + 1] = run_s[r];
-          q[r][j + 1] = run_q[r];
-        }
-    }
+    };
+    if (contiguous)
+      sweep([first = columns[0]](int j) { return first + j; });
+    else
+      sweep([columns](int j) { return columns[j]; });
   }
   for (; k < rows; ++k) {
     const float* row = values + std::size_t(mirror_index(y_first + k, height)) * width;
