@@ -16,6 +16,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <fmt/format.h>
@@ -161,16 +162,15 @@ std::vector<std::function<void()>> preview_jobs(const capture::InversionMaps& ma
                                                 const fs::path& out_dir, const std::string& suffix) {
   const auto& axes = table.axes();
   std::vector<std::function<void()>> jobs;
-  jobs.push_back([&maps, &axes, out_dir, suffix] {
-    write_png(capture::false_colour(maps.melanin, 0, axes.melanin.first, axes.melanin.last,
-                                    axes.melanin.spacing == spectral::AxisSpacing::kLog),
-              out_dir / ("melanin" + suffix + ".png"));
-  });
-  jobs.push_back([&maps, &axes, out_dir, suffix] {
-    write_png(capture::false_colour(maps.haemoglobin, 0, axes.haemoglobin.first, axes.haemoglobin.last,
-                                    axes.haemoglobin.spacing == spectral::AxisSpacing::kLog),
-              out_dir / ("haemoglobin" + suffix + ".png"));
-  });
+  // The chromophores in false colour over their LUT axis.
+  const std::tuple<const image::Map*, const spectral::LutAxis*, const char*> chromophores[] = {
+      {&maps.melanin, &axes.melanin, "melanin"}, {&maps.haemoglobin, &axes.haemoglobin, "haemoglobin"}};
+  for (const auto& [map, axis, name] : chromophores)
+    jobs.push_back([map = map, axis = axis, path = out_dir / (name + suffix + ".png")] {
+      write_png(capture::false_colour(*map, 0, axis->first, axis->last,
+                                      axis->spacing == spectral::AxisSpacing::kLog),
+                path);
+    });
   jobs.push_back([&maps, out_dir, suffix] {
     // Shading in grey up to its 99th percentile.
     std::vector<float> finite;
