@@ -8,7 +8,7 @@ packages=(
   cmake g++ make pkg-config git
   libopenimageio-dev openimageio-tools libopenexr-dev libopencolorio-dev
   libeigen3-dev libembree-dev libosd-dev libtbb-dev libopencv-dev libnanoflann-dev
-  nlohmann-json3-dev libcli11-dev libfmt-dev
+  nlohmann-json3-dev libcli11-dev libfmt-dev libtinyexr-dev zlib1g-dev binutils
   libaravis-dev aravis-tools libusb-1.0-0-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   python3 python3-numpy python3-pytest python3-dask python3-distributed

@@ -10,6 +10,13 @@
  * - Strings are UTF-8, NUL-terminated. Returned strings are owned by the library: a handle's strings
  *   live as long as the handle, others until the next call on the same thread.
  * - Maps are planar float32: channel c, row y, column x is data[(c * height + y) * width + x].
+ *
+ * Two libraries export this ABI. libperfuse.so is the whole core (image I/O through OpenImageIO, colour
+ * through OpenColorIO, oneTBB threads), for pipeline scripts and the farm. libperfuse_runtime.so is what a
+ * host (Blender, Maya, Houdini) loads into its own process: everything here except the colour functions,
+ * needing only the C library, libm and the loader (OpenEXR files through a compiled-in reader and writer,
+ * std::thread workers, libstdc++ linked in), so it never meets the host's own OpenImageIO, OpenColorIO or
+ * oneTBB. docs/hosts_runtime.md says what each holds.
  */
 #ifndef PERFUSE_H
 #define PERFUSE_H
@@ -91,7 +98,8 @@ PERFUSE_API PerfuseError perfuse_map_load_quantity(const char* path, const char*
  * error, as is a map with more channels than the format holds (FILE_WRITE). */
 PERFUSE_API PerfuseError perfuse_map_save(PerfuseMap map, const char* path, PerfusePixelType pixel_type);
 
-/* ---- colour ---- */
+/* ---- colour (libperfuse only: the host runtime libperfuse_runtime leaves these out, since a host
+ *      converts colour with its own OpenColorIO) ---- */
 /* Transforms the map's colour channels in place — R, G, B by name, or the first three channels not named
  * A when none is named R, G or B — from `from_space` (NULL: the map's tag) to `to_space`
  * and sets the tag. config_path: an OpenColorIO config file; NULL or "" for $OCIO when it is set, else
@@ -148,6 +156,18 @@ PERFUSE_API void perfuse_divergence_release(PerfuseDivergence divergence);
  * relative to the rest mesh, into out_per_vertex (vertex_count floats). */
 PERFUSE_API PerfuseError perfuse_divergence_per_vertex(PerfuseDivergence divergence, const float* xyz,
                                                        int vertex_count, float* out_per_vertex);
+/* Gives the rest mesh its UV layout for per-texel bakes: uvs holds uv_count x 2 floats (u right, v up),
+ * corner_uvs one UV index per face corner in face order (corner_count = the sum of face_sizes; -1: no
+ * UV), rasterised at width x height texels with `padding` texels of gutter around each UV chart. */
+PERFUSE_API PerfuseError perfuse_divergence_set_uv_layout(PerfuseDivergence divergence, const float* uvs,
+                                                          int uv_count, const int* corner_uvs,
+                                                          int corner_count, int width, int height,
+                                                          int padding);
+/* Per-texel surface divergence of a deformed frame: the per-vertex values interpolated over the UV
+ * layout (as `perfuse geo divergence --per texel --method mesh`), a width x height x 1 map named
+ * "divergence" (unit "1"); 0 outside the charts and their gutter. */
+PERFUSE_API PerfuseError perfuse_divergence_per_texel(PerfuseDivergence divergence, const float* xyz,
+                                                      int vertex_count, PerfuseMap* out_map);
 
 #ifdef __cplusplus
 }

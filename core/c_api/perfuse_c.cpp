@@ -1,48 +1,25 @@
-// The C ABI over the core. Every entry point catches everything: no exception crosses it.
+// The C ABI over the core (core/c_api/perfuse.h). Every entry point catches everything: no exception
+// crosses it. This file is in both libperfuse and the host runtime (libperfuse_runtime); the colour
+// functions, which need OpenColorIO, are in perfuse_c_color.cpp, in libperfuse only.
 #include "perfuse.h"
 
-#include <atomic>
 #include <cstdlib>
 #include <map>
-#include <memory>
 #include <mutex>
-#include <new>
 #include <string>
 #include <vector>
 
-#include "perfuse/base/error.h"
+#include "c_api_internal.h"
 #include "perfuse/base/threads.h"
 #include "perfuse/base/version.h"
-#include "perfuse/color/color_config.h"
-#include "perfuse/geometry/mesh.h"
-#include "perfuse/geometry/surface_divergence.h"
+#include "perfuse/geometry/bake_vertex_values.h"
 #include "perfuse/image/io.h"
-#include "perfuse/image/map.h"
 #include "perfuse/rig/blend_weights.h"
 #include "perfuse/rig/haemoglobin.h"
-#include "perfuse/rig/rig.h"
 #include "perfuse/rig/rig_folder.h"
-#include "perfuse/rig/rig_graph.h"
 #include "perfuse/rig/wheel_weights.h"
 
-struct PerfuseMapHandle {
-  perfuse::image::Map map;
-  std::atomic<int> references{1};
-};
-
-struct PerfuseRigHandle {
-  perfuse::rig::Rig rig;
-  perfuse::rig::RigGraph graph;  // derived once at load, for perfuse_rig_evaluate_output
-  std::string json;
-  std::atomic<int> references{1};
-};
-
-struct PerfuseDivergenceHandle {
-  perfuse::geometry::DivergenceOperator divergence;
-  perfuse::geometry::DivergenceFrame frame;  // reused from call to call
-};
-
-namespace {
+namespace perfuse::c_api {
 
 using perfuse::Error;
 using perfuse::ErrorCode;
@@ -57,6 +34,8 @@ static_assert(int(ErrorCode::kInvalidArgument) == PERFUSE_ERROR_INVALID_ARGUMENT
                   int(ErrorCode::kInternal) == PERFUSE_ERROR_INTERNAL,
               "perfuse::ErrorCode and PerfuseError must agree");
 
+namespace {
+
 thread_local PerfuseError t_last_error = PERFUSE_OK;
 thread_local std::string t_last_message;
 thread_local std::string t_string_result;
@@ -64,6 +43,8 @@ thread_local std::string t_string_result;
 std::mutex g_callback_mutex;
 PerfuseErrorCallback g_callback = nullptr;
 void* g_callback_user_data = nullptr;
+
+}  // namespace
 
 PerfuseError set_error(PerfuseError code, const std::string& message) {
   t_last_error = code;
@@ -79,39 +60,20 @@ PerfuseError set_error(PerfuseError code, const std::string& message) {
   return code;
 }
 
-// Runs `body`, turning every exception into an error code and a last-error message.
-template <class Body>
-PerfuseError guarded(const Body& body) noexcept {
-  try {
-    body();
-    t_last_error = PERFUSE_OK;
-    t_last_message.clear();
-    return PERFUSE_OK;
-  } catch (const Error& error) {
-    return set_error(static_cast<PerfuseError>(error.code()), error.what());
-  } catch (const std::bad_alloc&) {
-    return set_error(PERFUSE_ERROR_OUT_OF_MEMORY, "out of memory");
-  } catch (const std::exception& error) {
-    return set_error(PERFUSE_ERROR_INTERNAL, std::string("internal error: ") + error.what());
-  } catch (...) {
-    return set_error(PERFUSE_ERROR_INTERNAL, "internal error: unknown exception");
-  }
+void clear_error() {
+  t_last_error = PERFUSE_OK;
+  t_last_message.clear();
 }
 
-void require(bool condition, const char* message) {
-  if (!condition) throw Error(ErrorCode::kInvalidArgument, message);
-}
+std::string& string_result() { return t_string_result; }
 
-const perfuse::image::Map& map_of(PerfuseMap map) {
-  require(map != nullptr, "map handle is NULL");
-  return map->map;
-}
+}  // namespace perfuse::c_api
 
-PerfuseMap new_handle(perfuse::image::Map&& map) {
-  auto* handle = new PerfuseMapHandle;
-  handle->map = std::move(map);
-  return handle;
-}
+using namespace perfuse::c_api;
+using perfuse::Error;
+using perfuse::ErrorCode;
+
+namespace {
 
 std::vector<std::string> names_of(const char* const* names, int count, const char* parameter) {
   std::vector<std::string> result;
@@ -134,10 +96,6 @@ std::vector<std::string> default_channel_names(int channels) {
   for (int c = 0; c < channels; ++c)
     names.push_back("C" + std::to_string(c));
   return names;
-}
-
-perfuse::color::Config config_of(const char* path) {
-  return perfuse::color::Config::load(path ? path : "");
 }
 
 }  // namespace
@@ -294,24 +252,6 @@ PerfuseError perfuse_map_save(PerfuseMap map, const char* path, PerfusePixelType
   });
 }
 
-PerfuseError perfuse_color_transform(PerfuseMap map, const char* from_space, const char* to_space,
-                                     const char* config_path) {
-  return guarded([&] {
-    require(map != nullptr && to_space != nullptr, "map and to_space must not be NULL");
-    perfuse::color::transform(map->map, from_space ? from_space : "", to_space, config_of(config_path));
-  });
-}
-
-const char* perfuse_color_space_names(const char* config_path) {
-  const PerfuseError status = guarded([&] {
-    std::string joined;
-    for (const auto& name : config_of(config_path).color_space_names())
-      joined += name + "\n";
-    t_string_result = std::move(joined);
-  });
-  return status == PERFUSE_OK ? t_string_result.c_str() : nullptr;
-}
-
 // ---- the appearance rig ----
 
 PerfuseError perfuse_rig_load(const char* folder, PerfuseRig* out_rig) {
@@ -436,7 +376,9 @@ PerfuseError perfuse_divergence_create(const float* rest_xyz, int vertex_count, 
       rest.face_offsets.push_back(rest.face_offsets.back() + face_sizes[f]);
     }
     rest.face_vertices.assign(face_vertices, face_vertices + rest.face_offsets.back());
-    *out_divergence = new PerfuseDivergenceHandle{perfuse::geometry::DivergenceOperator(rest), {}};
+    perfuse::geometry::check_mesh(rest, "rest mesh");
+    perfuse::geometry::DivergenceOperator divergence(rest);
+    *out_divergence = new PerfuseDivergenceHandle{std::move(rest), std::move(divergence), {}, {}};
   });
 }
 
@@ -453,6 +395,49 @@ PerfuseError perfuse_divergence_per_vertex(PerfuseDivergence divergence, const f
     const auto& values = divergence->frame.vertex;
     for (std::size_t v = 0; v < values.size(); ++v)
       out_per_vertex[v] = static_cast<float>(values[v]);
+  });
+}
+
+PerfuseError perfuse_divergence_set_uv_layout(PerfuseDivergence divergence, const float* uvs, int uv_count,
+                                              const int* corner_uvs, int corner_count, int width, int height,
+                                              int padding) {
+  return guarded([&] {
+    require(divergence != nullptr && uvs != nullptr && corner_uvs != nullptr,
+            "divergence, uvs and corner_uvs must not be NULL");
+    require(uv_count > 0, "uv_count must be positive");
+    require(width > 0 && height > 0 && width <= 16384 && height <= 16384,
+            "width and height must be in 1..16384 texels");
+    require(padding >= 0, "padding must be >= 0 texels");
+    perfuse::geometry::Mesh& rest = divergence->rest;
+    if (corner_count != rest.corner_count()) {
+      throw Error(ErrorCode::kInvalidArgument,
+                  "corner_uvs holds " + std::to_string(corner_count) + " UV indices, the rest mesh has " +
+                      std::to_string(rest.corner_count()) + " face corners (one index per corner, -1: none)");
+    }
+    rest.uvs.resize(uv_count);
+    for (int i = 0; i < uv_count; ++i)
+      rest.uvs[i] = {uvs[2 * i], uvs[2 * i + 1]};
+    rest.face_uvs.assign(corner_uvs, corner_uvs + corner_count);
+    perfuse::geometry::check_mesh(rest, "rest mesh");
+    divergence->raster = perfuse::geometry::rasterize_uv(rest, width, height, {padding});
+  });
+}
+
+PerfuseError perfuse_divergence_per_texel(PerfuseDivergence divergence, const float* xyz, int vertex_count,
+                                          PerfuseMap* out_map) {
+  return guarded([&] {
+    require(out_map != nullptr, "out_map is NULL");
+    *out_map = nullptr;
+    require(divergence != nullptr && xyz != nullptr, "divergence and xyz must not be NULL");
+    if (!divergence->raster) {
+      throw Error(ErrorCode::kInvalidArgument,
+                  "the divergence has no UV layout: call perfuse_divergence_set_uv_layout first");
+    }
+    divergence->divergence.apply(xyz, vertex_count, divergence->frame, true);
+    perfuse::image::Map map =
+        perfuse::geometry::bake_vertex_values(*divergence->raster, {divergence->frame.vertex}, {"divergence"});
+    map.set_unit("1");
+    *out_map = new_handle(std::move(map));
   });
 }
 

@@ -14,7 +14,9 @@
 #include "perfuse/geometry/vertex_normals.h"
 #include "triangles.h"
 
+#include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
 
 namespace perfuse::geometry {
 

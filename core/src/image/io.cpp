@@ -1,8 +1,10 @@
+// perfuse/image/io.h through OpenImageIO: libperfuse and the CLI (the host runtime has io_exr.cpp).
 #include "perfuse/image/io.h"
 
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
 #include <cstdlib>
 #include <cstring>
@@ -15,17 +17,14 @@
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/base/text.h"
+#include "perfuse/base/threads.h"
+#include "io_common.h"
 
 namespace fs = std::filesystem;
 
 namespace perfuse::image {
 
 namespace {
-
-constexpr const char* kColorSpaceAttribute = "perfuse:ColorSpace";
-constexpr const char* kUnitAttribute = "perfuse:Unit";
-// OpenEXR stores channels sorted by name; this attribute keeps the order the map had, restored on read.
-constexpr const char* kChannelOrderAttribute = "perfuse:ChannelOrder";
 
 OIIO::TypeDesc to_oiio(PixelType type) {
   switch (type) {
@@ -70,18 +69,15 @@ bool format_stores(const std::string& format, PixelType type) {
   return true;
 }
 
-// The input checks every reader shares: the path exists and is a file.
-void check_readable(const fs::path& path) {
-  std::error_code ec;
-  if (!fs::exists(path, ec))
-    throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such file", path.string()));
-  if (fs::is_directory(path, ec)) {
-    throw Error(ErrorCode::kFileRead,
-                fmt::format("{}: is a directory, expected an image file", path.string()));
-  }
+// OpenImageIO's own thread pool follows the core's one thread count (perfuse::set_default_threads).
+void sync_threads() {
+  static std::atomic<int> applied{-1};
+  const int wanted = requested_threads();
+  if (applied.exchange(wanted) != wanted) OIIO::attribute("threads", wanted);
 }
 
 std::unique_ptr<OIIO::ImageInput> open_input(const fs::path& path) {
+  sync_threads();
   check_readable(path);
   auto input = OIIO::ImageInput::open(path.string());
   if (!input) {
@@ -134,34 +130,7 @@ FileInfo info_of(const fs::path& path, const OIIO::ImageInput& input) {
     info.pixel_types.push_back(from_oiio(spec.channelformat(c)));
     if (info.channel_names[c].empty()) info.channel_names[c] = fmt::format("C{}", c);
   }
-  // Restore the written channel order when the attribute names exactly the file's channels.
-  for (int c = 0; c < spec.nchannels; ++c)
-    info.file_channels.push_back(c);
-  const std::string order = spec.get_string_attribute(kChannelOrderAttribute);
-  if (!order.empty()) {
-    std::vector<std::string> names;
-    for (std::size_t begin = 0; begin <= order.size();) {
-      const std::size_t end = std::min(order.find(',', begin), order.size());
-      names.push_back(order.substr(begin, end - begin));
-      begin = end + 1;
-    }
-    std::vector<std::string> sorted_written = names, sorted_file = info.channel_names;
-    std::sort(sorted_written.begin(), sorted_written.end());
-    std::sort(sorted_file.begin(), sorted_file.end());
-    if (sorted_written == sorted_file &&
-        std::adjacent_find(sorted_file.begin(), sorted_file.end()) == sorted_file.end()) {
-      std::vector<PixelType> types;
-      for (std::size_t i = 0; i < names.size(); ++i) {
-        const int c =
-            static_cast<int>(std::find(info.channel_names.begin(), info.channel_names.end(), names[i]) -
-                             info.channel_names.begin());
-        info.file_channels[i] = c;
-        types.push_back(info.pixel_types[c]);
-      }
-      info.channel_names = names;
-      info.pixel_types = types;
-    }
-  }
+  restore_channel_order(info, spec.get_string_attribute(kChannelOrderAttribute));
   info.color_space = guess_color_space(spec);
   info.unit = spec.get_string_attribute(kUnitAttribute);
   info.metadata = metadata_of(spec);
@@ -169,27 +138,6 @@ FileInfo info_of(const fs::path& path, const OIIO::ImageInput& input) {
     throw Error(ErrorCode::kFileRead, fmt::format("{}: image has no pixels", path.string()));
   }
   return info;
-}
-
-std::vector<int> channel_indices(const fs::path& path, const FileInfo& info,
-                                 const std::vector<std::string>& names) {
-  std::vector<int> indices;
-  // Positions in info's channel list (not the file's).
-  if (names.empty()) {
-    for (int c = 0; c < static_cast<int>(info.channel_names.size()); ++c)
-      indices.push_back(c);
-    return indices;
-  }
-  for (const auto& name : names) {
-    const auto it = std::find(info.channel_names.begin(), info.channel_names.end(), name);
-    if (it == info.channel_names.end()) {
-      throw Error(ErrorCode::kChannelNotFound,
-                  fmt::format("{}: no channel \"{}\" (the file has: {})", path.string(), name,
-                              fmt::join(info.channel_names, ", ")));
-    }
-    indices.push_back(static_cast<int>(it - info.channel_names.begin()));
-  }
-  return indices;
 }
 
 }  // namespace
@@ -239,32 +187,10 @@ Map read_map(const fs::path& path, const ReadOptions& options) {
   return map;
 }
 
-Map read_quantity(const fs::path& path, const std::string& quantity) {
-  const FileInfo info = read_file_info(path);
-  std::string channel;
-  if (info.channel_names.size() == 1) {
-    channel = info.channel_names[0];
-  } else {
-    for (const auto& name : info.channel_names) {
-      if (lowercase(name) == lowercase(quantity)) channel = name;
-    }
-    if (channel.empty()) {
-      throw Error(ErrorCode::kChannelNotFound,
-                  fmt::format("{}: no channel \"{}\" (the file has: {}); expected a single-channel file or a "
-                              "channel of that name",
-                              path.string(), quantity, fmt::join(info.channel_names, ", ")));
-    }
-  }
-  ReadOptions options;
-  options.channels = {channel};
-  Map map = read_map(path, options);
-  map.set_channel_name(0, quantity);
-  return map;
-}
-
 void write_map(const Map& map, const fs::path& path, const WriteOptions& options) {
   if (map.empty())
     throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: cannot write an empty map", path.string()));
+  sync_threads();
   auto output = OIIO::ImageOutput::create(path.string());
   if (!output) {
     throw Error(ErrorCode::kFileWrite,
@@ -336,10 +262,8 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
       spec.attribute("DateTime", std::string(stamp));
     }
   }
-  const auto& names = map.channel_names();
-  if (std::none_of(names.begin(), names.end(), [](const std::string& n) { return n.find(',') != n.npos; })) {
-    spec.attribute(kChannelOrderAttribute, fmt::format("{}", fmt::join(names, ",")));
-  }
+  if (const std::string order = channel_order_of(map.channel_names()); !order.empty())
+    spec.attribute(kChannelOrderAttribute, order);
   spec.attribute(kColorSpaceAttribute, map.color_space());
   spec.attribute("oiio:ColorSpace", map.color_space());
   if (!map.unit().empty()) spec.attribute(kUnitAttribute, map.unit());

@@ -1,12 +1,10 @@
 #include "perfuse/image/map_algo.h"
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_reduce.h>
-#include <tbb/task_arena.h>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -21,6 +19,35 @@ namespace {
 template <class Body>
 void parallel_rows(int rows, int nthreads, const Body& body) {
   parallel_chunks(rows, 8, nthreads, body);
+}
+
+// The leaves [begin, end) of splitting [0, count) in halves (at begin + (end - begin) / 2) until a part
+// holds at most `grain` rows, in order.
+std::vector<std::pair<int, int>> halving_leaves(int count, int grain) {
+  std::vector<std::pair<int, int>> leaves;
+  std::vector<std::pair<int, int>> stack{{0, count}};
+  while (!stack.empty()) {
+    const auto [begin, end] = stack.back();
+    stack.pop_back();
+    if (end - begin <= grain) {
+      leaves.emplace_back(begin, end);
+      continue;
+    }
+    const int middle = begin + (end - begin) / 2;
+    stack.emplace_back(middle, end);
+    stack.emplace_back(begin, middle);
+  }
+  return leaves;
+}
+
+// Joins the leaves' sums in the split tree's order (left.add(right) at every split).
+template <class Accumulator>
+Accumulator join_halves(int begin, int end, int grain, const std::vector<Accumulator>& sums, std::size_t& next) {
+  if (end - begin <= grain) return sums[next++];
+  const int middle = begin + (end - begin) / 2;
+  Accumulator left = join_halves(begin, middle, grain, sums, next);
+  left.add(join_halves(middle, end, grain, sums, next));
+  return left;
 }
 
 // The one prep helper of every op: validates `nthreads`, allocates an empty destination like `src`
@@ -175,18 +202,16 @@ std::vector<ChannelStats> channel_stats(const Map& src, Roi roi, int nthreads) {
     if (nthreads == 1) {
       total = accumulate_rows(0, region.height(), {});
     } else {
-      auto reduce = [&] {
-        return tbb::parallel_deterministic_reduce(
-            tbb::blocked_range<int>(0, region.height(), 16), Accumulator{},
-            [&](const tbb::blocked_range<int>& range, Accumulator acc) {
-              return accumulate_rows(range.begin(), range.end(), acc);
-            },
-            [](Accumulator a, const Accumulator& b) {
-              a.add(b);
-              return a;
-            });
-      };
-      total = nthreads > 1 ? tbb::task_arena(nthreads).execute(reduce) : reduce();
+      // A deterministic reduction: the rows split in halves down to 16-row leaves, the leaves summed in
+      // parallel, then joined in the fixed tree order, so the result does not depend on the threads.
+      const std::vector<std::pair<int, int>> leaves = halving_leaves(region.height(), 16);
+      std::vector<Accumulator> sums(leaves.size());
+      parallel_chunks(static_cast<int>(leaves.size()), 1, nthreads, [&](int begin, int end) {
+        for (int i = begin; i < end; ++i)
+          sums[i] = accumulate_rows(leaves[i].first, leaves[i].second, {});
+      });
+      std::size_t next = 0;
+      total = join_halves(0, region.height(), 16, sums, next);
     }
     ChannelStats stats;
     stats.finite_count = total.finite;

@@ -18,7 +18,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
-#include "../blend/parallel.h"
+#include "perfuse/base/parallel.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/simd.h"
 #include "perfuse/blend/disc_statistics.h"
@@ -462,7 +462,7 @@ void evaluate_avx2(Map& dst, const Rig& rig, const std::vector<Term>& terms, con
   const std::size_t row_bytes = std::size_t(low_w) * sizeof(float);
   const int lines = int((row_bytes + 63) / 64), rows_per_low = std::max(1, rig.downsample_factor);
   const int lines_per_row = (lines + rows_per_low - 1) / rows_per_low;
-  blend::detail::parallel_chunks(region.height(), 128, nthreads, [&](int row_begin, int row_end) {
+  parallel_chunks(region.height(), 128, nthreads, [&](int row_begin, int row_end) {
     LowRowCache low_rows(terms, low_w, kPad);
     std::vector<float> vb(low_w + kPad, 0.0f), vs(low_w + kPad, 0.0f);
     std::vector<const char*> ahead_rows(planes.size());
@@ -533,7 +533,7 @@ void haemoglobin(Map& dst, const Rig& rig, const Weights& weights, image::Roi ro
 #endif
   const HorizontalUpsampling upsampling(x0s, x1s, wxs,
                                         region.x_begin == 0 && columns == width ? width / low_w : 0);
-  blend::detail::parallel_chunks(region.height(), 64, nthreads, [&](int row_begin, int row_end) {
+  parallel_chunks(region.height(), 64, nthreads, [&](int row_begin, int row_end) {
     // Two cached low-resolution rows, combined then upsampled horizontally.
     LowRowCache low_rows(terms, low_w, 0);
     std::vector<float> rows_bias[2] = {std::vector<float>(columns), std::vector<float>(columns)};

@@ -5,13 +5,13 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <random>
 #include <set>
 #include <sstream>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/image/io.h"
 #include "perfuse/rig/rig_graph.h"
@@ -435,11 +435,9 @@ void write_rig(const Rig& source, const fs::path& folder, bool overwrite) {
   if (rig.beta) rig.beta_file = {"beta.exr", "beta"};
   if (rig.albedo_lut) rig.albedo_lut->file = "albedo_lut.exr";
 
-  std::random_device random;
-  const fs::path temporary =
-      parent / fmt::format(".{}.tmp-{}-{:08x}", target.filename().string(), ::getpid(), random());
-  const fs::path old =
-      parent / fmt::format(".{}.old-{}-{:08x}", target.filename().string(), ::getpid(), random());
+  // Two fresh hidden names beside the target (perfuse/base/atomic_file.h): the new folder, then the old.
+  const fs::path temporary = temporary_path_beside(target);
+  const fs::path old = temporary_path_beside(target);
   try {
     if (!fs::create_directory(temporary, ec) || ec) {
       throw Error(ErrorCode::kFileWrite, fmt::format("{}: cannot create a folder in {} ({})", folder.string(),

@@ -1,10 +1,10 @@
 # core/rig — the appearance rig: build, wheel, evaluation, folder on disk, host graph (SPEC §4, §5).
 # Layers: uses base, image and blend.
-target_sources(perfuse_core PRIVATE
-  ${CMAKE_CURRENT_LIST_DIR}/weights.cpp
-  ${CMAKE_CURRENT_LIST_DIR}/build_rig.cpp
-  ${CMAKE_CURRENT_LIST_DIR}/haemoglobin.cpp
-  ${CMAKE_CURRENT_LIST_DIR}/rig_folder.cpp
-  ${CMAKE_CURRENT_LIST_DIR}/rig_graph.cpp
-  ${CMAKE_CURRENT_LIST_DIR}/weights_curve.cpp)
+perfuse_module_sources(
+  RUNTIME ${CMAKE_CURRENT_LIST_DIR}/weights.cpp
+          ${CMAKE_CURRENT_LIST_DIR}/haemoglobin.cpp
+          ${CMAKE_CURRENT_LIST_DIR}/rig_folder.cpp
+          ${CMAKE_CURRENT_LIST_DIR}/rig_graph.cpp
+          ${CMAKE_CURRENT_LIST_DIR}/weights_curve.cpp
+  CORE_ONLY ${CMAKE_CURRENT_LIST_DIR}/build_rig.cpp)
 target_link_libraries(perfuse_core PRIVATE nlohmann_json::nlohmann_json)

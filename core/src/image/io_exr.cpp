@@ -1,0 +1,320 @@
+// perfuse/image/io.h for the host runtime (libperfuse_runtime): OpenEXR only, through tinyexr compiled
+// into the library with a static zlib, so a host's process (which has its own OpenImageIO and OpenEXR)
+// loads no second copy of either. Scanline and tiled (level 0) files; NONE, RLE, ZIPS, ZIP and PIZ
+// compression; half, float and uint channels. It keeps what io.cpp keeps — channel names and order
+// (perfuse:ChannelOrder), the colour space (perfuse:ColorSpace), the unit (perfuse:Unit) — and string,
+// int, float and double attributes as metadata; a file either writes reads the same through the other.
+// Other formats are refused with a message that names the file and says what reads them.
+#include <zlib.h>
+
+#define TINYEXR_IMPLEMENTATION
+#define TINYEXR_USE_MINIZ 0
+#define TINYEXR_USE_THREAD 0
+#define TINYEXR_USE_OPENMP 0
+#if defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wall"
+#pragma GCC diagnostic ignored "-Wextra"
+#pragma GCC diagnostic ignored "-Wunused-function"
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
+#pragma GCC diagnostic ignored "-Wcast-function-type"
+#endif
+#include <tinyexr.h>
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
+
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <memory>
+#include <numeric>
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include "io_common.h"
+#include "perfuse/base/atomic_file.h"
+#include "perfuse/base/error.h"
+#include "perfuse/image/io.h"
+
+namespace fs = std::filesystem;
+
+namespace perfuse::image {
+
+namespace {
+
+bool is_exr_path(const fs::path& path) {
+  std::string extension = path.extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return extension == ".exr";
+}
+
+[[noreturn]] void refuse_format(const fs::path& path, const char* what) {
+  throw Error(ErrorCode::kFileRead,
+              fmt::format("{}: the Perfuse host runtime {} OpenEXR (.exr) only; convert it with `perfuse "
+                          "convert` or `oiiotool`, or use libperfuse (the full library) outside the host",
+                          path.string(), what));
+}
+
+// tinyexr's error text, freed; "" when none.
+std::string take_error(const char* error) {
+  if (!error) return "";
+  std::string text = error;
+  FreeEXRErrorMessage(error);
+  return text;
+}
+
+// A parsed header, freed on scope exit.
+struct Header {
+  EXRHeader header;
+  Header() { InitEXRHeader(&header); }
+  ~Header() { FreeEXRHeader(&header); }
+  Header(const Header&) = delete;
+  Header& operator=(const Header&) = delete;
+};
+
+void parse_header(const fs::path& path, Header& parsed) {
+  check_readable(path);
+  if (!is_exr_path(path)) refuse_format(path, "reads");
+  EXRVersion version;
+  if (ParseEXRVersionFromFile(&version, path.string().c_str()) != TINYEXR_SUCCESS) {
+    throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot read image: not an OpenEXR file", path.string()));
+  }
+  if (version.multipart || version.non_image) {
+    throw Error(ErrorCode::kFileRead,
+                fmt::format("{}: a {} OpenEXR file; the host runtime reads single-part images", path.string(),
+                            version.multipart ? "multi-part" : "deep"));
+  }
+  const char* error = nullptr;
+  if (ParseEXRHeaderFromFile(&parsed.header, &version, path.string().c_str(), &error) != TINYEXR_SUCCESS) {
+    throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot read image: {}", path.string(), take_error(error)));
+  }
+}
+
+PixelType pixel_type_of(int exr_type) {
+  return exr_type == TINYEXR_PIXELTYPE_HALF ? PixelType::kHalf : PixelType::kFloat;  // uint is kept as float
+}
+
+std::string attribute_text(const EXRAttribute& attribute) {
+  return std::string(reinterpret_cast<const char*>(attribute.value), attribute.size);
+}
+
+FileInfo info_of(const fs::path& path, const EXRHeader& header) {
+  FileInfo info;
+  info.format = "openexr";
+  info.width = header.data_window.max_x - header.data_window.min_x + 1;
+  info.height = header.data_window.max_y - header.data_window.min_y + 1;
+  if (info.width <= 0 || info.height <= 0 || header.num_channels <= 0) {
+    throw Error(ErrorCode::kFileRead, fmt::format("{}: image has no pixels", path.string()));
+  }
+  for (int c = 0; c < header.num_channels; ++c) {
+    info.channel_names.emplace_back(header.channels[c].name);
+    if (info.channel_names.back().empty()) info.channel_names.back() = fmt::format("C{}", c);
+    info.pixel_types.push_back(pixel_type_of(header.pixel_types[c]));
+    if (header.channels[c].x_sampling != 1 || header.channels[c].y_sampling != 1) {
+      throw Error(ErrorCode::kFileRead, fmt::format("{}: channel \"{}\" is subsampled; expected full resolution",
+                                                    path.string(), info.channel_names.back()));
+    }
+  }
+  std::string order;
+  for (int a = 0; a < header.num_custom_attributes; ++a) {
+    const EXRAttribute& attribute = header.custom_attributes[a];
+    const std::string name = attribute.name, type = attribute.type;
+    if (name == kChannelOrderAttribute) {
+      order = attribute_text(attribute);
+    } else if (name == kColorSpaceAttribute) {
+      info.color_space = attribute_text(attribute);
+    } else if (name == kUnitAttribute) {
+      info.unit = attribute_text(attribute);
+    } else if (name.rfind("oiio:", 0) == 0) {
+      continue;
+    } else if (type == "string") {
+      info.metadata[name] = MetadataValue::from_string(attribute_text(attribute));
+    } else if ((type == "int" || type == "float") && attribute.size == 4) {
+      info.metadata[name] = {type, {attribute.value, attribute.value + 4}};
+    } else if (type == "double" && attribute.size == 8) {
+      info.metadata[name] = {type, {attribute.value, attribute.value + 8}};
+    }
+  }
+  restore_channel_order(info, order);
+  // As io.cpp: untagged files are "Raw" with one channel, else linear (EXR holds linear light).
+  if (info.color_space.empty()) info.color_space = info.channel_names.size() == 1 ? "Raw" : "Linear Rec.709";
+  return info;
+}
+
+// The value of pixel p of a loaded channel, as float.
+float value_at(const unsigned char* plane, int exr_type, std::size_t p) {
+  if (exr_type == TINYEXR_PIXELTYPE_UINT) return static_cast<float>(reinterpret_cast<const std::uint32_t*>(plane)[p]);
+  return reinterpret_cast<const float*>(plane)[p];
+}
+
+}  // namespace
+
+FileInfo read_file_info(const fs::path& path) {
+  Header parsed;
+  parse_header(path, parsed);
+  return info_of(path, parsed.header);
+}
+
+Map read_map(const fs::path& path, const ReadOptions& options) {
+  Header parsed;
+  parse_header(path, parsed);
+  EXRHeader& header = parsed.header;
+  const FileInfo info = info_of(path, header);
+  const std::vector<int> indices = channel_indices(path, info, options.channels);
+  for (int c = 0; c < header.num_channels; ++c) {
+    if (header.pixel_types[c] == TINYEXR_PIXELTYPE_HALF) header.requested_pixel_types[c] = TINYEXR_PIXELTYPE_FLOAT;
+  }
+  EXRImage image;
+  InitEXRImage(&image);
+  const char* error = nullptr;
+  if (LoadEXRImageFromFile(&image, &header, path.string().c_str(), &error) != TINYEXR_SUCCESS) {
+    throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot read pixels: {}", path.string(), take_error(error)));
+  }
+  std::unique_ptr<EXRImage, int (*)(EXRImage*)> owned(&image, FreeEXRImage);
+
+  std::vector<std::string> names;
+  std::vector<PixelType> types;
+  for (int index : indices) {
+    names.push_back(info.channel_names[index]);
+    types.push_back(info.pixel_types[index]);
+  }
+  Map map = Map::uninitialised(info.width, info.height, names);
+  const std::size_t width = info.width;
+  for (std::size_t i = 0; i < indices.size(); ++i) {
+    float* plane = map.plane(static_cast<int>(i));
+    const int c = info.file_channels[indices[i]];
+    const int type = header.requested_pixel_types[c];
+    if (!header.tiled) {
+      const std::size_t count = width * info.height;
+      for (std::size_t p = 0; p < count; ++p)
+        plane[p] = value_at(image.images[c], type, p);
+      continue;
+    }
+    std::fill(plane, plane + width * info.height, 0.0f);
+    for (int t = 0; t < image.num_tiles; ++t) {
+      const EXRTile& tile = image.tiles[t];
+      const int x0 = tile.offset_x * header.tile_size_x, y0 = tile.offset_y * header.tile_size_y;
+      for (int y = 0; y < tile.height; ++y) {
+        for (int x = 0; x < tile.width; ++x) {
+          if (x0 + x >= info.width || y0 + y >= info.height) continue;
+          plane[std::size_t(y0 + y) * width + x0 + x] =
+              value_at(tile.images[c], type, std::size_t(y) * header.tile_size_x + x);
+        }
+      }
+    }
+  }
+  map.set_file_pixel_types(types);
+  map.set_color_space(info.color_space);
+  map.set_unit(info.unit);
+  map.metadata() = info.metadata;
+  return map;
+}
+
+void write_map(const Map& map, const fs::path& path, const WriteOptions& options) {
+  if (map.empty())
+    throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: cannot write an empty map", path.string()));
+  if (!is_exr_path(path)) refuse_format(path, "writes");
+  if (options.pixel_type && *options.pixel_type != PixelType::kFloat && *options.pixel_type != PixelType::kHalf) {
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("{}: openexr cannot store {} pixels (EXR: half or float)", path.string(),
+                            pixel_type_name(*options.pixel_type)));
+  }
+  const int compression = [&] {
+    const std::string& name = options.compression;
+    if (name.empty() || name == "zip") return TINYEXR_COMPRESSIONTYPE_ZIP;
+    if (name == "zips") return TINYEXR_COMPRESSIONTYPE_ZIPS;
+    if (name == "rle") return TINYEXR_COMPRESSIONTYPE_RLE;
+    if (name == "piz") return TINYEXR_COMPRESSIONTYPE_PIZ;
+    if (name == "none") return TINYEXR_COMPRESSIONTYPE_NONE;
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("{}: compression \"{}\" is not one the host runtime writes (none, rle, zips, zip, piz)",
+                            path.string(), name));
+  }();
+
+  // OpenEXR lists channels sorted by name; the map's own order goes in perfuse:ChannelOrder.
+  const int nchannels = map.channels();
+  std::vector<int> sorted(nchannels);
+  std::iota(sorted.begin(), sorted.end(), 0);
+  std::sort(sorted.begin(), sorted.end(),
+            [&](int a, int b) { return std::strcmp(map.channel_names()[a].c_str(), map.channel_names()[b].c_str()) < 0; });
+  std::vector<EXRChannelInfo> channels(nchannels);
+  std::vector<int> input_types(nchannels, TINYEXR_PIXELTYPE_FLOAT), output_types(nchannels);
+  std::vector<const float*> planes(nchannels);
+  for (int i = 0; i < nchannels; ++i) {
+    const int c = sorted[i];
+    const std::string& name = map.channel_names()[c];
+    if (name.size() >= sizeof channels[i].name) {
+      throw Error(ErrorCode::kInvalidArgument,
+                  fmt::format("{}: channel name \"{}\" is longer than OpenEXR's 255 bytes", path.string(), name));
+    }
+    std::memset(&channels[i], 0, sizeof channels[i]);
+    std::memcpy(channels[i].name, name.c_str(), name.size() + 1);
+    PixelType type = PixelType::kFloat;
+    if (options.pixel_type) {
+      type = *options.pixel_type;
+    } else if (!map.file_pixel_types().empty() && map.file_pixel_types()[c] == PixelType::kHalf) {
+      type = PixelType::kHalf;
+    }
+    output_types[i] = type == PixelType::kHalf ? TINYEXR_PIXELTYPE_HALF : TINYEXR_PIXELTYPE_FLOAT;
+    planes[i] = map.plane(c);
+  }
+
+  std::vector<std::pair<std::string, std::string>> strings;  // (name, value): kept alive for the write
+  std::vector<EXRAttribute> attributes;
+  auto add_attribute = [&](const std::string& name, const std::string& type, const unsigned char* bytes, int size) {
+    EXRAttribute attribute;
+    std::memset(&attribute, 0, sizeof attribute);
+    std::snprintf(attribute.name, sizeof attribute.name, "%s", name.c_str());
+    std::snprintf(attribute.type, sizeof attribute.type, "%s", type.c_str());
+    attribute.value = const_cast<unsigned char*>(bytes);
+    attribute.size = size;
+    attributes.push_back(attribute);
+  };
+  strings.reserve(map.metadata().size() + 3);
+  auto add_string = [&](const std::string& name, const std::string& value) {
+    strings.emplace_back(name, value);
+    add_attribute(name, "string", reinterpret_cast<const unsigned char*>(strings.back().second.data()),
+                  static_cast<int>(strings.back().second.size()));
+  };
+  for (const auto& [name, value] : map.metadata()) {
+    if (value.type == "string") {
+      add_string(name, std::string(value.bytes.begin(), value.bytes.end()));
+    } else if (((value.type == "int" || value.type == "float") && value.bytes.size() == 4) ||
+               (value.type == "double" && value.bytes.size() == 8)) {
+      add_attribute(name, value.type, value.bytes.data(), static_cast<int>(value.bytes.size()));
+    }
+  }
+  if (const std::string order = channel_order_of(map.channel_names()); !order.empty())
+    add_string(kChannelOrderAttribute, order);
+  add_string(kColorSpaceAttribute, map.color_space());
+  if (!map.unit().empty()) add_string(kUnitAttribute, map.unit());
+
+  EXRHeader header;
+  InitEXRHeader(&header);
+  header.num_channels = nchannels;
+  header.channels = channels.data();
+  header.pixel_types = input_types.data();
+  header.requested_pixel_types = output_types.data();
+  header.compression_type = compression;
+  header.num_custom_attributes = static_cast<int>(attributes.size());
+  header.custom_attributes = attributes.empty() ? nullptr : attributes.data();
+  EXRImage image;
+  InitEXRImage(&image);
+  image.num_channels = nchannels;
+  image.width = map.width();
+  image.height = map.height();
+  image.images = reinterpret_cast<unsigned char**>(const_cast<float**>(planes.data()));
+
+  write_atomically(path, [&](const fs::path& temporary) {
+    const char* error = nullptr;
+    if (SaveEXRImageToFile(&image, &header, temporary.string().c_str(), &error) != TINYEXR_SUCCESS) {
+      throw Error(ErrorCode::kFileWrite, fmt::format("{}: cannot write: {}", path.string(), take_error(error)));
+    }
+  });
+}
+
+}  // namespace perfuse::image
