@@ -138,6 +138,10 @@ PERFUSE_API PerfuseError perfuse_rig_evaluate(PerfuseRig rig, const char* const*
 PERFUSE_API PerfuseError perfuse_rig_evaluate_output(PerfuseRig rig, const char* output,
                                                      const char* const* names, const double* weights,
                                                      int count, PerfuseMap divergence, PerfuseMap* out_map);
+/* A copy of one of the rig's own maps: "neutral_haemoglobin", "neutral_melanin", "h0" (W x H x 1), "beta"
+ * (the fitted coefficient of the geometric model, when the rig has one) or "albedo_lut" (R, G, B, when the
+ * rig has one). */
+PERFUSE_API PerfuseError perfuse_rig_map(PerfuseRig rig, const char* name, PerfuseMap* out_map);
 /* A wheel position (x, y) in the unit disc -> normalised weights over the rig's wheel expressions:
  * *out_neutral, and out_weights[i] for expression i (perfuse_rig_expression_count entries; 0 for extra
  * states, which are not on the wheel). */
@@ -168,6 +172,12 @@ PERFUSE_API PerfuseError perfuse_divergence_set_uv_layout(PerfuseDivergence dive
  * "divergence" (unit "1"); 0 outside the charts and their gutter. */
 PERFUSE_API PerfuseError perfuse_divergence_per_texel(PerfuseDivergence divergence, const float* xyz,
                                                       int vertex_count, PerfuseMap* out_map);
+
+/* The geometric model per texel: H = neutral + beta x divergence, where beta and the divergence are
+ * finite (the neutral value elsewhere). Three W x H x 1 maps of one size; the result is W x H x 1
+ * "haemoglobin" with the neutral's tags (as `perfuse geo eval`). */
+PERFUSE_API PerfuseError perfuse_geometric_haemoglobin(PerfuseMap neutral, PerfuseMap beta, PerfuseMap divergence,
+                                                       PerfuseMap* out_map);
 
 #ifdef __cplusplus
 }

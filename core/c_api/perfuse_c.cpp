@@ -13,6 +13,7 @@
 #include "perfuse/base/threads.h"
 #include "perfuse/base/version.h"
 #include "perfuse/geometry/bake_vertex_values.h"
+#include "perfuse/geometry/divergence_haemoglobin.h"
 #include "perfuse/image/io.h"
 #include "perfuse/rig/blend_weights.h"
 #include "perfuse/rig/haemoglobin.h"
@@ -336,6 +337,31 @@ PerfuseError perfuse_rig_evaluate_output(PerfuseRig rig, const char* output, con
   });
 }
 
+PerfuseError perfuse_rig_map(PerfuseRig rig, const char* name, PerfuseMap* out_map) {
+  return guarded([&] {
+    require(out_map != nullptr, "out_map is NULL");
+    *out_map = nullptr;
+    require(rig != nullptr && name != nullptr, "rig and name must not be NULL");
+    const perfuse::rig::Rig& r = rig->rig;
+    const std::string which = name;
+    const perfuse::image::Map* map = which == "neutral_haemoglobin" ? &r.neutral_haemoglobin
+                                     : which == "neutral_melanin"   ? &r.neutral_melanin
+                                     : which == "h0"                ? &r.h0
+                                     : which == "beta"              ? (r.beta ? &*r.beta : nullptr)
+                                     : which == "albedo_lut"        ? (r.albedo_lut ? &r.albedo_lut->lut : nullptr)
+                                                                    : nullptr;
+    if (map == nullptr) {
+      const bool known = which == "beta" || which == "albedo_lut";
+      throw Error(ErrorCode::kInvalidArgument,
+                  known ? "the rig has no " + which + " map (rig build --" +
+                              (which == "beta" ? std::string("beta") : std::string("albedo-lut")) + ")"
+                        : "no rig map \"" + which +
+                              "\" (expected neutral_haemoglobin, neutral_melanin, h0, beta or albedo_lut)");
+    }
+    *out_map = new_handle(perfuse::image::Map(*map));
+  });
+}
+
 PerfuseError perfuse_rig_wheel_weights(PerfuseRig rig, double x, double y, double* out_neutral,
                                        double* out_weights) {
   return guarded([&] {
@@ -438,6 +464,15 @@ PerfuseError perfuse_divergence_per_texel(PerfuseDivergence divergence, const fl
         perfuse::geometry::bake_vertex_values(*divergence->raster, {divergence->frame.vertex}, {"divergence"});
     map.set_unit("1");
     *out_map = new_handle(std::move(map));
+  });
+}
+
+PerfuseError perfuse_geometric_haemoglobin(PerfuseMap neutral, PerfuseMap beta, PerfuseMap divergence,
+                                          PerfuseMap* out_map) {
+  return guarded([&] {
+    require(out_map != nullptr, "out_map is NULL");
+    *out_map = nullptr;
+    *out_map = new_handle(perfuse::geometry::divergence_haemoglobin(map_of(neutral), map_of(beta), map_of(divergence)));
   });
 }
 

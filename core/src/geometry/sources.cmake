@@ -3,6 +3,7 @@ perfuse_module_sources(
           ${CMAKE_CURRENT_LIST_DIR}/surface_divergence.cpp
           ${CMAKE_CURRENT_LIST_DIR}/rasterize_uv.cpp
           ${CMAKE_CURRENT_LIST_DIR}/bake_vertex_values.cpp
+          ${CMAKE_CURRENT_LIST_DIR}/divergence_haemoglobin.cpp
   CORE_ONLY ${CMAKE_CURRENT_LIST_DIR}/read_mesh.cpp
             ${CMAKE_CURRENT_LIST_DIR}/read_obj.cpp
             ${CMAKE_CURRENT_LIST_DIR}/read_ply.cpp

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <random>
 #include <string>
@@ -19,6 +20,7 @@
 #include "perfuse.h"
 #include "perfuse/base/error.h"
 #include "perfuse/geometry/bake_vertex_values.h"
+#include "perfuse/geometry/divergence_haemoglobin.h"
 #include "perfuse/geometry/mesh.h"
 #include "perfuse/geometry/rasterize_uv.h"
 #include "perfuse/geometry/surface_divergence.h"
@@ -127,7 +129,8 @@ TEST(HostRuntime, LeavesOutOnlyTheColourFunctions) {
   ASSERT_TRUE(rt.loaded());
   EXPECT_EQ(rt.symbol("perfuse_color_transform"), nullptr);
   EXPECT_EQ(rt.symbol("perfuse_color_space_names"), nullptr);
-  for (const char* name : {"perfuse_rig_load", "perfuse_rig_evaluate", "perfuse_rig_evaluate_output",
+  for (const char* name : {"perfuse_rig_load", "perfuse_rig_evaluate", "perfuse_rig_evaluate_output", "perfuse_rig_map",
+                           "perfuse_geometric_haemoglobin",
                            "perfuse_rig_wheel_weights", "perfuse_divergence_create", "perfuse_divergence_per_vertex",
                            "perfuse_divergence_set_uv_layout", "perfuse_divergence_per_texel", "perfuse_map_load",
                            "perfuse_map_save"}) {
@@ -200,6 +203,32 @@ TEST(HostRuntime, RigEvaluationEqualsTheCoreBitForBit) {
       }
     }
   }
+  // The rig's own maps, and the geometric model on them.
+  PerfuseMap neutral = nullptr, beta = nullptr;
+  ASSERT_EQ(RT(rt, perfuse_rig_map)(rig, "neutral_haemoglobin", &neutral), PERFUSE_OK) << rt.last_error();
+  expect_same_pixels(pixels_of(rt, neutral), core_rig.neutral_haemoglobin);
+  EXPECT_EQ(RT(rt, perfuse_rig_map)(rig, "beta", &beta), PERFUSE_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(rt.last_error().find("--beta"), std::string::npos) << rt.last_error();
+  EXPECT_EQ(RT(rt, perfuse_rig_map)(rig, "nose", &beta), PERFUSE_ERROR_INVALID_ARGUMENT);
+  Map beta_map = noise(41, 29, 0.02f, 0.01f, 8, "beta"), divergence = noise(41, 29, 0.0f, 0.3f, 9, "divergence");
+  divergence.data()[17] = std::numeric_limits<float>::quiet_NaN();  // no deformation known there
+  const char* beta_name = "beta";
+  const char* divergence_name = "divergence";
+  PerfuseMap divergence_handle = nullptr;
+  ASSERT_EQ(RT(rt, perfuse_map_create)(41, 29, 1, &beta_name, &beta), PERFUSE_OK);
+  ASSERT_EQ(RT(rt, perfuse_map_create)(41, 29, 1, &divergence_name, &divergence_handle), PERFUSE_OK);
+  std::memcpy(RT(rt, perfuse_map_data)(beta), beta_map.data(), sizeof(float) * beta_map.pixel_count());
+  std::memcpy(RT(rt, perfuse_map_data)(divergence_handle), divergence.data(), sizeof(float) * divergence.pixel_count());
+  PerfuseMap geometric = nullptr;
+  ASSERT_EQ(RT(rt, perfuse_geometric_haemoglobin)(neutral, beta, divergence_handle, &geometric), PERFUSE_OK)
+      << rt.last_error();
+  const Map expected_geometric =
+      perfuse::geometry::divergence_haemoglobin(core_rig.neutral_haemoglobin, beta_map, divergence);
+  expect_same_pixels(pixels_of(rt, geometric), expected_geometric);
+  EXPECT_EQ(pixels_of(rt, geometric).values[17], core_rig.neutral_haemoglobin.data()[17]);
+  EXPECT_EQ(RT(rt, perfuse_geometric_haemoglobin)(neutral, beta, nullptr, &geometric), PERFUSE_ERROR_INVALID_ARGUMENT);
+  for (PerfuseMap m : {neutral, beta, divergence_handle, geometric})
+    RT(rt, perfuse_map_release)(m);
   RT(rt, perfuse_rig_release)(rig);
 }
 
