@@ -1,45 +1,32 @@
 """Bake the Perfuse Divergence SOP's inputs to per-frame texel-space maps, for renderers and the farm.
 
-For each frame: the SOP's first input (the animated face) at that frame and its second input (the rest
-face, with UVs) are written as OBJ (hou.Geometry.saveToFile), and the perfuse command computes the
-texel-space divergence map (`perfuse geo divergence --per texel`) and, with a β (the rig's own fitted
-one, or a given map used with the rig's neutral haemoglobin), the geometric haemoglobin (`perfuse geo
-eval`). The command writes each
-map atomically; maps already there are left alone unless overwrite is asked.
+For each frame: the SOP's first input (the animated face) at that frame against its second input (the
+rest face, with UVs), read as arrays (hou.Geometry: P, polygons, uv), give the texel-space divergence
+map and, with a β (the rig's own fitted one, or a given map used with the rig's neutral haemoglobin),
+the geometric haemoglobin — computed in Houdini's process by the binding (perfuse.texel_bake, on the
+host runtime), as `perfuse geo divergence --per texel` and `perfuse geo eval` would. Each map is written
+atomically; maps already there are left alone unless overwrite is asked.
 
     hython -m perfuse_houdini.bake --hip shot.hip --node /obj/face/perfuse_divergence1 \\
         --frames 1001-1100 --out '$HIP/perfuse/divergence.$F4.exr'
 
 (a TOP Python Script / Generic Generator or a ROP Shell can run exactly this line), or the node's Bake
 button, which uses its Divergence Maps, Frame Range, Rig Folder and Beta Map parameters.
-The perfuse command is $PERFUSE_CLI, else the package's bin/perfuse, else `perfuse` on PATH.
 """
 
 import argparse
-import os
 import re
-import shutil
-import subprocess
 import sys
-import tempfile
-from pathlib import Path
 
 import hou
+import numpy
 
-PACKAGE = Path(__file__).resolve().parents[2]  # <package>/python/perfuse_houdini/bake.py
+from perfuse import texel_bake
+from perfuse.texel_bake import HostMesh
 
 
 class BakeError(RuntimeError):
     pass
-
-
-def perfuse_command():
-    candidates = [os.environ.get("PERFUSE_CLI"), str(PACKAGE / "bin" / "perfuse"), shutil.which("perfuse")]
-    for candidate in candidates:
-        if candidate and os.path.isfile(candidate) and os.access(candidate, os.X_OK):
-            return candidate
-    raise BakeError("cannot find the perfuse command: set PERFUSE_CLI, or install it in the package's bin/ "
-                    "or on PATH")
 
 
 def frame_path(pattern, frame):
@@ -47,73 +34,71 @@ def frame_path(pattern, frame):
     return hou.expandStringAtFrame(pattern, float(frame))
 
 
-def _run(command, what):
-    result = subprocess.run([str(c) for c in command], capture_output=True, text=True)
-    if result.returncode != 0:
-        raise BakeError(f"{what}: {result.stderr.strip() or result.stdout.strip()}")
+def positions_of(geometry):
+    """The points' positions, (#points, 3) float32 (hou.Geometry.pointFloatAttribValues("P"))."""
+    return numpy.asarray(geometry.pointFloatAttribValues("P"), dtype=numpy.float32).reshape(-1, 3)
+
+
+def mesh_arrays(geometry, what):
+    """A SOP's geometry as a perfuse.texel_bake.HostMesh: polygons with their point numbers and the uv
+    attribute, a point attribute (one UV per point) or a vertex attribute (one per polygon corner)."""
+    sizes, corners, vertex_uvs = [], [], []
+    uv_on_vertices = geometry.findPointAttrib("uv") is None and geometry.findVertexAttrib("uv") is not None
+    for prim in geometry.prims():
+        if prim.type() != hou.primType.Polygon:
+            raise BakeError(f"{what}: primitive {prim.number()} is a {prim.type().name()}, expected polygons only")
+        points = [point.number() for point in prim.points()]
+        sizes.append(len(points))
+        corners += points
+        if uv_on_vertices:
+            vertex_uvs += [vertex.attribValue("uv")[:2] for vertex in prim.vertices()]
+    if not sizes:
+        raise BakeError(f"{what}: no polygons")
+    if uv_on_vertices:
+        uvs, face_uvs = numpy.asarray(vertex_uvs, dtype=numpy.float32), numpy.arange(len(corners))
+    elif geometry.findPointAttrib("uv") is not None:
+        uvs = numpy.asarray(geometry.pointFloatAttribValues("uv"), dtype=numpy.float32).reshape(len(positions_of(geometry)), -1)[:, :2]
+        face_uvs = corners
+    else:
+        raise BakeError(f"{what}: no uv attribute (point or vertex); a texel-space bake needs UVs")
+    return HostMesh(positions_of(geometry), sizes, corners, uvs, face_uvs)
 
 
 def bake(node_path, frames, pattern, size=None, rig=None, beta=None, geometric_pattern=None, overwrite=False,
          progress=None):
-    """Writes the divergence map of every frame (and the geometric haemoglobin when beta is given).
-    Returns (written, skipped) lists of paths."""
+    """Writes the divergence map of every frame (and the geometric haemoglobin when there is a β), in
+    Houdini's own process through the binding (perfuse.texel_bake on the host runtime): the SOP's first
+    input (the animated face) at each frame against its second (the rest face, with UVs). Returns
+    (written, skipped) lists of paths."""
+    import perfuse
+
     node = hou.node(node_path)
     if node is None:
         raise BakeError(f"no node {node_path}")
     deformed, rest = node.input(0), node.input(1)
     if deformed is None or rest is None:
         raise BakeError(f"{node_path}: both inputs must be connected (animated face, rest face)")
-    rig_beta = False
+    loaded = None
     if rig:
-        import perfuse
         try:
             loaded = perfuse.Rig.load(rig)
         except (perfuse.PerfuseError, OSError) as error:
             raise BakeError(f"rig {rig}: {error}") from None
-        size = size or loaded.width
-        rig_beta = "beta" in loaded.manifest.get("maps", {})
     if beta and not rig:
         raise BakeError("a β map needs the rig folder too (its neutral haemoglobin)")
-    geometric = bool(geometric_pattern) and (bool(beta) or rig_beta)
     if beta and not geometric_pattern:
         raise BakeError("a β map needs a pattern for the geometric haemoglobin maps")
-    command = perfuse_command()
-    written, skipped = [], []
-    with tempfile.TemporaryDirectory(prefix="perfuse_bake_") as scratch:
-        scratch = Path(scratch)
-        rest_obj = scratch / "rest.obj"
-        rest.geometry().saveToFile(str(rest_obj))
-        if beta:  # an explicit β map: the rig's neutral haemoglobin beside it
-            neutral = scratch / "neutral.exr"
-            loaded.evaluate({}).save(str(neutral))
-            model = ["--neutral", neutral, "--beta", beta]
-        else:  # the rig's own fitted β
-            model = ["--rig", rig]
-        frames = list(frames)
-        for done, frame in enumerate(frames, 1):
-            out = Path(frame_path(pattern, frame))
-            targets = [out] + ([Path(frame_path(geometric_pattern, frame))] if geometric else [])
-            if not overwrite and all(t.exists() for t in targets):
-                skipped += targets
-                continue
-            mesh_obj = scratch / "frame.obj"
-            deformed.geometryAtFrame(float(frame)).saveToFile(str(mesh_obj))
-            out.parent.mkdir(parents=True, exist_ok=True)
-            divergence = ["--rest", rest_obj, "--mesh", mesh_obj]
-            if overwrite or not out.exists():
-                _run([command, "-q", "geo", "divergence", *divergence, "--per", "texel", "--out", out,
-                      *(["--size", size] if size else [])], f"frame {frame}")
-                written.append(out)
-            else:
-                skipped.append(out)
-            if geometric and (overwrite or not targets[1].exists()):
-                targets[1].parent.mkdir(parents=True, exist_ok=True)
-                _run([command, "-q", "geo", "eval", *model, *divergence, "--out", targets[1]],
-                     f"frame {frame} (geometric haemoglobin)")
-                written.append(targets[1])
-            if progress is not None and progress(done, len(frames)) is False:
-                break
-    return written, skipped
+    geometric = bool(geometric_pattern) and (bool(beta) or (loaded is not None and
+                                                             "beta" in loaded.manifest.get("maps", {})))
+    try:
+        return texel_bake.bake_divergence(
+            mesh_arrays(rest.geometry(), f"{rest.path()} (the rest face)"), frames,
+            lambda frame: positions_of(deformed.geometryAtFrame(float(frame))),
+            lambda frame: frame_path(pattern, frame), size=size, rig=loaded, beta=beta,
+            geometric_path=(lambda frame: frame_path(geometric_pattern, frame)) if geometric else None,
+            overwrite=overwrite, progress=progress)
+    except (perfuse.PerfuseError, ValueError, OSError) as error:
+        raise BakeError(str(error)) from None
 
 
 def bake_node(node):

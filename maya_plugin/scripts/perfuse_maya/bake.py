@@ -7,24 +7,18 @@ bake_outputs(network, frames, folder): the rig's outputs (haemoglobin, melanin, 
 bake_divergence(mesh, rest, frames, pattern): the texel-space divergence of a mesh against its rest
     mesh for every frame (the map the network's attribute_input file node reads), and with a β (the
     rig's own, or a given map) the geometric haemoglobin: the mesh at each frame (MFnMesh: points, faces,
-    UVs) is written as OBJ and the perfuse command does the raster (`perfuse geo divergence --per texel`, `perfuse geo eval`).
+    UVs) goes to the binding in Maya's own process (perfuse.texel_bake, on the host runtime), no command.
 Progress shows in Maya's progress window and can be cancelled there. Errors: MGlobal.displayError.
 """
 
-import os
-import shutil
-import subprocess
-import tempfile
-from pathlib import Path
-
+import numpy
 from maya import cmds
 from maya.api import OpenMaya as om
 
-from perfuse import host
+from perfuse import host, texel_bake
+from perfuse.texel_bake import HostMesh
 
 from .errors import fail
-
-MODULE = Path(__file__).resolve().parents[2]  # <module>/scripts/perfuse_maya/bake.py
 
 
 class _Progress:
@@ -57,43 +51,28 @@ def bake_outputs(network, frames, folder, outputs=("haemoglobin",), existing="sk
         progress.close()
 
 
-def perfuse_command():
-    for candidate in (os.environ.get("PERFUSE_CLI"), str(MODULE / "bin" / "perfuse"), shutil.which("perfuse")):
-        if candidate and os.path.isfile(candidate) and os.access(candidate, os.X_OK):
-            return candidate
-    fail("cannot find the perfuse command: set PERFUSE_CLI, or install it in the module's bin/ or on PATH")
-
-
-def write_obj(path, mesh_name):
-    """The mesh shape `mesh_name` as it is now (points in object space, faces, the current UV set) as OBJ."""
+def mesh_arrays(mesh_name, need_uvs=True):
+    """The mesh shape `mesh_name` as it is now (MFnMesh: object-space points, faces, the current UV set)
+    as a perfuse.texel_bake.HostMesh."""
     selection = om.MSelectionList()
     selection.add(mesh_name)
     mesh = om.MFnMesh(selection.getDagPath(0))
-    points = mesh.getPoints(om.MSpace.kObject)
+    points = numpy.array([(p.x, p.y, p.z) for p in mesh.getPoints(om.MSpace.kObject)], dtype=numpy.float32)
     counts, vertices = mesh.getVertices()
+    if not need_uvs:
+        return HostMesh(points, list(counts), list(vertices))
     us, vs = mesh.getUVs()
     uv_counts, uv_ids = mesh.getAssignedUVs()
     if len(uv_ids) != len(vertices) or list(uv_counts) != list(counts):
         fail(f"{mesh_name}: every face needs UVs in the current UV set for a texel-space bake")
-    lines = [f"v {p.x!r} {p.y!r} {p.z!r}" for p in points]
-    lines += [f"vt {u!r} {v!r}" for u, v in zip(us, vs)]
-    start = 0
-    for count in counts:
-        corners = range(start, start + count)
-        lines.append("f " + " ".join(f"{vertices[i] + 1}/{uv_ids[i] + 1}" for i in corners))
-        start += count
-    Path(path).write_text("\n".join(lines) + "\n")
-
-
-def _run(command, what):
-    result = subprocess.run([str(c) for c in command], capture_output=True, text=True)
-    if result.returncode != 0:
-        fail(f"{what}: {result.stderr.strip() or result.stdout.strip()}")
+    return HostMesh(points, list(counts), list(vertices), numpy.column_stack([us, vs]), list(uv_ids))
 
 
 def bake_divergence(mesh, rest, frames, pattern, size=None, rig=None, beta=None, geometric_pattern=None,
                     overwrite=False):
-    """pattern, geometric_pattern: paths with "{frame:04d}"-style fields. Returns (written, skipped)."""
+    """pattern, geometric_pattern: paths with "{frame:04d}"-style fields. Returns (written, skipped).
+    The divergence and the geometric haemoglobin are computed in Maya's process by the binding
+    (perfuse.texel_bake: the host runtime, or its numpy path), from MFnMesh's arrays."""
     for name in (mesh, rest):
         if not cmds.objExists(name) or cmds.nodeType(name) != "mesh":
             fail(f"{name!r} is not a mesh shape")
@@ -106,47 +85,25 @@ def bake_divergence(mesh, rest, frames, pattern, size=None, rig=None, beta=None,
             rig_object = perfuse.Rig.load(rig)
         except (perfuse.PerfuseError, OSError) as error:
             fail(f"cannot load the rig {rig}: {error}")
-    size = size or (rig_object.width if rig_object else None)
     # The geometric haemoglobin: with a given β map, or the rig's own fitted β.
     geometric = bool(geometric_pattern) and (bool(beta) or (rig_object is not None and
                                                              "beta" in rig_object.manifest.get("maps", {})))
-    command = perfuse_command()
-    frames = list(frames)
-    written, skipped = [], []
     now = cmds.currentTime(query=True)
+
+    def positions_at(frame):
+        cmds.currentTime(float(frame), edit=True)
+        return mesh_arrays(mesh, need_uvs=False).positions
+
+    frames = list(frames)
     progress = _Progress("Perfuse: baking the divergence", len(frames))
     try:
-        with tempfile.TemporaryDirectory(prefix="perfuse_bake_") as scratch:
-            scratch = Path(scratch)
-            rest_obj, mesh_obj = scratch / "rest.obj", scratch / "frame.obj"
-            write_obj(rest_obj, rest)
-            model = ["--rig", rig]
-            if beta:
-                neutral = scratch / "neutral.exr"
-                rig_object.evaluate({}).save(str(neutral))
-                model = ["--neutral", neutral, "--beta", beta]
-            for done, frame in enumerate(frames, 1):
-                targets = [Path(pattern.format(frame=frame))]
-                if geometric:
-                    targets.append(Path(geometric_pattern.format(frame=frame)))
-                todo = [t for t in targets if overwrite or not t.exists()]
-                skipped += [t for t in targets if t not in todo]
-                if todo:
-                    cmds.currentTime(float(frame), edit=True)
-                    write_obj(mesh_obj, mesh)
-                    inputs = ["--rest", rest_obj, "--mesh", mesh_obj]
-                    for target in todo:
-                        target.parent.mkdir(parents=True, exist_ok=True)
-                        if target == targets[0]:
-                            _run([command, "-q", "geo", "divergence", *inputs, "--per", "texel", "--out", target,
-                                  *(["--size", size] if size else [])], f"frame {frame}")
-                        else:
-                            _run([command, "-q", "geo", "eval", *model, *inputs, "--out", target],
-                                 f"frame {frame} (geometric haemoglobin)")
-                        written.append(target)
-                if not progress(done):
-                    break
+        return texel_bake.bake_divergence(
+            mesh_arrays(rest), frames, positions_at, lambda frame: pattern.format(frame=frame), size=size,
+            rig=rig_object if geometric or size is None else None, beta=beta,
+            geometric_path=(lambda frame: geometric_pattern.format(frame=frame)) if geometric else None,
+            overwrite=overwrite, progress=lambda done, total: progress(done))
+    except (perfuse.PerfuseError, ValueError, OSError) as error:
+        fail(f"bake of {mesh}: {error}")
     finally:
         progress.close()
         cmds.currentTime(now, edit=True)
-    return written, skipped

@@ -1,7 +1,7 @@
 """A recorded stand-in for Houdini's `hou` module: exactly the calls the Perfuse SOP and its bake make,
 with the signatures and exceptions of the Houdini 20 HOM reference (hou.pwd, hou.Node.input / evalParm /
 path / geometry / geometryAtFrame, hou.Geometry.pointFloatAttribValues / prims / findPointAttrib /
-addAttrib / setPointFloatAttribValues, hou.Prim.type / points / number, hou.Point.number,
+findVertexAttrib / addAttrib / setPointFloatAttribValues, hou.Prim.type / points / number, hou.Point.number,
 hou.attribType, hou.attribData, hou.primType, hou.NodeError, hou.OperationFailed,
 hou.GeometryPermissionError, hou.InvalidSize, hou.hipFile.load, hou.node).
 
@@ -104,7 +104,7 @@ class Geometry:
         self._attribs = {}  # name -> (Attrib, values list)
         self.read_only = read_only
         self.calls = []
-        self.standin_uv = None  # per-point (u, v), written by saveToFile
+        self.standin_uv = None  # per-point (u, v): the point attribute "uv" (Houdini's is 3 floats: u, v, 0)
 
     def copy(self, read_only=False):
         other = Geometry(self._points, self._prims, read_only)
@@ -122,6 +122,8 @@ class Geometry:
             raise TypeError("pointFloatAttribValues(name: str)")
         if name == "P":
             return tuple(c for p in self._points for c in p)
+        if name == "uv" and self.standin_uv is not None:
+            return tuple(c for u, v in self.standin_uv for c in (float(u), float(v), 0.0))
         if name not in self._attribs or self._attribs[name][0].dataType() is not attribData.Float:
             raise OperationFailed(f"Invalid attribute name: {name}")
         return tuple(self._attribs[name][1])
@@ -132,8 +134,15 @@ class Geometry:
     def findPointAttrib(self, name):
         if not isinstance(name, str):
             raise TypeError("findPointAttrib(name: str)")
+        if name == "uv" and self.standin_uv is not None:
+            return Attrib("uv", attribData.Float, 3)
         entry = self._attribs.get(name)
         return None if entry is None else entry[0]
+
+    def findVertexAttrib(self, name):
+        if not isinstance(name, str):
+            raise TypeError("findVertexAttrib(name: str)")
+        return None  # the stand-in models point attributes only
 
     def addAttrib(self, attrib_type, name, default_value, transform_as_normal=False, create_local_variable=True):
         self.calls.append(("addAttrib", attrib_type, name, default_value))
@@ -166,23 +175,6 @@ class Geometry:
 
     def standin_values(self, name):
         return self._attribs[name][1]
-
-    def saveToFile(self, file_name):
-        """Writes the geometry; the stand-in writes .obj only, as Houdini's OBJ writer lays it out: v per
-        point, vt per point when the geometry has a uv attribute, f with 1-based point (/uv) numbers."""
-        self.calls.append(("saveToFile", file_name))
-        if not isinstance(file_name, str):
-            raise TypeError("saveToFile(file_name: str)")
-        if not file_name.endswith(".obj"):
-            raise OperationFailed(f"the stand-in writes .obj only, not {file_name}")
-        lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in self._points]
-        uv = self.standin_uv
-        if uv is not None:
-            lines += [f"vt {u!r} {v!r}" for u, v in uv]
-        for _, numbers in self._prims:
-            lines.append("f " + " ".join(f"{n + 1}/{n + 1}" if uv is not None else str(n + 1) for n in numbers))
-        with open(file_name, "w") as stream:
-            stream.write("\n".join(lines) + "\n")
 
 
 class Parm:
