@@ -33,7 +33,7 @@ struct PerfuseRigHandle {
 struct PerfuseDivergenceHandle {
   perfuse::geometry::Mesh rest;  // with its UVs once perfuse_divergence_set_uv_layout gave them
   perfuse::geometry::DivergenceOperator divergence;
-  perfuse::geometry::DivergenceFrame frame;             // reused from call to call
+  perfuse::geometry::DivergenceFrame frame;           // reused from call to call
   std::optional<perfuse::geometry::UvRaster> raster;  // the UV layout, for per-texel bakes
 };
 

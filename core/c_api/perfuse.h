@@ -176,8 +176,8 @@ PERFUSE_API PerfuseError perfuse_divergence_per_texel(PerfuseDivergence divergen
 /* The geometric model per texel: H = neutral + beta x divergence, where beta and the divergence are
  * finite (the neutral value elsewhere). Three W x H x 1 maps of one size; the result is W x H x 1
  * "haemoglobin" with the neutral's tags (as `perfuse geo eval`). */
-PERFUSE_API PerfuseError perfuse_geometric_haemoglobin(PerfuseMap neutral, PerfuseMap beta, PerfuseMap divergence,
-                                                       PerfuseMap* out_map);
+PERFUSE_API PerfuseError perfuse_geometric_haemoglobin(PerfuseMap neutral, PerfuseMap beta,
+                                                       PerfuseMap divergence, PerfuseMap* out_map);
 
 #ifdef __cplusplus
 }

@@ -66,7 +66,9 @@ void clear_error() {
   t_last_message.clear();
 }
 
-std::string& string_result() { return t_string_result; }
+std::string& string_result() {
+  return t_string_result;
+}
 
 }  // namespace perfuse::c_api
 
@@ -348,8 +350,8 @@ PerfuseError perfuse_rig_map(PerfuseRig rig, const char* name, PerfuseMap* out_m
                                      : which == "neutral_melanin"   ? &r.neutral_melanin
                                      : which == "h0"                ? &r.h0
                                      : which == "beta"              ? (r.beta ? &*r.beta : nullptr)
-                                     : which == "albedo_lut"        ? (r.albedo_lut ? &r.albedo_lut->lut : nullptr)
-                                                                    : nullptr;
+                                     : which == "albedo_lut" ? (r.albedo_lut ? &r.albedo_lut->lut : nullptr)
+                                                             : nullptr;
     if (map == nullptr) {
       const bool known = which == "beta" || which == "albedo_lut";
       throw Error(ErrorCode::kInvalidArgument,
@@ -460,19 +462,20 @@ PerfuseError perfuse_divergence_per_texel(PerfuseDivergence divergence, const fl
                   "the divergence has no UV layout: call perfuse_divergence_set_uv_layout first");
     }
     divergence->divergence.apply(xyz, vertex_count, divergence->frame, true);
-    perfuse::image::Map map =
-        perfuse::geometry::bake_vertex_values(*divergence->raster, {divergence->frame.vertex}, {"divergence"});
+    perfuse::image::Map map = perfuse::geometry::bake_vertex_values(
+        *divergence->raster, {divergence->frame.vertex}, {"divergence"});
     map.set_unit("1");
     *out_map = new_handle(std::move(map));
   });
 }
 
 PerfuseError perfuse_geometric_haemoglobin(PerfuseMap neutral, PerfuseMap beta, PerfuseMap divergence,
-                                          PerfuseMap* out_map) {
+                                           PerfuseMap* out_map) {
   return guarded([&] {
     require(out_map != nullptr, "out_map is NULL");
     *out_map = nullptr;
-    *out_map = new_handle(perfuse::geometry::divergence_haemoglobin(map_of(neutral), map_of(beta), map_of(divergence)));
+    *out_map = new_handle(
+        perfuse::geometry::divergence_haemoglobin(map_of(neutral), map_of(beta), map_of(divergence)));
   });
 }
 

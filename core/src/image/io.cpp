@@ -13,12 +13,12 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "io_common.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/base/text.h"
 #include "perfuse/base/threads.h"
-#include "io_common.h"
 
 namespace fs = std::filesystem;
 

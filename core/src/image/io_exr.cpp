@@ -81,7 +81,8 @@ void parse_header(const fs::path& path, Header& parsed) {
   if (!is_exr_path(path)) refuse_format(path, "reads");
   EXRVersion version;
   if (ParseEXRVersionFromFile(&version, path.string().c_str()) != TINYEXR_SUCCESS) {
-    throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot read image: not an OpenEXR file", path.string()));
+    throw Error(ErrorCode::kFileRead,
+                fmt::format("{}: cannot read image: not an OpenEXR file", path.string()));
   }
   if (version.multipart || version.non_image) {
     throw Error(ErrorCode::kFileRead,
@@ -90,7 +91,8 @@ void parse_header(const fs::path& path, Header& parsed) {
   }
   const char* error = nullptr;
   if (ParseEXRHeaderFromFile(&parsed.header, &version, path.string().c_str(), &error) != TINYEXR_SUCCESS) {
-    throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot read image: {}", path.string(), take_error(error)));
+    throw Error(ErrorCode::kFileRead,
+                fmt::format("{}: cannot read image: {}", path.string(), take_error(error)));
   }
 }
 
@@ -115,8 +117,9 @@ FileInfo info_of(const fs::path& path, const EXRHeader& header) {
     if (info.channel_names.back().empty()) info.channel_names.back() = fmt::format("C{}", c);
     info.pixel_types.push_back(pixel_type_of(header.pixel_types[c]));
     if (header.channels[c].x_sampling != 1 || header.channels[c].y_sampling != 1) {
-      throw Error(ErrorCode::kFileRead, fmt::format("{}: channel \"{}\" is subsampled; expected full resolution",
-                                                    path.string(), info.channel_names.back()));
+      throw Error(ErrorCode::kFileRead,
+                  fmt::format("{}: channel \"{}\" is subsampled; expected full resolution", path.string(),
+                              info.channel_names.back()));
     }
   }
   std::string order;
@@ -147,7 +150,8 @@ FileInfo info_of(const fs::path& path, const EXRHeader& header) {
 
 // The value of pixel p of a loaded channel, as float.
 float value_at(const unsigned char* plane, int exr_type, std::size_t p) {
-  if (exr_type == TINYEXR_PIXELTYPE_UINT) return static_cast<float>(reinterpret_cast<const std::uint32_t*>(plane)[p]);
+  if (exr_type == TINYEXR_PIXELTYPE_UINT)
+    return static_cast<float>(reinterpret_cast<const std::uint32_t*>(plane)[p]);
   return reinterpret_cast<const float*>(plane)[p];
 }
 
@@ -166,13 +170,15 @@ Map read_map(const fs::path& path, const ReadOptions& options) {
   const FileInfo info = info_of(path, header);
   const std::vector<int> indices = channel_indices(path, info, options.channels);
   for (int c = 0; c < header.num_channels; ++c) {
-    if (header.pixel_types[c] == TINYEXR_PIXELTYPE_HALF) header.requested_pixel_types[c] = TINYEXR_PIXELTYPE_FLOAT;
+    if (header.pixel_types[c] == TINYEXR_PIXELTYPE_HALF)
+      header.requested_pixel_types[c] = TINYEXR_PIXELTYPE_FLOAT;
   }
   EXRImage image;
   InitEXRImage(&image);
   const char* error = nullptr;
   if (LoadEXRImageFromFile(&image, &header, path.string().c_str(), &error) != TINYEXR_SUCCESS) {
-    throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot read pixels: {}", path.string(), take_error(error)));
+    throw Error(ErrorCode::kFileRead,
+                fmt::format("{}: cannot read pixels: {}", path.string(), take_error(error)));
   }
   std::unique_ptr<EXRImage, int (*)(EXRImage*)> owned(&image, FreeEXRImage);
 
@@ -218,7 +224,8 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
   if (map.empty())
     throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: cannot write an empty map", path.string()));
   if (!is_exr_path(path)) refuse_format(path, "writes");
-  if (options.pixel_type && *options.pixel_type != PixelType::kFloat && *options.pixel_type != PixelType::kHalf) {
+  if (options.pixel_type && *options.pixel_type != PixelType::kFloat &&
+      *options.pixel_type != PixelType::kHalf) {
     throw Error(ErrorCode::kInvalidArgument,
                 fmt::format("{}: openexr cannot store {} pixels (EXR: half or float)", path.string(),
                             pixel_type_name(*options.pixel_type)));
@@ -230,17 +237,19 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
     if (name == "rle") return TINYEXR_COMPRESSIONTYPE_RLE;
     if (name == "piz") return TINYEXR_COMPRESSIONTYPE_PIZ;
     if (name == "none") return TINYEXR_COMPRESSIONTYPE_NONE;
-    throw Error(ErrorCode::kInvalidArgument,
-                fmt::format("{}: compression \"{}\" is not one the host runtime writes (none, rle, zips, zip, piz)",
-                            path.string(), name));
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        fmt::format("{}: compression \"{}\" is not one the host runtime writes (none, rle, zips, zip, piz)",
+                    path.string(), name));
   }();
 
   // OpenEXR lists channels sorted by name; the map's own order goes in perfuse:ChannelOrder.
   const int nchannels = map.channels();
   std::vector<int> sorted(nchannels);
   std::iota(sorted.begin(), sorted.end(), 0);
-  std::sort(sorted.begin(), sorted.end(),
-            [&](int a, int b) { return std::strcmp(map.channel_names()[a].c_str(), map.channel_names()[b].c_str()) < 0; });
+  std::sort(sorted.begin(), sorted.end(), [&](int a, int b) {
+    return std::strcmp(map.channel_names()[a].c_str(), map.channel_names()[b].c_str()) < 0;
+  });
   std::vector<EXRChannelInfo> channels(nchannels);
   std::vector<int> input_types(nchannels, TINYEXR_PIXELTYPE_FLOAT), output_types(nchannels);
   std::vector<const float*> planes(nchannels);
@@ -248,8 +257,9 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
     const int c = sorted[i];
     const std::string& name = map.channel_names()[c];
     if (name.size() >= sizeof channels[i].name) {
-      throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("{}: channel name \"{}\" is longer than OpenEXR's 255 bytes", path.string(), name));
+      throw Error(
+          ErrorCode::kInvalidArgument,
+          fmt::format("{}: channel name \"{}\" is longer than OpenEXR's 255 bytes", path.string(), name));
     }
     std::memset(&channels[i], 0, sizeof channels[i]);
     std::memcpy(channels[i].name, name.c_str(), name.size() + 1);
@@ -265,7 +275,8 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
 
   std::vector<std::pair<std::string, std::string>> strings;  // (name, value): kept alive for the write
   std::vector<EXRAttribute> attributes;
-  auto add_attribute = [&](const std::string& name, const std::string& type, const unsigned char* bytes, int size) {
+  auto add_attribute = [&](const std::string& name, const std::string& type, const unsigned char* bytes,
+                           int size) {
     EXRAttribute attribute;
     std::memset(&attribute, 0, sizeof attribute);
     std::snprintf(attribute.name, sizeof attribute.name, "%s", name.c_str());
@@ -312,7 +323,8 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
   write_atomically(path, [&](const fs::path& temporary) {
     const char* error = nullptr;
     if (SaveEXRImageToFile(&image, &header, temporary.string().c_str(), &error) != TINYEXR_SUCCESS) {
-      throw Error(ErrorCode::kFileWrite, fmt::format("{}: cannot write: {}", path.string(), take_error(error)));
+      throw Error(ErrorCode::kFileWrite,
+                  fmt::format("{}: cannot write: {}", path.string(), take_error(error)));
     }
   });
 }

@@ -42,7 +42,8 @@ std::vector<std::pair<int, int>> halving_leaves(int count, int grain) {
 
 // Joins the leaves' sums in the split tree's order (left.add(right) at every split).
 template <class Accumulator>
-Accumulator join_halves(int begin, int end, int grain, const std::vector<Accumulator>& sums, std::size_t& next) {
+Accumulator join_halves(int begin, int end, int grain, const std::vector<Accumulator>& sums,
+                        std::size_t& next) {
   if (end - begin <= grain) return sums[next++];
   const int middle = begin + (end - begin) / 2;
   Accumulator left = join_halves(begin, middle, grain, sums, next);

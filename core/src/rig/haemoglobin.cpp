@@ -18,8 +18,8 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
-#include "perfuse/base/parallel.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/parallel.h"
 #include "perfuse/base/simd.h"
 #include "perfuse/blend/disc_statistics.h"
 #include "perfuse/image/map_algo.h"

@@ -55,7 +55,9 @@ class Runtime {
     if (!address) ADD_FAILURE() << "the runtime does not export " << name;
     return reinterpret_cast<F*>(address);
   }
-  std::string last_error() const { return get<decltype(perfuse_last_error_message)>("perfuse_last_error_message")(); }
+  std::string last_error() const {
+    return get<decltype(perfuse_last_error_message)>("perfuse_last_error_message")();
+  }
 
  private:
   void* handle_ = nullptr;
@@ -78,12 +80,12 @@ fs::path small_rig(const fs::path& folder) {
   options.downsample_factor = 3;
   options.angles = {{"joy", 0.0}, {"fear", 120.0}, {"anger", 240.0}};
   const Map neutral = noise(41, 29, 0.05f, 0.005f, 1, "haemoglobin");
-  perfuse::rig::Rig rig = perfuse::rig::build_rig(
-      neutral, noise(41, 29, 0.12f, 0.01f, 2, "melanin"),
-      {{"joy", noise(41, 29, 0.07f, 0.008f, 3, "haemoglobin"), "j"},
-       {"anger", noise(41, 29, 0.08f, 0.01f, 4, "haemoglobin"), "a"},
-       {"fear", noise(41, 29, 0.04f, 0.004f, 5, "haemoglobin"), "f"}},
-      options);
+  perfuse::rig::Rig rig =
+      perfuse::rig::build_rig(neutral, noise(41, 29, 0.12f, 0.01f, 2, "melanin"),
+                              {{"joy", noise(41, 29, 0.07f, 0.008f, 3, "haemoglobin"), "j"},
+                               {"anger", noise(41, 29, 0.08f, 0.01f, 4, "haemoglobin"), "a"},
+                               {"fear", noise(41, 29, 0.04f, 0.004f, 5, "haemoglobin"), "f"}},
+                              options);
   const fs::path path = folder / "subject.perfuse";
   perfuse::rig::write_rig(rig, path);
   return path;
@@ -121,7 +123,8 @@ void expect_same_pixels(const Pixels& runtime, const Map& core) {
     if (std::memcmp(&runtime.values[i], core.data() + i, sizeof(float)) != 0 && different++ == 0) first = i;
   }
   EXPECT_EQ(different, 0u) << "of " << runtime.values.size() << " values; the first at " << first << ": "
-                           << runtime.values[first] << " (runtime) against " << core.data()[first] << " (core)";
+                           << runtime.values[first] << " (runtime) against " << core.data()[first]
+                           << " (core)";
 }
 
 TEST(HostRuntime, LeavesOutOnlyTheColourFunctions) {
@@ -129,11 +132,11 @@ TEST(HostRuntime, LeavesOutOnlyTheColourFunctions) {
   ASSERT_TRUE(rt.loaded());
   EXPECT_EQ(rt.symbol("perfuse_color_transform"), nullptr);
   EXPECT_EQ(rt.symbol("perfuse_color_space_names"), nullptr);
-  for (const char* name : {"perfuse_rig_load", "perfuse_rig_evaluate", "perfuse_rig_evaluate_output", "perfuse_rig_map",
-                           "perfuse_geometric_haemoglobin",
-                           "perfuse_rig_wheel_weights", "perfuse_divergence_create", "perfuse_divergence_per_vertex",
-                           "perfuse_divergence_set_uv_layout", "perfuse_divergence_per_texel", "perfuse_map_load",
-                           "perfuse_map_save"}) {
+  for (const char* name :
+       {"perfuse_rig_load", "perfuse_rig_evaluate", "perfuse_rig_evaluate_output", "perfuse_rig_map",
+        "perfuse_geometric_haemoglobin", "perfuse_rig_wheel_weights", "perfuse_divergence_create",
+        "perfuse_divergence_per_vertex", "perfuse_divergence_set_uv_layout", "perfuse_divergence_per_texel",
+        "perfuse_map_load", "perfuse_map_save"}) {
     EXPECT_NE(rt.symbol(name), nullptr) << name;
   }
   EXPECT_STREQ(RT(rt, perfuse_version_string)(), PERFUSE_VERSION_STRING);
@@ -149,9 +152,11 @@ TEST(HostRuntime, RigEvaluationEqualsTheCoreBitForBit) {
   ASSERT_EQ(RT(rt, perfuse_rig_load)(folder.c_str(), &rig), PERFUSE_OK) << rt.last_error();
   ASSERT_EQ(RT(rt, perfuse_rig_expression_count)(rig), 3);
 
-  const std::vector<std::map<std::string, double>> cases = {
-      {}, {{"joy", 1.0}}, {{"joy", 0.6}, {"fear", 0.3}}, {{"anger", 0.5}, {"fear", 0.25}, {"joy", 0.25}},
-      {{"joy", 1.5}, {"anger", 0.7}}};
+  const std::vector<std::map<std::string, double>> cases = {{},
+                                                            {{"joy", 1.0}},
+                                                            {{"joy", 0.6}, {"fear", 0.3}},
+                                                            {{"anger", 0.5}, {"fear", 0.25}, {"joy", 0.25}},
+                                                            {{"joy", 1.5}, {"anger", 0.7}}};
   for (int threads : {1, 3}) {
     ASSERT_EQ(RT(rt, perfuse_set_threads)(threads), PERFUSE_OK);
     for (const auto& weights : cases) {
@@ -162,8 +167,8 @@ TEST(HostRuntime, RigEvaluationEqualsTheCoreBitForBit) {
         values.push_back(value);
       }
       PerfuseMap out = nullptr;
-      ASSERT_EQ(RT(rt, perfuse_rig_evaluate)(rig, names.data(), values.data(), static_cast<int>(names.size()), 0,
-                                             &out),
+      ASSERT_EQ(RT(rt, perfuse_rig_evaluate)(rig, names.data(), values.data(), static_cast<int>(names.size()),
+                                             0, &out),
                 PERFUSE_OK)
           << rt.last_error();
       const Map expected = perfuse::rig::haemoglobin(core_rig, perfuse::rig::blend_weights(weights), 1);
@@ -178,7 +183,8 @@ TEST(HostRuntime, RigEvaluationEqualsTheCoreBitForBit) {
   EXPECT_EQ(RT(rt, perfuse_rig_evaluate)(rig, &joy, &negative, 1, 0, &out), PERFUSE_ERROR_INVALID_ARGUMENT);
   EXPECT_NE(rt.last_error().find("joy"), std::string::npos) << rt.last_error();
   ASSERT_EQ(RT(rt, perfuse_rig_evaluate)(rig, &joy, &negative, 1, 1, &out), PERFUSE_OK);
-  expect_same_pixels(pixels_of(rt, out), perfuse::rig::haemoglobin(core_rig, perfuse::rig::blend_weights({}), 1));
+  expect_same_pixels(pixels_of(rt, out),
+                     perfuse::rig::haemoglobin(core_rig, perfuse::rig::blend_weights({}), 1));
   RT(rt, perfuse_map_release)(out);
 
   // The wheel: the same barycentric weights as the core's at points all over the disc; outside it both
@@ -190,11 +196,13 @@ TEST(HostRuntime, RigEvaluationEqualsTheCoreBitForBit) {
     for (double y = -1.1; y <= 1.1; y += 0.13) {
       double neutral = -1, weights[3] = {-1, -1, -1};
       if (x * x + y * y > 1.0) {
-        EXPECT_EQ(RT(rt, perfuse_rig_wheel_weights)(rig, x, y, &neutral, weights), PERFUSE_ERROR_INVALID_ARGUMENT);
+        EXPECT_EQ(RT(rt, perfuse_rig_wheel_weights)(rig, x, y, &neutral, weights),
+                  PERFUSE_ERROR_INVALID_ARGUMENT);
         EXPECT_THROW(perfuse::rig::wheel_weights(wheel, x, y), perfuse::Error);
         continue;
       }
-      ASSERT_EQ(RT(rt, perfuse_rig_wheel_weights)(rig, x, y, &neutral, weights), PERFUSE_OK) << rt.last_error();
+      ASSERT_EQ(RT(rt, perfuse_rig_wheel_weights)(rig, x, y, &neutral, weights), PERFUSE_OK)
+          << rt.last_error();
       const perfuse::rig::Weights expected = perfuse::rig::wheel_weights(wheel, x, y);
       EXPECT_EQ(neutral, expected.neutral) << x << ", " << y;
       for (int i = 0; i < 3; ++i) {
@@ -210,7 +218,8 @@ TEST(HostRuntime, RigEvaluationEqualsTheCoreBitForBit) {
   EXPECT_EQ(RT(rt, perfuse_rig_map)(rig, "beta", &beta), PERFUSE_ERROR_INVALID_ARGUMENT);
   EXPECT_NE(rt.last_error().find("--beta"), std::string::npos) << rt.last_error();
   EXPECT_EQ(RT(rt, perfuse_rig_map)(rig, "nose", &beta), PERFUSE_ERROR_INVALID_ARGUMENT);
-  Map beta_map = noise(41, 29, 0.02f, 0.01f, 8, "beta"), divergence = noise(41, 29, 0.0f, 0.3f, 9, "divergence");
+  Map beta_map = noise(41, 29, 0.02f, 0.01f, 8, "beta"),
+      divergence = noise(41, 29, 0.0f, 0.3f, 9, "divergence");
   divergence.data()[17] = std::numeric_limits<float>::quiet_NaN();  // no deformation known there
   const char* beta_name = "beta";
   const char* divergence_name = "divergence";
@@ -218,7 +227,8 @@ TEST(HostRuntime, RigEvaluationEqualsTheCoreBitForBit) {
   ASSERT_EQ(RT(rt, perfuse_map_create)(41, 29, 1, &beta_name, &beta), PERFUSE_OK);
   ASSERT_EQ(RT(rt, perfuse_map_create)(41, 29, 1, &divergence_name, &divergence_handle), PERFUSE_OK);
   std::memcpy(RT(rt, perfuse_map_data)(beta), beta_map.data(), sizeof(float) * beta_map.pixel_count());
-  std::memcpy(RT(rt, perfuse_map_data)(divergence_handle), divergence.data(), sizeof(float) * divergence.pixel_count());
+  std::memcpy(RT(rt, perfuse_map_data)(divergence_handle), divergence.data(),
+              sizeof(float) * divergence.pixel_count());
   PerfuseMap geometric = nullptr;
   ASSERT_EQ(RT(rt, perfuse_geometric_haemoglobin)(neutral, beta, divergence_handle, &geometric), PERFUSE_OK)
       << rt.last_error();
@@ -226,7 +236,8 @@ TEST(HostRuntime, RigEvaluationEqualsTheCoreBitForBit) {
       perfuse::geometry::divergence_haemoglobin(core_rig.neutral_haemoglobin, beta_map, divergence);
   expect_same_pixels(pixels_of(rt, geometric), expected_geometric);
   EXPECT_EQ(pixels_of(rt, geometric).values[17], core_rig.neutral_haemoglobin.data()[17]);
-  EXPECT_EQ(RT(rt, perfuse_geometric_haemoglobin)(neutral, beta, nullptr, &geometric), PERFUSE_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(RT(rt, perfuse_geometric_haemoglobin)(neutral, beta, nullptr, &geometric),
+            PERFUSE_ERROR_INVALID_ARGUMENT);
   for (PerfuseMap m : {neutral, beta, divergence_handle, geometric})
     RT(rt, perfuse_map_release)(m);
   RT(rt, perfuse_rig_release)(rig);
@@ -287,7 +298,8 @@ TEST(HostRuntime, WritesExrFilesOpenImageIOReadsExactly) {
   std::memcpy(expected.data(), data, sizeof(float) * 19 * 11 * 2);
 
   const fs::path float_path = scratch.path() / "float.exr";
-  ASSERT_EQ(RT(rt, perfuse_map_save)(map, float_path.c_str(), PERFUSE_PIXEL_FLOAT), PERFUSE_OK) << rt.last_error();
+  ASSERT_EQ(RT(rt, perfuse_map_save)(map, float_path.c_str(), PERFUSE_PIXEL_FLOAT), PERFUSE_OK)
+      << rt.last_error();
   const Map read_back = perfuse::image::read_map(float_path);
   expect_same_pixels(pixels_of(rt, map), read_back);  // names in the map's order, values exact
   EXPECT_EQ(read_back.unit(), "1");
@@ -295,7 +307,8 @@ TEST(HostRuntime, WritesExrFilesOpenImageIOReadsExactly) {
 
   // Half: the same rounding as OpenImageIO's own half writer.
   const fs::path half_path = scratch.path() / "half.exr", oiio_half = scratch.path() / "oiio_half.exr";
-  ASSERT_EQ(RT(rt, perfuse_map_save)(map, half_path.c_str(), PERFUSE_PIXEL_HALF), PERFUSE_OK) << rt.last_error();
+  ASSERT_EQ(RT(rt, perfuse_map_save)(map, half_path.c_str(), PERFUSE_PIXEL_HALF), PERFUSE_OK)
+      << rt.last_error();
   perfuse::image::WriteOptions half;
   half.pixel_type = PixelType::kHalf;
   perfuse::image::write_map(expected, oiio_half, half);
@@ -345,7 +358,8 @@ TEST(HostRuntime, DivergencePerVertexAndPerTexelEqualTheCore) {
     for (int x = 0; x < nx; ++x) {
       rest.positions.push_back({double(x), double(y), 0.0});
       // UVs a host hands over are floats: the core's raster below gets the same values.
-      rest.uvs.push_back({double(float(0.05 + 0.9 * x / (nx - 1))), double(float(0.05 + 0.9 * y / (ny - 1)))});
+      rest.uvs.push_back(
+          {double(float(0.05 + 0.9 * x / (nx - 1))), double(float(0.05 + 0.9 * y / (ny - 1)))});
       const double bulge = 0.3 * std::exp(-((x - 2.5) * (x - 2.5) + (y - 2.0) * (y - 2.0)) / 2.0);
       frame.positions.push_back({x * (1.0 + 0.1 * y) + 0.2 * y, y * 0.9, bulge});
     }
@@ -375,7 +389,7 @@ TEST(HostRuntime, DivergencePerVertexAndPerTexelEqualTheCore) {
     uvs.insert(uvs.end(), {float(uv[0]), float(uv[1])});
   PerfuseDivergence divergence = nullptr;
   ASSERT_EQ(RT(rt, perfuse_divergence_create)(rest_xyz.data(), nx * ny, sizes.data(), int(sizes.size()),
-                                               corners.data(), &divergence),
+                                              corners.data(), &divergence),
             PERFUSE_OK)
       << rt.last_error();
   std::vector<float> per_vertex(nx * ny);
@@ -396,8 +410,8 @@ TEST(HostRuntime, DivergencePerVertexAndPerTexelEqualTheCore) {
   EXPECT_EQ(RT(rt, perfuse_divergence_per_texel)(divergence, frame_xyz.data(), nx * ny, &texels),
             PERFUSE_ERROR_INVALID_ARGUMENT);  // no UV layout yet
   EXPECT_NE(rt.last_error().find("set_uv_layout"), std::string::npos) << rt.last_error();
-  ASSERT_EQ(RT(rt, perfuse_divergence_set_uv_layout)(divergence, uvs.data(), int(rest.uvs.size()), corners.data(),
-                                                      int(corners.size()), 48, 40, 2),
+  ASSERT_EQ(RT(rt, perfuse_divergence_set_uv_layout)(divergence, uvs.data(), int(rest.uvs.size()),
+                                                     corners.data(), int(corners.size()), 48, 40, 2),
             PERFUSE_OK)
       << rt.last_error();
   ASSERT_EQ(RT(rt, perfuse_divergence_per_texel)(divergence, frame_xyz.data(), nx * ny, &texels), PERFUSE_OK)
@@ -422,8 +436,8 @@ TEST(HostRuntime, DivergencePerVertexAndPerTexelEqualTheCore) {
   EXPECT_GT(covered, 48 * 40 / 2);
   EXPECT_EQ(std::string(RT(rt, perfuse_map_unit)(texels)), "1");
   RT(rt, perfuse_map_release)(texels);
-  EXPECT_EQ(RT(rt, perfuse_divergence_set_uv_layout)(divergence, uvs.data(), int(rest.uvs.size()), corners.data(),
-                                                      int(corners.size()) - 1, 48, 40, 2),
+  EXPECT_EQ(RT(rt, perfuse_divergence_set_uv_layout)(divergence, uvs.data(), int(rest.uvs.size()),
+                                                     corners.data(), int(corners.size()) - 1, 48, 40, 2),
             PERFUSE_ERROR_INVALID_ARGUMENT);
   EXPECT_NE(rt.last_error().find("corner"), std::string::npos) << rt.last_error();
   RT(rt, perfuse_divergence_release)(divergence);
