@@ -1,9 +1,11 @@
-"""Conversions at the ABI edge: Python text and paths to UTF-8 bytes, statuses to exceptions."""
+"""Conversions at the ABI edge: Python text and paths to UTF-8 bytes, statuses to exceptions.
+
+The argument conversions are pure Python, shared by both backends; only last_error and check talk to the
+C library (imported when first needed, so the numpy backend can use the rest without it)."""
 
 import operator
 import os
 
-from . import _native
 from .errors import error_for
 
 _C_INT_MIN, _C_INT_MAX = -(2**31), 2**31 - 1
@@ -58,6 +60,8 @@ def text_out(value):
 
 def last_error(status=None, filename=None):
     """The exception for this thread's last error (or `status` when given)."""
+    from . import _native
+
     code = _native.lib.perfuse_last_error() if status is None else status
     message = text_out(_native.lib.perfuse_last_error_message()) or f"Perfuse error {int(code)}"
     return error_for(code, message, filename)

@@ -15,6 +15,11 @@ also derives from the builtin an ordinary Python caller would catch:
     INTERNAL            InternalError           (PerfuseError only)
 
 File errors set `.filename` to the path involved when the binding knows it.
+
+One more class has no C code: NativeLibraryRequired (also a NotImplementedError), raised by the numpy
+backend (perfuse.backend()) for what only the native library does — saving maps, colour transforms,
+image formats and EXR layouts its reader does not decode. Its message names the operation or file and
+why the native library did not load; its .code is INTERNAL.
 """
 
 import enum
@@ -78,6 +83,12 @@ class OutOfMemoryError(PerfuseError, MemoryError):
 
 
 class InternalError(PerfuseError):
+    code = ErrorCode.INTERNAL
+
+
+class NativeLibraryRequired(PerfuseError, NotImplementedError):
+    """An operation only libperfuse.so does, asked of the numpy backend."""
+
     code = ErrorCode.INTERNAL
 
 

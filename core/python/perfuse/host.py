@@ -293,13 +293,36 @@ def check_graph(graph):
             raise ValueError(f"graph output {name!r}: {index!r} is not an op index (0..{len(ops) - 1})")
 
 
-def walk_graph(graph, folder, host):
+def graph_dependencies(graph, outputs):
+    """The indices of the ops the named outputs depend on (themselves included), in evaluation order.
+    Raises ValueError naming an output the graph does not have."""
+    named = graph.get("outputs", {"haemoglobin": graph.get("output")})
+    needed = set()
+    for name in outputs:
+        if name not in named:
+            raise ValueError(f"graph: no output {name!r} (it has: {', '.join(sorted(named))})")
+        needed.add(named[name])
+    ops = graph["ops"]
+    for i in range(len(ops) - 1, -1, -1):
+        if i in needed:
+            needed.update(ops[i][key] for key in ("a", "b") if key in ops[i])
+    return sorted(needed)
+
+
+def walk_graph(graph, folder, host, outputs=None):
     """Builds the graph with `host` (a GraphHost): one call per op in evaluation order; texture paths are
-    resolved against the rig folder. Returns {output name: handle}."""
+    resolved against the rig folder. outputs: the output names wanted (None: all; then only the ops they
+    depend on are built). Returns {output name: handle}."""
     check_graph(graph)
     folder = Path(folder)
+    named = graph.get("outputs", {"haemoglobin": graph.get("output")})
+    wanted = list(named) if outputs is None else list(outputs)
+    needed = None if outputs is None else set(graph_dependencies(graph, wanted))
     values = []
-    for op in graph["ops"]:
+    for i, op in enumerate(graph["ops"]):
+        if needed is not None and i not in needed:
+            values.append(None)
+            continue
         kind = op["op"]
         if kind == "texture_fetch":
             value = host.texture(op, folder / op["file"])
@@ -316,8 +339,7 @@ def walk_graph(graph, folder, host):
         else:
             value = host.math(kind, values[op["a"]], values[op["b"]])
         values.append(value)
-    outputs = graph.get("outputs", {"haemoglobin": graph.get("output")})
-    return {name: values[index] for name, index in outputs.items()}
+    return {name: values[named[name]] for name in wanted}
 
 
 def sample_bilinear(image, u, v):
@@ -361,23 +383,26 @@ class _NumpyHost(GraphHost):
                     "maximum": numpy.maximum, "minimum": numpy.minimum}[kind](a, b) if kind != "log" else numpy.log(a)
 
 
-def interpret_graph(graph, folder, weights, u, v, attributes=None, outputs=None):
+def interpret_graph(graph, folder, weights, u, v, attributes=None, outputs=None, load=None):
     """Evaluates `graph` with numpy at texture coordinates (u, v) (arrays of one shape) for raw weights
-    {expression: value}; attributes: {name: array of u's shape}. Returns {output: array} (colour outputs
-    (3, *shape)). A second method beside the core's CPU evaluation, used to check hosts and rewrites."""
-    import perfuse  # the core reads the EXRs (names and channels as the rig says)
+    {expression: value}; attributes: {name: array of u's shape}. outputs: the names wanted (None: all);
+    only the ops they need are evaluated. load(path, channels) → (C, h, w) array: how textures are read
+    (None: perfuse.load, whichever backend). Returns {output: array} (colour outputs (3, *shape)). A second
+    method beside the core's CPU evaluation, used to check hosts and rewrites, and the numpy backend's
+    Rig.evaluate_output."""
+    if load is None:
+        import perfuse  # the binding reads the EXRs (names and channels as the rig says)
 
-    cache = {}
+        cache = {}
 
-    def load(path, channels):
-        key = (str(path), tuple(channels))
-        if key not in cache:
-            cache[key] = numpy.array(perfuse.load(path, channels).array, dtype=numpy.float64)
-        return cache[key]
+        def load(path, channels):
+            key = (str(path), tuple(channels))
+            if key not in cache:
+                cache[key] = numpy.array(perfuse.load(path, channels).array, dtype=numpy.float64)
+            return cache[key]
 
     u, v = numpy.asarray(u, dtype=numpy.float64), numpy.asarray(v, dtype=numpy.float64)
-    values = walk_graph(graph, folder, _NumpyHost(u, v, weights, attributes or {}, load))
-    return {name: value for name, value in values.items() if outputs is None or name in outputs}
+    return walk_graph(graph, folder, _NumpyHost(u, v, weights, attributes or {}, load), outputs)
 
 
 def texel_uv(width, height):

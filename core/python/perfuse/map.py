@@ -1,4 +1,4 @@
-"""Map: a planar float32 image owned by the library, with zero-copy numpy access.
+"""Map under the native backend: a planar float32 image owned by the library, with zero-copy numpy access.
 
 A Map holds one reference to a PerfuseMap handle. `Map.array` is a numpy view of shape
 (channels, height, width) over perfuse_map_data, so array[c, y, x] is data[(c * height + y) * width + x]
@@ -7,46 +7,15 @@ lives, even after the Map is closed or garbage-collected.
 """
 
 import ctypes
-import enum
 import os
 
 import numpy
 
 from . import _native
-from ._handle import OwnedHandle
 from ._convert import check, int_in, optional_path_in, optional_text_in, path_in, text_in, text_out
+from ._map_base import FLOAT32, MapBase, PixelType, names_in, pixel_type_in, selection_in
 
-_FLOAT32 = numpy.dtype(numpy.float32)
-
-
-class PixelType(enum.IntEnum):
-    """Mirrors PerfusePixelType: the pixel type written to a file (a Map is float32 in memory)."""
-
-    DEFAULT = 0  # the file's own type when the map was read, else the format's default
-    FLOAT = 1
-    HALF = 2
-    UINT16 = 3
-    UINT8 = 4
-
-
-def _pixel_type_in(pixel_type):
-    if isinstance(pixel_type, PixelType):
-        return pixel_type
-    if isinstance(pixel_type, str):
-        try:
-            return PixelType[pixel_type.upper()]
-        except KeyError:
-            pass
-    choices = ", ".join(repr(member.name.lower()) for member in PixelType)
-    raise ValueError(f"pixel_type must be one of {choices} or a PixelType, got {pixel_type!r}")
-
-
-def _names_in(names, parameter):
-    """A sequence of channel names as a list of UTF-8 bytes (a lone str is refused, not split)."""
-    if isinstance(names, (str, bytes)):
-        raise TypeError(f"{parameter} must be a sequence of names, not one string: use [{names!r}]")
-    return [text_in(name, parameter) for name in names]
-
+__all__ = ["Map", "PixelType", "load", "load_quantity"]
 
 class _Pixels:
     """The base object of every Map.array view: exposes the pixels and holds a handle reference."""
@@ -58,23 +27,14 @@ class _Pixels:
         _native.lib.perfuse_map_retain(handle)
         self._handle = handle
         self._release = _native.lib.perfuse_map_release  # kept: module globals may be gone at exit
-        self.__array_interface__ = {"shape": shape, "typestr": _FLOAT32.str, "data": (address, False), "version": 3}
+        self.__array_interface__ = {"shape": shape, "typestr": FLOAT32.str, "data": (address, False), "version": 3}
 
     def __del__(self):
         self._release(self._handle)
 
 
-class Map(OwnedHandle):
-    """A planar float32 image: channels × height × width, channel names, colour-space and unit tags.
-
-    Make one with Map.create, Map.from_array, perfuse.load or perfuse.load_quantity. close() (or a
-    `with` block) releases it now; otherwise it is released when garbage-collected.
-    """
-
-    def __init__(self, *args, **kwargs):
-        raise TypeError("make a Map with Map.create, Map.from_array, perfuse.load or perfuse.load_quantity")
-
-    _what = "perfuse.Map"
+class Map(MapBase):
+    __doc__ = MapBase.__doc__
 
     @classmethod
     def _adopt(cls, handle):
@@ -91,36 +51,11 @@ class Map(OwnedHandle):
         if isinstance(channel_names, int):
             channels, names = int_in(channel_names, "channel count"), None
         else:
-            encoded = _names_in(channel_names, "channel_names")
+            encoded = names_in(channel_names, "channel_names")
             channels, names = len(encoded), _native.name_array(encoded)
         handle = ctypes.c_void_p()
         check(_native.lib.perfuse_map_create(width, height, channels, names, ctypes.byref(handle)))
         return cls._adopt(handle.value)
-
-    @classmethod
-    def from_array(cls, array, channel_names=None, color_space="Raw"):
-        """A map holding a copy of `array`: floating point, shape (channels, height, width) or
-        (height, width) for one channel. channel_names: one per channel (None: create's defaults)."""
-        source = numpy.asarray(array)
-        if not numpy.issubdtype(source.dtype, numpy.floating):
-            raise TypeError(f"array must hold floating-point values, not {source.dtype}")
-        if source.ndim == 2:
-            source = source[numpy.newaxis]
-        elif source.ndim != 3:
-            raise ValueError(f"array must have shape (channels, height, width) or (height, width), got {source.shape}")
-        channels, height, width = source.shape
-        if channel_names is None:
-            channel_names = channels
-        elif isinstance(channel_names, int) or len(channel_names) != channels:
-            raise ValueError(f"channel_names must hold {channels} names, one per channel, got {channel_names!r}")
-        result = cls.create(width, height, channel_names)
-        try:
-            numpy.copyto(result.array, source, casting="same_kind")
-            result.color_space = color_space
-        except BaseException:
-            result.close()
-            raise
-        return result
 
     # ---- shape and tags ----
 
@@ -135,11 +70,6 @@ class Map(OwnedHandle):
     @property
     def channels(self):
         return _native.lib.perfuse_map_channels(self._live())
-
-    @property
-    def shape(self):
-        """(channels, height, width), the shape of .array."""
-        return (self.channels, self.height, self.width)
 
     @property
     def channel_names(self):
@@ -175,18 +105,12 @@ class Map(OwnedHandle):
         handle = self._live()
         return numpy.asarray(_Pixels(handle, self.shape))
 
-    def __repr__(self):
-        if self._handle is None:
-            return "<perfuse.Map closed>"
-        return (f"<perfuse.Map {self.width}x{self.height} channels={','.join(self.channel_names)} "
-                f"color_space={self.color_space!r} unit={self.unit!r}>")
-
     # ---- files and colour ----
 
     def save(self, path, pixel_type="default"):
         """Writes the map atomically; the format follows the extension. pixel_type: "default" (the
         file's own type when read, else the format's), "float", "half", "uint16", "uint8"."""
-        code = _pixel_type_in(pixel_type)
+        code = pixel_type_in(pixel_type)
         check(_native.lib.perfuse_map_save(self._live(), path_in(path), code), filename=os.fspath(path))
 
     def transform(self, to_space, from_space=None, config=None):
@@ -199,13 +123,8 @@ class Map(OwnedHandle):
 
 def load(path, channels=None):
     """Reads an image file as a Map; channels: None for all, else a sequence of names, in that order."""
-    if channels is None:
-        names, count = None, 0
-    else:
-        encoded = _names_in(channels, "channels")
-        if not encoded:
-            raise ValueError("channels must name at least one channel (None reads them all)")
-        names, count = _native.name_array(encoded), len(encoded)
+    encoded = selection_in(channels)
+    names, count = (None, 0) if encoded is None else (_native.name_array(encoded), len(encoded))
     handle = ctypes.c_void_p()
     check(_native.lib.perfuse_map_load(path_in(path), names, count, ctypes.byref(handle)), filename=os.fspath(path))
     return Map._adopt(handle.value)

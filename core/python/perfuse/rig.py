@@ -1,4 +1,5 @@
-"""The appearance rig and the surface divergence, as hosts use them (perfuse.h's rig and divergence entries).
+"""The appearance rig and the surface divergence under the native backend (perfuse.h's rig and divergence
+entries), as hosts use them; perfuse._numpy.rig and perfuse._numpy.divergence are the numpy twins.
 
     rig = perfuse.Rig.load("subject.perfuse")
     rig.expressions                       # ["anger", "joy", ...]
@@ -17,22 +18,19 @@ import os
 import numpy
 
 from . import _native
-from ._handle import OwnedHandle
 from ._convert import check, path_in, text_in, text_out
+from ._rig_base import DivergenceBase, RigBase, frame_in, mesh_in
 from .map import Map
+
+__all__ = ["Divergence", "Rig"]
 
 _DOUBLES = ctypes.POINTER(ctypes.c_double)
 _FLOATS = ctypes.POINTER(ctypes.c_float)
 _INTS = ctypes.POINTER(ctypes.c_int)
 
 
-class Rig(OwnedHandle):
-    """A loaded, validated appearance rig folder (NAME.perfuse/). Make one with Rig.load."""
-
-    _what = "perfuse.Rig"
-
-    def __init__(self, *args, **kwargs):
-        raise TypeError("load a rig with perfuse.Rig.load(folder)")
+class Rig(RigBase):
+    __doc__ = RigBase.__doc__
 
     @classmethod
     def load(cls, folder):
@@ -40,18 +38,7 @@ class Rig(OwnedHandle):
         handle = ctypes.c_void_p()
         check(_native.lib.perfuse_rig_load(path_in(folder, "folder"), ctypes.byref(handle)),
               filename=os.fspath(folder))
-        rig = cls.__new__(cls)._own(handle.value, _native.lib.perfuse_rig_release)
-        rig._folder = os.path.abspath(os.fspath(folder))
-        return rig
-
-    @property
-    def folder(self):
-        """The rig folder's absolute path (graph ops name their files relative to it)."""
-        return self._folder
-
-    def file_path(self, name):
-        """The absolute path of a file the manifest or graph names (e.g. an op's "file")."""
-        return os.path.join(self._folder, name)
+        return cls.__new__(cls)._own(handle.value, _native.lib.perfuse_rig_release)._located(folder)
 
     @property
     def width(self):
@@ -72,17 +59,6 @@ class Rig(OwnedHandle):
     def manifest(self):
         """rig.json as a dict (what the library validated)."""
         return json.loads(text_out(_native.lib.perfuse_rig_json(self._live())))
-
-    @property
-    def graph(self):
-        """The host graph: {"ops": [...], "outputs": {name: index}, "output": index}; hosts build their
-        shading nodes from it (docs/rig.md, "The host graph")."""
-        return self.manifest["graph"]
-
-    @property
-    def outputs(self):
-        """The graph's output names: haemoglobin, melanin, and albedo / geometric_* when the rig has them."""
-        return sorted(self.graph["outputs"])
 
     def evaluate_output(self, output, weights, divergence=None):
         """Any graph output for raw blend-shape weights {expression: weight} (negatives count as 0), by the
@@ -118,26 +94,14 @@ class Rig(OwnedHandle):
         return result
 
 
-def _contiguous(array, dtype, parameter, columns=None):
-    result = numpy.ascontiguousarray(array, dtype=dtype)
-    if columns is not None and (result.ndim != 2 or result.shape[1] != columns):
-        raise ValueError(f"{parameter} must have shape (N, {columns}), got {numpy.shape(array)}")
-    return result
-
-
-class Divergence:
-    """The surface divergence operator of a rest mesh, built once and applied per frame (fast)."""
+class Divergence(DivergenceBase):
+    __doc__ = DivergenceBase.__doc__
 
     def __init__(self, rest_positions, face_sizes, face_vertices):
         """rest_positions: (V, 3) floats; face_sizes: corners per face; face_vertices: the faces' vertex
         indices one after another (as Blender's polygon loop_total / loop vertices hold them)."""
         self._handle = None
-        rest = _contiguous(rest_positions, numpy.float32, "rest_positions", 3)
-        sizes = _contiguous(face_sizes, numpy.intc, "face_sizes")
-        corners = _contiguous(face_vertices, numpy.intc, "face_vertices")
-        if sizes.ndim != 1 or corners.ndim != 1 or int(sizes.sum()) != corners.size:
-            raise ValueError(f"face_sizes must sum to the number of face_vertices ({int(sizes.sum())} != "
-                             f"{corners.size})")
+        rest, sizes, corners = mesh_in(rest_positions, face_sizes, face_vertices)
         self.vertex_count = rest.shape[0]
         handle = ctypes.c_void_p()
         check(_native.lib.perfuse_divergence_create(rest.ctypes.data_as(_FLOATS), rest.shape[0],
@@ -153,11 +117,7 @@ class Divergence:
 
     def per_vertex(self, positions, out=None):
         """Per-vertex divergence of a frame ((V, 3) floats, the rest's topology) relative to the rest."""
-        frame = _contiguous(positions, numpy.float32, "positions", 3)
-        if out is None:
-            out = numpy.empty(self.vertex_count, dtype=numpy.float32)
-        elif out.dtype != numpy.float32 or out.shape != (self.vertex_count,) or not out.flags.c_contiguous:
-            raise ValueError(f"out must be a contiguous float32 array of shape ({self.vertex_count},)")
+        frame, out = frame_in(positions, out, self.vertex_count)
         check(_native.lib.perfuse_divergence_per_vertex(self._handle, frame.ctypes.data_as(_FLOATS), frame.shape[0],
                                                         out.ctypes.data_as(_FLOATS)))
         return out

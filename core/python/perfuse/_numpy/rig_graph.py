@@ -1,0 +1,86 @@
+"""The rig's host graph, built by the numpy backend as core/src/rig/rig_graph.cpp builds it (the same ops
+in the same order with the same constants), in the JSON form rig.json and perfuse_rig_json carry:
+{"ops": [...], "outputs": {name: index}, "output": index}. Evaluating it is perfuse.host.interpret_graph's.
+"""
+
+import math
+
+
+def rig_graph(rig):
+    """The graph of `rig` (a perfuse._numpy.rig_folder.RigData); see perfuse/rig/rig_graph.h."""
+    ops, constants = [], {}
+
+    def push(op):
+        ops.append(op)
+        return len(ops) - 1
+
+    def fetch(texture, rig_file):
+        return push({"op": "texture_fetch", "texture": texture, "file": rig_file.file, "channel": rig_file.channel})
+
+    def binary(kind, a, b):
+        return push({"op": kind, "a": a, "b": b})
+
+    def constant(value):
+        value = float(value)
+        if value not in constants:
+            constants[value] = push({"op": "constant", "value": value})
+        return constants[value]
+
+    def add(a, b):
+        return binary("add", a, b)
+
+    def multiply(a, b):
+        return binary("multiply", a, b)
+
+    # Eq 5.1 in the graph: c_i = max(0, r_i), s = Σ c_i, d = max(1, s), neutral share max(0, 1 − s).
+    clamped, total = [], -1
+    for expression in rig.expressions:
+        c = binary("maximum", push({"op": "weight_input", "weight": expression.name}), constant(0))
+        clamped.append(c)
+        total = c if total < 0 else add(total, c)
+    one = constant(1)
+    denominator = binary("maximum", total, one)
+    neutral_share = binary("maximum", add(one, multiply(total, constant(-1))), constant(0))
+    bias = multiply(neutral_share, fetch("neutral_bias", rig.neutral_bias_file))
+    scale = neutral_share
+    for c, expression in zip(clamped, rig.expressions):
+        weight = multiply(c, constant(expression.gain))  # c_i · g_i
+        bias = add(bias, multiply(weight, fetch(expression.name + ".bias", expression.bias_file)))
+        scale = add(scale, multiply(weight, fetch(expression.name + ".scale", expression.scale_file)))
+    # H = (B + H0 · S) / d (Eq 4.15).
+    haemoglobin = binary("divide", add(bias, multiply(fetch("h0", rig.h0_file), scale)), denominator)
+    outputs = {"haemoglobin": haemoglobin}
+    melanin = fetch("neutral_melanin", rig.neutral_melanin_file)
+    outputs["melanin"] = melanin
+
+    def axis_coordinate(x, axis, flip):
+        """The LUT coordinate of a value: clamp to the axis, ln for log axes, centred on texels."""
+        f = binary("maximum", x, constant(axis.first))
+        if axis.log:
+            f = push({"op": "log", "a": f})
+        f0 = math.log(axis.first) if axis.log else axis.first
+        f1 = math.log(axis.last) if axis.log else axis.last
+        k = 1.0 / (f1 - f0)
+        t = binary("minimum", add(multiply(f, constant(k)), constant(-f0 * k)), one)
+        a, b = (axis.count - 1) / axis.count, 0.5 / axis.count
+        if flip:  # v = 1 − (y + 0.5) / H
+            a, b = -a, 1.0 - b
+        return add(multiply(t, constant(a)), constant(b))
+
+    def albedo(h):
+        lut = rig.albedo_lut
+        u = axis_coordinate(melanin, lut.melanin, False)
+        v = axis_coordinate(h, lut.haemoglobin, True)
+        return push({"op": "texture_fetch_2d", "texture": "albedo_lut", "file": lut.file, "channels": ["R", "G", "B"],
+                     "a": u, "b": v})
+
+    if rig.albedo_lut is not None:
+        outputs["albedo"] = albedo(haemoglobin)
+    if rig.beta_file is not None:
+        attribute = push({"op": "attribute_input", "attribute": "perfuse_divergence"})
+        geometric = add(fetch("neutral_haemoglobin", rig.neutral_haemoglobin_file),
+                        multiply(fetch("beta", rig.beta_file), attribute))
+        outputs["geometric_haemoglobin"] = geometric
+        if rig.albedo_lut is not None:
+            outputs["geometric_albedo"] = albedo(geometric)
+    return {"ops": ops, "outputs": outputs, "output": haemoglobin}
