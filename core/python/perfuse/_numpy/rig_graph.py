@@ -1,6 +1,11 @@
 """The rig's host graph, built by the numpy backend as core/src/rig/rig_graph.cpp builds it (the same ops
 in the same order with the same constants), in the JSON form rig.json and perfuse_rig_json carry:
 {"ops": [...], "outputs": {name: index}, "output": index}. Evaluating it is perfuse.host.interpret_graph's.
+
+The op order: where both arguments of one of rig_graph.cpp's calls append ops (binary(max, push(w),
+constant(0)), the LUT coordinates, the geometric output), the core's order is its compiler's order of
+evaluating arguments, which C++ leaves unspecified; GCC's, right to left, is followed here (marked
+"right first"). A rig built by a clang build of the core would list those ops the other way round.
 """
 
 import math
@@ -35,7 +40,8 @@ def rig_graph(rig):
     # Eq 5.1 in the graph: c_i = max(0, r_i), s = Σ c_i, d = max(1, s), neutral share max(0, 1 − s).
     clamped, total = [], -1
     for expression in rig.expressions:
-        c = binary("maximum", push({"op": "weight_input", "weight": expression.name}), constant(0))
+        zero = constant(0)  # right first
+        c = binary("maximum", push({"op": "weight_input", "weight": expression.name}), zero)
         clamped.append(c)
         total = c if total < 0 else add(total, c)
     one = constant(1)
@@ -61,11 +67,13 @@ def rig_graph(rig):
         f0 = math.log(axis.first) if axis.log else axis.first
         f1 = math.log(axis.last) if axis.log else axis.last
         k = 1.0 / (f1 - f0)
-        t = binary("minimum", add(multiply(f, constant(k)), constant(-f0 * k)), one)
-        a, b = (axis.count - 1) / axis.count, 0.5 / axis.count
+        offset = constant(-f0 * k)  # right first
+        t = binary("minimum", add(multiply(f, constant(k)), offset), one)
+        slope, intercept = (axis.count - 1) / axis.count, 0.5 / axis.count
         if flip:  # v = 1 − (y + 0.5) / H
-            a, b = -a, 1.0 - b
-        return add(multiply(t, constant(a)), constant(b))
+            slope, intercept = -slope, 1.0 - intercept
+        intercept = constant(intercept)  # right first
+        return add(multiply(t, constant(slope)), intercept)
 
     def albedo(h):
         lut = rig.albedo_lut
@@ -77,9 +85,9 @@ def rig_graph(rig):
     if rig.albedo_lut is not None:
         outputs["albedo"] = albedo(haemoglobin)
     if rig.beta_file is not None:
-        attribute = push({"op": "attribute_input", "attribute": "perfuse_divergence"})
-        geometric = add(fetch("neutral_haemoglobin", rig.neutral_haemoglobin_file),
-                        multiply(fetch("beta", rig.beta_file), attribute))
+        attribute = push({"op": "attribute_input", "attribute": "perfuse_divergence"})  # right first
+        beta_term = multiply(fetch("beta", rig.beta_file), attribute)  # right first
+        geometric = add(fetch("neutral_haemoglobin", rig.neutral_haemoglobin_file), beta_term)
         outputs["geometric_haemoglobin"] = geometric
         if rig.albedo_lut is not None:
             outputs["geometric_albedo"] = albedo(geometric)
