@@ -23,7 +23,7 @@ from .._rig_base import RigBase
 from ..errors import InvalidArgumentError
 from .map import Map
 from .report import error
-from .rig_folder import read_rig, rig_manifest
+from .rig_folder import format_number, read_rig, rig_manifest
 
 __all__ = ["Rig", "blend_weights"]
 
@@ -37,9 +37,9 @@ def blend_weights(blend_shape_weights, clamp_negative=False):
     for name in sorted(blend_shape_weights):
         w = float(blend_shape_weights[name])
         if not math.isfinite(w):
-            raise error(InvalidArgumentError, f"weight of \"{name}\" is {w}, expected a finite number")
+            raise error(InvalidArgumentError, f"weight of \"{name}\" is {format_number(w)}, expected a finite number")
         if w < -_ROUND_OFF and not clamp_negative:
-            raise error(InvalidArgumentError, f"weight of \"{name}\" is {w}, expected >= 0 (clamp negative weights "
+            raise error(InvalidArgumentError, f"weight of \"{name}\" is {format_number(w)}, expected >= 0 (clamp negative weights "
                         f"to 0 to accept it)")
         weights[name] = max(0.0, w)
         total += weights[name]
@@ -212,8 +212,12 @@ class Rig(RigBase):
     def wheel_weights(self, x, y):
         """A wheel position (x, y) in the unit disc -> {"neutral": w0, expression: w, ...} summing to one."""
         self._live()
+        x, y = float(x), float(y)
+        if not (math.isfinite(x) and math.isfinite(y)) or x * x + y * y > 1 + 1e-9:  # the core's words for it
+            raise error(InvalidArgumentError, f"wheel position ({format_number(x)}, {format_number(y)}) is outside "
+                        f"the unit disc")
         try:
-            on_wheel = host.wheel_weights(host.wheel_spokes(self._manifest), float(x), float(y))
+            on_wheel = host.wheel_weights(host.wheel_spokes(self._manifest), x, y)
         except ValueError as failure:
             raise error(InvalidArgumentError, str(failure)) from None
         result = {"neutral": on_wheel["neutral"]}

@@ -1,0 +1,427 @@
+"""The numpy backend (perfuse._numpy) against the native library on the same inputs: rig loading, evaluation
+at many weight sets, every graph output, wheel weights, per-vertex divergence; and the binding as a whole
+with PERFUSE_BACKEND=numpy and no library at all.
+
+Expectation: the native library (a second implementation, in C++). Tolerance: _compare.py's
+max |numpy − native| <= 1e-6 · max |native| + 1e-12 per compared array. Rigs are built by
+`perfuse rig build` (PERFUSE_CLI), as tests/python/test_rig_binding.py builds them.
+"""
+
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import perfuse
+from _compare import CLI, _numpy, assert_equal_within_rounding, needs_native
+
+REPO = Path(__file__).resolve().parents[2]
+ICT_FACE = Path(os.environ.get("PERFUSE_ICT_FACE", "/work/shared/data/faces/ict-facekit"))
+EXPRESSIONS = ["joy", "anger", "fear", "sadness", "exercise"]  # "exercise": an extra state, off the wheel
+
+WEIGHT_SETS = [
+    {},  # the neutral alone
+    {"joy": 1.0},
+    {"joy": 0.6, "anger": 0.4},  # Σ = 1: no neutral
+    {"joy": 0.3, "fear": 0.2},  # Σ < 1: the neutral takes the rest
+    {"joy": 1.0, "anger": 1.0, "fear": 0.7, "sadness": 0.5, "exercise": 0.4},  # Σ > 1: normalised
+    {"exercise": 0.8},
+    {"fear": 1e-7, "sadness": 0.999},
+]
+NEGATIVE_SETS = [{"anger": -0.5, "joy": 0.7}, {"sadness": -2.0}, {"joy": -1e-7, "fear": 0.4}]
+
+
+def smooth_field(rng, width, height, scale):
+    y, x = np.mgrid[0:height, 0:width] / max(width, height)
+    return scale * (1 + 0.3 * np.sin(6 * x + rng.random()) * np.cos(5 * y + rng.random())) + \
+        0.002 * rng.standard_normal((height, width))
+
+
+def build_rig(folder, width, height, factor, albedo=False, beta=False, seed=3):
+    """A rig by the CLI: four spokes and an extra state, gains on two, optionally an albedo LUT and β."""
+    rng = np.random.default_rng(seed)
+    for name in ["neutral", "melanin"] + EXPRESSIONS:
+        scale = 0.05 if name == "melanin" else 0.02 + 0.01 * rng.random()
+        perfuse.Map.from_array(smooth_field(rng, width, height, scale).astype(np.float32), ["Y"]) \
+            .save(folder / f"{name}.exr")
+    rig = folder / f"rig_{width}x{height}_f{factor}.perfuse"
+    command = [CLI, "rig", "build", "--neutral", folder / "neutral.exr", "--melanin", folder / "melanin.exr",
+               "--radius", "3", "--factor", str(factor), "--gain", "joy=1.3", "--gain", "anger=0.8", "--out", rig,
+               "--angle", "joy=0", "--angle", "fear=100", "--angle", "sadness=190", "--angle", "anger=280"]
+    for name in EXPRESSIONS:
+        command += ["--expression", f"{name}={folder / (name + '.exr')}"]
+    if albedo:
+        subprocess.run([CLI, "albedo", "--melanin", folder / "melanin.exr", "--haemoglobin", folder / "neutral.exr",
+                        "--out", folder / "unused.exr", "--lut-out", folder / "lut.exr", "--grid", "24",
+                        "--space", "Linear Rec.709"], check=True, capture_output=True)
+        command += ["--albedo-lut", folder / "lut.exr"]
+    if beta:
+        perfuse.Map.from_array(smooth_field(rng, width, height, 0.4).astype(np.float32), ["Y"]).save(folder / "beta.exr")
+        command += ["--beta", folder / "beta.exr"]
+    subprocess.run(command, check=True, capture_output=True)
+    return rig
+
+
+@pytest.fixture(scope="module")
+def rigs(tmp_path_factory):
+    """Rigs of several shapes: square and not; factor 4 over a size it divides and one it does not (the
+    clamped last low-resolution column), factor 1 and 3; the full one with every graph output."""
+    if not perfuse.backend().startswith("native"):
+        pytest.skip(f"the native library is the expectation; perfuse.backend() is {perfuse.backend()}")
+    folder = tmp_path_factory.mktemp("numpy_rigs")
+    return {"full 42x30 f4": build_rig(folder, 42, 30, 4, albedo=True, beta=True),
+            "square 48 f4": build_rig(folder, 48, 48, 4, seed=5),
+            "odd 37x23 f3": build_rig(folder, 37, 23, 3, seed=6),
+            "f1 20x16": build_rig(folder, 20, 16, 1, seed=8)}
+
+
+def both(path):
+    return _numpy.Rig.load(path), perfuse.Rig.load(path)
+
+
+def assert_same_map(ours, theirs, what):
+    assert (ours.channel_names, ours.color_space, ours.unit) == (theirs.channel_names, theirs.color_space, theirs.unit)
+    return assert_equal_within_rounding(ours.array, theirs.array, what)
+
+
+# ---- the rig ----
+
+@needs_native
+def test_a_rig_loads_with_the_same_shape_names_and_manifest(rigs):
+    for name, path in rigs.items():
+        ours, theirs = both(path)
+        assert (ours.width, ours.height, ours.expressions) == (theirs.width, theirs.height, theirs.expressions), name
+        assert ours.manifest == theirs.manifest, name  # graph included: the same ops in the same order
+        assert ours.outputs == theirs.outputs and ours.folder == theirs.folder, name
+    assert both(rigs["full 42x30 f4"])[0].outputs == ["albedo", "geometric_albedo", "geometric_haemoglobin",
+                                                      "haemoglobin", "melanin"]
+
+
+@needs_native
+def test_evaluate_equals_native(rigs):
+    worst = 0.0
+    for name, path in rigs.items():
+        ours, theirs = both(path)
+        for weights in WEIGHT_SETS:
+            worst = max(worst, assert_same_map(ours.evaluate(weights), theirs.evaluate(weights), f"{name} {weights}"))
+        for weights in NEGATIVE_SETS:
+            worst = max(worst, assert_same_map(ours.evaluate(weights, clamp_negative=True),
+                                               theirs.evaluate(weights, clamp_negative=True), f"{name} {weights}"))
+    print(f"evaluate: worst max|numpy - native| / max|native| = {worst:.3g}")
+
+
+@needs_native
+def test_evaluate_at_wheel_weights_equals_native(rigs):
+    ours, theirs = both(rigs["square 48 f4"])
+    for angle in range(0, 360, 45):
+        x, y = 0.8 * math.cos(math.radians(angle)), 0.8 * math.sin(math.radians(angle))
+        weights = {k: v for k, v in theirs.wheel_weights(x, y).items() if k != "neutral"}
+        assert_same_map(ours.evaluate(weights), theirs.evaluate(weights), f"wheel at {angle}°")
+
+
+def failure(call):
+    try:
+        call()
+    except perfuse.PerfuseError as error:
+        return error
+    raise AssertionError("no PerfuseError")
+
+
+@needs_native
+def test_evaluation_errors_are_the_native_ones(rigs):
+    ours, theirs = both(rigs["square 48 f4"])
+    cases = [lambda rig: rig.evaluate({"frown": 1.0}), lambda rig: rig.evaluate({"joy": -0.5}),
+             lambda rig: rig.evaluate({"joy": float("nan")}), lambda rig: rig.evaluate_output("albedo", {}),
+             lambda rig: rig.evaluate_output("haemoglobin", {"frown": 1}), lambda rig: rig.wheel_weights(0.9, 0.9),
+             lambda rig: rig.wheel_weights(float("inf"), 0)]
+    for i, case in enumerate(cases):
+        mine, native = failure(lambda: case(ours)), failure(lambda: case(theirs))
+        assert (type(mine), mine.code) == (type(native), native.code), i
+        assert str(mine) == str(native), i
+    full_ours, full_theirs = both(rigs["full 42x30 f4"])
+    for rig in (full_ours, full_theirs):
+        with pytest.raises(perfuse.InvalidArgumentError, match="perfuse_divergence"):
+            rig.evaluate_output("geometric_haemoglobin", {})
+
+
+@needs_native
+def test_rig_folder_errors_name_the_file_as_the_native_ones_do(rigs, tmp_path):
+    source = rigs["f1 20x16"]
+    cases = {}
+    for name, change in {
+        "missing map": lambda folder: (folder / "h0.exr").unlink(),
+        "wrong channel": lambda folder: perfuse.Map.from_array(np.zeros((16, 20), np.float32), ["other"])
+            .save(folder / "h0.exr"),
+        "wrong size": lambda folder: perfuse.Map.from_array(np.zeros((16, 21), np.float32), ["h0"])
+            .save(folder / "h0.exr"),
+        "NaN": lambda folder: perfuse.Map.from_array(np.full((16, 20), np.nan, np.float32), ["h0"])
+            .save(folder / "h0.exr"),
+        "bad json": lambda folder: (folder / "rig.json").write_text("{ \"schema\": "),
+        "bad gain": lambda folder: (folder / "rig.json").write_text(
+            (folder / "rig.json").read_text().replace('"gain": 1.3', '"gain": -1')),
+        "escaping file": lambda folder: (folder / "rig.json").write_text(
+            (folder / "rig.json").read_text().replace('"h0.exr"', '"../h0.exr"')),
+    }.items():
+        folder = tmp_path / name.replace(" ", "_") / "subject.perfuse"
+        shutil.copytree(source, folder)
+        change(folder)
+        cases[name] = folder
+    cases["no folder"] = tmp_path / "absent.perfuse"
+    for name, folder in cases.items():
+        mine, native = failure(lambda: _numpy.Rig.load(folder)), failure(lambda: perfuse.Rig.load(folder))
+        assert (type(mine), mine.code) == (type(native), native.code), name
+        if name != "bad json":  # the byte offset of a JSON syntax error is the parser's own
+            assert str(mine) == str(native), name
+        assert str(folder) in str(mine), name
+
+
+# ---- wheel weights ----
+
+def wheel_points():
+    """A polar grid of the disc, the rim, every spoke's ray and the centre."""
+    points = [(0.0, 0.0)]
+    for radius in (0.05, 0.3, 0.55, 0.8, 0.95, 1.0):
+        points += [(radius * math.cos(t), radius * math.sin(t)) for t in np.linspace(0, 2 * math.pi, 73)]
+    for angle in (0, 100, 190, 280):
+        points += [(r * math.cos(math.radians(angle)), r * math.sin(math.radians(angle))) for r in (0.2, 0.7, 1.0)]
+    return points
+
+
+@needs_native
+def test_wheel_weights_equal_native_at_many_points(rigs):
+    ours, theirs = both(rigs["full 42x30 f4"])
+    worst = 0.0
+    for x, y in wheel_points():
+        mine, native = ours.wheel_weights(x, y), theirs.wheel_weights(x, y)
+        assert list(mine) == list(native) and native["exercise"] == 0.0
+        worst = max(worst, assert_equal_within_rounding(list(mine.values()), list(native.values()), f"({x}, {y})"))
+    print(f"wheel weights: worst relative difference {worst:.3g}")
+
+
+# ---- every graph output ----
+
+@needs_native
+def test_every_graph_output_equals_native(rigs):
+    rng = np.random.default_rng(2)
+    for name, path in rigs.items():
+        ours, theirs = both(path)
+        texels = smooth_field(rng, theirs.width, theirs.height, 0.2).astype(np.float32) - 0.2
+        divergence = {"numpy": _numpy.Map.from_array(texels, ["divergence"]),
+                      "native": perfuse.Map.from_array(texels, ["divergence"])}
+        for output in theirs.outputs:
+            geometric = output.startswith("geometric")
+            for weights in WEIGHT_SETS + NEGATIVE_SETS:
+                mine = ours.evaluate_output(output, weights, divergence["numpy"] if geometric else None)
+                native = theirs.evaluate_output(output, weights, divergence["native"] if geometric else None)
+                assert_same_map(mine, native, f"{name} {output} {weights}")
+
+
+# ---- surface divergence ----
+
+def read_obj(path):
+    """Vertex positions, face sizes and face vertex indices of an OBJ (v and f lines)."""
+    positions, sizes, corners = [], [], []
+    with open(path) as file:
+        for line in file:
+            if line.startswith("v "):
+                positions.append([float(t) for t in line.split()[1:4]])
+            elif line.startswith("f "):
+                indices = [int(t.split("/")[0]) - 1 for t in line.split()[1:]]
+                sizes.append(len(indices))
+                corners += indices
+    return np.array(positions), np.array(sizes), np.array(corners)
+
+
+def mixed_mesh():
+    """A wavy 9 × 7 grid whose cells are quads, triangle pairs, and (pairs of cells) hexagons, plus one
+    degenerate triangle (a repeated vertex) and an unused vertex."""
+    n, m = 9, 7
+    y, x = np.mgrid[0:m, 0:n]
+    positions = np.stack([x.ravel(), y.ravel(), 0.3 * np.sin(x.ravel()) * np.cos(0.7 * y.ravel())], axis=1) / 4.0
+    vertex = lambda i, j: j * n + i  # noqa: E731
+    sizes, corners = [], []
+    for j in range(m - 1):
+        i = 0
+        while i < n - 1:
+            kind = (i + 2 * j) % 3
+            if kind == 0 and i + 2 < n:  # a hexagon over two cells
+                corners += [vertex(i, j), vertex(i + 1, j), vertex(i + 2, j), vertex(i + 2, j + 1),
+                            vertex(i + 1, j + 1), vertex(i, j + 1)]
+                sizes.append(6)
+                i += 2
+                continue
+            if kind == 1:
+                corners += [vertex(i, j), vertex(i + 1, j), vertex(i + 1, j + 1),
+                            vertex(i, j), vertex(i + 1, j + 1), vertex(i, j + 1)]
+                sizes += [3, 3]
+            else:
+                corners += [vertex(i, j), vertex(i + 1, j), vertex(i + 1, j + 1), vertex(i, j + 1)]
+                sizes.append(4)
+            i += 1
+    corners += [0, 0, 1]  # degenerate: skipped by both
+    sizes.append(3)
+    positions = np.vstack([positions, [[5.0, 5.0, 5.0]]])  # unused: 0 in both
+    return positions, np.array(sizes), np.array(corners)
+
+
+def deformations(positions):
+    rng = np.random.default_rng(9)
+    angle = 0.6
+    rotation = np.array([[math.cos(angle), -math.sin(angle), 0], [math.sin(angle), math.cos(angle), 0], [0, 0, 1]])
+    extent = np.ptp(positions, axis=0).max()
+    return {"rigid": positions @ rotation.T + [1.0, -2.0, 0.5],
+            "uniform scale": positions * 1.07,
+            "smooth": positions + 0.05 * extent * np.sin(positions[:, [1, 2, 0]] / extent * 3.0),
+            "noisy": positions + 0.01 * extent * rng.standard_normal(positions.shape)}
+
+
+@needs_native
+def test_divergence_per_vertex_equals_native_on_a_mixed_polygon_mesh():
+    positions, sizes, corners = mixed_mesh()
+    assert {3, 4, 6} <= set(sizes.tolist())
+    ours, theirs = _numpy.Divergence(positions, sizes, corners), perfuse.Divergence(positions, sizes, corners)
+    assert ours.degenerate_triangle_count == 1
+    for name, frame in deformations(positions).items():
+        native = theirs.per_vertex(frame)
+        assert_equal_within_rounding(ours.per_vertex(frame), native, name)
+    out = np.empty(len(positions), np.float32)
+    assert ours.per_vertex(positions * 1.07, out=out) is out
+
+
+@needs_native
+def test_divergence_per_vertex_equals_native_on_the_ict_face():
+    if not (ICT_FACE / "neutral.obj").is_file():
+        pytest.skip(f"the ICT face is not at {ICT_FACE} (set PERFUSE_ICT_FACE to its folder)")
+    rest, sizes, corners = read_obj(ICT_FACE / "neutral.obj")
+    ours, theirs = _numpy.Divergence(rest, sizes, corners), perfuse.Divergence(rest, sizes, corners)
+    targets = sorted(ICT_FACE.glob("*.obj"))
+    assert len(targets) > 3
+    for target in [t for t in targets if t.stem in ("jawOpen", "mouthSmile_L", "browInnerUp_L", "cheekPuff_L")]:
+        frame, _, _ = read_obj(target)
+        assert_equal_within_rounding(ours.per_vertex(frame), theirs.per_vertex(frame), target.name)
+    for name, frame in deformations(rest).items():
+        assert_equal_within_rounding(ours.per_vertex(frame), theirs.per_vertex(frame), f"ICT {name}")
+
+
+@needs_native
+def test_divergence_errors_are_the_native_ones():
+    positions, sizes, corners = mixed_mesh()
+    cases = {"corner out of range": (positions, sizes, np.where(corners == 5, 500, corners)),
+             "two-corner face": (positions, np.concatenate([[2], sizes]), np.concatenate([[0, 1], corners])),
+             "NaN rest": (np.where(np.arange(len(positions))[:, None] == 3, np.nan, positions), sizes, corners)}
+    for name, arguments in cases.items():
+        mine, native = failure(lambda: _numpy.Divergence(*arguments)), failure(lambda: perfuse.Divergence(*arguments))
+        assert (type(mine), str(mine)) == (type(native), str(native)), name
+    ours, theirs = _numpy.Divergence(positions, sizes, corners), perfuse.Divergence(positions, sizes, corners)
+    broken = positions.copy()
+    broken[7] = np.inf
+    for frame in (positions[:-2], broken):
+        mine, native = failure(lambda: ours.per_vertex(frame)), failure(lambda: theirs.per_vertex(frame))
+        assert (type(mine), str(mine)) == (type(native), str(native))
+    with pytest.raises(ValueError, match="face_sizes"):
+        _numpy.Divergence(positions, sizes, corners[:-1])
+
+
+# ---- the binding without the library ----
+
+CHILD = r"""
+import json, sys
+import numpy as np
+import perfuse
+report = {"backend": perfuse.backend(), "version": perfuse.version(), "version_info": perfuse.version_info()}
+rig = perfuse.Rig.load(sys.argv[1])
+report["expressions"] = rig.expressions
+np.save(sys.argv[2] + "/evaluate.npy", rig.evaluate({"joy": 0.6, "anger": -0.2}, clamp_negative=True).array)
+np.save(sys.argv[2] + "/albedo.npy", rig.evaluate_output("albedo", {"joy": 0.6}).array)
+report["wheel"] = rig.wheel_weights(0.3, 0.4)
+h0 = perfuse.load(rig.file_path("h0.exr"), ["h0"])
+np.save(sys.argv[2] + "/h0.npy", h0.array)
+positions = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+report["divergence"] = perfuse.Divergence(positions, [4], [0, 1, 2, 3]).per_vertex(positions * 1.1).tolist()
+for name, call in {"save": lambda: h0.save(sys.argv[2] + "/x.exr"), "transform": lambda: h0.transform("ACEScg"),
+                   "color_spaces": perfuse.color_spaces}.items():
+    try:
+        call()
+        report[name] = "no error"
+    except perfuse.NativeLibraryRequired as error:
+        report[name] = str(error)
+seen = []
+perfuse.set_error_callback(lambda code, message: seen.append((int(code), message)))
+try:
+    perfuse.load(sys.argv[2] + "/absent.exr")
+except perfuse.MissingFileError:
+    pass
+report["callback"] = seen
+print(json.dumps(report))
+"""
+
+
+def run_child(environment, *arguments, package_root=REPO / "core" / "python"):
+    env = {k: v for k, v in os.environ.items() if k not in ("PERFUSE_LIBRARY", "PERFUSE_BACKEND")}
+    env.update(environment, PYTHONPATH=str(package_root))
+    return subprocess.run([sys.executable, "-c", CHILD, *map(str, arguments)], env=env, capture_output=True,
+                          text=True, timeout=120)
+
+
+@needs_native
+def test_the_binding_works_with_the_numpy_backend_and_no_library(rigs, tmp_path):
+    rig = rigs["full 42x30 f4"]
+    result = run_child({"PERFUSE_BACKEND": "numpy", "PERFUSE_LIBRARY": str(tmp_path / "nowhere" / "libperfuse.so")},
+                       rig, tmp_path)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["backend"] == "numpy ($PERFUSE_BACKEND=numpy)"
+    assert tuple(report["version_info"]) == perfuse.version_info() and report["version"] == perfuse.version()
+    native = perfuse.Rig.load(rig)
+    assert report["expressions"] == native.expressions
+    assert_equal_within_rounding(np.load(tmp_path / "evaluate.npy"),
+                                 native.evaluate({"joy": 0.6, "anger": -0.2}, clamp_negative=True).array, "evaluate")
+    assert_equal_within_rounding(np.load(tmp_path / "albedo.npy"), native.evaluate_output("albedo", {"joy": 0.6}).array,
+                                 "albedo")
+    assert_equal_within_rounding(list(report["wheel"].values()), list(native.wheel_weights(0.3, 0.4).values()), "wheel")
+    np.testing.assert_array_equal(np.load(tmp_path / "h0.npy"), perfuse.load(native.file_path("h0.exr"), ["h0"]).array)
+    np.testing.assert_allclose(report["divergence"], 0.2, atol=1e-6)  # a uniform scale s: 2 (s - 1)
+    for name in ("save", "transform", "color_spaces"):
+        assert "needs the native library" in report[name] and "PERFUSE_BACKEND=numpy" in report[name], name
+    assert report["callback"] == [[int(perfuse.ErrorCode.FILE_NOT_FOUND), f"{tmp_path}/absent.exr: no such file"]]
+
+
+@needs_native
+def test_without_a_findable_library_the_binding_falls_back_to_numpy_and_says_why(rigs, tmp_path):
+    """A copy of the package outside the repository (no build/lib beside it), no PERFUSE_LIBRARY: auto."""
+    copy = tmp_path / "site"
+    shutil.copytree(REPO / "core" / "python" / "perfuse", copy / "perfuse")
+    result = run_child({}, rigs["full 42x30 f4"], tmp_path, package_root=copy)
+    assert result.returncode == 0, result.stderr
+    backend = json.loads(result.stdout)["backend"]
+    assert backend.startswith("numpy (libperfuse.so did not load (") and "PERFUSE_LIBRARY: not set" in backend
+
+
+@needs_native
+def test_an_explicit_library_or_backend_that_cannot_load_is_an_error(rigs, tmp_path):
+    missing = str(tmp_path / "nowhere" / "libperfuse.so")
+    for environment in ({"PERFUSE_LIBRARY": missing}, {"PERFUSE_BACKEND": "native", "PERFUSE_LIBRARY": missing}):
+        result = run_child(environment, rigs["f1 20x16"], tmp_path)
+        assert result.returncode != 0 and "PerfuseLibraryNotFound" in result.stderr and missing in result.stderr
+    result = run_child({"PERFUSE_BACKEND": "fortran"}, rigs["f1 20x16"], tmp_path)
+    assert result.returncode != 0 and "PERFUSE_BACKEND='fortran'" in result.stderr
+
+
+def test_backend_names_the_native_library_or_why_not():
+    if perfuse._native is not None:
+        assert perfuse.backend() == f"native ({perfuse._native.lib._name})"
+    else:
+        assert perfuse.backend().startswith("numpy (")
+
+
+def test_the_numpy_backends_version_is_the_projects():
+    project = re.search(r"project\(perfuse VERSION (\d+)\.(\d+)\.(\d+)", (REPO / "CMakeLists.txt").read_text())
+    from perfuse import _version
+    assert _version.VERSION_INFO == tuple(int(part) for part in project.groups())
