@@ -17,6 +17,7 @@ from ._map_base import FLOAT32, MapBase, PixelType, names_in, pixel_type_in, sel
 
 __all__ = ["Map", "PixelType", "load", "load_quantity"]
 
+
 class _Pixels:
     """The base object of every Map.array view: exposes the pixels and holds a handle reference."""
 

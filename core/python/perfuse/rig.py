@@ -15,8 +15,6 @@ import ctypes
 import json
 import os
 
-import numpy
-
 from . import _native
 from ._convert import check, path_in, text_in, text_out
 from ._rig_base import DivergenceBase, RigBase, frame_in, mesh_in

@@ -4,8 +4,8 @@ perfuse_rig_wheel_weights with numpy, on a rig folder read by perfuse._numpy.rig
 - evaluate: Eq 5.1's weights (blend_weights.h), then Eq 4.15 as core/src/rig/haemoglobin.cpp computes
   it — the weighted bias and scale combined at the stored resolution (weight · gain rounded to float, as
   the core's terms are), upsampled with resample_bilinear's pixel-centre rule (the same source rows,
-  columns and float weights), then bias + H0 · scale. The arithmetic is float64 and the result float32,
-  so it differs from the core's float32 (and fused multiply-add) arithmetic by its rounding alone.
+  columns and float weights), then bias + H0 · scale. The combination is float64, the full-resolution
+  passes float32 as the core's are, so the two differ by rounding alone (the core fuses multiply-adds).
 - evaluate_output: the rig's host graph by perfuse.host.interpret_graph (the one numpy interpreter of
   the graph), fed the maps this rig read.
 - wheel_weights: perfuse.host.wheel_weights (the core's wheel_weights.h, mirrored).
@@ -55,7 +55,7 @@ def _sample_table(low, full):
     s = numpy.clip((numpy.arange(full) + 0.5) * scale - 0.5, 0.0, float(low - 1))
     i0 = s.astype(numpy.int64)
     i1 = numpy.minimum(i0 + 1, low - 1)
-    return i0, i1, (s - i0).astype(numpy.float32).astype(numpy.float64)
+    return i0, i1, (s - i0).astype(numpy.float32)
 
 
 class Rig(RigBase):
@@ -111,10 +111,19 @@ class Rig(RigBase):
         return terms
 
     def _upsample(self, low):
-        """A low-resolution plane at full resolution: rows then columns by the sampling tables."""
+        """A low-resolution plane (float32) at full resolution by the sampling tables: along rows at the
+        low resolution, then down columns (a + w (b − a) each way; bilinear is separable, so the order
+        changes rounding only). In place where it can: this is the evaluation's memory traffic."""
         (x0, x1, wx), (y0, y1, wy) = self._upsampling
-        rows = low[y0] + wy[:, None] * (low[y1] - low[y0])
-        return rows[:, x0] + wx * (rows[:, x1] - rows[:, x0])
+        left, across = numpy.take(low, x0, axis=1), numpy.take(low, x1, axis=1)
+        across -= left
+        across *= wx
+        across += left
+        top, full = numpy.take(across, y0, axis=0), numpy.take(across, y1, axis=0)
+        full -= top
+        full *= wy[:, None]
+        full += top
+        return full
 
     def evaluate(self, weights, clamp_negative=False):
         """Haemoglobin for blend-shape weights {expression: weight}: the neutral takes max(0, 1 - sum),
@@ -128,9 +137,10 @@ class Rig(RigBase):
         for weight, bias_plane, scale_plane in terms:
             bias += weight * bias_plane
             scale += weight if scale_plane is None else weight * scale_plane
-        h0 = rig.maps["h0"].array[0]
-        pixels = (self._upsample(bias) + h0 * self._upsample(scale)).astype(numpy.float32)[numpy.newaxis]
-        return Map._of(pixels, ["haemoglobin"], rig.color_space, rig.haemoglobin_unit)
+        pixels = self._upsample(scale.astype(numpy.float32))
+        pixels *= rig.maps["h0"].array[0]
+        pixels += self._upsample(bias.astype(numpy.float32))
+        return Map._of(pixels[numpy.newaxis], ["haemoglobin"], rig.color_space, rig.haemoglobin_unit)
 
     # ---- the host graph ----
 
