@@ -329,6 +329,113 @@ def test_divergence_errors_are_the_native_ones():
         _numpy.Divergence(positions, sizes, corners[:-1])
 
 
+# ---- per-texel divergence (the `perfuse geo divergence --per texel` mesh method) ----
+
+def read_obj_with_uvs(path):
+    """Positions, UVs, face sizes, face vertices and face UV indices (-1: none) of an OBJ."""
+    positions, uvs, sizes, corners, corner_uvs = [], [], [], [], []
+    with open(path) as file:
+        for line in file:
+            tokens = line.split()
+            if tokens and tokens[0] == "v":
+                positions.append([float(t) for t in tokens[1:4]])
+            elif tokens and tokens[0] == "vt":
+                uvs.append([float(t) for t in tokens[1:3]])
+            elif tokens and tokens[0] == "f":
+                sizes.append(len(tokens) - 1)
+                for corner in tokens[1:]:
+                    parts = corner.split("/")
+                    corners.append(int(parts[0]) - 1)
+                    corner_uvs.append(int(parts[1]) - 1 if len(parts) > 1 and parts[1] else -1)
+    return np.array(positions), np.array(uvs), np.array(sizes), np.array(corners), np.array(corner_uvs)
+
+
+def write_obj(path, positions, uvs, sizes, corners, corner_uvs):
+    """An OBJ whose positions are float32 values written exactly: the CLI (double) then sees the positions
+    the binding (float32) sees."""
+    lines = ["v " + " ".join(repr(float(np.float32(c))) for c in p) for p in positions]
+    lines += [f"vt {u!r} {v!r}" for u, v in uvs]
+    at = 0
+    for size in sizes:
+        lines.append("f " + " ".join(f"{corners[k] + 1}/{corner_uvs[k] + 1}" if corner_uvs[k] >= 0 else
+                                     f"{corners[k] + 1}" for k in range(at, at + size)))
+        at += size
+    path.write_text("\n".join(lines) + "\n")
+
+
+def cli_texels(tmp_path, rest_obj, frame_obj, size, padding):
+    """The CLI's texel map and its --json report."""
+    out = tmp_path / f"texels_{rest_obj.stem}_{size}_{padding}.exr"
+    result = subprocess.run([CLI, "geo", "divergence", "--rest", rest_obj, "--mesh", frame_obj, "--per", "texel",
+                             "--size", str(size), "--padding", str(padding), "--out", out, "--json"],
+                            check=True, capture_output=True, text=True)
+    return perfuse.load(out), json.loads(result.stdout)
+
+
+def assert_same_texels(ours, cli, what):
+    assert (ours.channel_names, ours.unit, ours.color_space) == (cli.channel_names, cli.unit, cli.color_space), what
+    mine, theirs = ours.array, cli.array
+    np.testing.assert_array_equal(np.isnan(mine), np.isnan(theirs), err_msg=f"{what}: which texels are covered")
+    covered = ~np.isnan(theirs)
+    assert covered.any(), what
+    assert_equal_within_rounding(mine[covered], theirs[covered], what)
+
+
+def uv_mesh():
+    """mixed_mesh() with UVs: two charts (a seam down the middle, the right chart moved and mirrored), a
+    face without UVs, a face with collinear UVs, and a chart overlapping another."""
+    positions, sizes, corners = mixed_mesh()
+    offsets = np.concatenate([[0], np.cumsum(sizes)])
+    uvs, corner_uvs = [], []
+    for f in range(len(sizes)):
+        face = corners[offsets[f]:offsets[f + 1]]
+        right = positions[face, 0].mean() > 1.0
+        centre_x, centre_y = positions[face, 0].mean(), positions[face, 1].mean()
+        for k, v in enumerate(face):
+            x, y = positions[v, 0], positions[v, 1]
+            if f == 3:
+                corner_uvs.append(-1)  # no UVs: left out of the texture
+                continue
+            if f == 5:
+                uvs.append((0.3 + 0.05 * k, 0.3 + 0.05 * k))  # collinear: a degenerate UV triangle fan
+            elif f in (20, 21):  # inside the first chart: overlapping texels
+                uvs.append((0.12 + (x - centre_x) / 5.0, 0.4 + (y - centre_y) / 2.0))
+            else:
+                uvs.append((0.52 + (2.0 - x) / 5.0, 0.05 + y / 2.0) if right else (0.02 + x / 5.0, 0.05 + y / 2.0))
+            corner_uvs.append(len(uvs) - 1)
+    return positions, np.array(uvs), sizes, corners, np.array(corner_uvs)
+
+
+@needs_native
+@pytest.mark.parametrize("size, padding", [(64, 2), (97, 0), (128, 4)])
+def test_per_texel_divergence_equals_the_cli_on_a_mesh_with_seams(tmp_path, size, padding):
+    positions, uvs, sizes, corners, corner_uvs = uv_mesh()
+    frame = deformations(positions)["smooth"]
+    write_obj(tmp_path / "rest.obj", positions, uvs, sizes, corners, corner_uvs)
+    write_obj(tmp_path / "frame.obj", frame, uvs, sizes, corners, corner_uvs)
+    cli, report = cli_texels(tmp_path, tmp_path / "rest.obj", tmp_path / "frame.obj", size, padding)
+    warnings = " ".join(report["warnings"])  # the mesh exercises what it is meant to
+    assert "overlapping UV charts" in warnings and "faces without UVs left out" in warnings
+    rest32 = positions.astype(np.float32)
+    for backend in (_numpy, perfuse):
+        divergence = backend.Divergence(rest32, sizes, corners)
+        assert_same_texels(divergence.per_texel(frame.astype(np.float32), uvs, corner_uvs, size, padding), cli,
+                           f"{backend.__name__} {size} {padding}")
+
+
+@needs_native
+def test_per_texel_divergence_equals_the_cli_on_the_ict_face(tmp_path):
+    if not (ICT_FACE / "neutral.obj").is_file():
+        pytest.skip(f"the ICT face is not at {ICT_FACE} (set PERFUSE_ICT_FACE to its folder)")
+    rest, uvs, sizes, corners, corner_uvs = read_obj_with_uvs(ICT_FACE / "neutral.obj")
+    frame = read_obj_with_uvs(ICT_FACE / "jawOpen.obj")[0]
+    write_obj(tmp_path / "neutral.obj", rest, uvs, sizes, corners, corner_uvs)
+    write_obj(tmp_path / "jawOpen.obj", frame, uvs, sizes, corners, corner_uvs)
+    cli, _ = cli_texels(tmp_path, tmp_path / "neutral.obj", tmp_path / "jawOpen.obj", 256, 2)
+    divergence = _numpy.Divergence(rest.astype(np.float32), sizes, corners)
+    assert_same_texels(divergence.per_texel(frame.astype(np.float32), uvs, corner_uvs, 256, 2), cli, "ICT face")
+
+
 # ---- the binding without the library ----
 
 CHILD = r"""

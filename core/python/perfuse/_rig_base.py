@@ -45,6 +45,33 @@ class RigBase(OwnedHandle):
 class DivergenceBase:
     """The surface divergence operator of a rest mesh, built once and applied per frame (fast)."""
 
+    _map_class = None  # the backend's Map, for per_texel
+
+    def _keep_topology(self, face_sizes, face_vertices):
+        self._face_sizes, self._face_vertices = face_sizes.astype(numpy.int64), face_vertices.astype(numpy.int64)
+        self._raster_key, self._raster = None, None
+
+    def per_texel(self, positions, uvs, face_uvs, size, padding=2):
+        """Per-texel divergence of a frame: per_vertex baked through the rest mesh's UVs into a size × size
+        Map "divergence" (unit "1"), NaN where no chart reaches — `perfuse geo divergence --per texel`'s
+        mesh method (texel centres, fan triangles, `padding` texels of seam-aware padding). uvs: (#UV, 2)
+        (u right, v up); face_uvs: a UV index per corner, in face_vertices' order (-1: none). For the
+        geometric graph outputs (Rig.evaluate_output's `divergence`). The UV raster is kept for the
+        next frame with the same UVs. Computed with numpy on both backends (perfuse._numpy.uv_raster)."""
+        from ._numpy import uv_raster
+
+        uvs = numpy.ascontiguousarray(uvs, dtype=numpy.float64)
+        face_uvs = numpy.ascontiguousarray(face_uvs, dtype=numpy.int64)
+        key = (int(size), int(padding), uvs.shape, uvs.tobytes(), face_uvs.tobytes())
+        if key != self._raster_key:
+            self._raster = uv_raster.rasterize_uv(self._face_sizes, self._face_vertices, uvs, face_uvs, int(size),
+                                                  int(size), int(padding))
+            self._raster_key = key
+        texels = uv_raster.bake_vertex_values(self._raster, self.per_vertex(positions), int(size), int(size))
+        result = self._map_class.from_array(texels, ["divergence"])
+        result.unit = "1"
+        return result
+
 
 def _contiguous(array, dtype, parameter, columns=None):
     result = numpy.ascontiguousarray(array, dtype=dtype)

@@ -94,6 +94,7 @@ class Rig(RigBase):
 
 class Divergence(DivergenceBase):
     __doc__ = DivergenceBase.__doc__
+    _map_class = Map
 
     def __init__(self, rest_positions, face_sizes, face_vertices):
         """rest_positions: (V, 3) floats; face_sizes: corners per face; face_vertices: the faces' vertex
@@ -101,6 +102,7 @@ class Divergence(DivergenceBase):
         self._handle = None
         rest, sizes, corners = mesh_in(rest_positions, face_sizes, face_vertices)
         self.vertex_count = rest.shape[0]
+        self._keep_topology(sizes, corners)
         handle = ctypes.c_void_p()
         check(_native.lib.perfuse_divergence_create(rest.ctypes.data_as(_FLOATS), rest.shape[0],
                                                     sizes.ctypes.data_as(_INTS), sizes.size,

@@ -9,6 +9,7 @@ triangles' (areas rounded to float, as the core stores them). Degenerate rest tr
 
 import numpy
 
+from .map import Map
 from .report import error
 from .._rig_base import DivergenceBase, frame_in, mesh_in
 from ..errors import InternalError, InvalidArgumentError
@@ -43,6 +44,7 @@ def _gram(positions, triangles):
 
 class Divergence(DivergenceBase):
     __doc__ = DivergenceBase.__doc__
+    _map_class = Map
 
     def __init__(self, rest_positions, face_sizes, face_vertices):
         """rest_positions: (V, 3) floats; face_sizes: corners per face; face_vertices: the faces' vertex
@@ -64,6 +66,7 @@ class Divergence(DivergenceBase):
             x, y, z = (float(value) for value in positions[v])
             raise error(InvalidArgumentError, f"rest mesh: vertex {v} has a NaN or infinite position ({x}, {y}, {z})")
         self.vertex_count = vertex_count
+        self._keep_topology(sizes, corners)
         self._triangles = fan_triangles(sizes.astype(numpy.int64), corners.astype(numpy.int64))
         a, b, c = _gram(positions, self._triangles)
         det = a * c - b * b  # (2 · area)²
