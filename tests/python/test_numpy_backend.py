@@ -210,6 +210,7 @@ def test_wheel_weights_equal_native_at_many_points(rigs):
 @needs_native
 def test_every_graph_output_equals_native(rigs):
     rng = np.random.default_rng(2)
+    worst = 0.0
     for name, path in rigs.items():
         ours, theirs = both(path)
         texels = smooth_field(rng, theirs.width, theirs.height, 0.2).astype(np.float32) - 0.2
@@ -220,7 +221,8 @@ def test_every_graph_output_equals_native(rigs):
             for weights in WEIGHT_SETS + NEGATIVE_SETS:
                 mine = ours.evaluate_output(output, weights, divergence["numpy"] if geometric else None)
                 native = theirs.evaluate_output(output, weights, divergence["native"] if geometric else None)
-                assert_same_map(mine, native, f"{name} {output} {weights}")
+                worst = max(worst, assert_same_map(mine, native, f"{name} {output} {weights}"))
+    print(f"graph outputs: worst max|numpy - native| / max|native| = {worst:.3g}")
 
 
 # ---- surface divergence ----
@@ -301,13 +303,13 @@ def test_divergence_per_vertex_equals_native_on_the_ict_face():
         pytest.skip(f"the ICT face is not at {ICT_FACE} (set PERFUSE_ICT_FACE to its folder)")
     rest, sizes, corners = read_obj(ICT_FACE / "neutral.obj")
     ours, theirs = _numpy.Divergence(rest, sizes, corners), perfuse.Divergence(rest, sizes, corners)
-    targets = sorted(ICT_FACE.glob("*.obj"))
-    assert len(targets) > 3
-    for target in [t for t in targets if t.stem in ("jawOpen", "mouthSmile_L", "browInnerUp_L", "cheekPuff_L")]:
-        frame, _, _ = read_obj(target)
-        assert_equal_within_rounding(ours.per_vertex(frame), theirs.per_vertex(frame), target.name)
-    for name, frame in deformations(rest).items():
-        assert_equal_within_rounding(ours.per_vertex(frame), theirs.per_vertex(frame), f"ICT {name}")
+    targets = [ICT_FACE / f"{name}.obj" for name in ("jawOpen", "mouthSmile_L", "browInnerUp_L", "cheekPuff_L")]
+    frames = {target.stem: read_obj(target)[0] for target in targets if target.is_file()}
+    assert len(frames) == 4, f"expected the four targets in {ICT_FACE}"
+    frames.update({f"ICT {name}": frame for name, frame in deformations(rest).items()})
+    worst = max(assert_equal_within_rounding(ours.per_vertex(frame), theirs.per_vertex(frame), name)
+                for name, frame in frames.items())
+    print(f"ICT divergence: worst max|numpy - native| / max|native| = {worst:.3g}")
 
 
 @needs_native

@@ -14,7 +14,7 @@ DESIGN "Hosts": the adapters are thin; what they have in common lives in this mo
   rewritten into it. walk_graph(graph, folder, host) calls one method of `host` per op (GraphHost
   lists them), so each host only says how to make one node of each kind.
   interpret_graph() evaluates the same graph with numpy: the reference a host's nodes are compared with
-  when the core has no evaluation of that output.
+  when the core has no evaluation of that output, and the numpy backend's Rig.evaluate_output.
 
 - Wheel: the spokes of a rig, its barycentric wheel weights (the core's wheel_weights.h, mirrored), and
   the same function as one side-effect-free arithmetic expression per expression (for host drivers).
