@@ -289,7 +289,7 @@ def test_divergence_per_vertex_equals_native_on_a_mixed_polygon_mesh():
     positions, sizes, corners = mixed_mesh()
     assert {3, 4, 6} <= set(sizes.tolist())
     ours, theirs = _numpy.Divergence(positions, sizes, corners), perfuse.Divergence(positions, sizes, corners)
-    assert ours.degenerate_triangle_count == 1
+    assert ours._degenerate_triangle_count == 1  # the repeated-vertex triangle
     for name, frame in deformations(positions).items():
         native = theirs.per_vertex(frame)
         assert_equal_within_rounding(ours.per_vertex(frame), native, name)

@@ -81,7 +81,7 @@ class Divergence(DivergenceBase):
         total = numpy.bincount(self._corner_vertices, weights=self._corner_areas, minlength=vertex_count)
         with numpy.errstate(divide="ignore"):
             self._inverse_area = numpy.where(total > 0, 1.0 / total, 0.0)
-        self.degenerate_triangle_count = int((~usable).sum())
+        self._degenerate_triangle_count = int((~usable).sum())
 
     def _per_triangle(self, frame):
         """tr(U) − 2 per fan triangle ((#T,) float64) of a frame ((V, 3) float32)."""
