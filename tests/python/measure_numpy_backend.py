@@ -6,7 +6,8 @@
 Times (median of --runs, after one warm-up run): Rig.load and Rig.evaluate of a SIZE² rig with six
 expressions (downsampling factor 4), Rig.evaluate_output("haemoglobin"), wheel_weights, and
 Divergence.per_vertex of the ICT face (neutral → jawOpen, /work/shared/data/faces/ict-facekit or
-$PERFUSE_ICT_FACE) — each on both backends, in one process. Not a test: no thresholds.
+$PERFUSE_ICT_FACE) — each on both backends, in one process — and Divergence.per_texel at SIZE² (numpy on
+both). Not a test: no thresholds.
 """
 
 import argparse
@@ -24,7 +25,7 @@ import perfuse
 from perfuse import _numpy
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_numpy_backend import ICT_FACE, read_obj, smooth_field  # noqa: E402
+from test_numpy_backend import ICT_FACE, read_obj_with_uvs, smooth_field  # noqa: E402
 
 CLI = os.environ.get("PERFUSE_CLI", "build/bin/perfuse")
 EXPRESSIONS = ["joy", "anger", "fear", "sadness", "surprise", "disgust"]
@@ -60,7 +61,7 @@ def main():
     parser.add_argument("--runs", type=int, default=15)
     options = parser.parse_args()
     print(f"backend: {perfuse.backend()}; numpy {np.__version__}; python {sys.version.split()[0]}; "
-          f"{os.cpu_count()} CPUs")
+          f"{os.cpu_count()} CPUs; load average {os.getloadavg()[0]:.1f}")
     rows = []
     with tempfile.TemporaryDirectory() as folder:
         rig_path = build_rig(Path(folder), options.size)
@@ -78,20 +79,27 @@ def main():
         for name, rig in rigs.items():
             rows.append(("Rig.wheel_weights", name, median_seconds(lambda: rig.wheel_weights(0.3, 0.4), options.runs)))
     if ICT_FACE.is_dir():
-        rest, sizes, corners = read_obj(ICT_FACE / "neutral.obj")
-        frame, _, _ = read_obj(ICT_FACE / "jawOpen.obj")
+        rest, uvs, sizes, corners, corner_uvs = read_obj_with_uvs(ICT_FACE / "neutral.obj")
+        frame = read_obj_with_uvs(ICT_FACE / "jawOpen.obj")[0]
         for name, backend in (("native", perfuse), ("numpy", _numpy)):
             rows.append((f"Divergence() ICT face ({len(rest)} vertices)", name,
                          median_seconds(lambda: backend.Divergence(rest, sizes, corners), 5)))
             divergence = backend.Divergence(rest, sizes, corners)
             rows.append(("Divergence.per_vertex ICT face", name,
                          median_seconds(lambda: divergence.per_vertex(frame), options.runs)))
+        # per_texel is numpy on both backends (perfuse.h has no entry): the first call rasterises the UVs.
+        divergence = _numpy.Divergence(rest, sizes, corners)
+        start = time.perf_counter()
+        divergence.per_texel(frame, uvs, corner_uvs, options.size, 2)
+        rows.append((f"Divergence.per_texel ICT {options.size}², first (raster)", "numpy", time.perf_counter() - start))
+        rows.append((f"Divergence.per_texel ICT {options.size}², next frames", "numpy",
+                     median_seconds(lambda: divergence.per_texel(frame, uvs, corner_uvs, options.size, 2), 5)))
     else:
         print(f"(no ICT face at {ICT_FACE}: divergence not measured)")
     native = {what: seconds for what, name, seconds in rows if name == "native"}
     print(f"{'what':48} {'backend':8} {'median ms':>10} {'numpy / native':>15}")
     for what, name, seconds in rows:
-        ratio = f"{seconds / native[what]:.1f}" if name == "numpy" else ""
+        ratio = f"{seconds / native[what]:.1f}" if name == "numpy" and what in native else ""
         print(f"{what:48} {name:8} {seconds * 1e3:10.2f} {ratio:>15}")
 
 
