@@ -353,10 +353,10 @@ def read_obj_with_uvs(path):
 
 
 def write_obj(path, positions, uvs, sizes, corners, corner_uvs):
-    """An OBJ whose positions are float32 values written exactly: the CLI (double) then sees the positions
-    the binding (float32) sees."""
+    """An OBJ whose positions and UVs are float32 values written exactly: the CLI (double) then sees what
+    the binding (float32, as perfuse.h takes them) sees."""
     lines = ["v " + " ".join(repr(float(np.float32(c))) for c in p) for p in positions]
-    lines += [f"vt {u!r} {v!r}" for u, v in uvs]
+    lines += ["vt " + " ".join(repr(float(np.float32(c))) for c in uv) for uv in uvs]
     at = 0
     for size in sizes:
         lines.append("f " + " ".join(f"{corners[k] + 1}/{corner_uvs[k] + 1}" if corner_uvs[k] >= 0 else
@@ -419,10 +419,12 @@ def test_per_texel_divergence_equals_the_cli_on_a_mesh_with_seams(tmp_path, size
     warnings = " ".join(report["warnings"])  # the mesh exercises what it is meant to
     assert "overlapping UV charts" in warnings and "faces without UVs left out" in warnings
     rest32 = positions.astype(np.float32)
+    texels = {}
     for backend in (_numpy, perfuse):
         divergence = backend.Divergence(rest32, sizes, corners)
-        assert_same_texels(divergence.per_texel(frame.astype(np.float32), uvs, corner_uvs, size, padding), cli,
-                           f"{backend.__name__} {size} {padding}")
+        texels[backend] = divergence.per_texel(frame.astype(np.float32), uvs, corner_uvs, size, padding)
+        assert_same_texels(texels[backend], cli, f"{backend.__name__} {size} {padding}")
+    assert_same_texels(texels[_numpy], texels[perfuse], f"numpy against native {size} {padding}")
 
 
 @needs_native
@@ -434,8 +436,55 @@ def test_per_texel_divergence_equals_the_cli_on_the_ict_face(tmp_path):
     write_obj(tmp_path / "neutral.obj", rest, uvs, sizes, corners, corner_uvs)
     write_obj(tmp_path / "jawOpen.obj", frame, uvs, sizes, corners, corner_uvs)
     cli, _ = cli_texels(tmp_path, tmp_path / "neutral.obj", tmp_path / "jawOpen.obj", 256, 2)
-    divergence = _numpy.Divergence(rest.astype(np.float32), sizes, corners)
-    assert_same_texels(divergence.per_texel(frame.astype(np.float32), uvs, corner_uvs, 256, 2), cli, "ICT face")
+    ours = _numpy.Divergence(rest.astype(np.float32), sizes, corners).per_texel(frame, uvs, corner_uvs, 256, 2)
+    assert_same_texels(ours, cli, "ICT face")
+    native = perfuse.Divergence(rest.astype(np.float32), sizes, corners).per_texel(frame, uvs, corner_uvs, 256, 2)
+    assert_same_texels(ours, native, "ICT face, numpy against native")
+
+
+@needs_native
+def test_per_texel_keeps_its_layout_and_checks_it_as_the_native_library_does():
+    positions, uvs, sizes, corners, corner_uvs = uv_mesh()
+    ours, theirs = _numpy.Divergence(positions, sizes, corners), perfuse.Divergence(positions, sizes, corners)
+    frames = deformations(positions)
+    first = ours.per_texel(frames["smooth"], uvs, corner_uvs, (40, 24), 1)
+    assert first.shape == (1, 24, 40)
+    assert_same_texels(ours.per_texel(frames["noisy"], uvs, corner_uvs, (40, 24), 1),
+                       theirs.per_texel(frames["noisy"], uvs, corner_uvs, (40, 24), 1), "second frame, same layout")
+    cases = {"no UVs": (uvs[:0], corner_uvs, 32, 2), "too large": (uvs, corner_uvs, 20000, 2),
+             "negative padding": (uvs, corner_uvs, 32, -1), "corner count": (uvs, corner_uvs[:-1], 32, 2),
+             "UV out of range": (uvs, np.where(corner_uvs == 2, len(uvs) + 4, corner_uvs), 32, 2)}
+    for name, (layout_uvs, layout_corners, size, padding) in cases.items():
+        mine = failure(lambda: ours.per_texel(positions, layout_uvs, layout_corners, size, padding))
+        native = failure(lambda: theirs.per_texel(positions, layout_uvs, layout_corners, size, padding))
+        assert (type(mine), str(mine)) == (type(native), str(native)), name
+    assert ours.per_texel(frames["smooth"], uvs, corner_uvs, (40, 24), 1).array.tobytes() == first.array.tobytes()
+
+
+@needs_native
+def test_rig_maps_and_the_geometric_haemoglobin_equal_native(rigs):
+    ours, theirs = both(rigs["full 42x30 f4"])
+    for name in ("neutral_haemoglobin", "neutral_melanin", "h0", "beta", "albedo_lut"):
+        mine, native = ours.map(name), theirs.map(name)
+        assert (mine.channel_names, mine.color_space, mine.unit) == \
+            (native.channel_names, native.color_space, native.unit), name
+        np.testing.assert_array_equal(mine.array, native.array, err_msg=name)
+    plain_ours, plain_theirs = both(rigs["f1 20x16"])
+    for name in ("beta", "albedo_lut", "frown"):
+        mine, native = failure(lambda: plain_ours.map(name)), failure(lambda: plain_theirs.map(name))
+        assert (type(mine), str(mine)) == (type(native), str(native)), name
+    rng = np.random.default_rng(12)
+    texels = (smooth_field(rng, 42, 30, 0.1) - 0.1).astype(np.float32)
+    texels[:3] = np.nan  # outside the charts: the neutral stays
+    inputs = {"numpy": (ours.map("neutral_haemoglobin"), ours.map("beta"), _numpy.Map.from_array(texels, ["d"])),
+              "native": (theirs.map("neutral_haemoglobin"), theirs.map("beta"), perfuse.Map.from_array(texels, ["d"]))}
+    mine, native = _numpy.geometric_haemoglobin(*inputs["numpy"]), perfuse.geometric_haemoglobin(*inputs["native"])
+    assert_same_map(mine, native, "geometric haemoglobin")
+    np.testing.assert_array_equal(mine.array[0, :3], theirs.map("neutral_haemoglobin").array[0, :3])
+    small = {"numpy": _numpy.Map.create(5, 5, 1), "native": perfuse.Map.create(5, 5, 1)}
+    mine = failure(lambda: _numpy.geometric_haemoglobin(inputs["numpy"][0], small["numpy"], inputs["numpy"][2]))
+    native = failure(lambda: perfuse.geometric_haemoglobin(inputs["native"][0], small["native"], inputs["native"][2]))
+    assert (type(mine), str(mine)) == (type(native), str(native))
 
 
 # ---- the binding without the library ----
@@ -521,6 +570,44 @@ def test_an_explicit_library_or_backend_that_cannot_load_is_an_error(rigs, tmp_p
         assert result.returncode != 0 and "PerfuseLibraryNotFound" in result.stderr and missing in result.stderr
     result = run_child({"PERFUSE_BACKEND": "fortran"}, rigs["f1 20x16"], tmp_path)
     assert result.returncode != 0 and "PERFUSE_BACKEND='fortran'" in result.stderr
+
+
+RUNTIME_CHILD = r"""
+import json, sys
+import numpy as np
+import perfuse
+rig = perfuse.Rig.load(sys.argv[1])
+np.save(sys.argv[2] + "/runtime.npy", rig.evaluate({"joy": 0.6, "fear": 0.3}).array)
+report = {"backend": perfuse.backend()}
+image = perfuse.Map.from_array(np.ones((3, 2, 2), np.float32), ["R", "G", "B"])
+for name, call in {"transform": lambda: image.transform("ACEScg"), "color_spaces": perfuse.color_spaces}.items():
+    try:
+        call()
+        report[name] = "no error"
+    except perfuse.NativeLibraryRequired as error:
+        report[name] = str(error)
+print(json.dumps(report))
+"""
+
+
+@needs_native
+def test_the_binding_loads_the_host_runtime_which_has_no_colour(rigs, tmp_path):
+    """libperfuse_runtime.so (docs/host_runtime.md) exports perfuse.h but the colour functions: the binding
+    loads it as the native backend, its evaluation equals the numpy backend's, colour says what is missing."""
+    runtime = Path(perfuse._native.lib._name).resolve().parent / "libperfuse_runtime.so"
+    if not runtime.is_file():
+        pytest.skip(f"no host runtime beside {perfuse._native.lib._name}")
+    env = {k: v for k, v in os.environ.items() if k != "PERFUSE_BACKEND"}
+    env.update(PERFUSE_LIBRARY=str(runtime), PYTHONPATH=str(REPO / "core" / "python"))
+    result = subprocess.run([sys.executable, "-c", RUNTIME_CHILD, str(rigs["full 42x30 f4"]), str(tmp_path)],
+                            env=env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["backend"] == f"native ({runtime})"
+    for name in ("transform", "color_spaces"):
+        assert "host runtime" in report[name] and "libperfuse.so" in report[name], report[name]
+    ours = _numpy.Rig.load(rigs["full 42x30 f4"]).evaluate({"joy": 0.6, "fear": 0.3}).array
+    assert_equal_within_rounding(ours, np.load(tmp_path / "runtime.npy"), "numpy against the host runtime")
 
 
 def test_backend_names_the_native_library_or_why_not():

@@ -41,15 +41,16 @@ _native = _backend.native
 if _native is not None:
     from .color import color_spaces
     from .map import Map, load, load_quantity
-    from .rig import Divergence, Rig
+    from .rig import Divergence, Rig, geometric_haemoglobin
 else:
-    from ._numpy import Divergence, Map, Rig, color_spaces, load, load_quantity
+    from ._numpy import Divergence, Map, Rig, color_spaces, geometric_haemoglobin, load, load_quantity
     from ._numpy import report as _numpy_report
 
 __all__ = [
     "ChannelNotFoundError", "ColorSpaceError", "Divergence", "ErrorCode", "FileReadError", "FileWriteError", "InternalError",
     "InvalidArgumentError", "Map", "MissingFileError", "NativeLibraryRequired", "OutOfMemoryError", "PerfuseError",
-    "PerfuseLibraryNotFound", "PixelType", "Rig", "backend", "color_spaces", "load", "load_quantity",
+    "PerfuseLibraryNotFound", "PixelType", "Rig", "backend", "color_spaces", "geometric_haemoglobin", "load",
+    "load_quantity",
     "set_error_callback", "set_threads", "version", "version_info",
 ]
 

@@ -61,23 +61,34 @@ SIGNATURES = {
     "perfuse_rig_evaluate": (Status, [RigHandle, NameArray, POINTER(c_double), c_int, c_int, POINTER(MapHandle)]),
     "perfuse_rig_evaluate_output": (Status, [RigHandle, c_char_p, NameArray, POINTER(c_double), c_int, MapHandle,
                                              POINTER(MapHandle)]),
+    "perfuse_rig_map": (Status, [RigHandle, c_char_p, POINTER(MapHandle)]),
     "perfuse_rig_wheel_weights": (Status, [RigHandle, c_double, c_double, POINTER(c_double), POINTER(c_double)]),
     # surface divergence
     "perfuse_divergence_create": (Status, [POINTER(c_float), c_int, POINTER(c_int), c_int, POINTER(c_int),
                                            POINTER(DivergenceHandle)]),
     "perfuse_divergence_release": (None, [DivergenceHandle]),
     "perfuse_divergence_per_vertex": (Status, [DivergenceHandle, POINTER(c_float), c_int, POINTER(c_float)]),
+    "perfuse_divergence_set_uv_layout": (Status, [DivergenceHandle, POINTER(c_float), c_int, POINTER(c_int), c_int,
+                                                  c_int, c_int, c_int]),
+    "perfuse_divergence_per_texel": (Status, [DivergenceHandle, POINTER(c_float), c_int, POINTER(MapHandle)]),
+    "perfuse_geometric_haemoglobin": (Status, [MapHandle, MapHandle, MapHandle, POINTER(MapHandle)]),
 }
+
+# In libperfuse.so only: the host runtime (libperfuse_runtime.so, docs/host_runtime.md) leaves colour to
+# the host's own OpenColorIO. Without them the library still loads; Map.transform and color_spaces say so.
+OPTIONAL = frozenset({"perfuse_color_transform", "perfuse_color_space_names"})
 
 
 def _declare(library):
-    missing = [name for name in SIGNATURES if not hasattr(library, name)]
+    missing = [name for name in SIGNATURES if name not in OPTIONAL and not hasattr(library, name)]
     if missing:
         raise ImportError(
             f"{library._name} lacks {', '.join(missing)} from perfuse.h: it is an older or partial build; "
             "rebuild it (`make build`) or point PERFUSE_LIBRARY at a current one"
         )
     for name, (restype, argtypes) in SIGNATURES.items():
+        if name in OPTIONAL and not hasattr(library, name):
+            continue
         function = getattr(library, name)
         function.restype = restype
         function.argtypes = argtypes
@@ -85,6 +96,19 @@ def _declare(library):
 
 
 lib = _declare(load_library())
+
+
+def has(name):
+    """Whether the loaded library exports `name` (one of OPTIONAL; the others it must have)."""
+    return hasattr(lib, name)
+
+
+def without_colour(what):
+    """The error for a colour function the loaded library does not have (the host runtime)."""
+    from .errors import NativeLibraryRequired
+
+    return NativeLibraryRequired(f"{what}: {lib._name} has no colour functions (it is the host runtime, which "
+                                 f"leaves colour to the host's OpenColorIO); load libperfuse.so for them")
 
 
 def name_array(names):

@@ -2,6 +2,7 @@
 manifest, and the checks of mesh and frame arrays. perfuse.rig is the native pair, perfuse._numpy the
 numpy one; perfuse.Rig / perfuse.Divergence are the pair perfuse.backend() names. No C library here."""
 
+import operator
 import os
 
 import numpy
@@ -45,32 +46,41 @@ class RigBase(OwnedHandle):
 class DivergenceBase:
     """The surface divergence operator of a rest mesh, built once and applied per frame (fast)."""
 
-    _map_class = None  # the backend's Map, for per_texel
-
     def _keep_topology(self, face_sizes, face_vertices):
-        self._face_sizes, self._face_vertices = face_sizes.astype(numpy.int64), face_vertices.astype(numpy.int64)
-        self._raster_key, self._raster = None, None
+        self._face_sizes, self._face_vertices = face_sizes, face_vertices
+        self._layout_key = None
 
     def per_texel(self, positions, uvs, face_uvs, size, padding=2):
-        """Per-texel divergence of a frame: per_vertex baked through the rest mesh's UVs into a size × size
-        Map "divergence" (unit "1"), NaN where no chart reaches — `perfuse geo divergence --per texel`'s
-        mesh method (texel centres, fan triangles, `padding` texels of seam-aware padding). uvs: (#UV, 2)
-        (u right, v up); face_uvs: a UV index per corner, in face_vertices' order (-1: none). For the
-        geometric graph outputs (Rig.evaluate_output's `divergence`). The UV raster is kept for the
-        next frame with the same UVs. Computed with numpy on both backends (perfuse._numpy.uv_raster)."""
-        from ._numpy import uv_raster
+        """Per-texel divergence of a frame: per_vertex interpolated over the rest mesh's UV layout, as
+        `perfuse geo divergence --per texel` (mesh method) bakes it — a Map "divergence" (unit "1") of
+        size texels (an int for a square, or (width, height)), NaN outside the charts and their `padding`
+        texels of seam-aware gutter. uvs: (#UV, 2), u right, v up; face_uvs: a UV index per corner, in
+        face_vertices' order (-1: none). The layout is rasterised once and kept while uvs, face_uvs, size
+        and padding stay the same (perfuse_divergence_set_uv_layout). For the geometric graph outputs
+        (Rig.evaluate_output's `divergence`) and geometric_haemoglobin."""
+        layout = uv_layout_in(uvs, face_uvs, size, padding)
+        if layout[-1] != self._layout_key:
+            self._layout_key = None
+            self._set_uv_layout(*layout[:-1])
+            self._layout_key = layout[-1]
+        frame, _ = frame_in(positions, None, self.vertex_count)
+        return self._per_texel(frame)
 
-        uvs = numpy.ascontiguousarray(uvs, dtype=numpy.float64)
-        face_uvs = numpy.ascontiguousarray(face_uvs, dtype=numpy.int64)
-        key = (int(size), int(padding), uvs.shape, uvs.tobytes(), face_uvs.tobytes())
-        if key != self._raster_key:
-            self._raster = uv_raster.rasterize_uv(self._face_sizes, self._face_vertices, uvs, face_uvs, int(size),
-                                                  int(size), int(padding))
-            self._raster_key = key
-        texels = uv_raster.bake_vertex_values(self._raster, self.per_vertex(positions), int(size), int(size))
-        result = self._map_class.from_array(texels, ["divergence"])
-        result.unit = "1"
-        return result
+
+def uv_layout_in(uvs, face_uvs, size, padding):
+    """per_texel's layout arguments: uvs (#UV, 2) float32 (what the C ABI takes), face_uvs C ints, width,
+    height, padding, and a key that tells one layout from another."""
+    uvs = _contiguous(uvs, numpy.float32, "uvs", 2)
+    face_uvs = _contiguous(face_uvs, numpy.intc, "face_uvs")
+    if face_uvs.ndim != 1:
+        raise ValueError(f"face_uvs must be one UV index per face corner, got shape {face_uvs.shape}")
+    if numpy.ndim(size) == 0:
+        width = height = operator.index(size)
+    else:
+        width, height = (operator.index(side) for side in size)
+    padding = operator.index(padding)
+    return uvs, face_uvs, width, height, padding, (width, height, padding, uvs.shape, uvs.tobytes(),
+                                                  face_uvs.tobytes())
 
 
 def _contiguous(array, dtype, parameter, columns=None):

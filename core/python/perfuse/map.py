@@ -117,6 +117,8 @@ class Map(MapBase):
     def transform(self, to_space, from_space=None, config=None):
         """Converts the R, G, B channels in place from `from_space` (None: the map's tag) to `to_space`
         and retags the map. config: an OpenColorIO config path; None for $OCIO, else the built-in one."""
+        if not _native.has("perfuse_color_transform"):
+            raise _native.without_colour(f"Map.transform to \"{to_space}\"")
         check(_native.lib.perfuse_color_transform(
             self._live(), optional_text_in(from_space, "from_space"), text_in(to_space, "to_space"),
             optional_path_in(config, "config")))

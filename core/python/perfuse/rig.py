@@ -20,7 +20,7 @@ from ._convert import check, path_in, text_in, text_out
 from ._rig_base import DivergenceBase, RigBase, frame_in, mesh_in
 from .map import Map
 
-__all__ = ["Divergence", "Rig"]
+__all__ = ["Divergence", "Rig", "geometric_haemoglobin"]
 
 _DOUBLES = ctypes.POINTER(ctypes.c_double)
 _FLOATS = ctypes.POINTER(ctypes.c_float)
@@ -81,6 +81,13 @@ class Rig(RigBase):
                                                int(bool(clamp_negative)), ctypes.byref(handle)))
         return Map._adopt(handle.value)
 
+    def map(self, name):
+        """A copy of one of the rig's own maps: "neutral_haemoglobin", "neutral_melanin", "h0" (W x H x 1),
+        "beta" (when the rig has the geometric model) or "albedo_lut" (R, G, B, when it has a LUT)."""
+        handle = ctypes.c_void_p()
+        check(_native.lib.perfuse_rig_map(self._live(), text_in(name, "name"), ctypes.byref(handle)))
+        return Map._adopt(handle.value)
+
     def wheel_weights(self, x, y):
         """A wheel position (x, y) in the unit disc -> {"neutral": w0, expression: w, ...} summing to one."""
         names = self.expressions
@@ -94,7 +101,6 @@ class Rig(RigBase):
 
 class Divergence(DivergenceBase):
     __doc__ = DivergenceBase.__doc__
-    _map_class = Map
 
     def __init__(self, rest_positions, face_sizes, face_vertices):
         """rest_positions: (V, 3) floats; face_sizes: corners per face; face_vertices: the faces' vertex
@@ -121,3 +127,24 @@ class Divergence(DivergenceBase):
         check(_native.lib.perfuse_divergence_per_vertex(self._handle, frame.ctypes.data_as(_FLOATS), frame.shape[0],
                                                         out.ctypes.data_as(_FLOATS)))
         return out
+
+    def _set_uv_layout(self, uvs, face_uvs, width, height, padding):
+        check(_native.lib.perfuse_divergence_set_uv_layout(self._handle, uvs.ctypes.data_as(_FLOATS), uvs.shape[0],
+                                                           face_uvs.ctypes.data_as(_INTS), face_uvs.size, width,
+                                                           height, padding))
+
+    def _per_texel(self, frame):
+        handle = ctypes.c_void_p()
+        check(_native.lib.perfuse_divergence_per_texel(self._handle, frame.ctypes.data_as(_FLOATS), frame.shape[0],
+                                                       ctypes.byref(handle)))
+        return Map._adopt(handle.value)
+
+
+def geometric_haemoglobin(neutral, beta, divergence):
+    """The geometric model per texel (SPEC §6): H = neutral + β · divergence where β and the divergence are
+    finite, the neutral elsewhere. Three Maps of one size, one channel each (e.g. rig.map("neutral_haemoglobin"),
+    rig.map("beta"), Divergence.per_texel); the result is "haemoglobin" with the neutral's tags."""
+    handle = ctypes.c_void_p()
+    check(_native.lib.perfuse_geometric_haemoglobin(neutral._live(), beta._live(), divergence._live(),
+                                                    ctypes.byref(handle)))
+    return Map._adopt(handle.value)

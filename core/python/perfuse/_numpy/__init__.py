@@ -7,15 +7,16 @@ is in use. Importable beside the native backend too (the tests compare the two o
     rig_folder  rig.json and its maps, validated as the core validates them
     rig_graph   the host graph, built as the core builds it
     rig         Rig: evaluate, evaluate_output (through perfuse.host.interpret_graph), wheel_weights
-    divergence  Divergence: per-vertex surface divergence
+    divergence  Divergence: per-vertex and per-texel surface divergence; geometric_haemoglobin
+    uv_raster   the UV raster and the bake of per-vertex values to texels (per_texel)
 """
 
-from .divergence import Divergence
+from .divergence import Divergence, geometric_haemoglobin
 from .map import Map, load, load_quantity
 from .report import native_required
 from .rig import Rig
 
-__all__ = ["Divergence", "Map", "Rig", "color_spaces", "load", "load_quantity"]
+__all__ = ["Divergence", "Map", "Rig", "color_spaces", "geometric_haemoglobin", "load", "load_quantity"]
 
 
 def color_spaces(config=None):

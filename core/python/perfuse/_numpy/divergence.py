@@ -9,24 +9,14 @@ triangles' (areas rounded to float, as the core stores them). Degenerate rest tr
 
 import numpy
 
+from . import uv_raster
 from .map import Map
+from .triangles import fan_triangles
 from .report import error
 from .._rig_base import DivergenceBase, frame_in, mesh_in
 from ..errors import InternalError, InvalidArgumentError
 
-__all__ = ["Divergence"]
-
-
-def fan_triangles(face_sizes, face_vertices):
-    """(#T, 3) vertex indices of every polygon's fan (corner 0, k, k + 1), in face order."""
-    offsets = numpy.concatenate([[0], numpy.cumsum(face_sizes)])
-    fan = face_sizes - 2
-    face_of_triangle = numpy.repeat(numpy.arange(face_sizes.size), fan)
-    first_triangle = numpy.concatenate([[0], numpy.cumsum(fan)])[:-1]
-    k = numpy.arange(face_of_triangle.size) - first_triangle[face_of_triangle] + 1  # 1 .. size - 2
-    first = offsets[face_of_triangle]
-    corners = numpy.stack([first, first + k, first + k + 1], axis=1)
-    return face_vertices[corners]
+__all__ = ["Divergence", "geometric_haemoglobin"]
 
 
 def _squared_extent(positions):
@@ -44,7 +34,6 @@ def _gram(positions, triangles):
 
 class Divergence(DivergenceBase):
     __doc__ = DivergenceBase.__doc__
-    _map_class = Map
 
     def __init__(self, rest_positions, face_sizes, face_vertices):
         """rest_positions: (V, 3) floats; face_sizes: corners per face; face_vertices: the faces' vertex
@@ -66,7 +55,7 @@ class Divergence(DivergenceBase):
             x, y, z = (float(value) for value in positions[v])
             raise error(InvalidArgumentError, f"rest mesh: vertex {v} has a NaN or infinite position ({x}, {y}, {z})")
         self.vertex_count = vertex_count
-        self._keep_topology(sizes, corners)
+        self._keep_topology(sizes.astype(numpy.int64), corners.astype(numpy.int64))
         self._triangles = fan_triangles(sizes.astype(numpy.int64), corners.astype(numpy.int64))
         a, b, c = _gram(positions, self._triangles)
         det = a * c - b * b  # (2 · area)²
@@ -103,11 +92,57 @@ class Divergence(DivergenceBase):
             raise error(InternalError, f"surface divergence: triangle {triangle} is not finite")
         return value
 
-    def per_vertex(self, positions, out=None):
-        """Per-vertex divergence of a frame ((V, 3) floats, the rest's topology) relative to the rest."""
-        frame, out = frame_in(positions, out, self.vertex_count)
+    def _per_vertex(self, frame):
+        """Per-vertex divergence (#V,) float64 of a frame ((V, 3) float32)."""
         per_triangle = numpy.repeat(self._per_triangle(frame), 3)
         sums = numpy.bincount(self._corner_vertices, weights=self._corner_areas * per_triangle,
                               minlength=self.vertex_count)
-        out[:] = sums * self._inverse_area
+        return sums * self._inverse_area
+
+    def per_vertex(self, positions, out=None):
+        """Per-vertex divergence of a frame ((V, 3) floats, the rest's topology) relative to the rest."""
+        frame, out = frame_in(positions, out, self.vertex_count)
+        out[:] = self._per_vertex(frame)
         return out
+
+    def _set_uv_layout(self, uvs, face_uvs, width, height, padding):
+        """perfuse_divergence_set_uv_layout's checks, then the raster (uv_raster.py)."""
+        if uvs.shape[0] <= 0:
+            raise error(InvalidArgumentError, "uv_count must be positive")
+        if not (0 < width <= 16384 and 0 < height <= 16384):
+            raise error(InvalidArgumentError, "width and height must be in 1..16384 texels")
+        if padding < 0:
+            raise error(InvalidArgumentError, "padding must be >= 0 texels")
+        if face_uvs.size != self._face_vertices.size:
+            raise error(InvalidArgumentError, f"corner_uvs holds {face_uvs.size} UV indices, the rest mesh has "
+                        f"{self._face_vertices.size} face corners (one index per corner, -1: none)")
+        bad = numpy.nonzero((face_uvs < -1) | (face_uvs >= uvs.shape[0]))[0]
+        if bad.size:
+            raise error(InvalidArgumentError, f"rest mesh: corner {bad[0]} names UV {face_uvs[bad[0]]}, expected "
+                        f"0..{uvs.shape[0] - 1}")
+        self._raster = uv_raster.rasterize_uv(self._face_sizes, self._face_vertices, uvs.astype(numpy.float64),
+                                              face_uvs.astype(numpy.int64), width, height, padding)
+        self._raster_size = (width, height)
+
+    def _per_texel(self, frame):
+        width, height = self._raster_size
+        texels = uv_raster.bake_vertex_values(self._raster, self._per_vertex(frame), width, height)
+        return Map._of(texels[numpy.newaxis], ["divergence"], "Raw", "1")
+
+
+def geometric_haemoglobin(neutral, beta, divergence):
+    """The geometric model per texel (SPEC §6): H = neutral + β · divergence where β and the divergence are
+    finite, the neutral elsewhere (divergence_haemoglobin.h, in float as the core computes it). Three Maps
+    of one size, one channel each; the result is "haemoglobin" with the neutral's tags."""
+    if neutral.channels != 1:
+        raise error(InvalidArgumentError, f"divergence haemoglobin: the neutral map must have one channel, got "
+                    f"{neutral.channels}")
+    for what, map_ in (("beta", beta), ("divergence", divergence)):
+        if (map_.width, map_.height, map_.channels) != (neutral.width, neutral.height, 1):
+            raise error(InvalidArgumentError, f"divergence haemoglobin: {what} is {map_.width} x {map_.height} x "
+                        f"{map_.channels}, expected {neutral.width} x {neutral.height} x 1 (the neutral's size)")
+    b, d = numpy.asarray(beta.array[0], numpy.float32), numpy.asarray(divergence.array[0], numpy.float32)
+    pixels = numpy.array(neutral.array, dtype=numpy.float32)
+    both = numpy.isfinite(b) & numpy.isfinite(d)
+    pixels[0][both] += b[both] * d[both]
+    return Map._of(pixels, ["haemoglobin"], neutral.color_space, neutral.unit)

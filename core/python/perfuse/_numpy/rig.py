@@ -217,6 +217,22 @@ class Rig(RigBase):
         names = ["R", "G", "B"] if pixels.shape[0] == 3 else [output]
         return Map._of(pixels, names, color_space, unit)
 
+    def map(self, name):
+        """A copy of one of the rig's own maps: "neutral_haemoglobin", "neutral_melanin", "h0" (W x H x 1),
+        "beta" (when the rig has the geometric model) or "albedo_lut" (R, G, B, when it has a LUT)."""
+        rig, name = self._live(), text_in(name, "name").decode("utf-8")
+        if name == "albedo_lut":
+            source = rig.albedo_lut.lut if rig.albedo_lut is not None else None
+        elif name in ("neutral_haemoglobin", "neutral_melanin", "h0", "beta"):
+            source = rig.maps.get(name)
+        else:
+            raise error(InvalidArgumentError, f"no rig map \"{name}\" (expected neutral_haemoglobin, neutral_melanin, "
+                        f"h0, beta or albedo_lut)")
+        if source is None:
+            option = "beta" if name == "beta" else "albedo-lut"
+            raise error(InvalidArgumentError, f"the rig has no {name} map (rig build --{option})")
+        return Map._of(source.array.copy(), source.channel_names, source.color_space, source.unit)
+
     # ---- the wheel ----
 
     def wheel_weights(self, x, y):

@@ -12,8 +12,8 @@ owner is picked by sorting. Texels no triangle claims are NaN.
 
 import numpy
 
-from .divergence import fan_triangles
 from .report import error
+from .triangles import fan_triangles
 from ..errors import InvalidArgumentError
 
 
