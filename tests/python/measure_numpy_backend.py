@@ -6,8 +6,8 @@
 Times (median of --runs, after one warm-up run): Rig.load and Rig.evaluate of a SIZE² rig with six
 expressions (downsampling factor 4), Rig.evaluate_output("haemoglobin"), wheel_weights, and
 Divergence.per_vertex of the ICT face (neutral → jawOpen, /work/shared/data/faces/ict-facekit or
-$PERFUSE_ICT_FACE) — each on both backends, in one process — and Divergence.per_texel at SIZE² (numpy on
-both). Not a test: no thresholds.
+$PERFUSE_ICT_FACE) and Divergence.per_texel at SIZE² — each on both backends, in one process. Not a test:
+no thresholds.
 """
 
 import argparse
@@ -87,13 +87,15 @@ def main():
             divergence = backend.Divergence(rest, sizes, corners)
             rows.append(("Divergence.per_vertex ICT face", name,
                          median_seconds(lambda: divergence.per_vertex(frame), options.runs)))
-        # per_texel is numpy on both backends (perfuse.h has no entry): the first call rasterises the UVs.
-        divergence = _numpy.Divergence(rest, sizes, corners)
-        start = time.perf_counter()
-        divergence.per_texel(frame, uvs, corner_uvs, options.size, 2)
-        rows.append((f"Divergence.per_texel ICT {options.size}², first (raster)", "numpy", time.perf_counter() - start))
-        rows.append((f"Divergence.per_texel ICT {options.size}², next frames", "numpy",
-                     median_seconds(lambda: divergence.per_texel(frame, uvs, corner_uvs, options.size, 2), 5)))
+        # per_texel: the first call rasterises the UV layout, later ones (same layout) bake only.
+        for name, backend in (("native", perfuse), ("numpy", _numpy)):
+            divergence = backend.Divergence(rest, sizes, corners)
+            start = time.perf_counter()
+            divergence.per_texel(frame, uvs, corner_uvs, options.size, 2)
+            rows.append((f"Divergence.per_texel ICT {options.size}², first (raster)", name,
+                         time.perf_counter() - start))
+            rows.append((f"Divergence.per_texel ICT {options.size}², next frames", name,
+                         median_seconds(lambda: divergence.per_texel(frame, uvs, corner_uvs, options.size, 2), 5)))
     else:
         print(f"(no ICT face at {ICT_FACE}: divergence not measured)")
     native = {what: seconds for what, name, seconds in rows if name == "native"}
