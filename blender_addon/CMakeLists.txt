@@ -1,4 +1,6 @@
-# The installable Blender add-on zips, built into the build tree (build/blender_addon/) with the library.
+# The installable Blender add-on zips, built into the build tree (build/blender_addon/) with the host runtime
+# (libperfuse_runtime.so: nothing but libc, libm and the loader, so it loads beside Blender's own
+# OpenImageIO, OpenColorIO and oneTBB; docs/host_runtime.md).
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
 file(GLOB_RECURSE PERFUSE_ADDON_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/perfuse_blender/*.py ${CMAKE_CURRENT_SOURCE_DIR}/perfuse_blender/*.toml
@@ -7,9 +9,9 @@ set(PERFUSE_ADDON_ZIP ${PROJECT_BINARY_DIR}/blender_addon/perfuse_blender-${PROJ
     CACHE INTERNAL "The Blender 3.x add-on zip")
 add_custom_command(
   OUTPUT ${PERFUSE_ADDON_ZIP} ${PROJECT_BINARY_DIR}/blender_addon/perfuse-${PROJECT_VERSION}-extension.zip
-  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/build_zip.py --library $<TARGET_FILE:perfuse>
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/build_zip.py --library $<TARGET_FILE:perfuse_runtime>
           --out ${PROJECT_BINARY_DIR}/blender_addon
-  DEPENDS perfuse ${PERFUSE_ADDON_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/build_zip.py
+  DEPENDS perfuse_runtime ${PERFUSE_ADDON_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/build_zip.py
   COMMENT "Blender add-on zips")
 add_custom_target(blender_addon_zip ALL DEPENDS ${PERFUSE_ADDON_ZIP})
 # Installed beside the other hosts' files: share/perfuse/blender/ (install the zip from Blender's preferences).

@@ -1,14 +1,17 @@
 #!/usr/bin/env python3
 """Builds the installable Blender add-on zips (the CMake target blender_addon_zip runs it).
 
-    build_zip.py --library build/lib/libperfuse.so --out build/blender_addon
+    build_zip.py --library build/lib/libperfuse_runtime.so --out build/blender_addon
 
 Writes two zips of the same files, atomically (beside, then renamed):
   perfuse_blender-VERSION.zip            Blender 3.x (Edit > Preferences > Add-ons > Install): one folder
                                           perfuse_blender/ with bl_info in __init__.py
   perfuse-VERSION-extension.zip          Blender 4.2+ (Install from Disk): blender_manifest.toml at the root
-Both bundle the core: vendor/perfuse (the ctypes binding, core/python/perfuse) and
-vendor/perfuse/lib/libperfuse.so, where the binding looks for a bundled library.
+Both bundle the core: vendor/perfuse (the ctypes binding, core/python/perfuse) and the host runtime
+vendor/perfuse/lib/libperfuse_runtime.so, where the binding looks for a bundled library inside Blender
+(docs/host_runtime.md: it needs only libc, libm and the loader, so it cannot clash with Blender's own
+OpenImageIO, OpenColorIO or oneTBB). Where it cannot load (another OS or CPU) the binding's numpy path
+runs instead.
 """
 import argparse
 import os
@@ -48,7 +51,7 @@ def write_zip(target, entries):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--library", required=True, help="libperfuse.so to bundle")
+    parser.add_argument("--library", required=True, help="the host runtime, libperfuse_runtime.so, to bundle")
     parser.add_argument("--out", required=True, help="output folder")
     args = parser.parse_args()
     library = Path(args.library).resolve()
@@ -60,7 +63,10 @@ def main():
     manifest = (PACKAGE / "blender_manifest.toml").read_text()
     if f'version = "{version}"' not in manifest:
         sys.exit(f"build_zip.py: bl_info version {version} and blender_manifest.toml disagree")
-    entries = files() + [(library, "vendor/perfuse/lib/libperfuse.so")]
+    if not library.name.startswith("libperfuse_runtime.so"):
+        sys.exit(f"build_zip.py: {library}: expected the host runtime libperfuse_runtime.so (a host must not "
+                 "load libperfuse.so, which brings OpenImageIO, OpenColorIO and oneTBB)")
+    entries = files() + [(library, "vendor/perfuse/lib/libperfuse_runtime.so")]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_zip(out / f"perfuse_blender-{version}.zip", [(s, "perfuse_blender/" + n) for s, n in entries])

@@ -559,7 +559,8 @@ def test_without_a_findable_library_the_binding_falls_back_to_numpy_and_says_why
     result = run_child({}, rigs["full 42x30 f4"], tmp_path, package_root=copy)
     assert result.returncode == 0, result.stderr
     backend = json.loads(result.stdout)["backend"]
-    assert backend.startswith("numpy (libperfuse.so did not load (") and "PERFUSE_LIBRARY: not set" in backend
+    assert backend.startswith("numpy (libperfuse.so / libperfuse_runtime.so did not load (") and \
+        "PERFUSE_LIBRARY: not set" in backend
 
 
 @needs_native

@@ -22,7 +22,7 @@ CHOICES = ("auto", "native", "numpy")
 def _one_line(failure):
     attempts = getattr(failure, "attempts", None)
     if attempts:
-        return f"{_library.LIBRARY_FILE} did not load (" + "; ".join(f"{place}: {why}" for place, why in attempts) + ")"
+        return f"{' / '.join(_library.library_files())} did not load (" + "; ".join(f"{place}: {why}" for place, why in attempts) + ")"
     return " ".join(str(failure).split())
 
 

@@ -13,7 +13,12 @@ target_include_directories(parallel_std_test PRIVATE ${PROJECT_SOURCE_DIR}/core/
 target_link_libraries(parallel_std_test PRIVATE GTest::gtest_main Threads::Threads)
 gtest_discover_tests(parallel_std_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cpp)
 
+# The library, and the copy inside each Blender add-on zip (what a user installs).
+set(runtime_checked $<TARGET_FILE:perfuse_runtime>)
+if(PERFUSE_BUILD_BLENDER_ADDON)
+  list(APPEND runtime_checked ${PERFUSE_ADDON_ZIP}
+       ${PROJECT_BINARY_DIR}/blender_addon/perfuse-${PROJECT_VERSION}-extension.zip)
+endif()
 add_test(NAME runtime_library
-         COMMAND ${PERFUSE_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_runtime_library.py
-                 $<TARGET_FILE:perfuse_runtime>)
+         COMMAND ${PERFUSE_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_runtime_library.py ${runtime_checked})
 set_tests_properties(runtime_library PROPERTIES LABELS cpp)
