@@ -104,6 +104,17 @@ std::string attribute_text(const EXRAttribute& attribute) {
   return std::string(reinterpret_cast<const char*>(attribute.value), attribute.size);
 }
 
+std::vector<std::string> rgba_first(const std::vector<std::string>& names) {
+  std::vector<std::string> ordered;
+  for (const char* name : {"R", "G", "B", "A"}) {
+    if (std::find(names.begin(), names.end(), name) != names.end()) ordered.emplace_back(name);
+  }
+  for (const std::string& name : names) {
+    if (std::find(ordered.begin(), ordered.end(), name) == ordered.end()) ordered.push_back(name);
+  }
+  return ordered;
+}
+
 FileInfo info_of(const fs::path& path, const EXRHeader& header) {
   FileInfo info;
   info.format = "openexr";
@@ -142,6 +153,9 @@ FileInfo info_of(const fs::path& path, const EXRHeader& header) {
       info.metadata[name] = {type, {attribute.value, attribute.value + 8}};
     }
   }
+  // A file Perfuse did not write has no perfuse:ChannelOrder: present R, G, B, A first, in that order,
+  // then the rest as stored (name order), as OpenImageIO's OpenEXR reader does.
+  if (order.empty()) order = channel_order_of(rgba_first(info.channel_names));
   restore_channel_order(info, order);
   // As io.cpp: untagged files are "Raw" with one channel, else linear (EXR holds linear light).
   if (info.color_space.empty()) info.color_space = info.channel_names.size() == 1 ? "Raw" : "Linear Rec.709";

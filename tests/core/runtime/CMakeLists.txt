@@ -4,7 +4,8 @@
 perfuse_add_gtest(runtime_test runtime_test.cpp LIBS ${CMAKE_DL_LIBS})
 target_include_directories(runtime_test PRIVATE ${PROJECT_SOURCE_DIR}/core/c_api)
 target_compile_definitions(runtime_test PRIVATE PERFUSE_RUNTIME_LIBRARY="$<TARGET_FILE:perfuse_runtime>"
-                                               PERFUSE_VERSION_STRING="${PROJECT_VERSION}")
+                                               PERFUSE_VERSION_STRING="${PROJECT_VERSION}"
+                                               PERFUSE_OIIOTOOL="${PERFUSE_OIIOTOOL}")
 add_dependencies(runtime_test perfuse_runtime)
 
 add_executable(parallel_std_test parallel_std_test.cpp ${PROJECT_SOURCE_DIR}/core/src/base/threads_std.cpp

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <limits>
@@ -280,6 +281,25 @@ TEST(HostRuntime, ReadsOpenImageIOsExrFilesExactlyForEveryCompressionAndType) {
       RT(rt, perfuse_map_release)(loaded);
     }
   }
+}
+
+TEST(HostRuntime, PresentsAnotherToolsChannelsInOpenImageIOsOrder) {
+  // oiiotool writes no perfuse:ChannelOrder: OpenEXR stores A, B, G, R, Z sorted; both read R, G, B, A, Z.
+  perfuse::testing::ScratchFolder scratch;
+  const fs::path path = scratch.path() / "rgbaz.exr";
+  const std::string command =
+      std::string(PERFUSE_OIIOTOOL) +
+      " --pattern fill:color=0.1,0.2,0.3,0.4,0.5 4x3 5 --chnames R,G,B,A,Z -d float -o " + path.string();
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  const Map core = perfuse::image::read_map(path);
+  ASSERT_EQ(core.channel_names(), (std::vector<std::string>{"R", "G", "B", "A", "Z"}));
+  Runtime rt;
+  ASSERT_TRUE(rt.loaded());
+  PerfuseMap loaded = nullptr;
+  ASSERT_EQ(RT(rt, perfuse_map_load)(path.c_str(), nullptr, 0, &loaded), PERFUSE_OK) << rt.last_error();
+  expect_same_pixels(pixels_of(rt, loaded), core);
+  EXPECT_FLOAT_EQ(pixels_of(rt, loaded).values[0], 0.1f);
+  RT(rt, perfuse_map_release)(loaded);
 }
 
 TEST(HostRuntime, WritesExrFilesOpenImageIOReadsExactly) {
