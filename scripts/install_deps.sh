@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Installs every Debian package Perfuse builds, tests and runs with (--bench: and the benchmarks' peers).
-# Idempotent: when everything is present it only checks and returns; otherwise it runs apt-get (as
-# root, or through sudo).
+# Installs every Debian package Perfuse builds, tests and runs with (--bench: and the benchmarks' peers),
+# then the Blender Python modules the add-on is tested in (scripts/install_blender_wheels.sh: one venv per
+# Blender under .venv/, pinned by scripts/requirements/). Idempotent: when everything is present it only
+# checks and returns; otherwise it runs apt-get (as root, or through sudo) and pip.
 set -euo pipefail
 
 packages=(
@@ -11,7 +12,7 @@ packages=(
   nlohmann-json3-dev libcli11-dev libfmt-dev
   libaravis-dev aravis-tools libusb-1.0-0-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
-  python3 python3-numpy python3-pytest python3-dask python3-distributed
+  python3 python3-numpy python3-pytest python3-dask python3-distributed python3-venv
   clang-format clang libclang-rt-14-dev
   blender xvfb xauth
 )
@@ -30,18 +31,20 @@ done
 
 if [[ ${#missing[@]} -eq 0 ]]; then
   echo "install_deps: all ${#packages[@]} packages present"
-  exit 0
+else
+  echo "install_deps: installing ${missing[*]}"
+  if [[ $(id -u) -eq 0 ]]; then
+    run_as_root=()
+  elif command -v sudo >/dev/null; then
+    run_as_root=(sudo)
+  else
+    echo "install_deps: need root or sudo to install: ${missing[*]}" >&2
+    exit 1
+  fi
+  export DEBIAN_FRONTEND=noninteractive
+  "${run_as_root[@]}" apt-get update -q
+  "${run_as_root[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
-echo "install_deps: installing ${missing[*]}"
-if [[ $(id -u) -eq 0 ]]; then
-  run_as_root=()
-elif command -v sudo >/dev/null; then
-  run_as_root=(sudo)
-else
-  echo "install_deps: need root or sudo to install: ${missing[*]}" >&2
-  exit 1
-fi
-export DEBIAN_FRONTEND=noninteractive
-"${run_as_root[@]}" apt-get update -q
-"${run_as_root[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
+# Blender 4.5 and 5.0 as Python modules (PyPI's bpy), for tests/blender: fails (exit 1) if PyPI cannot be reached.
+bash "$(dirname "$0")/install_blender_wheels.sh"
