@@ -12,6 +12,8 @@ bl_info = {
     "category": "Import-Export",
 }
 
+import atexit  # noqa: E402
+
 import bpy  # noqa: E402
 from bpy.props import BoolProperty, CollectionProperty, PointerProperty, StringProperty  # noqa: E402
 
@@ -110,20 +112,33 @@ class PERFUSE_PT_object(bpy.types.Panel):
 CLASSES = (PerfusePreferences, PerfuseLink, PerfuseObjectSettings, PERFUSE_PT_object) + ops.CLASSES
 
 
+def _handlers():
+    return ((bpy.app.handlers.frame_change_post, ops.on_frame_change),
+            (bpy.app.handlers.depsgraph_update_post, ops.on_depsgraph_update))
+
+
+def _remove_handlers():
+    for handlers, handler in _handlers():
+        if handler in handlers:
+            handlers.remove(handler)
+
+
 def register():
     for cls in CLASSES:
         bpy.utils.register_class(cls)
     bpy.types.Object.perfuse = PointerProperty(type=PerfuseObjectSettings)
     bpy.types.TOPBAR_MT_file_import.append(ops.menu_import)
-    bpy.app.handlers.frame_change_post.append(ops.on_frame_change)
-    bpy.app.handlers.depsgraph_update_post.append(ops.on_depsgraph_update)
+    for handlers, handler in _handlers():
+        handlers.append(handler)
+    # Blender 4.5 as a Python module (PyPI's bpy) never exits while a Python function is left in
+    # bpy.app.handlers (a deadlock in its exit; 5.0.1 and the program are not affected), and nothing
+    # unregisters add-ons when a script ends: take the handlers out at interpreter exit.
+    atexit.register(_remove_handlers)
 
 
 def unregister():
-    for handlers, handler in ((bpy.app.handlers.frame_change_post, ops.on_frame_change),
-                              (bpy.app.handlers.depsgraph_update_post, ops.on_depsgraph_update)):
-        if handler in handlers:
-            handlers.remove(handler)
+    atexit.unregister(_remove_handlers)
+    _remove_handlers()
     bpy.types.TOPBAR_MT_file_import.remove(ops.menu_import)
     del bpy.types.Object.perfuse
     for cls in reversed(CLASSES):

@@ -26,6 +26,22 @@ MATH = {"add": "ADD", "multiply": "MULTIPLY", "divide": "DIVIDE", "maximum": "MA
         "log": "LOGARITHM"}
 
 
+def node_material(name):
+    """A new material with a node tree (Principled BSDF → Material Output). Blender 5.0 always gives a
+    material nodes and deprecates Material.use_nodes (removed in 6.0); before 5.0 use_nodes makes them."""
+    material = bpy.data.materials.new(name)
+    if bpy.app.version < (5, 0, 0):
+        material.use_nodes = True
+    return material
+
+
+def uses_nodes(material):
+    """Whether the material renders with its node tree (always, from Blender 5.0)."""
+    if bpy.app.version >= (5, 0, 0):
+        return material.node_tree is not None
+    return material.use_nodes
+
+
 def _new_socket(tree, in_out, name, socket_type):
     if hasattr(tree, "interface"):  # Blender 4.0+
         return tree.interface.new_socket(name, in_out=in_out, socket_type=socket_type)

@@ -88,7 +88,7 @@ def perfuse_group_node(obj):
         return None, None
     for slot in obj.material_slots:
         material = slot.material
-        if material is None or not material.use_nodes:
+        if material is None or not nodes.uses_nodes(material):
             continue
         for node in material.node_tree.nodes:
             if node.type == "GROUP" and node.node_tree is not None and "perfuse_rig" in node.node_tree:
@@ -98,9 +98,8 @@ def perfuse_group_node(obj):
 
 def make_material(obj, group, created):
     """A material: Perfuse Skin → Principled BSDF (Base Color ← Albedo when the rig has an albedo LUT)."""
-    material = bpy.data.materials.new(f"{group.name} {obj.name}")
+    material = nodes.node_material(f"{group.name} {obj.name}")
     created.append(material)
-    material.use_nodes = True
     tree = material.node_tree
     bsdf = next(node for node in tree.nodes if node.type == "BSDF_PRINCIPLED")
     node = tree.nodes.new("ShaderNodeGroup")
@@ -419,10 +418,28 @@ def divergence_operator(perfuse, obj):
     return operator[1]
 
 
+def _divergence_attribute(mesh):
+    """The mesh's float point attribute perfuse_divergence, made (or remade, when another type or domain
+    has the name) if needed."""
+    attribute = mesh.attributes.get(DIVERGENCE)
+    if attribute is not None and (attribute.data_type != "FLOAT" or attribute.domain != "POINT"):
+        mesh.attributes.remove(attribute)
+        attribute = None
+    return attribute if attribute is not None else mesh.attributes.new(DIVERGENCE, "FLOAT", "POINT")
+
+
 def update_divergence(obj, depsgraph, force=False):
     """Evaluated (deformed) positions → the core's per-vertex divergence against the rest → the point
-    attribute perfuse_divergence on the original mesh (the depsgraph's second pass copies it into the
-    evaluated mesh the renderer reads). Returns the milliseconds taken, or None when nothing changed."""
+    attribute perfuse_divergence. Returns the milliseconds taken, or None when nothing changed.
+
+    Where it writes depends on the depsgraph. The viewport's (and frame_set's): the original mesh, tagged,
+    so the depsgraph's second pass after frame-change handlers copies it into the evaluated mesh, and the
+    file keeps it. A render's (final renders, F12, `blender -f`, render.render(animation=True)): the
+    evaluated mesh the renderer is about to read, untagged. Tagging the original there would make that
+    second pass copy the mesh's shape keys afresh from the original datablock, whose values a render's
+    animation never flushes back (only the viewport's does): the render would lose every animated shape
+    key (measured: the mesh rendered at its rest shape). Writing the evaluated mesh also keeps a render
+    running beside an unlocked interface off the artist's data."""
     perfuse = core.load()
     start = time.perf_counter()
     mesh = obj.data
@@ -434,18 +451,16 @@ def update_divergence(obj, depsgraph, force=False):
     positions = numpy.empty(count * 3, numpy.float32)
     evaluated.vertices.foreach_get("co", positions)
     values = divergence_operator(perfuse, obj).per_vertex(positions.reshape(-1, 3))
-    attribute = mesh.attributes.get(DIVERGENCE)
-    if attribute is None or attribute.data_type != "FLOAT" or attribute.domain != "POINT":
-        if attribute is not None:
-            mesh.attributes.remove(attribute)
-        attribute = mesh.attributes.new(DIVERGENCE, "FLOAT", "POINT")
-    else:
+    render = depsgraph.mode == "RENDER"
+    attribute = _divergence_attribute(evaluated if render else mesh)
+    if not force:
         old = numpy.empty(count, numpy.float32)
         attribute.data.foreach_get("value", old)
-        if numpy.array_equal(old, values) and not force:
+        if numpy.array_equal(old, values):
             return None
     attribute.data.foreach_set("value", values)
-    mesh.update_tag()
+    if not render:
+        mesh.update_tag()
     elapsed = (time.perf_counter() - start) * 1000
     _Geometric.last_ms[obj.name_full] = elapsed
     return elapsed
@@ -611,9 +626,8 @@ class PERFUSE_OT_import_capture(bpy.types.Operator):
             if (m.width, m.height) != (h.width, h.height):
                 raise Failure(f"capture import: melanin is {m.width} x {m.height}, haemoglobin {h.width} x "
                               f"{h.height}; they must share the UV resolution")
-            material = bpy.data.materials.new(f"Perfuse Capture {obj.name}")
+            material = nodes.node_material(f"Perfuse Capture {obj.name}")
             created.append(material)
-            material.use_nodes = True
             tree = material.node_tree
             info = {}
             for row, (quantity, (path, image_map)) in enumerate(maps.items()):

@@ -1,10 +1,15 @@
 """The Blender add-on's checks, one per Blender session, run by tests/blender/test_addon.py:
 
     blender -b --factory-startup --python-exit-code 1 -P addon_checks.py -- CHECK ARGS.json
+    VENV/bin/python bpy_launcher.py addon_checks.py -- CHECK ARGS.json          (the bpy module)
 
-Every check raises on failure (Blender exits 1) and prints a PASS line. ARGS.json carries the paths the
-harness prepared (the rig, the zip, a scratch folder) and the expected values it computed with the core.
+Every check raises on failure (Blender exits 1) and prints a PASS line (or, where this Blender cannot run
+it, a NOT RUN line saying why). ARGS.json carries the paths the harness prepared (the rig, the zips, a
+scratch folder) and the expected values it computed with the core. Runs in Blender 3.4 (the add-on from
+the legacy zip, module perfuse_blender) and 4.2+ (from the extension zip, module
+bl_ext.user_default.perfuse).
 """
+import importlib
 import json
 import math
 import statistics
@@ -16,7 +21,11 @@ import addon_utils
 import bpy
 import numpy as np
 
-ADDON = "perfuse_blender"
+EXTENSIONS = bpy.app.version >= (4, 2, 0)  # Blender 4.2+ installs add-ons as extensions
+REPOSITORY = "user_default"  # the local user repository every 4.2+ Blender has
+ADDON = f"bl_ext.{REPOSITORY}.perfuse" if EXTENSIONS else "perfuse_blender"
+# The EEVEE engine's identifier: 3.x BLENDER_EEVEE (legacy EEVEE), 4.2-4.5 BLENDER_EEVEE_NEXT, 5.0 BLENDER_EEVEE.
+EEVEE = "BLENDER_EEVEE_NEXT" if (4, 2, 0) <= bpy.app.version < (5, 0, 0) else "BLENDER_EEVEE"
 
 
 def check(condition, message):
@@ -24,13 +33,28 @@ def check(condition, message):
         raise AssertionError(message)
 
 
+def addon(submodule):
+    """The add-on's submodule (core, ops, nodes) under whatever package name this Blender gave it."""
+    return importlib.import_module(f"{ADDON}.{submodule}")
+
+
 def enable():
     for obj in list(bpy.data.objects):  # the factory scene's cube, camera and light
         bpy.data.objects.remove(obj)
+    # Keys the checks insert interpolate linearly (Blender 5.0 has no Action.fcurves to set it afterwards).
+    bpy.context.preferences.edit.keyframe_new_interpolation_type = "LINEAR"
     addon_utils.enable(ADDON, default_set=True, handle_error=None)
-    check(ADDON in bpy.context.preferences.addons, f"{ADDON} did not enable")
-    from perfuse_blender import core
-    return core.load()
+    check(ADDON in bpy.context.preferences.addons, f"{ADDON} did not enable (is it installed? the check install "
+                                                   f"puts it in the session's user folders)")
+    return addon("core").load()
+
+
+def node_material(name):
+    """A new material with a node tree (Blender 5.0 always makes one; before, use_nodes does)."""
+    material = bpy.data.materials.new(name)
+    if bpy.app.version < (5, 0, 0):
+        material.use_nodes = True
+    return material
 
 
 def run_op(op, **kwargs):
@@ -65,7 +89,7 @@ def render_setup(scene, resolution, samples=1, engine="CYCLES"):
     camera.data.type, camera.data.ortho_scale = "ORTHO", 2.0
     camera.location = (0, 0, 5)
     scene.camera = camera
-    scene.render.engine = engine
+    scene.render.engine = EEVEE if engine == "EEVEE" else engine
     scene.render.resolution_x = scene.render.resolution_y = resolution
     scene.render.resolution_percentage = 100
     scene.render.image_settings.file_format = "OPEN_EXR"
@@ -74,7 +98,7 @@ def render_setup(scene, resolution, samples=1, engine="CYCLES"):
     scene.view_settings.view_transform, scene.view_settings.look = "Standard", "None"
     scene.view_settings.exposure, scene.view_settings.gamma = 0.0, 1.0
     scene.world = None
-    if engine == "CYCLES":
+    if scene.render.engine == "CYCLES":
         scene.cycles.samples = samples
         scene.cycles.use_denoising = False
         scene.cycles.use_adaptive_sampling = False
@@ -90,9 +114,7 @@ def render_setup(scene, resolution, samples=1, engine="CYCLES"):
 
 def emission_material(obj, output):
     """The object's Perfuse Skin group → Emission (strength 1) → output: the render shows `output`."""
-    from perfuse_blender import ops
-
-    material, node = ops.perfuse_group_node(obj)
+    material, node = addon("ops").perfuse_group_node(obj)
     tree = material.node_tree
     emission = tree.nodes.new("ShaderNodeEmission")
     emission.inputs["Strength"].default_value = 1.0
@@ -115,20 +137,36 @@ def render(scene, path, frame=None):
 # ---------------------------------------------------------------------------------------------------------
 
 def check_install(args):
-    """Install the zip into this session's (empty, temporary) user scripts folder, enable it, and load
-    the bundled core (PERFUSE_LIBRARY is unset by the harness)."""
+    """Install the add-on as a user would into this session's (empty, temporary) user folders, enable it,
+    and load the bundled core (PERFUSE_LIBRARY is unset by the harness). Blender 4.2+: the extension zip
+    into the user repository (Preferences > Get Extensions > Install from Disk); 3.x: the legacy zip
+    (Preferences > Add-ons > Install)."""
     import os
 
     check("PERFUSE_LIBRARY" not in os.environ, "the harness should have unset PERFUSE_LIBRARY")
-    bpy.ops.preferences.addon_install(filepath=args["zip"], overwrite=True)
+    if EXTENSIONS:
+        repos = {repo.module: repo for repo in bpy.context.preferences.extensions.repos}
+        check(REPOSITORY in repos, f"no extension repository {REPOSITORY}: {sorted(repos)}")
+        installed = Path(repos[REPOSITORY].directory) / "perfuse"
+        result = bpy.ops.extensions.package_install_files(filepath=args["extension_zip"], repo=REPOSITORY,
+                                                          enable_on_install=False)
+        check(result == {"FINISHED"}, f"installing {args['extension_zip']}: {result}")
+        check((installed / "blender_manifest.toml").is_file(), f"the extension is not in {installed}")
+        zip_path = args["extension_zip"]
+    else:
+        bpy.ops.preferences.addon_install(filepath=args["zip"], overwrite=True)
+        installed = Path(bpy.utils.user_resource("SCRIPTS")) / "addons" / ADDON
+        zip_path = args["zip"]
     perfuse = enable()
-    from perfuse_blender import core
-    installed = Path(bpy.utils.user_resource("SCRIPTS")) / "addons" / ADDON
+    core = addon("core")
     check(Path(perfuse.__file__).resolve().is_relative_to(installed.resolve()),
           f"perfuse was loaded from {perfuse.__file__}, not the installed add-on {installed}")
-    check(hasattr(bpy.ops.import_scene, "perfuse_rig"), "no import_scene.perfuse_rig operator")
+    check("perfuse_rig" in dir(bpy.ops.import_scene), "no import_scene.perfuse_rig operator")
     ok, text = core.status()
     check(ok and perfuse.version() in text, f"core status: {text}")
+    # The preferences are found under the add-on's own package name (AddonPreferences.bl_idname).
+    prefs = bpy.context.preferences.addons[ADDON].preferences
+    check(prefs is not None and hasattr(prefs, "library_path"), f"no Perfuse preferences under {ADDON}")
     # A library that is not there: a clear message naming it, and the import operator refuses.
     core.reset()
     os.environ["PERFUSE_LIBRARY"] = "/nonexistent/libperfuse.so"
@@ -139,7 +177,7 @@ def check_install(args):
     del os.environ["PERFUSE_LIBRARY"]
     core.reset()
     check(core.status()[0], "core did not come back")
-    print(f"PASS install: {ADDON} from {args['zip']}, core {perfuse.version()} from {installed}")
+    print(f"PASS install: {ADDON} from {zip_path}, core {perfuse.version()} from {installed}")
 
 
 def check_render(args):
@@ -153,7 +191,7 @@ def check_render(args):
         obj.shape_key_add(name=name, from_mix=False)
     result, error = run_op(bpy.ops.import_scene.perfuse_rig, filepath=args["rig"])
     check(result == {"FINISHED"}, f"import failed: {error}")
-    from perfuse_blender import ops
+    ops = addon("ops")
     material, node = emission_material(obj, "Haemoglobin")
     group = node.node_tree
     rig = perfuse.Rig.load(args["rig"])
@@ -183,9 +221,6 @@ def check_render(args):
         keys["BS_Joy"].value, keys["anger_shape"].value = joy, anger
         keys["BS_Joy"].keyframe_insert("value", frame=frame)
         keys["anger_shape"].keyframe_insert("value", frame=frame)
-    for fcurve in obj.data.shape_keys.animation_data.action.fcurves:
-        for point in fcurve.keyframe_points:
-            point.interpolation = "LINEAR"
     for frame, weights in [(1, {"joy": 1.0, "anger": 0.0}), (2, {"joy": 0.5, "anger": 0.5}),
                            (3, {"joy": 0.0, "anger": 1.0})]:
         got = render(scene, folder / f"frame_{frame}.exr", frame=frame)[0]
@@ -215,7 +250,7 @@ def check_wheel(args):
     check(result == {"FINISHED"}, error)
     result, error = run_op(bpy.ops.perfuse.drive_weights, use_wheel=True)
     check(result == {"FINISHED"}, error)
-    from perfuse_blender import ops
+    ops = addon("ops")
     material, node = ops.perfuse_group_node(obj)
     rig = perfuse.Rig.load(args["rig"])
     drivers = list(material.node_tree.animation_data.drivers) + list(obj.animation_data.drivers)
@@ -268,10 +303,7 @@ def check_geometric_plane(args):
     for frame, value in [(1, 0.0), (3, 1.0)]:
         key.value = value
         key.keyframe_insert("value", frame=frame)
-    for point in obj.data.shape_keys.animation_data.action.fcurves[0].keyframe_points:
-        point.interpolation = "LINEAR"
-    material = bpy.data.materials.new("divergence")
-    material.use_nodes = True
+    material = node_material("divergence")
     tree = material.node_tree
     attribute = tree.nodes.new("ShaderNodeAttribute")
     attribute.attribute_type, attribute.attribute_name = "GEOMETRY", "perfuse_divergence"
@@ -291,6 +323,229 @@ def check_geometric_plane(args):
     scene.render.filepath = str(folder / "farm_")
     bpy.ops.wm.save_as_mainfile(filepath=str(folder / "geometric.blend"))
     print("PASS geometric_plane: rendered divergence 0, 0.5, 1 at frames 1, 2, 3 (analytic 2(s-1))")
+
+
+def check_farm(args):
+    """A farm's render in the bpy module, as near as it gets to the program's
+    `blender -b --factory-startup --addons ADDON FILE.blend -F OPEN_EXR -f FRAME`, which the module has no
+    command line for: the launcher made the factory settings and opened the saved file; this enables the
+    add-on and renders frames FRAME..FRAME as an animation (the render pipeline's animation path, which
+    `-f` takes too) to the file's output path. What differs from the program: the add-on is enabled after
+    the file is loaded rather than before (its handlers are persistent and it has no load_post handler, so
+    nothing here depends on the order); the frame range is set on the scene in memory (`-f` leaves the
+    scene's range alone); and the output format is set in the script rather than by -F."""
+    addon_utils.enable(args["addon"], default_set=True, handle_error=None)
+    check(args["addon"] in bpy.context.preferences.addons, f"{args['addon']} did not enable")
+    scene, frame = bpy.context.scene, args["frame"]
+    check(scene.frame_current == 1, f"{bpy.data.filepath} was saved at frame {scene.frame_current}, expected 1")
+    scene.render.image_settings.file_format = "OPEN_EXR"
+    scene.frame_start = scene.frame_end = frame
+    bpy.ops.render.render(animation=True)
+    print(f"PASS farm: frame {frame} of {bpy.data.filepath} rendered to {scene.render.frame_path(frame=frame)}")
+
+
+def grid_mesh(name, x_range, y_range, count):
+    """A flat grid (z = 0) of count x count vertices over x_range x y_range, two triangles per cell, as a
+    new object at the origin (world = object coordinates). Vertex i + count * j is at (x_i, y_j)."""
+    xs, ys = np.linspace(*x_range, count), np.linspace(*y_range, count)
+    positions = np.zeros((count * count, 3), np.float32)
+    positions[:, 0] = np.tile(xs, count)
+    positions[:, 1] = np.repeat(ys, count)
+    i, j = np.meshgrid(np.arange(count - 1), np.arange(count - 1))
+    a = (i + count * j).ravel()
+    triangles = np.concatenate([np.stack([a, a + 1, a + count + 1], 1), np.stack([a, a + count + 1, a + count], 1)])
+    mesh = bpy.data.meshes.new(name)
+    mesh.vertices.add(len(positions))
+    mesh.vertices.foreach_set("co", positions.ravel())
+    mesh.loops.add(triangles.size)
+    mesh.loops.foreach_set("vertex_index", triangles.ravel().astype(np.int32))
+    mesh.polygons.add(len(triangles))
+    mesh.polygons.foreach_set("loop_start", np.arange(0, triangles.size, 3, dtype=np.int32))
+    if bpy.app.version < (4, 0, 0):  # 4.0+ derives the corner counts from loop_start
+        mesh.polygons.foreach_set("loop_total", np.full(len(triangles), 3, np.int32))
+    mesh.update()
+    mesh.validate()
+    obj = bpy.data.objects.new(name, mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj, positions
+
+
+def armature_with_bones(name, bones):
+    """An armature object at the origin with bones {name: (head, tail)} (in the x-y plane, pointing +y, so a
+    bone's local x and z are the world's: pose scale (sx, sy, 1) and rotation about z stay in the plane)."""
+    armature = bpy.data.objects.new(name, bpy.data.armatures.new(name))
+    bpy.context.scene.collection.objects.link(armature)
+    bpy.context.view_layer.objects.active = armature
+    bpy.ops.object.mode_set(mode="EDIT")
+    for bone_name, (head, tail) in bones.items():
+        bone = armature.data.edit_bones.new(bone_name)
+        bone.head, bone.tail, bone.roll = head, tail, 0.0
+    bpy.ops.object.mode_set(mode="OBJECT")
+    return armature
+
+
+def divergence_material():
+    """Attribute perfuse_divergence (Geometry) → Emission (strength 1) → Surface: the render shows the attribute."""
+    material = node_material("divergence")
+    tree = material.node_tree
+    attribute = tree.nodes.new("ShaderNodeAttribute")
+    attribute.attribute_type, attribute.attribute_name = "GEOMETRY", "perfuse_divergence"
+    emission = tree.nodes.new("ShaderNodeEmission")
+    emission.inputs["Strength"].default_value = 1.0
+    tree.links.new(attribute.outputs["Fac"], emission.inputs["Color"])
+    tree.links.new(emission.outputs[0], next(n for n in tree.nodes if n.type == "OUTPUT_MATERIAL").inputs["Surface"])
+    return material
+
+
+def write_obj(path, positions, triangles):
+    with open(path, "w") as out:
+        out.writelines(f"v {x:.9g} {y:.9g} {z:.9g}\n" for x, y, z in positions)
+        out.writelines(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in triangles)
+
+
+def export_evaluated_obj(obj, path):
+    """The object's evaluated mesh (modifiers, shape keys; render settings) in world coordinates, by
+    Blender's own OBJ exporter, axes as Blender's (forward y, up z)."""
+    for other in bpy.context.view_layer.objects:
+        other.select_set(other == obj)
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.wm.obj_export(filepath=str(path), export_selected_objects=True, apply_modifiers=True,
+                          export_eval_mode="DAG_EVAL_RENDER", export_uv=False, export_normals=False,
+                          export_materials=False, forward_axis="Y", up_axis="Z")
+
+
+def check_geometric_armature(args):
+    """Geometric mode in an animation render (bpy.ops.render.render(animation=True), frames 1..3, interface
+    locked as a farm or a careful artist renders): a triangulated grid deformed by an ARMATURE modifier
+    (two bones: one scales, one rotates, blended by smooth vertex weights) and one deformed by two shape
+    keys, side by side under an orthographic camera, each with an Emission of perfuse_divergence. Writes
+    each frame's EXR, each object's rest mesh and each frame's evaluated mesh (OBJ, Blender's exporter),
+    and layout.json; the harness computes the divergence from the OBJs with the CLI and compares."""
+    enable()
+    scene = bpy.context.scene
+    folder = Path(args["scratch"])
+    count = 13
+    material = divergence_material()
+    # The armature-driven grid, left: bone a scales about (-1.2, 0), bone b rotates about it.
+    skinned, rest_skinned = grid_mesh("skinned", (-1.9, -0.5), (-0.7, 0.7), count)
+    rig = armature_with_bones("rig", {"a": ((-1.2, 0, 0), (-1.2, 0.5, 0)), "b": ((-1.2, 0, 0), (-1.2, 0.5, 0))})
+    weight_a = 0.5 + 0.5 * np.tanh(3 * (rest_skinned[:, 0] + 1.2) + 2 * rest_skinned[:, 1])
+    group_a, group_b = skinned.vertex_groups.new(name="a"), skinned.vertex_groups.new(name="b")
+    for index, w in enumerate(weight_a):
+        group_a.add([index], float(w), "REPLACE")
+        group_b.add([index], float(1 - w), "REPLACE")
+    modifier = skinned.modifiers.new("Armature", "ARMATURE")
+    modifier.object = rig
+    bone_a, bone_b = rig.pose.bones["a"], rig.pose.bones["b"]
+    bone_b.rotation_mode = "XYZ"
+    for frame, scale, angle in [(1, (1.0, 1.0), 0.0), (2, (1.25, 1.2), 0.0), (3, (0.85, 1.15), math.radians(25))]:
+        bone_a.scale = (scale[0], scale[1], 1.0)
+        bone_b.rotation_euler = (0.0, 0.0, angle)
+        bone_a.keyframe_insert("scale", frame=frame)
+        bone_b.keyframe_insert("rotation_euler", frame=frame)
+    # The shape-key grid, right: "grow" scales it by 1.3 about its centre, "wave" stretches x unevenly.
+    keyed, rest_keyed = grid_mesh("keyed", (0.5, 1.9), (-0.7, 0.7), count)
+    keyed.shape_key_add(name="Basis")
+    grow, wave = keyed.shape_key_add(name="grow", from_mix=False), keyed.shape_key_add(name="wave", from_mix=False)
+    centre = np.array([1.2, 0.0, 0.0])
+    grown = centre + (rest_keyed - centre) * 1.3
+    waved = rest_keyed.copy()
+    waved[:, 0] += 0.12 * np.sin(4 * (rest_keyed[:, 0] - 0.5)) * (1 + rest_keyed[:, 1])
+    grow.data.foreach_set("co", grown.ravel())
+    wave.data.foreach_set("co", waved.ravel())
+    for frame, (g, w) in [(1, (0.0, 0.0)), (2, (1.0, 0.0)), (3, (0.4, 1.0))]:
+        grow.value, wave.value = g, w
+        grow.keyframe_insert("value", frame=frame)
+        wave.keyframe_insert("value", frame=frame)
+    triangles = {}
+    for obj, rest in ((skinned, rest_skinned), (keyed, rest_keyed)):
+        obj.data.materials.append(material)
+        bpy.context.view_layer.objects.active = obj
+        result, error = run_op(bpy.ops.perfuse.geometric, enable=True)
+        check(result == {"FINISHED"}, f"geometric mode on {obj.name}: {error}")
+        corners = np.empty(len(obj.data.loops), np.int32)
+        obj.data.loops.foreach_get("vertex_index", corners)
+        triangles[obj.name] = corners.reshape(-1, 3)
+        write_obj(folder / f"{obj.name}_rest.obj", rest, triangles[obj.name])
+    resolution, ortho_scale = args["resolution"], 4.6  # [x, y] pixels; the width 4.6 spans both grids
+    render_setup(scene, resolution[0])
+    scene.render.resolution_y = resolution[1]
+    scene.camera.data.ortho_scale = ortho_scale
+    frames = [1, 2, 3]
+    for frame in frames:  # the evaluated meshes, exported before the render (which must not need them)
+        scene.frame_set(frame)
+        for obj in (skinned, keyed):
+            export_evaluated_obj(obj, folder / f"{obj.name}_{frame:04d}.obj")
+    # Start the render from another frame than its first, so a stale attribute would show.
+    scene.frame_set(3)
+    scene.frame_start, scene.frame_end = frames[0], frames[-1]
+    scene.render.use_lock_interface = True
+    scene.render.filepath = str(folder / "render_")
+    bpy.ops.render.render(animation=True)
+    missing = [f for f in frames if not (folder / f"render_{f:04d}.exr").is_file()]
+    check(not missing, f"the animation render wrote no render_####.exr for frames {missing} in {folder}")
+    (folder / "layout.json").write_text(json.dumps({
+        "resolution": resolution, "ortho_scale": ortho_scale, "camera_xy": list(scene.camera.location[:2]),
+        "frames": frames, "objects": [skinned.name, keyed.name]}))
+    print(f"PASS geometric_armature: frames {frames} rendered as an animation (armature and shape keys, "
+          f"{count * count} vertices each); the harness compares them with the CLI")
+
+
+def check_geometric_speed(args):
+    """Geometric mode's per-frame cost on a grid of ~100k vertices driven by an armature (one bone, keyed
+    scale over 21 frames): medians of the add-on's update (as its handler times it) and of scene.frame_set
+    with geometric mode off and on. The attribute at the last frame equals the core's divergence of the
+    evaluated positions (perfuse.Divergence on the arrays read here)."""
+    perfuse = enable()
+    ops = addon("ops")
+    scene = bpy.context.scene
+    count = args["grid"]
+    obj, rest = grid_mesh("dense", (-1, 1), (-1, 1), count)
+    rig = armature_with_bones("rig", {"bone": ((0, -1, 0), (0, 0, 0))})
+    group = obj.vertex_groups.new(name="bone")
+    weights = 0.5 + 0.5 * np.tanh(2 * rest[:, 0])
+    for value in np.unique(np.round(weights, 3)):  # vertex_groups.add takes one weight per call
+        group.add(np.flatnonzero(np.round(weights, 3) == value).tolist(), float(value), "REPLACE")
+    obj.modifiers.new("Armature", "ARMATURE").object = rig
+    bone = rig.pose.bones["bone"]
+    frames = list(range(1, 22))
+    for frame in frames:
+        bone.scale = (1 + 0.02 * frame, 1 + 0.01 * frame, 1.0)
+        bone.keyframe_insert("scale", frame=frame)
+    bpy.context.view_layer.objects.active = obj
+    start = time.perf_counter()
+    result, error = run_op(bpy.ops.perfuse.geometric, enable=True)
+    enable_ms = (time.perf_counter() - start) * 1000
+    check(result == {"FINISHED"}, error)
+    timings = {}
+    for mode in (False, True):
+        obj.perfuse.geometric = mode
+        scene.frame_set(frames[0])
+        frame_ms, update_ms = [], []
+        for frame in frames[1:]:
+            ops._Geometric.last_ms.pop(obj.name_full, None)
+            start = time.perf_counter()
+            scene.frame_set(frame)
+            frame_ms.append((time.perf_counter() - start) * 1000)
+            if mode:
+                check(obj.name_full in ops._Geometric.last_ms, f"frame {frame}: geometric mode did not update")
+                update_ms.append(ops._Geometric.last_ms[obj.name_full])
+        timings[mode] = (statistics.median(frame_ms), statistics.median(update_ms) if update_ms else None)
+    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    positions = np.empty(len(evaluated.vertices) * 3, np.float32)
+    evaluated.vertices.foreach_get("co", positions)
+    got = np.empty(len(evaluated.vertices), np.float32)
+    evaluated.attributes["perfuse_divergence"].data.foreach_get("value", got)
+    corners = np.empty(len(obj.data.loops), np.int32)
+    obj.data.loops.foreach_get("vertex_index", corners)
+    expected = perfuse.Divergence(rest, np.full(len(corners) // 3, 3, np.int32), corners).per_vertex(
+        positions.reshape(-1, 3))
+    check(np.allclose(got, expected, atol=1e-5), f"attribute differs from the core by {np.abs(got - expected).max()}")
+    check(float(np.abs(expected).max()) > 0.1, "the armature should deform the grid")
+    print(f"PASS geometric_speed: Blender {bpy.app.version_string}, {len(rest)} vertices, {len(corners) // 3} "
+          f"triangles: update {timings[True][1]:.1f} ms (median of {len(frames) - 1} frames); frame_set "
+          f"{timings[False][0]:.1f} ms off, {timings[True][0]:.1f} ms on; enabling (builds the operator) "
+          f"{enable_ms:.0f} ms")
 
 
 def read_obj(path):
@@ -338,7 +593,7 @@ def check_geometric_face(args):
     evaluated.attributes["perfuse_divergence"].data.foreach_get("value", got)
     check(np.allclose(got, expected, atol=1e-6), f"attribute differs from the core by {np.abs(got - expected).max()}")
     check(float(np.abs(expected).max()) > 1e-3, "the shape key should deform the face")
-    from perfuse_blender import ops
+    ops = addon("ops")
     times = []
     for frame in range(3, 23):
         key.value = (frame % 10) / 10 + 0.05
@@ -378,13 +633,11 @@ def check_bake(args):
     obj = plane()
     result, error = run_op(bpy.ops.import_scene.perfuse_rig, filepath=args["rig"])
     check(result == {"FINISHED"}, error)
-    from perfuse_blender import ops
+    ops = addon("ops")
     material, node = ops.perfuse_group_node(obj)
     for frame, joy in [(1, 0.0), (3, 1.0)]:
         node.inputs["joy"].default_value = joy
         node.inputs["joy"].keyframe_insert("default_value", frame=frame)
-    for point in material.node_tree.animation_data.action.fcurves[0].keyframe_points:
-        point.interpolation = "LINEAR"
     out = Path(args["scratch"]) / "bake"
     scene.frame_start, scene.frame_end = 1, 3
     result, error = run_op(bpy.ops.perfuse.bake, directory=str(out))
@@ -469,7 +722,7 @@ def check_graph_kinds(args):
     equal perfuse.host.interpret_graph (numpy) at the texels."""
     perfuse = enable()
     from perfuse import host
-    from perfuse_blender import nodes, ops
+    nodes, ops = addon("nodes"), addon("ops")
     scene = bpy.context.scene
     graph = json.loads(Path(args["graph"]).read_text())
     obj = plane()
@@ -510,7 +763,7 @@ def check_eevee(args):
     result, error = run_op(bpy.ops.import_scene.perfuse_rig, filepath=args["rig"])
     check(result == {"FINISHED"}, error)
     emission_material(obj, "Haemoglobin")
-    render_setup(scene, args["size"], engine="BLENDER_EEVEE")
+    render_setup(scene, args["size"], engine="EEVEE")
     rig = perfuse.Rig.load(args["rig"])
     renders, expected = [], []
     for joy in (0.0, 0.8):
@@ -545,7 +798,7 @@ def check_albedo_rig(args):
     result, error = run_op(bpy.ops.import_scene.perfuse_rig, filepath=args["rig_albedo"])
     check(result == {"FINISHED"}, error)
     rig = perfuse.Rig.load(args["rig_albedo"])
-    from perfuse_blender import ops
+    ops = addon("ops")
     material, node = ops.perfuse_group_node(obj)
     labels = [s.name for s in node.outputs]
     check(labels == ["Haemoglobin", "Melanin", "Albedo", "Geometric Haemoglobin", "Geometric Albedo"], labels)
@@ -590,6 +843,15 @@ def check_undo(args):
     import os
     import traceback
 
+    if not bpy.app.binary_path:  # the bpy module: no program, no window
+        windows = len(bpy.context.window_manager.windows)
+        check(windows == 0 and not bpy.ops.ed.undo.poll(), f"the bpy module has {windows} windows and undo "
+                                                             f"polls {bpy.ops.ed.undo.poll()}: run the undo check")
+        print(f"NOT RUN undo: the bpy module (Blender {bpy.app.version_string}) has no window "
+              f"(window_manager.windows is empty) and Blender's undo needs one (bpy.ops.ed.undo.poll() is False); "
+              f"undo, redo and the panel draw are checked with the Blender program under xvfb-run")
+        return
+
     def run():
         try:
             enable()
@@ -631,9 +893,63 @@ def check_undo(args):
     bpy.app.timers.register(run, first_interval=0.2)
 
 
+def registered(ops_module):
+    """What the add-on has registered, by kind (each a list of names; empty when nothing remains)."""
+    perfuse_types = [name for name in dir(bpy.types) if name.startswith(("PERFUSE_", "Perfuse"))]
+    operators = [f"perfuse.{name}" for name in dir(bpy.ops.perfuse)]
+    operators += ["import_scene.perfuse_rig"] if "perfuse_rig" in dir(bpy.ops.import_scene) else []
+    handlers = [f"{kind}: {handler.__name__}" for kind in dir(bpy.app.handlers) if not kind.startswith("_")
+                for handler in (getattr(bpy.app.handlers, kind) if isinstance(getattr(bpy.app.handlers, kind), list)
+                                else []) if getattr(handler, "__module__", "").startswith(ADDON)]
+    properties = ["Object.perfuse"] if "perfuse" in bpy.types.Object.bl_rna.properties else []
+    menu = bpy.types.TOPBAR_MT_file_import
+    menus = [f"TOPBAR_MT_file_import: {f.__name__}" for f in getattr(menu.draw, "_draw_funcs", [])
+             if getattr(f, "__module__", "").startswith(ADDON)]
+    return {"types (operators, panels, property groups, preferences)": perfuse_types, "operators": operators,
+            "handlers": handlers, "properties": properties, "menu entries": menus,
+            "preferences": [ADDON] if ADDON in bpy.context.preferences.addons else []}
+
+
+def check_uninstall(args):
+    """Disable and remove the add-on as a user would (4.2+: extensions.package_uninstall; 3.x:
+    preferences.addon_remove): no Perfuse operator, panel, property group, handler, menu entry or
+    property remains registered, and its files are gone."""
+    enable()
+    ops = addon("ops")
+    bpy.context.view_layer.objects.active = plane()
+    check(run_op(bpy.ops.perfuse.geometric, enable=True)[0] == {"FINISHED"}, "geometric mode did not start")
+    before = registered(ops)
+    for kind in ("types (operators, panels, property groups, preferences)", "operators", "handlers", "menu entries",
+                 "properties", "preferences"):
+        check(before[kind], f"nothing registered of {kind} while enabled: the check would prove nothing ({before})")
+    if EXTENSIONS:
+        repo = next(r for r in bpy.context.preferences.extensions.repos if r.module == REPOSITORY)
+        folder = Path(repo.directory) / "perfuse"
+        result = bpy.ops.extensions.package_uninstall(repo_directory=repo.directory, pkg_id="perfuse")
+    else:
+        # What Preferences > Add-ons > Remove (preferences.addon_remove) does; the operator itself cannot
+        # run headless in 3.x: after removing the files it redraws its area, and there is none (None.tag_redraw).
+        import shutil
+
+        folder = Path(bpy.utils.user_resource("SCRIPTS")) / "addons" / ADDON
+        addon_utils.disable(ADDON, default_set=True)
+        shutil.rmtree(folder)
+        addon_utils.modules_refresh()
+        result = {"FINISHED"}
+    check(result == {"FINISHED"}, f"uninstall: {result}")
+    after = registered(ops)
+    left = {kind: names for kind, names in after.items() if names}
+    check(not left, f"still registered after uninstalling {ADDON}: {left}")
+    check(not folder.exists(), f"{folder} is still there after uninstalling")
+    # The data the add-on wrote stays in the file (a divergence attribute), as Blender keeps any add-on's data.
+    print(f"PASS uninstall: {ADDON} disabled and removed; before: " +
+          ", ".join(f"{len(names)} {kind}" for kind, names in before.items()) + "; after: nothing")
+
+
 def main():
     argv = sys.argv[sys.argv.index("--") + 1:]
     name, args = argv[0], json.loads(Path(argv[1]).read_text())
+    print(f"Blender {bpy.app.version_string}: check {name}", flush=True)
     globals()[f"check_{name}"](args)
 
 
