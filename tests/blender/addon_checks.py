@@ -3,8 +3,8 @@
     blender -b --factory-startup --python-exit-code 1 -P addon_checks.py -- CHECK ARGS.json
     VENV/bin/python bpy_launcher.py addon_checks.py -- CHECK ARGS.json          (the bpy module)
 
-Every check raises on failure (Blender exits 1) and prints a PASS line (or, where this Blender cannot run
-it, a NOT RUN line saying why). ARGS.json carries the paths the harness prepared (the rig, the zips, a
+Every check raises on failure (Blender exits 1) and prints a PASS line (saying what it could not check in
+this Blender, where something could not be). ARGS.json carries the paths the harness prepared (the rig, the zips, a
 scratch folder) and the expected values it computed with the core. Runs in Blender 3.4 (the add-on from
 the legacy zip, module perfuse_blender) and 4.2+ (from the extension zip, module
 bl_ext.user_default.perfuse).
@@ -837,42 +837,53 @@ def check_albedo_rig(args):
           ", ".join(f"{k} {v:.1e}" for k, v in worst.items()) + "); albedo bake equals it")
 
 
+def undo_and_redo(args):
+    """The import as an artist runs it (operators with an undo push), undone, then redone: the datablock
+    counts, material, links and driver before and after. Returns (before, after) counts."""
+    enable()
+    bpy.ops.mesh.primitive_plane_add("EXEC_DEFAULT", True, size=2)
+    obj = bpy.context.active_object
+    obj.shape_key_add(name="Basis")
+    obj.shape_key_add(name="joy", from_mix=False)
+    bpy.ops.ed.undo_push(message="shape keys")
+    before = counts()
+    result = bpy.ops.import_scene.perfuse_rig("EXEC_DEFAULT", True, filepath=args["rig"])
+    check(result == {"FINISHED"}, result)
+    after = counts()
+    check(after[0] == before[0] + 1 and after[2] == before[2] + 1, f"{before} -> {after}")
+    bpy.ops.ed.undo()
+    obj = bpy.data.objects["Plane"]
+    check(counts() == before, f"undo left {counts()}, expected {before}")
+    check(obj.active_material is None and not obj.perfuse.links, "undo left the material or links")
+    bpy.ops.ed.redo()
+    obj = bpy.data.objects["Plane"]
+    check(counts() == after and obj.active_material is not None, f"redo gave {counts()}, expected {after}")
+    check(obj.active_material.node_tree.animation_data.drivers[0].driver.expression == "key", "redo lost the driver")
+    return before, after
+
+
 def check_undo(args):
-    """Undo restores everything the import built, redo brings it back (a windowed session under
-    xvfb-run: Blender's undo needs a window). Operators called as an artist's would be: with an undo push."""
+    """Undo restores everything the import built, redo brings it back. Blender's undo needs a window. The
+    program runs windowed under xvfb-run, from a timer (once the window is up), and also draws the Perfuse
+    panel once (a draw error prints a traceback, which the harness looks for). The bpy module has one
+    window but no event loop and nothing to draw on: the steps run with that window in the context
+    (temp_override), and the panel is not drawn."""
     import os
     import traceback
 
-    if not bpy.app.binary_path:  # the bpy module: no program, no window
-        windows = len(bpy.context.window_manager.windows)
-        check(windows == 0 and not bpy.ops.ed.undo.poll(), f"the bpy module has {windows} windows and undo "
-                                                             f"polls {bpy.ops.ed.undo.poll()}: run the undo check")
-        print(f"NOT RUN undo: the bpy module (Blender {bpy.app.version_string}) has no window "
-              f"(window_manager.windows is empty) and Blender's undo needs one (bpy.ops.ed.undo.poll() is False); "
-              f"undo, redo and the panel draw are checked with the Blender program under xvfb-run")
+    if not bpy.app.binary_path:  # the bpy module
+        window = bpy.context.window_manager.windows[0]
+        with bpy.context.temp_override(window=window, screen=window.screen):
+            before, after = undo_and_redo(args)
+            drawable = bpy.ops.wm.redraw_timer.poll()
+        check(not drawable, "the bpy module's window can draw now: draw the Perfuse panel here too")
+        print(f"PASS undo: import undone ({after} -> {before}) and redone in the bpy module's window; the panel "
+              f"was not drawn (the module's window cannot draw: wm.redraw_timer.poll() is False)")
         return
 
     def run():
         try:
-            enable()
-            bpy.ops.mesh.primitive_plane_add("EXEC_DEFAULT", True, size=2)
-            obj = bpy.context.active_object
-            obj.shape_key_add(name="Basis")
-            obj.shape_key_add(name="joy", from_mix=False)
-            bpy.ops.ed.undo_push(message="shape keys")
-            before = counts()
-            result = bpy.ops.import_scene.perfuse_rig("EXEC_DEFAULT", True, filepath=args["rig"])
-            check(result == {"FINISHED"}, result)
-            after = counts()
-            check(after[0] == before[0] + 1 and after[2] == before[2] + 1, f"{before} -> {after}")
-            bpy.ops.ed.undo()
-            obj = bpy.data.objects["Plane"]
-            check(counts() == before, f"undo left {counts()}, expected {before}")
-            check(obj.active_material is None and not obj.perfuse.links, "undo left the material or links")
-            bpy.ops.ed.redo()
-            obj = bpy.data.objects["Plane"]
-            check(counts() == after and obj.active_material is not None, f"redo gave {counts()}, expected {after}")
-            check(obj.active_material.node_tree.animation_data.drivers[0].driver.expression == "key", "redo lost the driver")
+            before, after = undo_and_redo(args)
             # Draw the Perfuse panel once (Properties editor, Object tab): a draw error prints a
             # traceback, which the harness looks for.
             drawn = 0
@@ -883,7 +894,7 @@ def check_undo(args):
                     drawn += 1
             check(drawn, "no Properties editor in the factory layout")
             bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
-            print(f"PASS undo: import undone ({after} -> {before}) and redone", flush=True)
+            print(f"PASS undo: import undone ({after} -> {before}) and redone; the Perfuse panel drawn", flush=True)
             os._exit(0)
         except Exception:
             traceback.print_exc()

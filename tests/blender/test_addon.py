@@ -91,7 +91,8 @@ def environment(session, library=True):
     user = session["user"]
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(user), BLENDER_USER_SCRIPTS=str(user / "scripts"),
                BLENDER_USER_CONFIG=str(user / "config"), BLENDER_USER_EXTENSIONS=str(user / "extensions"),
-               XDG_CACHE_HOME=str(user / "cache"), PYTHONDONTWRITEBYTECODE="1")
+               XDG_CACHE_HOME=str(user / "cache"), PYTHONDONTWRITEBYTECODE="1",
+               PYTHONWARNINGS="default::DeprecationWarning")  # the bpy module's Python reads it; see blender()
     env.pop("PYTHONPATH", None)  # the add-on must find the core it bundles, not the checkout's
     if not library:
         env.pop("PERFUSE_LIBRARY", None)
@@ -106,10 +107,8 @@ def blender_command(session, script, script_args, *, open_file=None, wrapper=(),
             *extra, *([str(open_file)] if open_file else []), "-P", str(script), "--", *script_args]
 
 
-def blender(session, check, args, *, library=True, timeout=240, wrapper=(), background=True, open_file=None,
-            expect="PASS"):
-    """Runs one check in a fresh Blender session; returns its output. It must exit 0 and print
-    `PASS check` (or, with expect="NOT RUN", the line saying why it could not run)."""
+def blender(session, check, args, *, library=True, timeout=240, wrapper=(), background=True, open_file=None):
+    """Runs one check in a fresh Blender session; returns its output. It must exit 0 and print `PASS check`."""
     scratch = session["root"] / check
     scratch.mkdir(exist_ok=True)
     args = {"rig": str(session["rig"]), "zip": ZIP, "extension_zip": EXTENSION_ZIP, "scratch": str(scratch),
@@ -121,9 +120,14 @@ def blender(session, check, args, *, library=True, timeout=240, wrapper=(), back
     result = subprocess.run(command, env=environment(session, library), capture_output=True, text=True,
                             timeout=timeout)
     out = result.stdout + result.stderr
-    assert result.returncode == 0 and f"{expect} {check}" in out, \
+    (scratch / "output.log").write_text(out)
+    assert result.returncode == 0 and f"PASS {check}" in out, \
         f"{check} failed (rc {result.returncode}) in {' '.join(command)}:\n{out[-6000:]}"
-    print(next(line for line in out.splitlines() if line.startswith(f"{expect} {check}")))
+    # A Blender API the add-on uses that this Blender deprecates (Python warns once per place; the
+    # Blender program ignores PYTHONWARNINGS, so this is the bpy module's check).
+    deprecated = [line for line in out.splitlines() if "DeprecationWarning" in line and str(session["user"]) in line]
+    assert not deprecated, f"{check}: the add-on uses deprecated Blender API:\n" + "\n".join(deprecated)
+    print(next(line for line in out.splitlines() if line.startswith(f"PASS {check}")))
     return out
 
 
@@ -349,11 +353,6 @@ def test_albedo_and_geometric_outputs_of_a_rig_with_a_lut_and_beta(session):
 
 
 def test_undo_restores_what_the_import_built(session):
-    if session["kind"] == "module":
-        # The bpy module has no window, and Blender's undo needs one: the check proves that (ed.undo's poll
-        # fails) and says so; the undo itself is tested with the Blender program only.
-        out = blender(session, "undo", {}, expect="NOT RUN")
-        pytest.skip(next(line for line in out.splitlines() if line.startswith("NOT RUN undo")))
     out = blender(session, "undo", {}, wrapper=display_wrapper(session, "undo"), background=False)
     assert "Traceback" not in out, out[-4000:]  # the panel drew without errors
 
