@@ -5,13 +5,15 @@ file(GLOB_RECURSE PERFUSE_ADDON_SOURCES CONFIGURE_DEPENDS
      ${PROJECT_SOURCE_DIR}/core/python/perfuse/*.py)
 set(PERFUSE_ADDON_ZIP ${PROJECT_BINARY_DIR}/blender_addon/perfuse_blender-${PROJECT_VERSION}.zip
     CACHE INTERNAL "The Blender 3.x add-on zip")
+set(PERFUSE_EXTENSION_ZIP ${PROJECT_BINARY_DIR}/blender_addon/perfuse-${PROJECT_VERSION}-extension.zip
+    CACHE INTERNAL "The Blender 4.2+ extension zip")
 add_custom_command(
-  OUTPUT ${PERFUSE_ADDON_ZIP} ${PROJECT_BINARY_DIR}/blender_addon/perfuse-${PROJECT_VERSION}-extension.zip
+  OUTPUT ${PERFUSE_ADDON_ZIP} ${PERFUSE_EXTENSION_ZIP}
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/build_zip.py --library $<TARGET_FILE:perfuse>
           --out ${PROJECT_BINARY_DIR}/blender_addon
   DEPENDS perfuse ${PERFUSE_ADDON_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/build_zip.py
   COMMENT "Blender add-on zips")
 add_custom_target(blender_addon_zip ALL DEPENDS ${PERFUSE_ADDON_ZIP})
 # Installed beside the other hosts' files: share/perfuse/blender/ (install the zip from Blender's preferences).
-install(FILES ${PERFUSE_ADDON_ZIP} ${PROJECT_BINARY_DIR}/blender_addon/perfuse-${PROJECT_VERSION}-extension.zip
+install(FILES ${PERFUSE_ADDON_ZIP} ${PERFUSE_EXTENSION_ZIP}
         DESTINATION ${CMAKE_INSTALL_DATADIR}/perfuse/blender COMPONENT perfuse_blender)

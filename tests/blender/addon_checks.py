@@ -164,9 +164,24 @@ def check_install(args):
     check("perfuse_rig" in dir(bpy.ops.import_scene), "no import_scene.perfuse_rig operator")
     ok, text = core.status()
     check(ok and perfuse.version() in text, f"core status: {text}")
-    # The preferences are found under the add-on's own package name (AddonPreferences.bl_idname).
+    # The preferences live under the add-on's own package name (AddonPreferences.bl_idname = __package__),
+    # and the core finds them there: a Library preference that does not exist is what it reports.
     prefs = bpy.context.preferences.addons[ADDON].preferences
     check(prefs is not None and hasattr(prefs, "library_path"), f"no Perfuse preferences under {ADDON}")
+    prefs.library_path = "/nonexistent/by-preference/libperfuse.so"
+    ok, text = core.status()
+    check(not ok and "/nonexistent/by-preference/libperfuse.so" in text, f"the Library preference was not read: {text}")
+    prefs.library_path = ""
+    os.environ.pop("PERFUSE_LIBRARY", None)  # load() exported the preference's path
+    core.reset()
+    # Every icon the add-on's panels and operators name exists in this Blender (a missing one is an
+    # error when the panel draws, which only the windowed check can do).
+    import re
+    known = set(bpy.types.UILayout.bl_rna.functions["label"].parameters["icon"].enum_items.keys())
+    named = {icon for source in installed.glob("*.py") for line in source.read_text().splitlines() if "icon=" in line
+             for icon in re.findall(r'"([A-Z][A-Z0-9_]+)"', line.split("icon=", 1)[1])}
+    check(len(named) >= 5 and named <= known, f"icons the add-on names that Blender {bpy.app.version_string} lacks: "
+                                               f"{sorted(named - known)} (of {sorted(named)})")
     # A library that is not there: a clear message naming it, and the import operator refuses.
     core.reset()
     os.environ["PERFUSE_LIBRARY"] = "/nonexistent/libperfuse.so"
