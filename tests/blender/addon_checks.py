@@ -182,6 +182,11 @@ def check_install(args):
              for icon in re.findall(r'"([A-Z][A-Z0-9_]+)"', line.split("icon=", 1)[1])}
     check(len(named) >= 5 and named <= known, f"icons the add-on names that Blender {bpy.app.version_string} lacks: "
                                                f"{sorted(named - known)} (of {sorted(named)})")
+    # And every UILayout call its panel and preferences make (layout./row./box.NAME( in the sources).
+    calls = {name for source in installed.glob("*.py")
+             for name in re.findall(r"\b(?:layout|row|box)\.([a-z_]+)\(", source.read_text())}
+    missing = sorted(name for name in calls if name not in bpy.types.UILayout.bl_rna.functions)
+    check(len(calls) >= 5 and not missing, f"UILayout has no {missing} in Blender {bpy.app.version_string} (of {sorted(calls)})")
     # A library that is not there: a clear message naming it, and the import operator refuses.
     core.reset()
     os.environ["PERFUSE_LIBRARY"] = "/nonexistent/libperfuse.so"
