@@ -131,7 +131,9 @@ def render(scene, path, frame=None):
         scene.frame_set(frame)
     scene.render.filepath = str(path)
     bpy.ops.render.render(write_still=True)
-    return perfuse.load(path).array  # (C, H, W), row 0 at the top
+    # (3, H, W), row 0 at the top. The channels by name: loaded without names, the host runtime keeps a
+    # file's stored order (B, G, R in Blender's EXRs), libperfuse.so gives R, G, B.
+    return perfuse.load(path, ["R", "G", "B"]).array
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -162,6 +164,11 @@ def check_install(args):
     check(Path(perfuse.__file__).resolve().is_relative_to(installed.resolve()),
           f"perfuse was loaded from {perfuse.__file__}, not the installed add-on {installed}")
     check("perfuse_rig" in dir(bpy.ops.import_scene), "no import_scene.perfuse_rig operator")
+    # Inside Blender the binding loads the host runtime the zip bundles (docs/host_runtime.md), natively.
+    backend = perfuse.backend()
+    runtime = installed / "vendor" / "perfuse" / "lib" / "libperfuse_runtime.so"
+    check(backend == f"native ({runtime})" or backend == f"native ({runtime.resolve()})",
+          f"the add-on's core runs on {backend}, not the bundled host runtime {runtime}")
     ok, text = core.status()
     check(ok and perfuse.version() in text, f"core status: {text}")
     # The preferences live under the add-on's own package name (AddonPreferences.bl_idname = __package__),
@@ -197,7 +204,7 @@ def check_install(args):
     del os.environ["PERFUSE_LIBRARY"]
     core.reset()
     check(core.status()[0], "core did not come back")
-    print(f"PASS install: {ADDON} from {zip_path}, core {perfuse.version()} from {installed}")
+    print(f"PASS install: {ADDON} from {zip_path}, core {perfuse.version()} from {installed}, backend {backend}")
 
 
 def check_render(args):
@@ -850,7 +857,7 @@ def check_albedo_rig(args):
                            frame_end=2, albedo=True)
     check(result == {"FINISHED"}, error)
     for frame, joy in [(1, 0.0), (2, 1.0)]:
-        got = perfuse.load(out / f"albedo.{frame:04d}.exr").array
+        got = perfuse.load(out / f"albedo.{frame:04d}.exr", ["R", "G", "B"]).array
         check(np.array_equal(got, rig.evaluate_output("albedo", {"joy": joy, "anger": 0.0}).array),
               f"baked albedo frame {frame} differs from evaluate_output")
     print("PASS albedo_rig: Cycles renders equal rig.evaluate_output (max |diff| " +

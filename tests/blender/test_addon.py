@@ -78,24 +78,25 @@ def session(tmp_path_factory):
     for name in ("scripts", "config", "extensions", "cache"):
         (user / name).mkdir(parents=True)
     result = {"root": root, "rig": make_rig(root), "user": user, "kind": blender_kind()}
-    result["install"] = blender(result, "install", {}, library=False)  # every later session enables it
+    result["install"] = blender(result, "install", {})  # every later session enables it
     result["addon"] = re.search(r"^PASS install: (\S+)", result["install"], re.M).group(1)
     result["version"] = re.search(r"^Blender (\d+\.\d+\.\d+)", result["install"], re.M).group(1)
     return result
 
 
-def environment(session, library=True):
+def environment(session):
     """The Blender session's environment: every user folder in the session's temporary tree (Blender 3.4
     reads BLENDER_USER_SCRIPTS / _CONFIG; 4.2+ and the bpy module also BLENDER_USER_RESOURCES /
-    _EXTENSIONS; XDG_CACHE_HOME holds EEVEE's and Mesa's shader caches)."""
+    _EXTENSIONS; XDG_CACHE_HOME holds EEVEE's and Mesa's shader caches). No $PYTHONPATH and no
+    $PERFUSE_LIBRARY: the add-on runs on what its zip bundles (the binding and the host runtime), as a
+    user's does; the harness's own perfuse (the rig, the expectations) uses the build's library."""
     user = session["user"]
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(user), BLENDER_USER_SCRIPTS=str(user / "scripts"),
                BLENDER_USER_CONFIG=str(user / "config"), BLENDER_USER_EXTENSIONS=str(user / "extensions"),
                XDG_CACHE_HOME=str(user / "cache"), PYTHONDONTWRITEBYTECODE="1",
                PYTHONWARNINGS="default::DeprecationWarning")  # the bpy module's Python reads it; see blender()
-    env.pop("PYTHONPATH", None)  # the add-on must find the core it bundles, not the checkout's
-    if not library:
-        env.pop("PERFUSE_LIBRARY", None)
+    env.pop("PYTHONPATH", None)
+    env.pop("PERFUSE_LIBRARY", None)
     return env
 
 
@@ -107,7 +108,7 @@ def blender_command(session, script, script_args, *, open_file=None, wrapper=(),
             *extra, *([str(open_file)] if open_file else []), "-P", str(script), "--", *script_args]
 
 
-def blender(session, check, args, *, library=True, timeout=240, wrapper=(), background=True, open_file=None):
+def blender(session, check, args, *, timeout=240, wrapper=(), background=True, open_file=None):
     """Runs one check in a fresh Blender session; returns its output. It must exit 0 and print `PASS check`."""
     scratch = session["root"] / check
     scratch.mkdir(exist_ok=True)
@@ -117,7 +118,7 @@ def blender(session, check, args, *, library=True, timeout=240, wrapper=(), back
     args_file.write_text(json.dumps(args))
     command = blender_command(session, HERE / "addon_checks.py", [check, str(args_file)], open_file=open_file,
                               wrapper=wrapper, background=background)
-    result = subprocess.run(command, env=environment(session, library), capture_output=True, text=True,
+    result = subprocess.run(command, env=environment(session), capture_output=True, text=True,
                             timeout=timeout)
     out = result.stdout + result.stderr
     (scratch / "output.log").write_text(out)
@@ -164,7 +165,7 @@ def test_geometric_mode_in_final_renders(session):
                                   open_file=scratch / "geometric.blend")
     result = subprocess.run(command, env=environment(session), capture_output=True, text=True, timeout=240)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-    frame = perfuse.load(scratch / "farm_0003.exr").array[0]
+    frame = perfuse.load(scratch / "farm_0003.exr", ["R"]).array[0]
     np.testing.assert_allclose(frame, 1.0, atol=1e-5)  # 2(s - 1) for s = 1.5
 
 
@@ -237,7 +238,7 @@ def test_geometric_mode_with_an_armature_in_animation_renders(session):
             here = interpolate_at(points, positions, triangles, values)
             expected = np.where(np.isnan(here), expected, here)
             per_frame[(name, frame)] = values
-        got = perfuse.load(scratch / f"render_{frame:04d}.exr").array[0].ravel()
+        got = perfuse.load(scratch / f"render_{frame:04d}.exr", ["R"]).array[0].ravel()
         covered = ~np.isnan(expected)
         assert covered.sum() > 0.25 * len(points), f"frame {frame}: only {covered.sum()} pixels on the meshes"
         difference = np.abs(got[covered] - expected[covered])
