@@ -931,7 +931,7 @@ def check_undo(args):
     bpy.app.timers.register(run, first_interval=0.2)
 
 
-def registered(ops_module):
+def registered():
     """What the add-on has registered, by kind (each a list of names; empty when nothing remains)."""
     perfuse_types = [name for name in dir(bpy.types) if name.startswith(("PERFUSE_", "Perfuse"))]
     operators = [f"perfuse.{name}" for name in dir(bpy.ops.perfuse)]
@@ -953,10 +953,9 @@ def check_uninstall(args):
     preferences.addon_remove): no Perfuse operator, panel, property group, handler, menu entry or
     property remains registered, and its files are gone."""
     enable()
-    ops = addon("ops")
     bpy.context.view_layer.objects.active = plane()
     check(run_op(bpy.ops.perfuse.geometric, enable=True)[0] == {"FINISHED"}, "geometric mode did not start")
-    before = registered(ops)
+    before = registered()
     for kind in ("types (operators, panels, property groups, preferences)", "operators", "handlers", "menu entries",
                  "properties", "preferences"):
         check(before[kind], f"nothing registered of {kind} while enabled: the check would prove nothing ({before})")
@@ -975,7 +974,7 @@ def check_uninstall(args):
         addon_utils.modules_refresh()
         result = {"FINISHED"}
     check(result == {"FINISHED"}, f"uninstall: {result}")
-    after = registered(ops)
+    after = registered()
     left = {kind: names for kind, names in after.items() if names}
     check(not left, f"still registered after uninstalling {ADDON}: {left}")
     check(not folder.exists(), f"{folder} is still there after uninstalling")

@@ -100,12 +100,12 @@ def environment(session):
     return env
 
 
-def blender_command(session, script, script_args, *, open_file=None, wrapper=(), background=True, extra=()):
+def blender_command(session, script, script_args, *, open_file=None, wrapper=(), background=True):
     if session["kind"] == "module":  # no program, no window: the launcher does what the options below do
         return [BPY_PYTHON, str(HERE / "bpy_launcher.py"), *(["--open", str(open_file)] if open_file else []),
                 str(script), "--", *script_args]
     return [*wrapper, BLENDER, *(["-b"] if background else []), "--factory-startup", "--python-exit-code", "1",
-            *extra, *([str(open_file)] if open_file else []), "-P", str(script), "--", *script_args]
+            *([str(open_file)] if open_file else []), "-P", str(script), "--", *script_args]
 
 
 def blender(session, check, args, *, timeout=240, wrapper=(), background=True, open_file=None):
