@@ -1,0 +1,83 @@
+// file_kind.cpp — the kinds Perfuse writes and the check of an input's kind (perfuse/base/file_kind.h).
+#include "perfuse/base/file_kind.h"
+
+#include <fmt/format.h>
+
+#include "perfuse/base/error.h"
+#include "perfuse/base/text.h"
+
+namespace perfuse {
+
+const std::vector<FileKind>& file_kinds() {
+  static const std::vector<FileKind> kinds = {
+      {"skin_table", "a skin table", "(camera RGB)", "`lut build --camera`"},
+      {"albedo_lut", "an albedo table", "(lookdev)", "`albedo --lut-out`"},
+      {"albedo", "an albedo map", "(lookdev)", "`albedo --out`"},
+      {"skin_photo", "a simulated skin photo", "", "`simulate skin`"},
+      {"chart_photo", "a simulated chart photo", "", "`simulate chart`"},
+      {"dark_model", "a dark-current model", "", "`dark fit`"},
+      {"camera_calibration", "a camera calibration", "(camera x light curves)", "`calibrate`"},
+      {"chart_samples", "chart samples", "(patch colours of a chart photo)", "`chart sample`"},
+      {"skin_parameters", "skin parameters", "(a skin model fit)", "`skin fit`"},
+      {"melanin_map", "a melanin map", "", ""},
+      {"haemoglobin_map", "a haemoglobin map", "", ""},
+      {"shading_map", "a shading map", "", ""},
+      {"confidence_map", "a confidence map", "", "`invert`"},
+      {"beta_map", "a beta map", "(haemoglobin per unit divergence)", "`geo fit`"},
+      {"divergence_map", "a divergence map", "", "`geo divergence`"},
+  };
+  return kinds;
+}
+
+const FileKind* find_file_kind(std::string_view name) {
+  for (const FileKind& kind : file_kinds())
+    if (kind.name == name) return &kind;
+  return nullptr;
+}
+
+std::string map_kind(std::string_view quantity) {
+  const std::string name = lowercase(std::string(quantity)) + "_map";
+  return find_file_kind(name) ? name : std::string();
+}
+
+std::string file_kind_of(std::string_view kind_attribute, const std::vector<std::string>& channel_names) {
+  if (!kind_attribute.empty()) {
+    if (find_file_kind(kind_attribute)) return std::string(kind_attribute);
+    // The prose of Perfuse before kinds were names.
+    static const std::pair<std::string_view, std::string_view> legacy[] = {
+        {"skin RGB lookup table (SPEC 3)", "skin_table"},
+        {"albedo lookup table (x = melanin, y = haemoglobin)", "albedo_lut"},
+        {"albedo from melanin and haemoglobin maps", "albedo"},
+        {"simulated cross-polarised skin photo (Kubelka-Munk, SPEC 3)", "skin_photo"},
+    };
+    for (const auto& [prose, name] : legacy)
+      if (kind_attribute == prose) return std::string(name);
+    // "chromophore inversion (SPEC 3)" and unknown prose: the channel says which map it is.
+  }
+  if (channel_names.size() == 1) return map_kind(channel_names.front());
+  return {};
+}
+
+void check_file_kind(std::string_view path, std::string_view found, const std::vector<std::string>& wanted,
+                     std::string_view consumer) {
+  if (found.empty()) return;
+  for (const std::string& name : wanted)
+    if (name == found) return;
+  const FileKind* is = find_file_kind(found);
+  std::string needs;
+  for (std::size_t i = 0; i < wanted.size(); ++i) {
+    const FileKind* kind = find_file_kind(wanted[i]);
+    if (!kind) throw Error(ErrorCode::kInternal, fmt::format("check_file_kind: no kind \"{}\"", wanted[i]));
+    needs += fmt::format("{}{}{}",
+                         i == 0                   ? ""
+                         : i + 1 == wanted.size() ? " or "
+                                                  : ", ",
+                         kind->noun, kind->made_by.empty() ? "" : fmt::format(" from {}", kind->made_by));
+  }
+  const std::string what =
+      is ? fmt::format("{}{}{}", is->noun, is->qualifier.empty() ? "" : " ", is->qualifier)
+         : fmt::format("a \"{}\" file", found);
+  throw Error(ErrorCode::kInvalidArgument, fmt::format("{} is {}; {} needs {}", path, what, consumer, needs));
+}
+
+}  // namespace perfuse
