@@ -1,5 +1,5 @@
 // perfuse albedo --melanin M.exr --haemoglobin H.exr [--space ACEScg] --out albedo.exr [--lut-out LUT.exr]
-// [--params FILE|thesis|default]
+// [--params FILE|thesis|default] [--overwrite]
 // — forward albedo for lookdev: melanin and haemoglobin maps → diffuse albedo in a render working space
 // (reflectance × D65 → CIE XYZ → OpenColorIO), through an albedo LUT that hosts can also sample.
 #include <memory>
@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
@@ -27,6 +28,7 @@ struct AlbedoOptions {
   std::string melanin_range = "0.001:0.5", haemoglobin_range = "0.001:0.1", spacing = "log";
   int grid = 256;
   std::int64_t photons = 1000000;
+  OutputFlags output;
 };
 
 void run_albedo(const AlbedoOptions& options) {
@@ -46,8 +48,11 @@ void run_albedo(const AlbedoOptions& options) {
   lut.haemoglobin =
       spectral::LutAxis::parse_range(options.haemoglobin_range, "--haemoglobin-range", options.grid, spacing);
   lut.monte_carlo.photons = options.photons;
-  perfuse::check_writable_target(options.out);
-  if (!options.lut_out.empty()) perfuse::check_writable_target(options.lut_out);
+  std::vector<std::filesystem::path> outputs = {options.out};
+  if (!options.lut_out.empty()) outputs.push_back(options.lut_out);
+  check_outputs(outputs, options.output.policy());
+  for (const auto& output : outputs)
+    check_writable_target(output);
 
   Progress progress("albedo", 4);
   const image::Map melanin = image::read_quantity(options.melanin, "melanin");
@@ -95,6 +100,7 @@ Run add_albedo(CLI::App& app) {
   verb->add_option("--spacing", options->spacing, "LUT spacing, log or linear")->capture_default_str();
   verb->add_option("--photons", options->photons, "Monte Carlo photons per wavelength")
       ->capture_default_str();
+  add_output_flags(verb, options->output);
   return [options] { run_albedo(*options); };
 }
 

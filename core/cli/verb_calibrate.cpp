@@ -1,5 +1,5 @@
-// perfuse calibrate --samples samples.json --chart C --out camera.json — camera × light curves from chart
-// samples by the Finlayson–Hubel solver (SPEC §2.1, Eq 3.10).
+// perfuse calibrate --samples samples.json --chart C --out camera.json [--overwrite] — camera × light curves
+// from chart samples by the Finlayson–Hubel solver (SPEC §2.1, Eq 3.10).
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
@@ -28,6 +29,7 @@ struct CalibrateOptions {
   std::string illumination_model = "auto", irradiance_png;
   double sigma = -1, alpha = 1, gamma = -1;
   bool no_illumination = false, json = false, assume_linear = false;
+  OutputFlags output;
 };
 
 std::string read_text(const std::string& path) {
@@ -68,6 +70,9 @@ void run_calibrate(const CalibrateOptions& options) {
   if (!options.irradiance_png.empty() && std::filesystem::path(options.irradiance_png).extension() != ".png")
     throw Error(ErrorCode::kInvalidArgument,
                 fmt::format("--irradiance-png '{}': expected a .png file", options.irradiance_png));
+  std::vector<std::filesystem::path> outputs = {options.out};
+  if (!options.irradiance_png.empty()) outputs.push_back(options.irradiance_png);
+  check_outputs(outputs, options.output.policy());
   const capture::Chart chart = capture::read_chart(options.chart, calibration.grid);
   const capture::ChartSamples samples =
       capture::parse_samples_json(read_text(options.samples), options.samples);
@@ -153,6 +158,7 @@ Run add_calibrate(CLI::App& app) {
   verb->add_option("--irradiance-png", options->irradiance_png,
                    "Write the irradiance map over the chart (PNG)");
   verb->add_flag("--json", options->json, "Machine-readable summary");
+  add_output_flags(verb, options->output);
   return [options] { run_calibrate(*options); };
 }
 

@@ -1,5 +1,5 @@
-// perfuse chart sample PHOTO --points ... --chart C --out samples.json [--overlay o.png] — patch
-// observations from a chart photo (SPEC §2.1, patch localisation).
+// perfuse chart sample PHOTO --points ... --chart C --out samples.json [--overlay o.png] [--overwrite] —
+// patch observations from a chart photo (SPEC §2.1, patch localisation).
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
@@ -22,9 +23,13 @@ struct ChartSampleOptions {
   std::string photo, points, chart = "colorchecker24", out, overlay, wavelengths = "400:700:10";
   capture::ChartSamplingOptions sampling;
   bool json = false;
+  OutputFlags output;
 };
 
 void run_chart_sample(const ChartSampleOptions& options) {
+  std::vector<std::filesystem::path> outputs = {options.out};
+  if (!options.overlay.empty()) outputs.push_back(options.overlay);
+  check_outputs(outputs, options.output.policy());
   Progress progress("sampling " + options.photo, 3);
   const capture::Chart chart = capture::read_chart(
       options.chart, spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths"));
@@ -77,6 +82,7 @@ Run add_chart(CLI::App& app) {
       ->capture_default_str();
   sample->add_option("--wavelengths", options->wavelengths, "FIRST:LAST:STEP in nm")->capture_default_str();
   sample->add_flag("--json", options->json, "Print samples.json on stdout too");
+  add_output_flags(sample, options->output);
   return [options, sample] {
     if (sample->parsed()) run_chart_sample(*options);
   };

@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "output_flags.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/color/color_config.h"
@@ -23,7 +24,7 @@ struct ConvertOptions {
   std::string to_space, from_space, config;
   std::string pixel_type;
   std::vector<std::string> channels;
-  bool overwrite = false;
+  OutputFlags output_policy;
 };
 
 std::optional<image::PixelType> parse_pixel_type(const std::string& name) {
@@ -38,11 +39,7 @@ std::optional<image::PixelType> parse_pixel_type(const std::string& name) {
 
 void run_convert(const ConvertOptions& options) {
   const auto pixel_type = parse_pixel_type(options.pixel_type);
-  std::error_code ec;
-  if (!options.overwrite && std::filesystem::exists(options.output, ec)) {
-    throw Error(ErrorCode::kFileWrite,
-                fmt::format("{}: already exists (pass --overwrite to replace it)", options.output));
-  }
+  check_output(options.output, options.output_policy.policy());
   // Resolve the colour config and spaces before reading, so a typo fails fast.
   std::optional<color::Config> config;
   if (!options.to_space.empty() || !options.from_space.empty()) {
@@ -83,7 +80,7 @@ Run add_convert(CLI::App& app) {
                    "OpenColorIO config file (default: $OCIO, else Perfuse's own)");
   verb->add_option("--pixel-type", options->pixel_type, "float, half, uint16 or uint8 (default: as read)");
   verb->add_option("--channels", options->channels, "Channels to keep, in order")->delimiter(',');
-  verb->add_flag("--overwrite", options->overwrite, "Replace OUTPUT if it exists");
+  add_output_flags(verb, options->output_policy);
   return [options] { run_convert(*options); };
 }
 

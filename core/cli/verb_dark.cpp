@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include "output_flags.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/capture/dark_current.h"
@@ -23,6 +24,7 @@ struct DarkOptions {
   std::vector<std::string> frames;
   std::string temperatures, out, raw, dark;
   double temperature = 0;
+  OutputFlags output;
 };
 
 std::vector<double> parse_temperatures(const std::string& text) {
@@ -41,6 +43,7 @@ std::vector<double> parse_temperatures(const std::string& text) {
 
 void run_dark_fit(const DarkOptions& options) {
   const std::vector<double> temperatures = parse_temperatures(options.temperatures);
+  check_output(options.out, options.output.policy());
   Progress progress("fitting " + options.out, static_cast<std::int64_t>(options.frames.size()) + 1);
   std::vector<image::Map> frames;
   for (const std::string& frame : options.frames) {
@@ -58,6 +61,7 @@ void run_dark_fit(const DarkOptions& options) {
 }
 
 void run_dark_subtract(const DarkOptions& options) {
+  check_output(options.out, options.output.policy());
   Progress progress("subtracting dark from " + options.raw, 2);
   const image::Map raw = image::read_map(options.raw);
   const image::Map dark = image::read_map(options.dark);
@@ -75,11 +79,13 @@ Run add_dark(CLI::App& app) {
   fit->add_option("frames", options->frames, "Lens-cap raw frames (one size)")->required();
   fit->add_option("--temperatures", options->temperatures, "T1,T2,... one per frame")->required();
   fit->add_option("--out", options->out, "Dark model (EXR: NAME.scale, NAME.bias)")->required();
+  add_output_flags(fit, options->output);
   CLI::App* subtract = verb->add_subcommand("subtract", "RAW - (S T + B), before demosaicing");
   subtract->add_option("raw", options->raw, "Raw frame")->required();
   subtract->add_option("--dark", options->dark, "Dark model from 'perfuse dark fit'")->required();
   subtract->add_option("--temperature", options->temperature, "Sensor temperature of the frame")->required();
   subtract->add_option("--out", options->out, "Output frame")->required();
+  add_output_flags(subtract, options->output);
   return [options, fit, subtract] {
     if (fit->parsed()) run_dark_fit(*options);
     if (subtract->parsed()) run_dark_subtract(*options);

@@ -4,6 +4,7 @@
 // perfuse evaluate inversion --lut lut.exr --out-dir D [--supersample 4] [--grid 1024] [--json] — the
 // thesis' §3.4.2 and §3.5 experiments (SPEC §3): every normalisation × method on a supersampled synthetic
 // skin image, the metamerism picture, camera effects; heatmaps PNG and inversion_summary.csv.
+// Both make --out-dir when it is missing and refuse to replace its files unless --overwrite.
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -17,9 +18,11 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
+#include "perfuse/base/sequence.h"
 #include "perfuse/capture/chart_simulation.h"
 #include "perfuse/capture/curve_plot.h"
 #include "perfuse/capture/inversion_evaluation.h"
@@ -39,6 +42,7 @@ struct EvaluateOptions {
   std::string camera, light = "A", chart = "colorchecker24", out_dir, wavelengths = "400:700:10",
                       free_ends = "R:long,B:short";
   bool json = false;
+  OutputFlags output;
 };
 
 struct Condition {
@@ -122,10 +126,28 @@ void write_plot(const spectral::CameraResponse& truth, const spectral::CameraRes
                    path, options);
 }
 
+// The report's folder: made when missing (a fresh folder per camera is the common case), and the files
+// the run will write refused there unless --overwrite.
+void prepare_report_folder(const std::string& folder, const std::vector<std::filesystem::path>& outputs,
+                           const OutputPolicy& policy) {
+  std::error_code ec;
+  if (!std::filesystem::exists(folder, ec)) std::filesystem::create_directories(folder, ec);
+  if (!std::filesystem::is_directory(folder, ec)) {
+    throw Error(ErrorCode::kFileWrite, fmt::format("--out-dir '{}': not a folder and cannot be made{}",
+                                                   folder, ec ? " (" + ec.message() + ")" : ""));
+  }
+  check_outputs(outputs, policy);
+}
+
 void run_evaluate(const EvaluateOptions& options) {
   const std::filesystem::path out_dir(options.out_dir);
-  if (!std::filesystem::is_directory(out_dir))
-    throw Error(ErrorCode::kFileWrite, fmt::format("--out-dir '{}': not a folder", options.out_dir));
+  const std::vector<Condition> conditions = thesis_conditions();
+  std::vector<std::filesystem::path> outputs = {out_dir / "calibration_errors.csv"};
+  for (const Condition& condition : conditions) {
+    outputs.push_back(out_dir / fmt::format("curves_{}.png", condition.name));
+    if (condition.jpeg_quality > 0) outputs.push_back(out_dir / fmt::format("chart_{}.jpg", condition.name));
+  }
+  prepare_report_folder(options.out_dir, outputs, options.output.policy());
   capture::CalibrationOptions calibration;
   calibration.grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
   calibration.free_ends = capture::parse_free_ends(options.free_ends);
@@ -133,7 +155,6 @@ void run_evaluate(const EvaluateOptions& options) {
   const spectral::CameraResponse truth =
       spectral::combined_with_light(capture::read_camera(options.camera, calibration.grid),
                                     spectral::light_spectrum(options.light, calibration.grid));
-  const std::vector<Condition> conditions = thesis_conditions();
   Progress progress("evaluating " + options.camera, static_cast<std::int64_t>(conditions.size()));
   nlohmann::json summary = nlohmann::json::object();
   std::string csv = "condition,channel,rms_relative,sigma,snr_db\n";
@@ -171,6 +192,7 @@ struct EvaluateInversionOptions {
   int supersample = 4, grid = 1024;
   double heatmap_top = 0.01, heatmap_top_camera = 0.25;
   bool json = false;
+  OutputFlags output;
 };
 
 std::string lut_metadata(const image::Map& lut, const char* key, const std::string& path) {
@@ -242,11 +264,45 @@ std::vector<capture::CameraEffect> inversion_effects() {
   return effects;
 }
 
+// The normalisation × method pairs of the thesis' §3.4.2 comparison (bilinear works in cotton space only).
+struct Combination {
+  capture::Normalisation normalisation;
+  capture::InversionMethod method;
+};
+
+std::vector<Combination> inversion_combinations() {
+  std::vector<Combination> combinations;
+  for (auto n : {capture::Normalisation::kSpherical, capture::Normalisation::kCotton})
+    for (auto m : {capture::InversionMethod::kMesh, capture::InversionMethod::kNatural,
+                   capture::InversionMethod::kNearest, capture::InversionMethod::kBilinear})
+      if (m != capture::InversionMethod::kBilinear || n == capture::Normalisation::kCotton)
+        combinations.push_back({n, m});
+  return combinations;
+}
+
+// Every file `evaluate inversion` writes into `out_dir`.
+std::vector<std::filesystem::path> inversion_outputs(const std::filesystem::path& out_dir) {
+  std::vector<std::filesystem::path> outputs = {out_dir / "inversion_summary.csv",
+                                                out_dir / "haemoglobin_errors.png"};
+  for (const Combination& c : inversion_combinations()) {
+    outputs.push_back(out_dir / fmt::format("errors_{}_{}.png", capture::normalisation_name(c.normalisation),
+                                            capture::inversion_method_name(c.method)));
+    if (c.method == capture::InversionMethod::kMesh)
+      outputs.push_back(out_dir /
+                        fmt::format("metamerism_{}.png", capture::normalisation_name(c.normalisation)));
+  }
+  const std::vector<capture::CameraEffect> effects = inversion_effects();
+  for (const capture::CameraEffect& effect : effects)
+    if (effect.jpeg_quality > 0) outputs.push_back(out_dir / fmt::format("skin_{}.jpg", effect.name));
+  for (std::size_t row = 0; row * 6 < effects.size(); ++row)
+    outputs.push_back(out_dir / fmt::format("camera_effects_{}.png", row + 1));
+  return outputs;
+}
+
 void run_evaluate_inversion(const EvaluateInversionOptions& options) {
   namespace fs = std::filesystem;
   const fs::path out_dir(options.out_dir);
-  if (!fs::is_directory(out_dir))
-    throw Error(ErrorCode::kFileWrite, fmt::format("--out-dir '{}': not a folder", options.out_dir));
+  prepare_report_folder(options.out_dir, inversion_outputs(out_dir), options.output.policy());
   const image::Map lut = image::read_map(options.lut);
   const spectral::SkinLutAxes axes = spectral::skin_lut_axes(lut, options.lut);
   const std::string model_text = lut_metadata(lut, "perfuse:Model", options.lut);
@@ -261,19 +317,14 @@ void run_evaluate_inversion(const EvaluateInversionOptions& options) {
       options.camera.empty() ? lut_metadata(lut, "perfuse:Camera", options.lut) : options.camera;
   const std::string light_name =
       options.light.empty() ? lut_metadata(lut, "perfuse:Light", options.lut) : options.light;
+  // `lut build` records a calibrated camera.json's light as "none (in the calibrated camera curves)":
+  // its curves hold the light already, so it is flat here too.
+  const bool flat = light_name.rfind("none", 0) == 0;
   const spectral::CameraResponse filters = spectral::combined_with_light(
-      capture::read_camera(camera_path, grid), spectral::light_spectrum(light_name, grid));
+      capture::read_camera(camera_path, grid),
+      flat ? spectral::Spectrum(grid, 1.0) : spectral::light_spectrum(light_name, grid));
 
-  struct Combination {
-    capture::Normalisation normalisation;
-    capture::InversionMethod method;
-  };
-  std::vector<Combination> combinations;
-  for (auto n : {capture::Normalisation::kSpherical, capture::Normalisation::kCotton})
-    for (auto m : {capture::InversionMethod::kMesh, capture::InversionMethod::kNatural,
-                   capture::InversionMethod::kNearest, capture::InversionMethod::kBilinear})
-      if (m != capture::InversionMethod::kBilinear || n == capture::Normalisation::kCotton)
-        combinations.push_back({n, m});
+  const std::vector<Combination> combinations = inversion_combinations();
   const std::vector<capture::CameraEffect> effects = inversion_effects();
   Progress progress("evaluating inversion with " + options.lut,
                     static_cast<std::int64_t>(3 + combinations.size() + effects.size()));
@@ -401,12 +452,13 @@ Run add_evaluate(CLI::App& app) {
       ->capture_default_str();
   calibration
       ->add_option("--out-dir", options->out_dir,
-                   "Folder for calibration_errors.csv and curves_CONDITION.png")
+                   "Folder for calibration_errors.csv and curves_CONDITION.png (made if missing)")
       ->required();
   calibration->add_option("--wavelengths", options->wavelengths, "FIRST:LAST:STEP in nm")
       ->capture_default_str();
   calibration->add_option("--free-ends", options->free_ends, "Unclamped ends")->capture_default_str();
   calibration->add_flag("--json", options->json, "Summary: RMS per condition and channel");
+  add_output_flags(calibration, options->output);
 
   auto inversion_options = std::make_shared<EvaluateInversionOptions>();
   CLI::App* inversion = verb->add_subcommand(
@@ -415,7 +467,7 @@ Run add_evaluate(CLI::App& app) {
   inversion->add_option("--lut", inversion_options->lut, "Skin LUT EXR from `perfuse lut build`")->required();
   inversion
       ->add_option("--out-dir", inversion_options->out_dir,
-                   "Folder for the heatmaps and inversion_summary.csv")
+                   "Folder for the heatmaps and inversion_summary.csv (made if missing)")
       ->required();
   inversion->add_option("--camera", inversion_options->camera,
                         "Camera curves (default: the LUT's perfuse:Camera)");
@@ -439,6 +491,7 @@ Run add_evaluate(CLI::App& app) {
                    "Relative error at the top of the colour bar, camera-effect heatmaps")
       ->capture_default_str();
   inversion->add_flag("--json", inversion_options->json, "Summary as JSON");
+  add_output_flags(inversion, inversion_options->output);
   return [options, calibration, inversion_options, inversion] {
     if (calibration->parsed()) run_evaluate(*options);
     if (inversion->parsed()) run_evaluate_inversion(*inversion_options);

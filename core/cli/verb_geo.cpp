@@ -4,6 +4,8 @@
 //   geo fit        --divergence 'div.%04d.exr' --haemoglobin 'H.%04d.exr' --frames 0-149 --out beta.exr
 //                  [--pcc pcc.exr] [--errors errors.csv] [--channel gaussian]  (curvature as the predictor)
 //   geo eval       (--neutral H.exr --beta beta.exr | --rig R.perfuse) --rest N.obj --mesh F.obj --out H.exr
+// Every verb refuses an existing output unless --overwrite. Frame patterns: perfuse/base/sequence.h
+// (%04d, ####, $F4).
 // CSV outputs have a header (`index,divergence`; `index,gaussian,mean,k1,k2`) and one row per vertex or
 // face; image outputs one channel per quantity. Mesh problems that do not stop the work (degenerate faces,
 // non-manifold edges, faces without UVs) are counted and printed as warnings on stderr (and in --json).
@@ -14,17 +16,18 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
-#include <regex>
 #include <string>
 #include <vector>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/frame_list.h"
 #include "perfuse/base/progress.h"
+#include "perfuse/base/sequence.h"
 #include "perfuse/geometry/bake_vertex_values.h"
 #include "perfuse/geometry/dilate_map.h"
 #include "perfuse/geometry/divergence_fit.h"
@@ -174,6 +177,7 @@ struct DivergenceOptions {
   int size = 2048, padding = 2;
   double sigma = 1.0, preview_range = 0.25;
   bool json = false;
+  OutputFlags output;
 };
 
 void run_divergence(const DivergenceOptions& options) {
@@ -196,6 +200,9 @@ void run_divergence(const DivergenceOptions& options) {
     check_size(options.size, "--size");
     require_float_image(options.out, "--out");
   }
+  std::vector<std::filesystem::path> outputs = {options.out};
+  if (!options.preview.empty() && per == "texel") outputs.push_back(options.preview);
+  check_outputs(outputs, options.output.policy());
 
   Progress progress("divergence of " + options.mesh, 4);
   LoadedMesh rest = load_mesh(options.rest);
@@ -270,6 +277,7 @@ struct CurvatureOptions {
   int size = 2048, padding = 2;
   double sigma = 1.0;
   bool json = false;
+  OutputFlags output;
 };
 
 void run_curvature(const CurvatureOptions& options) {
@@ -293,6 +301,7 @@ void run_curvature(const CurvatureOptions& options) {
     check_size(options.size, "--size");
     require_float_image(options.out, "--out");
   }
+  check_output(options.out, options.output.policy());
   Progress progress("curvature of " + options.mesh, 3);
   LoadedMesh loaded = load_mesh(options.mesh);
   std::vector<std::string> warnings = loaded.warnings;
@@ -348,32 +357,31 @@ void run_curvature(const CurvatureOptions& options) {
 
 // ---------------------------------------------------------------------------------------------------
 
-// A file name pattern with one printf-style integer field (%d, %04d) for the frame number.
-std::string frame_path(const std::string& pattern, int frame, const char* option) {
-  static const std::regex field(R"(%(0?\d*)d)");
-  std::smatch match;
-  if (!std::regex_search(pattern, match, field) ||
-      std::regex_search(match.suffix().first, pattern.cend(), field)) {
-    throw Error(
-        ErrorCode::kInvalidArgument,
-        fmt::format("{} \"{}\" must hold exactly one frame-number field such as %04d", option, pattern));
+// An input sequence: a path with one frame token (perfuse/base/sequence.h).
+FramePattern input_sequence(const std::string& path, const char* option) {
+  FramePattern pattern = parse_frame_pattern(path, option);
+  if (!pattern.has_frame()) {
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("{} \"{}\" must hold a frame token such as %04d, #### or $F4", option, path));
   }
-  const std::string spec = match[1];
-  const int width = spec.empty() ? 0 : std::stoi(spec);
-  const std::string number = spec.size() > 1 && spec[0] == '0' ? fmt::format("{:0{}d}", frame, width)
-                                                               : fmt::format("{:{}d}", frame, width);
-  return std::string(pattern.cbegin(), match[0].first) + number +
-         std::string(match[0].second, pattern.cend());
+  return pattern;
 }
 
 struct FitOptions {
   std::string divergence, haemoglobin, frames, out, pcc, errors, channel = "divergence";
   bool json = false;
+  OutputFlags output;
 };
 
 void run_fit(const FitOptions& options) {
   require_float_image(options.out, "--out");
   if (!options.pcc.empty()) require_float_image(options.pcc, "--pcc");
+  const FramePattern divergence = input_sequence(options.divergence, "--divergence");
+  const FramePattern haemoglobin = input_sequence(options.haemoglobin, "--haemoglobin");
+  std::vector<std::filesystem::path> outputs = {options.out};
+  for (const std::string& optional : {options.pcc, options.errors})
+    if (!optional.empty()) outputs.push_back(optional);
+  check_outputs(outputs, options.output.policy());
   const std::vector<int> frames = parse_frame_list(options.frames, {"--frames", true});
   if (frames.size() < 2) {
     throw Error(ErrorCode::kInvalidArgument,
@@ -384,9 +392,8 @@ void run_fit(const FitOptions& options) {
   const bool errors_wanted = !options.errors.empty() || options.json;
   Progress progress("fitting " + options.out, std::int64_t(frames.size()) * (errors_wanted ? 2 : 1) + 1);
   auto read_frame = [&](int frame) {
-    return std::pair{
-        image::read_quantity(frame_path(options.divergence, frame, "--divergence"), options.channel),
-        image::read_quantity(frame_path(options.haemoglobin, frame, "--haemoglobin"), "haemoglobin")};
+    return std::pair{image::read_quantity(divergence.path(frame), options.channel),
+                     image::read_quantity(haemoglobin.path(frame), "haemoglobin")};
   };
   geo::DivergenceFitAccumulator accumulator;
   std::string unit;
@@ -437,10 +444,12 @@ struct EvalOptions {
   std::string neutral, beta, rig, rest, mesh, out;
   int padding = 2;
   bool json = false;
+  OutputFlags output;
 };
 
 void run_eval(const EvalOptions& options) {
   require_float_image(options.out, "--out");
+  check_output(options.out, options.output.policy());
   Progress progress("evaluating " + options.mesh, 4);
   if (options.rig.empty() == (options.neutral.empty() || options.beta.empty())) {
     throw Error(ErrorCode::kInvalidArgument, "geo eval: give --rig, or both --neutral and --beta");
@@ -518,6 +527,7 @@ Run add_geo(CLI::App& app) {
   d->add_option("--preview-range", div->preview_range, "Divergence shown as full blue / red in --preview")
       ->check(CLI::PositiveNumber);
   d->add_flag("--json", div->json, "Machine-readable summary on stdout");
+  add_output_flags(d, div->output);
 
   auto curv = std::make_shared<CurvatureOptions>();
   CLI::App* c = geo_verb->add_subcommand("curvature", "Gaussian, mean and principal curvatures of a mesh");
@@ -533,6 +543,7 @@ Run add_geo(CLI::App& app) {
       ->check(CLI::IsMember({"mesh", "image"}));
   c->add_option("--sigma", curv->sigma, "Geometry-image method: orthogonal smoothing in texels");
   c->add_flag("--json", curv->json, "Machine-readable summary on stdout");
+  add_output_flags(c, curv->output);
 
   auto fit = std::make_shared<FitOptions>();
   CLI::App* f =
@@ -551,6 +562,7 @@ Run add_geo(CLI::App& app) {
   f->add_option("--pcc", fit->pcc, "Per-texel Pearson correlation map to write");
   f->add_option("--errors", fit->errors, "Per-frame reconstruction error CSV to write");
   f->add_flag("--json", fit->json, "Machine-readable summary on stdout");
+  add_output_flags(f, fit->output);
 
   auto eval = std::make_shared<EvalOptions>();
   CLI::App* e =
@@ -564,6 +576,7 @@ Run add_geo(CLI::App& app) {
   e->add_option("--padding", eval->padding, "Texels of seam-aware padding around UV charts")
       ->check(CLI::NonNegativeNumber);
   e->add_flag("--json", eval->json, "Machine-readable summary on stdout");
+  add_output_flags(e, eval->output);
 
   return [=] {
     if (d->parsed()) run_divergence(*div);

@@ -3,7 +3,9 @@
 // [--light L] [--grid N] [--dark L] [--saturation S] [--no-previews] [--json]
 // — chromophore inversion (SPEC §3): a calibrated cross-polarised photo (TIFF, EXR, …) → melanin.exr,
 // haemoglobin.exr, shading.exr, confidence.exr and PNG previews. PHOTO may hold a frame pattern (`####`,
-// `%04d`) with --frames: one set of outputs per frame, named melanin.0001.exr and so on.
+// `%04d`, `$F4`: perfuse/base/sequence.h) with --frames: one set of outputs per frame, named
+// melanin.0001.exr and so on; a frame that fails is listed and the others are still written (exit 1).
+// Existing outputs are refused unless --overwrite (or kept, frame by frame, with --skip-existing).
 #include <algorithm>
 #include <cctype>
 #include <chrono>
@@ -22,12 +24,14 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/frame_list.h"
 #include "perfuse/base/parallel.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/base/quantile.h"
+#include "perfuse/base/sequence.h"
 #include "perfuse/base/text.h"
 #include "perfuse/capture/inversion_plots.h"
 #include "perfuse/capture/skin_inversion.h"
@@ -43,42 +47,13 @@ namespace fs = std::filesystem;
 
 struct InvertOptions {
   std::string photo, lut, method = "mesh", normalise = "spherical", mask, out_dir, frames, camera, light;
-  bool skip_existing = false, overwrite = false, assume_linear = false, no_previews = false, json = false;
+  bool assume_linear = false, no_previews = false, json = false;
+  OutputFlags output;
   int grid = 1024;
   double dark = 0.002;
   CLI::Option* saturation_option = nullptr;
   double saturation = 0.998;
 };
-
-// A frame pattern in a path: a run of '#' (one digit each, zero-padded) or printf's %d / %0Nd.
-struct FramePattern {
-  std::string prefix, suffix;
-  int width = 0;  // digits (0: no padding)
-  bool found = false;
-  std::string format(int frame) const {
-    return prefix + fmt::format("{:0{}d}", frame, std::max(width, 1)) + suffix;
-  }
-};
-
-FramePattern frame_pattern(const std::string& path) {
-  FramePattern pattern;
-  const std::size_t hash = path.find('#');
-  if (hash != std::string::npos) {
-    std::size_t end = hash;
-    while (end < path.size() && path[end] == '#')
-      ++end;
-    return {path.substr(0, hash), path.substr(end), static_cast<int>(end - hash), true};
-  }
-  const std::size_t percent = path.find('%');
-  if (percent != std::string::npos) {
-    std::size_t k = percent + 1;
-    int width = 0;
-    while (k < path.size() && std::isdigit(static_cast<unsigned char>(path[k])))
-      width = width * 10 + (path[k++] - '0');
-    if (k < path.size() && path[k] == 'd') return {path.substr(0, percent), path.substr(k + 1), width, true};
-  }
-  return pattern;
-}
 
 // Whether two descriptions of a camera or light name the same one: equal text (built-in lights compare
 // case-insensitively), one file by path, two files with the same contents, or (cameras) two files with
@@ -208,51 +183,39 @@ void run_invert(const InvertOptions& options) {
   if (!fs::is_directory(out_dir))
     throw Error(ErrorCode::kFileWrite, fmt::format("--out-dir '{}': not a folder and cannot be made ({})",
                                                    options.out_dir, ec ? ec.message() : "a file is there"));
-  if (options.skip_existing && options.overwrite)
-    throw Error(ErrorCode::kInvalidArgument, "--skip-existing and --overwrite exclude each other");
   const capture::Normalisation normalisation = capture::parse_normalisation(options.normalise);
   capture::InverseOptions inverse_options;
   inverse_options.method = capture::parse_inversion_method(options.method);
   inverse_options.grid_resolution = options.grid;
 
-  // Frames.
+  // Frames: the photo of each and the files it writes, planned under the output policy.
   std::vector<FrameJob> jobs;
-  const FramePattern pattern = frame_pattern(options.photo);
-  if (pattern.found) {
+  std::vector<FrameOutputs> frames;
+  const FramePattern pattern = parse_frame_pattern(options.photo, "PHOTO");
+  if (pattern.has_frame()) {
     if (options.frames.empty()) {
       throw Error(
           ErrorCode::kInvalidArgument,
           fmt::format("PHOTO '{}' has a frame pattern: give --frames (for example 1-150)", options.photo));
     }
-    for (int frame : parse_frame_list(options.frames))
-      jobs.push_back({pattern.format(frame), fmt::format(".{:0{}d}", frame, std::max(pattern.width, 4))});
+    for (int frame : parse_frame_list(options.frames)) {
+      jobs.push_back({pattern.path(frame), "." + padded_frame(frame, std::max(pattern.digits(), 4))});
+      frames.push_back({frame, outputs(out_dir, jobs.back().suffix, !options.no_previews)});
+    }
   } else {
     if (!options.frames.empty()) {
-      throw Error(
-          ErrorCode::kInvalidArgument,
-          fmt::format("--frames needs a frame pattern in PHOTO ('####' or '%04d'), got '{}'", options.photo));
+      throw Error(ErrorCode::kInvalidArgument,
+                  fmt::format("--frames needs a frame pattern in PHOTO ('####', '%04d' or '$F4'), got '{}'",
+                              options.photo));
     }
+    if (!fs::exists(options.photo))
+      throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such photo", options.photo));
     jobs.push_back({options.photo, ""});
+    frames.push_back({0, outputs(out_dir, "", !options.no_previews)});
   }
-  // Which frames to do; refuse to overwrite unless asked.
-  std::vector<FrameJob> todo;
-  for (const FrameJob& job : jobs) {
-    const auto paths = outputs(out_dir, job.suffix, !options.no_previews);
-    const bool all_exist =
-        std::all_of(paths.begin(), paths.end(), [](const fs::path& p) { return fs::exists(p); });
-    if (options.skip_existing && all_exist) continue;
-    if (!options.overwrite && !options.skip_existing) {
-      for (const fs::path& p : paths)
-        if (fs::exists(p)) {
-          throw Error(ErrorCode::kFileWrite,
-                      fmt::format("{} exists: pass --overwrite to replace it or --skip-existing to keep it",
-                                  p.string()));
-        }
-    }
-    if (!fs::exists(job.photo))
-      throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such photo", job.photo));
-    todo.push_back(job);
-  }
+  const std::vector<FrameAction> plan = plan_frames(frames, options.output.policy());
+  const bool nothing_to_do =
+      std::all_of(plan.begin(), plan.end(), [](FrameAction a) { return a == FrameAction::kSkip; });
 
   const image::Map lut = image::read_map(options.lut);
   capture::NormalisedSkinTable table(lut, normalisation, options.lut);
@@ -262,7 +225,7 @@ void run_invert(const InvertOptions& options) {
   if (!options.mask.empty()) mask = image::read_map(options.mask);
 
   nlohmann::json report = nlohmann::json::array();
-  if (todo.empty()) {
+  if (nothing_to_do) {
     if (options.json)
       std::cout << report.dump(2) << "\n";
     else
@@ -281,7 +244,10 @@ void run_invert(const InvertOptions& options) {
   const double inverse_seconds = seconds_since(started);
 
   capture::InversionMaps maps;  // reused frame to frame
-  for (const FrameJob& job : todo) {
+  const auto invert_frame = [&](std::size_t index) {
+    const FrameJob& job = jobs[index];
+    if (!fs::exists(job.photo))
+      throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such photo", job.photo));
     auto step = std::chrono::steady_clock::now();
     image::Map photo = image::read_map(job.photo);
     const image::FileInfo info = image::read_file_info(job.photo);
@@ -379,8 +345,22 @@ void run_invert(const InvertOptions& options) {
           100.0 * n.fold / considered, 100.0 * n.out_of_gamut / considered, 100.0 * n.dark / considered,
           100.0 * n.saturated / considered, n.invalid);
     }
-  }
+  };
+  const SequenceReport sequence =
+      run_frames(frames, plan, invert_frame, [&](const FrameResult& result, std::size_t done, std::size_t) {
+        if (result.status != FrameStatus::kFailed) return;
+        if (pattern.has_frame())
+          std::cerr << fmt::format("perfuse: error: frame {}: {}\n", result.frame, result.message);
+        report.push_back(
+            {{"photo", jobs[done - 1].photo}, {"frame", result.frame}, {"error", result.message}});
+      });
   if (options.json) std::cout << report.dump(2) << "\n";
+  if (!pattern.has_frame() && sequence.count(FrameStatus::kFailed)) {
+    // One photo: its own error, as it was, not a list of one.
+    const FrameResult failed = sequence.failures().front();
+    throw Error(failed.code, failed.message);
+  }
+  sequence.throw_if_failed();
 }
 
 Run add_invert(CLI::App& app) {
@@ -399,8 +379,7 @@ Run add_invert(CLI::App& app) {
   verb->add_option("--normalise", options->normalise, "spherical or cotton")->capture_default_str();
   verb->add_option("--mask", options->mask, "Skin mask (one channel, skin > 0.5), the photo's size");
   verb->add_option("--frames", options->frames, "Frames for a PHOTO pattern: 1-150, 1-150x2, 1,3,5-9");
-  verb->add_flag("--skip-existing", options->skip_existing, "Skip frames whose outputs all exist");
-  verb->add_flag("--overwrite", options->overwrite, "Replace existing outputs");
+  add_output_flags(verb, options->output, true);
   verb->add_flag("--assume-linear", options->assume_linear, "Take 8-bit input as linear (no sRGB decoding)");
   verb->add_option("--camera", options->camera,
                    "The photo's camera calibration (checked against the LUT's, which must match)");

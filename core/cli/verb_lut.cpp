@@ -1,7 +1,7 @@
 // perfuse lut build --model km|mc --camera FILE|camera.json [--light FILE|A|D65|blackbody:T|none] --out
 // lut.exr [--grid N]
 // [--melanin-range a:b] [--haemoglobin-range a:b] [--spacing log|linear] [--photons N]
-// [--params FILE|thesis|default] — the RGB skin
+// [--params FILE|thesis|default] [--overwrite] — the RGB skin
 // lookup table of SPEC §3, in camera RGB under the light, as EXR with metadata.
 #include <cctype>
 #include <cstdio>
@@ -12,6 +12,7 @@
 
 #include <fmt/format.h>
 
+#include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
@@ -36,6 +37,7 @@ struct LutBuildOptions {
   // Given on the command line, these override the --params preset or file.
   CLI::Option *epidermis = nullptr, *eumelanin_share = nullptr, *oxygen_saturation = nullptr;
   double epidermis_mm = 0, eumelanin_share_value = 0, oxygen_saturation_value = 0;
+  OutputFlags output;
 
   spectral::SkinParameters skin() const {
     spectral::SkinParameters out = spectral::skin_parameters_from(params, "--params");
@@ -75,6 +77,7 @@ void run_lut_build(const LutBuildOptions& options) {
     throw Error(ErrorCode::kInvalidArgument, fmt::format("--photons must be > 0, got {}", options.photons));
   }
   const spectral::SkinParameters skin = options.skin();
+  check_output(options.out, options.output.policy());
   perfuse::check_writable_target(options.out);
   // A camera.json from `perfuse calibrate` holds camera × calibration light already: its light is
   // "none" (flat) unless another is asked for.
@@ -165,6 +168,7 @@ Run add_lut(CLI::App& app) {
                                                "Eumelanin share of melanin (overrides --params)");
   options->oxygen_saturation = build->add_option("--oxygen-saturation", options->oxygen_saturation_value,
                                                  "Blood oxygen saturation (overrides --params)");
+  add_output_flags(build, options->output);
   return [options, build] {
     if (build->parsed()) run_lut_build(*options);
   };

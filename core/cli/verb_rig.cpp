@@ -5,7 +5,10 @@
 //   perfuse rig info RIG [--json]
 //   perfuse rig validate RIG
 //   perfuse rig eval RIG (--weights anger=0.3,joy=0.7 | --wheel X,Y | --curve FILE [--frames A-B])
-//                    [--output haemoglobin|albedo|melanin] [--skip-existing] --out H.exr|H.%04d.exr
+//                    [--output haemoglobin|albedo|melanin] [--skip-existing | --overwrite] --out
+//                    H.exr|H.%04d.exr
+// Frame patterns and the output policy: perfuse/base/sequence.h. A sequence goes on past a frame that
+// fails to write, lists it and exits 1.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -13,7 +16,6 @@
 #include <iostream>
 #include <memory>
 #include <optional>
-#include <regex>
 #include <string>
 #include <vector>
 
@@ -21,9 +23,12 @@
 #include <nlohmann/json.hpp>
 
 #include "name_values.h"
+#include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/frame_list.h"
 #include "perfuse/base/progress.h"
+#include "perfuse/base/sequence.h"
 #include "perfuse/base/text.h"
 #include "perfuse/image/io.h"
 #include "perfuse/rig/blend_weights.h"
@@ -91,7 +96,8 @@ struct BuildOptions {
   std::vector<std::string> expressions, gains, angles;
   int radius = 32, factor = 4;
   double sigma_floor = -1;
-  bool overwrite = false, json = false;
+  bool json = false;
+  OutputFlags output;
   // Parsed in the parse callback (usage errors exit 2).
   std::map<std::string, double> parsed_gains, parsed_angles;
   std::vector<std::pair<std::string, std::string>> parsed_expressions;
@@ -107,11 +113,7 @@ void run_build(const BuildOptions& o) {
   const auto& gains = o.parsed_gains;
   const auto& angles = o.parsed_angles;
   const auto& expressions = o.parsed_expressions;
-  std::error_code ec;
-  if (!o.overwrite && fs::exists(o.out, ec)) {
-    throw Error(ErrorCode::kFileWrite,
-                fmt::format("{}: already exists (pass --overwrite to replace it)", o.out));
-  }
+  check_output(o.out, o.output.policy());
   const int total = 2 + 2 * int(expressions.size()) + 1 + !o.albedo_lut.empty() + !o.beta.empty();
   Progress progress("building rig " + o.out, total);
   const image::Map neutral = image::read_quantity(o.neutral, "haemoglobin");
@@ -164,7 +166,7 @@ void run_build(const BuildOptions& o) {
     rig.provenance["beta"] = o.beta;
     progress.advance();
   }
-  rig::write_rig(rig, o.out, o.overwrite);
+  rig::write_rig(rig, o.out, o.output.overwrite);
   progress.finish();
   for (const auto& [input, count] : report.non_finite) {
     if (count > 0)
@@ -229,31 +231,27 @@ void run_validate(const InfoOptions& o) {
 struct EvalOptions {
   std::string rig, out, curve, frames, neutral, output = "haemoglobin";
   std::vector<std::string> weights, wheel, gains;
-  bool clamp_negative = false, overwrite = false, skip_existing = false;
+  bool clamp_negative = false;
+  OutputFlags existing;
   // Parsed in the parse callback (usage errors exit 2).
   std::map<std::string, double> parsed_weights, parsed_gains;
   double wheel_x = 0, wheel_y = 0;
-  std::optional<std::pair<int, int>> frame_range;
+  FramePattern out_pattern;
+  std::vector<int> frame_list;  // --frames; empty: every keyed frame of the curve
 };
-
-// The frame-number pattern of a sequence output ("H.%04d.exr").
-const std::regex kFramePattern("%(0?[1-9])?d");
-
-std::string frame_path(const std::string& pattern, int frame) {
-  std::smatch match;
-  if (!std::regex_search(pattern, match, kFramePattern)) return pattern;
-  const int width = match[1].matched ? std::stoi(match[1].str()) : 0;
-  return match.prefix().str() + fmt::format("{:0{}d}", frame, width) + match.suffix().str();
-}
 
 void check_eval_usage(EvalOptions& o) {
   const int modes = !o.weights.empty() + !o.wheel.empty() + !o.curve.empty();
   if (modes != 1) throw CLI::ValidationError("rig eval", "give exactly one of --weights, --wheel, --curve");
   if (!o.frames.empty() && o.curve.empty()) throw CLI::ValidationError("--frames", "needs --curve");
-  if (o.skip_existing && o.overwrite)
-    throw CLI::ValidationError("--skip-existing", "contradicts --overwrite");
+  try {
+    o.out_pattern = parse_frame_pattern(o.out, "--out");
+    if (!o.frames.empty()) o.frame_list = parse_frame_list(o.frames, {"--frames", true});
+  } catch (const Error& e) {
+    throw CLI::ValidationError(e.what());
+  }
   const bool sequence = !o.curve.empty();
-  if (sequence != std::regex_search(o.out, kFramePattern)) {
+  if (sequence != o.out_pattern.has_frame()) {
     throw CLI::ValidationError("--out", sequence ? "a sequence needs a frame pattern such as H.%04d.exr"
                                                  : "a frame pattern needs --curve");
   }
@@ -263,15 +261,6 @@ void check_eval_usage(EvalOptions& o) {
     if (o.wheel.size() != 2) throw CLI::ValidationError("--wheel", "expected X,Y");
     o.wheel_x = number(o.wheel[0], "--wheel");
     o.wheel_y = number(o.wheel[1], "--wheel");
-  }
-  if (!o.frames.empty()) {
-    static const std::regex range("(-?[0-9]+)(-(-?[0-9]+))?");
-    std::smatch match;
-    if (!std::regex_match(o.frames, match, range))
-      throw CLI::ValidationError("--frames", "expected A-B or A");
-    const int a = std::stoi(match[1].str()), b = match[3].matched ? std::stoi(match[3].str()) : a;
-    if (b < a) throw CLI::ValidationError("--frames", fmt::format("{} comes after {}", a, b));
-    o.frame_range = std::make_pair(a, b);
   }
 }
 
@@ -287,7 +276,8 @@ void run_eval(const EvalOptions& o) {
   if (!o.neutral.empty()) rig = rig::transferred_rig(rig, image::read_quantity(o.neutral, "haemoglobin"));
 
   // Every frame's weights first: bad input fails before anything is written.
-  std::vector<std::pair<std::string, rig::Weights>> frames;
+  std::vector<FrameOutputs> frames;
+  std::vector<rig::Weights> weights;
   auto validate = [&](const rig::Weights& w) {
     for (const auto& [name, value] : w.expressions) {
       if (rig.find_expression(name) < 0) {
@@ -302,12 +292,14 @@ void run_eval(const EvalOptions& o) {
   };
   if (!o.curve.empty()) {
     const rig::WeightsCurve curve = rig::read_weights_curve(o.curve);
-    const int first = o.frame_range ? o.frame_range->first : curve.frames.front();
-    const int last = o.frame_range ? o.frame_range->second : curve.frames.back();
-    for (int frame = first; frame <= last; ++frame) {
+    std::vector<int> wanted = o.frame_list;
+    if (wanted.empty())
+      for (int frame = curve.frames.front(); frame <= curve.frames.back(); ++frame)
+        wanted.push_back(frame);
+    for (int frame : wanted) {
       try {
-        frames.emplace_back(frame_path(o.out, frame),
-                            validate(rig::blend_weights(curve.at(frame), o.clamp_negative)));
+        weights.push_back(validate(rig::blend_weights(curve.at(frame), o.clamp_negative)));
+        frames.push_back({frame, {o.out_pattern.path(frame)}});
       } catch (const Error& e) {  // name the frame: a shot has hundreds
         throw Error(e.code(), fmt::format("{}: frame {}: {}", o.curve, frame, e.what()));
       }
@@ -316,28 +308,17 @@ void run_eval(const EvalOptions& o) {
     std::vector<rig::WheelSpoke> wheel;
     for (const auto& e : rig.expressions)
       if (e.wheel_angle_degrees) wheel.push_back({e.name, *e.wheel_angle_degrees});
-    frames.emplace_back(o.out, validate(rig::wheel_weights(wheel, o.wheel_x, o.wheel_y)));
+    weights.push_back(validate(rig::wheel_weights(wheel, o.wheel_x, o.wheel_y)));
+    frames.push_back({0, {o.out}});
   } else {
-    frames.emplace_back(o.out, validate(rig::blend_weights(o.parsed_weights, o.clamp_negative)));
+    weights.push_back(validate(rig::blend_weights(o.parsed_weights, o.clamp_negative)));
+    frames.push_back({0, {o.out}});
   }
-  std::error_code ec;
   // --skip-existing: frames whose output is already there are left as they are (reruns, farm retries).
-  std::vector<bool> skipped(frames.size(), false);
-  for (std::size_t f = 0; f < frames.size(); ++f) {
-    const std::string& path = frames[f].first;
-    if (!o.overwrite && fs::exists(path, ec)) {
-      if (!o.skip_existing) {
-        throw Error(ErrorCode::kFileWrite,
-                    fmt::format("{}: already exists (pass --overwrite to replace it or --skip-existing to "
-                                "keep it)",
-                                path));
-      }
-      skipped[f] = true;
-      continue;
-    }
-    check_writable_target(path);
-  }
-  const auto skipped_count = std::count(skipped.begin(), skipped.end(), true);
+  const std::vector<FrameAction> plan = plan_frames(frames, o.existing.policy());
+  for (std::size_t f = 0; f < frames.size(); ++f)
+    if (plan[f] == FrameAction::kWrite) check_writable_target(frames[f].outputs.front());
+  const auto skipped_count = std::count(plan.begin(), plan.end(), FrameAction::kSkip);
   if (o.output != "haemoglobin" && o.output != "albedo" && o.output != "melanin") {
     throw Error(ErrorCode::kInvalidArgument,
                 fmt::format("--output is \"{}\", expected haemoglobin, albedo or melanin", o.output));
@@ -349,23 +330,22 @@ void run_eval(const EvalOptions& o) {
   const rig::RigGraph graph = rig::rig_graph(rig);
   Progress progress(fmt::format("evaluating {}", o.rig), std::int64_t(frames.size() - skipped_count));
   image::Map h;
-  for (std::size_t f = 0; f < frames.size(); ++f) {
-    if (skipped[f]) continue;
-    const auto& [path, weights] = frames[f];
+  const SequenceReport report = run_frames(frames, plan, [&](std::size_t f) {
     if (o.output == "haemoglobin") {
-      rig::haemoglobin(h, rig, weights);
+      rig::haemoglobin(h, rig, weights[f]);
     } else {  // the graph, fed the normalised weights (the graph's own normalisation leaves them as they are)
-      h = rig::interpret_graph(graph, rig, weights.expressions, o.output);
+      h = rig::interpret_graph(graph, rig, weights[f].expressions, o.output);
       if (o.output == "albedo") h.set_color_space(rig.albedo_lut->working_space);
     }
-    image::write_map(h, path);
+    image::write_map(h, frames[f].outputs.front());
     progress.advance();
-  }
+  });
   progress.finish();
-  if (o.skip_existing) {
+  if (o.existing.skip_existing) {
     std::cout << fmt::format("{}: {} written, {} skipped (already there)\n", o.out,
-                             frames.size() - skipped_count, skipped_count);
+                             report.count(FrameStatus::kWritten), report.count(FrameStatus::kSkipped));
   }
+  report.throw_if_failed();
 }
 
 Run add_rig(CLI::App& app) {
@@ -392,7 +372,7 @@ Run add_rig(CLI::App& app) {
                 "Albedo LUT (EXR from perfuse albedo --lut-out) stored in the rig for hosts' Albedo output");
   b->add_option("--beta", build->beta, "β map (from perfuse geo fit) stored for the geometric model");
   b->add_option("--out", build->out, "Rig folder to write (NAME.perfuse)")->required();
-  b->add_flag("--overwrite", build->overwrite, "Replace an existing rig");
+  add_output_flags(b, build->output);
   b->add_flag("--json", build->json, "Machine-readable output");
 
   b->callback([build] { check_build_usage(*build); });
@@ -412,15 +392,19 @@ Run add_rig(CLI::App& app) {
   e->add_option("--weights", eval->weights, "NAME=W,… blend-shape weights (Eq 5.1)")->delimiter(',');
   e->add_option("--wheel", eval->wheel, "X,Y position in the unit wheel")->delimiter(',');
   e->add_option("--curve", eval->curve, "Weights curve (CSV or JSON: frame, then one column per expression)");
-  e->add_option("--frames", eval->frames, "Frame range A-B of the curve (default: all keyed frames)");
+  e->add_option(
+      "--frames", eval->frames,
+      "Frames of the curve: A-B, A-BxSTEP, a comma list (default: every frame from the first key to "
+      "the last)");
   e->add_option("--gain", eval->gains, "NAME=G: override an expression's gain")->delimiter(',');
   e->add_option("--neutral", eval->neutral, "Transfer to another neutral haemoglobin map");
   e->add_option("--output", eval->output, "What to write: haemoglobin, albedo (needs the rig's LUT), melanin")
       ->capture_default_str();
   e->add_flag("--clamp-negative", eval->clamp_negative, "Count negative weights as 0 instead of failing");
-  e->add_option("--out", eval->out, "Output EXR, or a pattern H.%04d.exr for a curve")->required();
-  e->add_flag("--overwrite", eval->overwrite, "Replace existing outputs");
-  e->add_flag("--skip-existing", eval->skip_existing, "Keep existing outputs, write the missing ones");
+  e->add_option("--out", eval->out,
+                "Output EXR, or a pattern (H.%04d.exr, H.####.exr, H.$F4.exr) for a curve")
+      ->required();
+  add_output_flags(e, eval->existing, true);
   e->callback([eval] { check_eval_usage(*eval); });
 
   return [=] {

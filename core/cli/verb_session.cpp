@@ -2,15 +2,19 @@
 // sessions into UV space (docs/sessions.md).
 //
 //   perfuse session validate SESSION [--frames 1-150] [--allow-missing-views] [--json]
-//   perfuse session project SESSION --frames 1-150 --out-dir D [--skip-existing] [--allow-missing-frames]
+//   perfuse session project SESSION --frames 1-150 --out-dir D [--skip-existing | --overwrite]
+//   [--allow-missing-frames]
 //       [--allow-missing-views] [--views 3] [--power 4] [--uv-size W[xH]] [--uv mesh|cylindrical]
 //       [--facing-camera NAME] [--json]
-//   perfuse session align SESSION [--frames 1-150] --out-dir D [--skip-existing] [--json]
-//   perfuse session track IN_DIR [--frames 1-150] --out-dir D [--channel G] [--skip-existing]
-//   perfuse session refine SESSION [--frames 1-150] --out-dir D [--skip-existing]
-//   perfuse session multiplex IN_DIR --capture-period P --expression-period T --out-dir D
+//   perfuse session align SESSION [--frames 1-150] --out-dir D [--skip-existing | --overwrite] [--json]
+//   perfuse session track IN_DIR [--frames 1-150] --out-dir D [--channel G] [--skip-existing | --overwrite]
+//   perfuse session refine SESSION [--frames 1-150] --out-dir D [--skip-existing | --overwrite]
+//   perfuse session multiplex IN_DIR --capture-period P --expression-period T --out-dir D [--overwrite]
 //   perfuse session simulate --out-dir D [--frames 3] [--cameras 4] [--image-size 320x256] [--uv-size 256]
-//       [--k1 -0.2] [--k2 0.08] [--rig colmap|opencv]
+//       [--k1 -0.2] [--k2 0.08] [--rig colmap|opencv] [--overwrite]
+//
+// Every verb that writes refuses an existing output unless --overwrite; the per-frame ones keep what is
+// there with --skip-existing (perfuse/base/sequence.h).
 //   perfuse session from-take TAKE --rig RIG --meshes PATTERN [--out-dir D] [--camera REC=RIG ...]
 //       [--dark REC=DARK.exr ...] [--frames RANGE] [--lut LUT.exr] [--calibration camera.json]
 //       [--uv-size N] [--overwrite] [--json]
@@ -50,9 +54,11 @@
 #include <nlohmann/json.hpp>
 
 #include "name_values.h"
+#include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/frame_list.h"
+#include "perfuse/base/sequence.h"
 #include "perfuse/base/version.h"
 #include "perfuse/capture/mesh_icp.h"
 #include "perfuse/capture/mesh_refinement.h"
@@ -80,7 +86,7 @@ struct SessionOptions {
   std::string frames;
   std::string out_dir;
   bool json = false;
-  bool skip_existing = false;
+  OutputFlags output;
   bool allow_missing_frames = false;
   bool allow_missing_views = false;
   int views = 3;
@@ -103,7 +109,6 @@ struct SessionOptions {
   std::vector<std::string> camera_names, darks;
   // --camera and --dark split in the parse callback (a malformed one is a usage error, exit 2).
   std::vector<std::pair<std::string, std::string>> parsed_cameras, parsed_darks;
-  bool overwrite = false;
 };
 
 // "1-150", "7", "1-10,20,30-40x2" (perfuse/base/frame_list.h) → the sorted set of ids.
@@ -132,6 +137,18 @@ std::pair<int, int> parse_size(const std::string& text, const char* option) {
                 fmt::format("{} \"{}\": expected W or WxH, each 1 … 65536", option, text));
   }
   return {width, height};
+}
+
+// The per-frame line of project, align and refine: "progress: DONE/TOTAL frame ID written|skipped|failed
+// SECONDS s" on `stream`, and a failed frame's error on stderr.
+FrameCallback frame_printer(std::FILE* stream) {
+  return [stream](const FrameResult& result, std::size_t done, std::size_t total) {
+    if (result.status == FrameStatus::kFailed)
+      std::fprintf(stderr, "perfuse: error: frame %d: %s\n", result.frame, result.message.c_str());
+    std::fprintf(stream, "progress: %zu/%zu frame %d %s %.3f s\n", done, total, result.frame,
+                 frame_status_name(result.status), result.seconds);
+    std::fflush(stream);
+  };
 }
 
 void run_validate(const SessionOptions& options) {
@@ -221,8 +238,6 @@ void run_project(const SessionOptions& options) {
   projection.weight_power = options.power;
   std::FILE* progress = options.json ? stderr : stdout;
   nlohmann::ordered_json report = nlohmann::ordered_json::array();
-  int failed = 0;
-  std::size_t done = 0;
   ProjectionCache cache;  // frames sharing their UV layout reuse one raster
   SessionProjectionOptions session_projection;
   session_projection.projection = projection;
@@ -254,46 +269,42 @@ void run_project(const SessionOptions& options) {
                                      std::move(maps.shading), std::move(confidence)};
     };
   }
-  for (const SessionFrame* frame : frames) {
-    const fs::path target = out_dir / fmt::format("frame_{:04d}.exr", frame->id);
-    const auto start = std::chrono::steady_clock::now();
-    std::string status = "written", message;
-    ProjectionStats stats;
-    if (options.skip_existing && fs::exists(target)) {
-      status = "skipped";
-    } else {
-      try {
-        stats = project_session_frame(session, *frame, session_projection, invert, target, &cache);
-        for (std::size_t c = 0; c < stats.camera_texels.size(); ++c) {
-          if (stats.camera_texels[c] == 0 && frame->images.count(session.cameras[c].name)) {
+  std::vector<FrameOutputs> outputs;
+  for (const SessionFrame* frame : frames)
+    outputs.push_back({frame->id, {out_dir / fmt::format("frame_{:04d}.exr", frame->id)}});
+  const std::vector<FrameAction> plan = plan_frames(outputs, options.output.policy());
+  std::vector<ProjectionStats> stats(frames.size());
+  const SequenceReport sequence = run_frames(
+      outputs, plan,
+      [&](std::size_t f) {
+        const SessionFrame* frame = frames[f];
+        stats[f] = project_session_frame(session, *frame, session_projection, invert,
+                                         outputs[f].outputs.front(), &cache);
+        for (std::size_t c = 0; c < stats[f].camera_texels.size(); ++c) {
+          if (stats[f].camera_texels[c] == 0 && frame->images.count(session.cameras[c].name)) {
             std::fprintf(stderr, "perfuse: warning: frame %d: camera %s sees no texel of the mesh\n",
                          frame->id, session.cameras[c].name.c_str());
           }
         }
-      } catch (const Error& error) {
-        status = "failed", message = error.what();
-        ++failed;
-        std::fprintf(stderr, "perfuse: error: frame %d: %s\n", frame->id, error.what());
-      }
-    }
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    ++done;
-    std::fprintf(progress, "progress: %zu/%zu frame %d %s %.3f s\n", done, frames.size(), frame->id,
-                 status.c_str(), seconds);
-    std::fflush(progress);
-    report.push_back({{"frame", frame->id},
-                      {"status", status},
-                      {"file", target.string()},
-                      {"seconds", seconds},
-                      {"texels", stats.texels},
-                      {"texels_seen", stats.texels_seen},
-                      {"rays", stats.rays},
-                      {"message", message}});
-  }
+      },
+      [&](const FrameResult& result, std::size_t done, std::size_t total) {
+        if (result.status == FrameStatus::kFailed)
+          std::fprintf(stderr, "perfuse: error: frame %d: %s\n", result.frame, result.message.c_str());
+        std::fprintf(progress, "progress: %zu/%zu frame %d %s %.3f s\n", done, total, result.frame,
+                     frame_status_name(result.status), result.seconds);
+        std::fflush(progress);
+        const ProjectionStats& s = stats[done - 1];
+        report.push_back({{"frame", result.frame},
+                          {"status", frame_status_name(result.status)},
+                          {"file", outputs[done - 1].outputs.front().string()},
+                          {"seconds", result.seconds},
+                          {"texels", s.texels},
+                          {"texels_seen", s.texels_seen},
+                          {"rays", s.rays},
+                          {"message", result.message}});
+      });
   if (options.json) std::cout << nlohmann::ordered_json{{"frames", report}}.dump(2) << "\n";
-  if (failed > 0) {
-    throw Error(ErrorCode::kInvalidArgument, fmt::format("{} of {} frames failed", failed, frames.size()));
-  }
+  sequence.throw_if_failed();
 }
 
 void run_simulate(const SessionOptions& options) {
@@ -304,7 +315,28 @@ void run_simulate(const SessionOptions& options) {
   simulation.uv_size = options.simulate_uv;
   simulation.k1 = options.k1, simulation.k2 = options.k2;
   simulation.rig_format = options.rig;
-  const Session session = simulate_session(options.out_dir, simulation);
+  // A simulated session is a folder of many files: replaced whole (made beside, then swapped in) with
+  // --overwrite, refused otherwise.
+  const fs::path folder = fs::absolute(options.out_dir).lexically_normal();
+  std::error_code ec;
+  const bool occupied = fs::exists(folder, ec) && !(fs::is_directory(folder, ec) && fs::is_empty(folder, ec));
+  if (occupied && !options.output.overwrite) check_output(folder, options.output.policy());
+  Session session;
+  if (!occupied) {
+    session = simulate_session(folder, simulation);
+  } else {
+    const fs::path fresh = temporary_path_beside(folder), old = temporary_path_beside(folder);
+    try {
+      simulate_session(fresh, simulation);
+      fs::rename(folder, old);
+      fs::rename(fresh, folder);
+    } catch (...) {
+      fs::remove_all(fresh, ec);
+      throw;
+    }
+    fs::remove_all(old, ec);
+    session = read_session(folder);
+  }
   if (options.json) {
     std::cout << nlohmann::ordered_json{{"session", session.manifest.string()},
                                         {"frames", session.frames.size()},
@@ -326,18 +358,17 @@ void run_align(const SessionOptions& options) {
   const geometry::Mesh target = geometry::read_mesh(reference.mesh);
   std::FILE* progress = options.json ? stderr : stdout;
   nlohmann::ordered_json report = nlohmann::ordered_json::array();
-  int failed = 0;
-  std::size_t done = 0;
-  for (int id : wanted) {
-    const auto start = std::chrono::steady_clock::now();
-    const fs::path target_file = out_dir / fmt::format("align_{:04d}.json", id);
-    std::string status = "written";
+  std::vector<FrameOutputs> outputs;
+  for (int id : wanted)
+    outputs.push_back({id, {out_dir / fmt::format("align_{:04d}.json", id)}});
+  const std::vector<FrameAction> plan = plan_frames(outputs, options.output.policy());
+  const auto align_frame = [&](std::size_t f) {
+    const int id = outputs[f].frame;
+    const fs::path& target_file = outputs[f].outputs.front();
     const SessionFrame* frame = session.find_frame(id);
-    try {
-      if (!frame) throw Error(ErrorCode::kInvalidArgument, fmt::format("frame {} is not in the session", id));
-      if (options.skip_existing && fs::exists(target_file)) {
-        status = "skipped";
-      } else {
+    if (!frame) throw Error(ErrorCode::kInvalidArgument, fmt::format("frame {} is not in the session", id));
+    {
+      {
         const IcpResult result = rigid_icp(geometry::read_mesh(frame->mesh).positions, target);
         nlohmann::ordered_json doc{
             {"frame", id},
@@ -352,19 +383,11 @@ void run_align(const SessionOptions& options) {
         write_text_atomically(target_file, text);
         report.push_back(doc);
       }
-    } catch (const Error& error) {
-      status = "failed";
-      ++failed;
-      std::fprintf(stderr, "perfuse: error: frame %d: %s\n", id, error.what());
     }
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    std::fprintf(progress, "progress: %zu/%zu frame %d %s %.3f s\n", ++done, wanted.size(), id,
-                 status.c_str(), seconds);
-    std::fflush(progress);
-  }
+  };
+  const SequenceReport sequence = run_frames(outputs, plan, align_frame, frame_printer(progress));
   if (options.json) std::cout << nlohmann::ordered_json{{"frames", report}}.dump(2) << "\n";
-  if (failed > 0)
-    throw Error(ErrorCode::kInvalidArgument, fmt::format("{} of {} frames failed", failed, wanted.size()));
+  sequence.throw_if_failed();
 }
 
 void run_track(const SessionOptions& options) {
@@ -386,6 +409,11 @@ void run_track(const SessionOptions& options) {
   }
   const fs::path out_dir(options.out_dir);
   if (!fs::is_directory(out_dir)) fs::create_directories(out_dir);
+  // Tracking composes the flow frame to frame, so every frame is read; the policy decides what is written.
+  std::vector<FrameOutputs> outputs;
+  for (int id : wanted)
+    outputs.push_back({id, {out_dir / fmt::format("tracked_{:04d}.exr", id)}});
+  const std::vector<FrameAction> plan = plan_frames(outputs, options.output.policy());
   FlowOptions flow_options;
   flow_options.channel = options.channel;
   image::Map previous, accumulated;
@@ -414,9 +442,9 @@ void run_track(const SessionOptions& options) {
                                      : compose_flow(accumulated, optical_flow(previous, frame, flow_options));
       previous = frame;
     }
-    const fs::path target = out_dir / fmt::format("tracked_{:04d}.exr", id);
+    const fs::path target = outputs[done].outputs.front();
     std::string status = "written";
-    if (options.skip_existing && fs::exists(target)) {
+    if (plan[done] == FrameAction::kSkip) {
       status = "skipped";
     } else {
       image::Map warped = warp_by_flow(frame, accumulated);
@@ -443,18 +471,17 @@ void run_refine(const SessionOptions& options) {
   const std::set<int> wanted = parse_frames(options.frames, session);
   const fs::path out_dir(options.out_dir);
   if (!fs::is_directory(out_dir)) fs::create_directories(out_dir);
-  int failed = 0;
-  std::size_t done = 0;
-  for (int id : wanted) {
-    const auto start = std::chrono::steady_clock::now();
-    const fs::path target = out_dir / fmt::format("refined_{:04d}.obj", id);
-    std::string status = "written", detail;
-    try {
+  std::vector<FrameOutputs> outputs;
+  for (int id : wanted)
+    outputs.push_back({id, {out_dir / fmt::format("refined_{:04d}.obj", id)}});
+  const std::vector<FrameAction> plan = plan_frames(outputs, options.output.policy());
+  const auto refine_frame = [&](std::size_t f) {
+    const int id = outputs[f].frame;
+    const fs::path& target = outputs[f].outputs.front();
+    {
       const SessionFrame* frame = session.find_frame(id);
       if (!frame) throw Error(ErrorCode::kInvalidArgument, fmt::format("frame {} is not in the session", id));
-      if (options.skip_existing && fs::exists(target)) {
-        status = "skipped";
-      } else {
+      {
         geometry::Mesh mesh = geometry::read_mesh(frame->mesh);
         std::vector<image::Map> images;
         std::vector<const image::Map*> pointers;
@@ -471,22 +498,15 @@ void run_refine(const SessionOptions& options) {
         const RefinementResult result = refine_mesh(mesh, session.cameras, pointers);
         mesh.positions = result.positions;
         geometry::write_obj(mesh, target);
-        detail = fmt::format(" ({} iterations, {} vertices refined, last mean movement {:.4g})",
-                             result.iterations, result.photometric_vertices, result.mean_movement.back());
+        std::fprintf(stderr,
+                     "perfuse: frame %d refined (%d iterations, %d vertices refined, last mean movement "
+                     "%.4g)\n",
+                     id, int(result.iterations), int(result.photometric_vertices),
+                     result.mean_movement.back());
       }
-    } catch (const Error& error) {
-      status = "failed";
-      ++failed;
-      std::fprintf(stderr, "perfuse: error: frame %d: %s\n", id, error.what());
     }
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    std::fprintf(stdout, "progress: %zu/%zu frame %d %s %.3f s\n", ++done, wanted.size(), id, status.c_str(),
-                 seconds);
-    if (!detail.empty()) std::fprintf(stderr, "perfuse: frame %d refined%s\n", id, detail.c_str());
-    std::fflush(stdout);
-  }
-  if (failed > 0)
-    throw Error(ErrorCode::kInvalidArgument, fmt::format("{} of {} frames failed", failed, wanted.size()));
+  };
+  run_frames(outputs, plan, refine_frame, frame_printer(stdout)).throw_if_failed();
 }
 
 // The frame ids of a folder's frame_NNNN.exr, ascending.
@@ -512,6 +532,10 @@ void run_multiplex(const SessionOptions& options) {
   const auto order =
       time_multiplex_order(static_cast<int>(ids.size()), options.capture_period, options.expression_period);
   if (!fs::is_directory(out_dir)) fs::create_directories(out_dir);
+  std::vector<fs::path> outputs = {out_dir / "multiplex.json"};
+  for (std::size_t k = 0; k < order.size(); ++k)
+    outputs.push_back(out_dir / fmt::format("phase_{:04d}.exr", k));
+  check_outputs(outputs, options.output.policy());
   nlohmann::ordered_json doc;
   doc["capture_period_s"] = options.capture_period;
   doc["expression_period_s"] = options.expression_period;
@@ -563,7 +587,7 @@ void run_from_take(const SessionOptions& options) {
   if (!options.calibration.empty()) conversion.calibration = fs::path(options.calibration);
   if (!options.uv_size.empty())
     std::tie(conversion.uv_width, conversion.uv_height) = parse_size(options.uv_size, "--uv-size");
-  conversion.overwrite = options.overwrite;
+  conversion.overwrite = options.output.overwrite;
   const RecordedTake take = read_recorded_take(options.session);
   const TakeSessionReport report = session_from_take(
       take, conversion, [](const TakeFrameReport& frame, std::size_t done, std::size_t total) {
@@ -653,7 +677,7 @@ Run add_session(CLI::App& app) {
   project->add_option("--frames", project_options->frames,
                       "Frame ids: 1-150, 1-150x2, 7, 1-10,20 (default all)");
   project->add_option("--out-dir", project_options->out_dir, "Folder for frame_NNNN.exr")->required();
-  project->add_flag("--skip-existing", project_options->skip_existing, "Keep frames already written");
+  add_output_flags(project, project_options->output, true);
   project->add_flag("--allow-missing-frames", project_options->allow_missing_frames,
                     "Skip frame ids the session lacks instead of failing");
   project->add_flag("--allow-missing-views", project_options->allow_missing_views,
@@ -680,7 +704,7 @@ Run add_session(CLI::App& app) {
       ->required();
   align->add_option("--frames", align_options->frames, "Frame ids: 1-150, 1-150x2, 7, 1-10,20 (default all)");
   align->add_option("--out-dir", align_options->out_dir, "Folder for align_NNNN.json")->required();
-  align->add_flag("--skip-existing", align_options->skip_existing, "Keep frames already written");
+  add_output_flags(align, align_options->output, true);
   align->add_flag("--json", align_options->json, "Machine-readable summary on stdout");
 
   CLI::App* track =
@@ -690,7 +714,7 @@ Run add_session(CLI::App& app) {
   track->add_option("--frames", track_options->frames, "Frame ids, in order (default: every frame_NNNN.exr)");
   track->add_option("--out-dir", track_options->out_dir, "Folder for tracked_NNNN.exr")->required();
   track->add_option("--channel", track_options->channel, "Channel to track (default: the mean of R, G, B)");
-  track->add_flag("--skip-existing", track_options->skip_existing, "Keep frames already written");
+  add_output_flags(track, track_options->output, true);
 
   CLI::App* refine = session->add_subcommand("refine", "Photometric refinement of each frame's mesh");
   refine->add_option("SESSION", refine_options->session, "Session folder or its perfuse_session.json")
@@ -698,7 +722,7 @@ Run add_session(CLI::App& app) {
   refine->add_option("--frames", refine_options->frames,
                      "Frame ids: 1-150, 1-150x2, 7, 1-10,20 (default all)");
   refine->add_option("--out-dir", refine_options->out_dir, "Folder for refined_NNNN.obj")->required();
-  refine->add_flag("--skip-existing", refine_options->skip_existing, "Keep frames already written");
+  add_output_flags(refine, refine_options->output, true);
 
   CLI::App* multiplex =
       session->add_subcommand("multiplex", "Reorder time-multiplexed captures by their phase (SPEC §7)");
@@ -713,11 +737,15 @@ Run add_session(CLI::App& app) {
   multiplex
       ->add_option("--out-dir", multiplex_options->out_dir, "Folder for phase_KKKK.exr and multiplex.json")
       ->required();
+  add_output_flags(multiplex, multiplex_options->output);
 
   CLI::App* simulate =
       session->add_subcommand("simulate", "Write a synthetic session with known ground truth");
-  simulate->add_option("--out-dir", simulate_options->out_dir, "New session folder (absent or empty)")
+  simulate
+      ->add_option("--out-dir", simulate_options->out_dir,
+                   "Session folder: absent or empty, or replaced whole with --overwrite")
       ->required();
+  add_output_flags(simulate, simulate_options->output);
   simulate->add_option("--frames", simulate_options->simulate_frames, "Frames")->check(CLI::Range(1, 100000));
   simulate->add_option("--cameras", simulate_options->cameras, "Cameras around the head")
       ->check(CLI::Range(1, 64));
@@ -757,7 +785,7 @@ Run add_session(CLI::App& app) {
                         "camera.json of 'perfuse calibrate', copied in as the session's calibration");
   from_take->add_option("--uv-size", take_options->uv_size,
                         "The session's UV map size N or WxH (default 2048)");
-  from_take->add_flag("--overwrite", take_options->overwrite,
+  from_take->add_flag("--overwrite", take_options->output.overwrite,
                       "Replace an existing perfuse_session.json, developed images and copies");
   from_take->add_flag("--json", take_options->json, "Machine-readable summary on stdout");
   from_take->parse_complete_callback([take_options] {

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
@@ -31,9 +32,11 @@ struct SimulateChartOptions {
   std::string chart = "colorchecker24", camera, light = "A", out, wavelengths = "400:700:10", noise;
   capture::ChartPhotoOptions photo;
   bool json = false;
+  OutputFlags output;
 };
 
 void run_simulate_chart(const SimulateChartOptions& options) {
+  check_output(options.out, options.output.policy());
   Progress progress("simulating " + options.out, 3);
   const spectral::WavelengthGrid grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
   const capture::Chart chart = capture::read_chart(options.chart, grid);
@@ -101,15 +104,12 @@ struct SimulateSkinOptions {
   std::string melanin, haemoglobin, shading, camera, light = "D65", out, wavelengths = "400:700:10", noise;
   std::string params = spectral::kVerbDefaultSkinParameters;
   capture::SkinPhotoOptions photo;
-  bool overwrite = false;
+  OutputFlags output;
 };
 
 void run_simulate_skin(const SimulateSkinOptions& options) {
+  check_output(options.out, options.output.policy());
   check_writable_target(options.out);
-  if (!options.overwrite && std::filesystem::exists(options.out)) {
-    throw Error(ErrorCode::kFileWrite,
-                fmt::format("{}: already exists (pass --overwrite to replace it)", options.out));
-  }
   Progress progress("simulating " + options.out, 3);
   const spectral::WavelengthGrid grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
   std::string light_note;
@@ -174,6 +174,7 @@ Run add_simulate(CLI::App& app) {
   chart->add_option("--seed", options->photo.seed, "Noise seed")->capture_default_str();
   chart->add_flag("--bayer", options->photo.bayer, "Noise on an RGGB mosaic, then demosaiced");
   chart->add_flag("--json", options->json, "Machine-readable summary (points, irradiance)");
+  add_output_flags(chart, options->output);
 
   auto skin = std::make_shared<SimulateSkinOptions>();
   CLI::App* s = verb->add_subcommand(
@@ -194,7 +195,7 @@ Run add_simulate(CLI::App& app) {
   s->add_option("--noise", skin->noise, "SIGMA_P,SIGMA_T of Eq 3.12 (relative to full scale)");
   s->add_option("--seed", skin->photo.seed, "Noise seed")->capture_default_str();
   s->add_option("--out", skin->out, "Output image (TIFF/PNG: 16-bit integer; EXR: float)")->required();
-  s->add_flag("--overwrite", skin->overwrite, "Replace an existing output");
+  add_output_flags(s, skin->output);
   return [options, chart, skin, s] {
     if (chart->parsed()) run_simulate_chart(*options);
     if (s->parsed()) run_simulate_skin(*skin);

@@ -15,6 +15,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
@@ -48,6 +49,7 @@ struct SkinSpectrumOptions {
   std::int64_t photons = 100000;
   std::uint64_t seed = 1;
   bool json = false;
+  OutputFlags output;
 };
 
 spectral::SkinParameters skin_parameters(const SkinSpectrumOptions& options) {
@@ -149,6 +151,7 @@ void run_skin_spectrum(const SkinSpectrumOptions& options) {
   const spectral::SkinModel model = spectral::parse_skin_model(options.model);
   const spectral::WavelengthGrid grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
   const spectral::SkinParameters skin = skin_parameters(options);
+  if (!options.plot.empty()) check_output(options.plot, options.output.policy());
   spectral::Spectrum reflectance, errors;
   if (model == spectral::SkinModel::kKubelkaMunk) {
     reflectance = spectral::kubelka_munk_reflectance(skin, grid);
@@ -203,6 +206,7 @@ struct SkinFitCliOptions {
   std::int64_t photons = 20000;
   std::uint64_t seed = 1;
   bool json = false;
+  OutputFlags output;
 };
 
 void run_skin_fit(const SkinFitCliOptions& cli) {
@@ -228,6 +232,10 @@ void run_skin_fit(const SkinFitCliOptions& cli) {
   options.monte_carlo.photons = cli.photons;
   options.monte_carlo.seed = cli.seed;
   const spectral::SkinParameters start = spectral::skin_parameters_from(cli.params, "--params");
+  std::vector<std::filesystem::path> outputs = {cli.out};
+  if (!cli.plot_dir.empty()) outputs.push_back(std::filesystem::path(cli.plot_dir) / "fit_spectra.png");
+  if (!cli.plot_dir.empty()) std::filesystem::create_directories(cli.plot_dir);
+  check_outputs(outputs, cli.output.policy());
   perfuse::check_writable_target(cli.out);
   const spectral::SpectralTable measured = spectral::read_measured_spectra(cli.spectra);
   // A bar for the white Monte Carlo runs (the long part) of a fit without --free; an outer fit repeats
@@ -331,6 +339,7 @@ Run add_skin(CLI::App& app) {
                                       "Henyey-Greenstein g, Monte Carlo (overrides --params)");
   spectrum->add_flag("--json", options->json, "Machine-readable output: wavelength_nm and reflectance lists");
   spectrum->add_option("--plot", options->plot, "Also draw the spectrum into this PNG");
+  add_output_flags(spectrum, options->output);
 
   CLI::App* fit_command = verb->add_subcommand(
       "fit", "Fit the model to measured skin spectra (melanin, haemoglobin per spectrum)");
@@ -358,6 +367,7 @@ Run add_skin(CLI::App& app) {
                    "Per-spectrum gain: free, or MIN:MAX (1:1 for absolutely calibrated spectra)")
       ->capture_default_str();
   fit_command->add_flag("--json", fit->json, "Print the output JSON on stdout");
+  add_output_flags(fit_command, fit->output);
   return [options, fit, spectrum, fit_command] {
     if (spectrum->parsed()) run_skin_spectrum(*options);
     if (fit_command->parsed()) run_skin_fit(*fit);

@@ -98,7 +98,7 @@ def test_sequence_frames_skip_existing_and_no_overwrite(lut, tmp_path):
     # Existing outputs are never overwritten unless asked.
     again = perfuse("-q", "invert", tmp_path / "take.%04d.tif", "--lut", lut["path"], "--frames", "1-3",
                     "--out-dir", out, check_rc=1)
-    assert "melanin.0001.exr exists" in again.stderr and "--skip-existing" in again.stderr
+    assert "melanin.0001.exr already exists" in again.stderr and "--skip-existing" in again.stderr
     result = perfuse("-q", "invert", tmp_path / "take.%04d.tif", "--lut", lut["path"], "--frames", "1-3",
                      "--out-dir", out, "--skip-existing", "--json", "--grid", 128, check_rc=0)
     assert [r["photo"] for r in json.loads(result.stdout)] == [str(tmp_path / "take.0003.tif")]

@@ -60,12 +60,12 @@ def test_skip_existing_writes_only_missing_frames(tmp_path, rig_and_curve):
     # Without the flag an existing output is still an error naming it and both ways out.
     plain = perfuse_at(EPOCH, "rig", "eval", rig, "--curve", curve, "--frames", "1-6", "--out",
                        tmp_path / "b/H.%04d.exr")
-    assert plain.returncode == 1 and "H.0001.exr: already exists" in plain.stderr and \
-        "--skip-existing" in plain.stderr, plain.stderr
+    assert plain.returncode == 1 and "H.0001.exr already exists (and 5 more outputs of this run)" in plain.stderr and \
+        "--overwrite" in plain.stderr and "--skip-existing" in plain.stderr, plain.stderr
     # --skip-existing and --overwrite contradict each other: a usage error.
     both = perfuse_at(EPOCH, "rig", "eval", rig, "--curve", curve, "--out", tmp_path / "b/H.%04d.exr",
                       "--skip-existing", "--overwrite")
-    assert both.returncode == 2 and "contradicts --overwrite" in both.stderr, both.stderr
+    assert both.returncode == 2 and "--overwrite excludes --skip-existing" in both.stderr, both.stderr
 
 
 def test_source_date_epoch_makes_outputs_reproducible(tmp_path, rig_and_curve):

@@ -116,21 +116,10 @@ std::string padded_frame(int frame, int digits) {
 
 std::string FramePattern::path(int frame) const {
   if (!has_frame()) return source;
-  return prefix + padded_frame(frame, digits) + suffix;
-}
-
-std::string FramePattern::token() const {
-  switch (style) {
-    case Style::kPrintf:
-      return digits == 0 ? "%d" : fmt::format("%0{}d", digits);
-    case Style::kHashes:
-      return std::string(static_cast<std::size_t>(std::max(digits, 1)), '#');
-    case Style::kHoudini:
-      return digits == 0 ? "$F" : fmt::format("$F{}", digits);
-    case Style::kNone:
-      break;
-  }
-  return {};
+  std::string out = literals.front();
+  for (std::size_t t = 0; t < tokens.size(); ++t)
+    out += padded_frame(frame, tokens[t].digits) + literals[t + 1];
+  return out;
 }
 
 FramePattern parse_frame_pattern(std::string_view path, std::string_view option) {
@@ -138,17 +127,13 @@ FramePattern parse_frame_pattern(std::string_view path, std::string_view option)
   FramePattern pattern;
   pattern.source = std::string(path);
   if (tokens.empty()) return pattern;
-  if (tokens.size() > 1) {
-    throw Error(ErrorCode::kInvalidArgument,
-                fmt::format("{} \"{}\" holds {} frame tokens (\"{}\" and \"{}\"): give one", option, path,
-                            tokens.size(), path.substr(tokens[0].begin, tokens[0].end - tokens[0].begin),
-                            path.substr(tokens[1].begin, tokens[1].end - tokens[1].begin)));
+  std::size_t at = 0;
+  for (const Token& t : tokens) {
+    pattern.literals.push_back(unescape_percent(path.substr(at, t.begin - at)));
+    pattern.tokens.push_back({t.style, t.digits, std::string(path.substr(t.begin, t.end - t.begin))});
+    at = t.end;
   }
-  const Token& t = tokens.front();
-  pattern.prefix = unescape_percent(path.substr(0, t.begin));
-  pattern.suffix = unescape_percent(path.substr(t.end));
-  pattern.style = t.style;
-  pattern.digits = t.digits;
+  pattern.literals.push_back(unescape_percent(path.substr(at)));
   return pattern;
 }
 

@@ -60,17 +60,22 @@ TEST(FramePattern, EachSpellingHasItsOneMeaning) {
   EXPECT_EQ(path("H.%d.exr", -7), "H.-7.exr");
   // %% is a literal %, in a path with a token.
   EXPECT_EQ(path("100%%/H.%04d.exr", 3), "100%/H.0003.exr");
-  // A token in a folder name.
+  // A token in a folder name; several tokens are the same frame, each with its own padding.
   EXPECT_EQ(path("shot_####/H.exr", 12), "shot_0012/H.exr");
+  EXPECT_EQ(path("f##/m#.ply", 12), "f12/m12.ply");
+  EXPECT_EQ(path("sh_####/H.%d.$F3.exr", 7), "sh_0007/H.7.007.exr");
+  EXPECT_EQ(parse_frame_pattern("sh_####/H.%04d.exr").tokens.size(), 2u);
 }
 
 TEST(FramePattern, TellsItsTokenAndStyle) {
   const FramePattern printf_pattern = parse_frame_pattern("H.%04d.exr");
-  EXPECT_EQ(printf_pattern.style, FramePattern::Style::kPrintf);
+  EXPECT_EQ(printf_pattern.style(), FramePattern::Style::kPrintf);
   EXPECT_EQ(printf_pattern.token(), "%04d");
-  EXPECT_EQ(printf_pattern.prefix, "H.");
-  EXPECT_EQ(printf_pattern.suffix, ".exr");
-  EXPECT_EQ(printf_pattern.digits, 4);
+  EXPECT_EQ(printf_pattern.literals, (std::vector<std::string>{"H.", ".exr"}));
+  EXPECT_EQ(printf_pattern.digits(), 4);
+  EXPECT_EQ(parse_frame_pattern("a/$F2.exr").style(), FramePattern::Style::kHoudini);
+  EXPECT_EQ(parse_frame_pattern("a/##.exr").style(), FramePattern::Style::kHashes);
+  EXPECT_EQ(parse_frame_pattern("a.exr").style(), FramePattern::Style::kNone);
   EXPECT_EQ(parse_frame_pattern("x.###.y").token(), "###");
   EXPECT_EQ(parse_frame_pattern("x.#.y").token(), "#");
   EXPECT_EQ(parse_frame_pattern("x.$F2.y").token(), "$F2");
@@ -102,15 +107,10 @@ TEST(FramePattern, RefusesAmbiguousSpellingsNamingTheOption) {
   EXPECT_TRUE(contains(message, "%0Nd")) << message;
   EXPECT_TRUE(contains(error_of([] { parse_frame_pattern("H.%00d.exr"); }), "%00d"));
   EXPECT_TRUE(contains(error_of([] { parse_frame_pattern("H.%010d.exr"); }), "%010d"));
-  // Two tokens.
-  message = error_of([] { parse_frame_pattern("sh_####/H.%04d.exr", "--out"); });
-  EXPECT_TRUE(contains(message, "2 frame tokens")) << message;
-  EXPECT_TRUE(contains(message, "\"####\" and \"%04d\"")) << message;
-  EXPECT_TRUE(contains(error_of([] { parse_frame_pattern("a.%d.%d"); }), "2 frame tokens"));
   // $F with more than one digit or a zero.
   EXPECT_TRUE(contains(error_of([] { parse_frame_pattern("a.$F12.exr"); }), "$F12"));
   EXPECT_TRUE(contains(error_of([] { parse_frame_pattern("a.$F0.exr"); }), "$F0"));
-  EXPECT_FALSE(has_frame_token("a.%d.%d"));
+  EXPECT_FALSE(has_frame_token("a.%4d"));
 }
 
 TEST(FramePattern, PaddedFrame) {

@@ -12,6 +12,7 @@
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/quantile.h"
+#include "perfuse/base/sequence.h"
 #include "perfuse/capture/raw_development.h"
 #include "perfuse/color/color_config.h"
 #include "perfuse/image/io.h"
@@ -46,41 +47,13 @@ bool same_file(const fs::path& a, const fs::path& b) {
 }  // namespace
 
 std::string expand_frame_pattern(const std::string& pattern, int id, const std::string& option) {
-  std::string out;
-  bool expanded = false, printf_seen = false;
-  for (std::size_t i = 0; i < pattern.size();) {
-    if (pattern[i] == '#') {
-      std::size_t end = i;
-      while (end < pattern.size() && pattern[end] == '#')
-        ++end;
-      out += fmt::format("{:0{}d}", id, end - i);
-      expanded = true, i = end;
-    } else if (pattern[i] == '%' && i + 1 < pattern.size() && pattern[i + 1] == '%') {
-      out += '%', i += 2;
-    } else if (pattern[i] == '%') {
-      std::size_t end = i + 1;
-      while (end < pattern.size() && std::isdigit(static_cast<unsigned char>(pattern[end])))
-        ++end;
-      const std::string width = pattern.substr(i + 1, end - i - 1);
-      if (end >= pattern.size() || pattern[end] != 'd' || printf_seen ||
-          (!width.empty() && width[0] != '0' && width.size() > 1)) {
-        throw Error(
-            ErrorCode::kInvalidArgument,
-            fmt::format("{} \"{}\": expected one %d or %0Nd conversion (or a run of #)", option, pattern));
-      }
-      const int digits = width.empty() ? 0 : std::stoi(width);
-      out += fmt::format("{:0{}d}", id, std::max(digits, 1));
-      expanded = printf_seen = true, i = end + 1;
-    } else {
-      out += pattern[i++];
-    }
-  }
-  if (!expanded) {
+  const FramePattern frames = parse_frame_pattern(pattern, option);  // perfuse/base/sequence.h
+  if (!frames.has_frame()) {
     throw Error(
         ErrorCode::kInvalidArgument,
-        fmt::format("{} \"{}\" has no place for the frame id (expected #### or %04d)", option, pattern));
+        fmt::format("{} \"{}\" has no place for the frame id (expected ####, %04d or $F4)", option, pattern));
   }
-  return out;
+  return frames.path(id);
 }
 
 std::map<std::string, std::string> match_take_cameras(

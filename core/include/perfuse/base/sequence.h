@@ -25,32 +25,40 @@ namespace perfuse {
 
 // ---- Frame-path patterns ---------------------------------------------------------------------------
 //
-// A path holds at most one frame token; each spelling has one meaning:
+// A frame token in a path stands for the frame number; each spelling has one meaning:
 //   %d     the frame with as many digits as it has             frame 7: "7",     frame 1234: "1234"
 //   %0Nd   zero-padded to N digits (printf), N = 1 … 9         %04d:    "0007",  "1234", 12345: "12345"
 //   #…#    one '#' per digit, zero-padded (Nuke, Maya)         ####:    "0007";  a single #: as %d
 //   $F     the frame, as %d (Houdini)                          $F4:     "0007" (as %04d); $F: "7"
 //   %%     a literal '%' (only in a path that has a token)
-// A negative frame keeps its sign in front of the padding, as printf does (-7 with %04d: "-007").
-// Refused, naming the option: two tokens in one path, and %Nd without the 0 (printf pads it with
-// spaces; write %0Nd). "$F" followed by a letter ("$FOO") is not a token. A path without a token is one
-// file, used exactly as written.
+// A path may hold several tokens (a folder and a file per frame: "f####/mesh_####.obj"); each is the
+// same frame, with its own padding. A negative frame keeps its sign in front of the padding, as printf
+// does (-7 with %04d: "-007"). Refused, naming the option: %Nd without the 0 (printf pads it with
+// spaces; write %0Nd), %00d, $F0 and $F with more than one digit. "$F" followed by a letter ("$FOO") is
+// not a token. A path without a token is one file, used exactly as written.
 struct FramePattern {
   enum class Style { kNone, kPrintf, kHashes, kHoudini };
+  struct Token {
+    Style style = Style::kNone;
+    int digits = 0;    // zero-padded to this many digits; 0: no padding
+    std::string text;  // as written: "%04d", "####", "$F4"
+  };
 
-  std::string prefix, suffix;  // the path before and after the token (any %% already made %)
-  int digits = 0;              // zero-padded to this many digits; 0: no padding
-  Style style = Style::kNone;
-  std::string source;  // the path as written
+  std::string source;                 // the path as written
+  std::vector<std::string> literals;  // the text around the tokens (%% made %): tokens.size() + 1 pieces
+  std::vector<Token> tokens;
 
-  bool has_frame() const { return style != Style::kNone; }
+  bool has_frame() const { return !tokens.empty(); }
   // The path of `frame`; without a token, the path as written.
   std::string path(int frame) const;
-  // The token as written ("%04d", "####", "$F4"); empty without one.
-  std::string token() const;
+  // The first token as written ("%04d", "####", "$F4"); empty without one.
+  std::string token() const { return tokens.empty() ? std::string() : tokens.front().text; }
+  // The first token's digits of padding (0: none, or no token).
+  int digits() const { return tokens.empty() ? 0 : tokens.front().digits; }
+  Style style() const { return tokens.empty() ? Style::kNone : tokens.front().style; }
 };
 
-// Reads the token of `path`; `option` (e.g. "--out") is named in errors.
+// Reads the tokens of `path`; `option` (e.g. "--out") is named in errors.
 FramePattern parse_frame_pattern(std::string_view path, std::string_view option = "path");
 // Whether `path` holds a frame token (false where parse_frame_pattern would throw, too).
 bool has_frame_token(std::string_view path);

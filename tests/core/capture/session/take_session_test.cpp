@@ -30,7 +30,9 @@ TEST(TakeSession, FramePatternsPutTheIdIn) {
   EXPECT_EQ(expand_frame_pattern("m##.obj", 123), "m123.obj");  // wider ids are not cut
   EXPECT_NE(error_of([] { expand_frame_pattern("mesh.obj", 1); }).find("--meshes \"mesh.obj\" has no place"),
             std::string::npos);
-  EXPECT_NE(error_of([] { expand_frame_pattern("m%s.obj", 1); }).find("expected one %d"), std::string::npos);
+  EXPECT_NE(error_of([] { expand_frame_pattern("m%s.obj", 1); }).find("has no place"), std::string::npos);
+  EXPECT_EQ(expand_frame_pattern("mesh_$F4.obj", 31), "mesh_0031.obj");
+  EXPECT_NE(error_of([] { expand_frame_pattern("m%4d.obj", 1); }).find("write %0Nd"), std::string::npos);
 }
 
 TEST(TakeSession, CamerasMatchByOptionNameThenSerial) {

@@ -69,9 +69,9 @@ struct RecordedTake {
 // pointing to `perfuse dark fit`; a perfuse_session.json is refused as already being a session.
 RecordedTake read_recorded_take(const std::filesystem::path& path);
 
-// `pattern` with the frame id put in: a run of N '#' becomes the id zero-padded to N digits (every run),
-// a printf conversion %d or %0Nd (one) likewise; "%%" is a '%'. Throws Error(kInvalidArgument) naming
-// `option` when the pattern holds neither.
+// `pattern` with the frame id put in, by the frame tokens of perfuse/base/sequence.h (####, %04d, $F4;
+// every token; "%%" is a '%'). Throws Error(kInvalidArgument) naming `option` when the pattern holds
+// none.
 std::string expand_frame_pattern(const std::string& pattern, int id, const std::string& option = "--meshes");
 
 // The recorder's camera name → the rig's camera name. `explicit_names` (recorder → rig) are taken first;
