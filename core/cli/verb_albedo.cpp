@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "checked_inputs.h"
 #include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
@@ -55,8 +56,10 @@ void run_albedo(const AlbedoOptions& options) {
     check_writable_target(output);
 
   Progress progress("albedo", 4);
-  const image::Map melanin = image::read_quantity(options.melanin, "melanin");
-  const image::Map haemoglobin = image::read_quantity(options.haemoglobin, "haemoglobin");
+  check_not_swapped(options.melanin, options.haemoglobin, "albedo");
+  const image::Map melanin = read_checked_quantity(options.melanin, "melanin", "albedo --melanin");
+  const image::Map haemoglobin =
+      read_checked_quantity(options.haemoglobin, "haemoglobin", "albedo --haemoglobin");
   progress.advance();
   const spectral::SkinReflectanceTable table = spectral::skin_reflectance_table(skin, lut);
   const image::Map albedo_lut = spectral::albedo_lut(table, options.space, config);

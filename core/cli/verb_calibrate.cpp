@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "checked_inputs.h"
 #include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
@@ -74,6 +75,7 @@ void run_calibrate(const CalibrateOptions& options) {
   if (!options.irradiance_png.empty()) outputs.push_back(options.irradiance_png);
   check_outputs(outputs, options.output.policy());
   const capture::Chart chart = capture::read_chart(options.chart, calibration.grid);
+  check_json_kind(options.samples, {"chart_samples"}, "calibrate --samples");
   const capture::ChartSamples samples =
       capture::parse_samples_json(read_text(options.samples), options.samples);
   progress.advance();

@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include "checked_inputs.h"
 #include "output_flags.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
@@ -50,7 +51,8 @@ void run_dark_fit(const DarkOptions& options) {
     frames.push_back(image::read_map(frame));
     progress.advance();
   }
-  const image::Map dark = capture::fit_dark_current(frames, temperatures);
+  image::Map dark = capture::fit_dark_current(frames, temperatures);
+  dark.metadata()["perfuse:Kind"] = image::MetadataValue::from_string("dark_model");  // base/file_kind.h
   image::WriteOptions write_options;
   write_options.pixel_type = image::PixelType::kFloat;
   image::write_map(dark, options.out, write_options);
@@ -64,6 +66,7 @@ void run_dark_subtract(const DarkOptions& options) {
   check_output(options.out, options.output.policy());
   Progress progress("subtracting dark from " + options.raw, 2);
   const image::Map raw = image::read_map(options.raw);
+  check_image_kind(options.dark, {"dark_model"}, "dark subtract --dark");
   const image::Map dark = image::read_map(options.dark);
   progress.advance();
   image::write_map(capture::subtract_dark_current(raw, dark, options.temperature), options.out);

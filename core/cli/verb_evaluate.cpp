@@ -18,6 +18,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "checked_inputs.h"
 #include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
@@ -152,6 +153,7 @@ void run_evaluate(const EvaluateOptions& options) {
   calibration.grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
   calibration.free_ends = capture::parse_free_ends(options.free_ends);
   const capture::Chart chart = capture::read_chart(options.chart, calibration.grid);
+  check_json_kind(options.camera, {"camera_calibration"}, "evaluate calibration --camera");
   const spectral::CameraResponse truth =
       spectral::combined_with_light(capture::read_camera(options.camera, calibration.grid),
                                     spectral::light_spectrum(options.light, calibration.grid));
@@ -303,6 +305,7 @@ void run_evaluate_inversion(const EvaluateInversionOptions& options) {
   namespace fs = std::filesystem;
   const fs::path out_dir(options.out_dir);
   prepare_report_folder(options.out_dir, inversion_outputs(out_dir), options.output.policy());
+  check_image_kind(options.lut, {"skin_table"}, "evaluate inversion --lut");
   const image::Map lut = image::read_map(options.lut);
   const spectral::SkinLutAxes axes = spectral::skin_lut_axes(lut, options.lut);
   const std::string model_text = lut_metadata(lut, "perfuse:Model", options.lut);

@@ -22,6 +22,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "checked_inputs.h"
 #include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
@@ -392,8 +393,8 @@ void run_fit(const FitOptions& options) {
   const bool errors_wanted = !options.errors.empty() || options.json;
   Progress progress("fitting " + options.out, std::int64_t(frames.size()) * (errors_wanted ? 2 : 1) + 1);
   auto read_frame = [&](int frame) {
-    return std::pair{image::read_quantity(divergence.path(frame), options.channel),
-                     image::read_quantity(haemoglobin.path(frame), "haemoglobin")};
+    return std::pair{read_checked_quantity(divergence.path(frame), options.channel, "geo fit --divergence"),
+                     read_checked_quantity(haemoglobin.path(frame), "haemoglobin", "geo fit --haemoglobin")};
   };
   geo::DivergenceFitAccumulator accumulator;
   std::string unit;
@@ -464,8 +465,8 @@ void run_eval(const EvalOptions& options) {
     neutral = std::move(rig.neutral_haemoglobin);
     beta = std::move(*rig.beta);
   } else {
-    neutral = image::read_quantity(options.neutral, "haemoglobin");
-    beta = image::read_quantity(options.beta, "beta");
+    neutral = read_checked_quantity(options.neutral, "haemoglobin", "geo eval --neutral");
+    beta = read_checked_quantity(options.beta, "beta", "geo eval --beta");
   }
   if (beta.width() != neutral.width() || beta.height() != neutral.height()) {
     throw Error(ErrorCode::kInvalidArgument,

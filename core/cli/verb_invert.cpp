@@ -24,6 +24,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "checked_inputs.h"
 #include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
@@ -217,6 +218,7 @@ void run_invert(const InvertOptions& options) {
   const bool nothing_to_do =
       std::all_of(plan.begin(), plan.end(), [](FrameAction a) { return a == FrameAction::kSkip; });
 
+  check_image_kind(options.lut, {"skin_table"}, "invert --lut");
   const image::Map lut = image::read_map(options.lut);
   capture::NormalisedSkinTable table(lut, normalisation, options.lut);
   check_calibration("camera", options.camera, "--camera", table.camera(), options.lut);
@@ -287,7 +289,8 @@ void run_invert(const InvertOptions& options) {
     step = std::chrono::steady_clock::now();
     for (image::Map* map : {&maps.melanin, &maps.haemoglobin, &maps.shading, &maps.confidence}) {
       image::Metadata& meta = map->metadata();
-      meta["perfuse:Kind"] = image::MetadataValue::from_string("chromophore inversion (SPEC 3)");
+      // "melanin_map", … (perfuse/base/file_kind.h): what each file is, by the channel it holds.
+      meta["perfuse:Kind"] = image::MetadataValue::from_string(map_kind(map->channel_names().front()));
       meta["perfuse:Photo"] = image::MetadataValue::from_string(job.photo);
       meta["perfuse:Lut"] = image::MetadataValue::from_string(options.lut);
       meta["perfuse:Method"] = image::MetadataValue::from_string(options.method);

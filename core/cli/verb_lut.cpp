@@ -12,6 +12,7 @@
 
 #include <fmt/format.h>
 
+#include "checked_inputs.h"
 #include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
@@ -93,6 +94,7 @@ void run_lut_build(const LutBuildOptions& options) {
     light_name = "none";
   }
   // Read the inputs first, so a bad file fails before the long part.
+  check_json_kind(options.camera, {"camera_calibration"}, "lut build --camera");
   const spectral::CameraResponse camera = spectral::read_camera_response(options.camera, lut.grid);
   if (!camera.resampling_note.empty())
     std::fprintf(stderr, "perfuse: note: %s\n", camera.resampling_note.c_str());

@@ -22,6 +22,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "checked_inputs.h"
 #include "name_values.h"
 #include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
@@ -116,13 +117,16 @@ void run_build(const BuildOptions& o) {
   check_output(o.out, o.output.policy());
   const int total = 2 + 2 * int(expressions.size()) + 1 + !o.albedo_lut.empty() + !o.beta.empty();
   Progress progress("building rig " + o.out, total);
-  const image::Map neutral = image::read_quantity(o.neutral, "haemoglobin");
+  check_not_swapped(o.melanin, o.neutral, "rig build");
+  if (!o.albedo_lut.empty()) check_image_kind(o.albedo_lut, {"albedo_lut"}, "rig build --albedo-lut");
+  const image::Map neutral = read_checked_quantity(o.neutral, "haemoglobin", "rig build --neutral");
   progress.advance();
-  const image::Map melanin = image::read_quantity(o.melanin, "melanin");
+  const image::Map melanin = read_checked_quantity(o.melanin, "melanin", "rig build --melanin");
   progress.advance();
   std::vector<rig::NamedMap> maps;
   for (const auto& [name, path] : expressions) {
-    maps.push_back({name, image::read_quantity(path, "haemoglobin"), path});
+    maps.push_back(
+        {name, read_checked_quantity(path, "haemoglobin", "rig build --expression " + name), path});
     progress.advance();
   }
   rig::RigBuildOptions options;
@@ -143,7 +147,7 @@ void run_build(const BuildOptions& o) {
     progress.advance();
   }
   if (!o.beta.empty()) {
-    image::Map beta = image::read_quantity(o.beta, "beta");
+    image::Map beta = read_checked_quantity(o.beta, "beta", "rig build --beta");
     if (beta.width() != rig.width || beta.height() != rig.height || beta.channels() != 1) {
       throw Error(ErrorCode::kInvalidArgument,
                   fmt::format("--beta {} is {} x {} x {}, expected the neutral's {} x {} x 1", o.beta,
@@ -273,7 +277,8 @@ void run_eval(const EvalOptions& o) {
     if (!(gain > 0)) throw Error(ErrorCode::kInvalidArgument, fmt::format("--gain {}: expected > 0", name));
     rig.expressions[index].gain = gain;
   }
-  if (!o.neutral.empty()) rig = rig::transferred_rig(rig, image::read_quantity(o.neutral, "haemoglobin"));
+  if (!o.neutral.empty())
+    rig = rig::transferred_rig(rig, read_checked_quantity(o.neutral, "haemoglobin", "rig eval --neutral"));
 
   // Every frame's weights first: bad input fails before anything is written.
   std::vector<FrameOutputs> frames;

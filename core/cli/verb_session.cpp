@@ -53,6 +53,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "checked_inputs.h"
 #include "name_values.h"
 #include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
@@ -257,6 +258,8 @@ void run_project(const SessionOptions& options) {
                   fmt::format("{}: no such lookup table ({})", lut.string(),
                               options.lut.empty() ? "the manifest's lookup_table" : "--lut"));
     }
+    check_image_kind(lut.string(), {"skin_table"},
+                     options.lut.empty() ? "the manifest's lookup_table" : "session project --lut");
     NormalisedSkinTable table(image::read_map(lut), Normalisation::kSpherical, lut.string());
     inverse.emplace(std::move(table), InverseOptions{});
     invert = [&](const ProjectedFrame& projected) {
@@ -582,6 +585,11 @@ void run_from_take(const SessionOptions& options) {
       throw Error(ErrorCode::kInvalidArgument,
                   fmt::format("--dark {}={}: camera {} is named twice", take_name, file, take_name));
   }
+  for (const auto& [camera, file] : conversion.dark)
+    check_image_kind(file, {"dark_model"}, "session from-take --dark " + camera);
+  if (!options.lut.empty()) check_image_kind(options.lut, {"skin_table"}, "session from-take --lut");
+  if (!options.calibration.empty())
+    check_json_kind(options.calibration, {"camera_calibration"}, "session from-take --calibration");
   if (!options.frames.empty()) conversion.frames = parse_frame_ids(options.frames);
   if (!options.lut.empty()) conversion.lookup_table = fs::path(options.lut);
   if (!options.calibration.empty()) conversion.calibration = fs::path(options.calibration);

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "checked_inputs.h"
 #include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
@@ -42,6 +43,7 @@ void run_simulate_chart(const SimulateChartOptions& options) {
   const capture::Chart chart = capture::read_chart(options.chart, grid);
   std::string light_note;
   const spectral::Spectrum light = spectral::light_spectrum(options.light, grid, &light_note);
+  check_json_kind(options.camera, {"camera_calibration"}, "simulate chart --camera");
   const spectral::CameraResponse camera = capture::read_camera(options.camera, grid);
   capture::ChartPhotoOptions photo_options = options.photo;
   if (!options.noise.empty()) {
@@ -61,6 +63,7 @@ void run_simulate_chart(const SimulateChartOptions& options) {
       capture::simulate_chart_photo(chart, spectral::combined_with_light(camera, light), photo_options);
   progress.advance();
   image::Map out = photo.image;
+  out.metadata()["perfuse:Kind"] = image::MetadataValue::from_string("chart_photo");  // base/file_kind.h
   out.metadata()["perfuse:Chart"] = image::MetadataValue::from_string(chart.origin);
   out.metadata()["perfuse:Camera"] = image::MetadataValue::from_string(options.camera);
   out.metadata()["perfuse:Light"] = image::MetadataValue::from_string(options.light);
@@ -114,12 +117,16 @@ void run_simulate_skin(const SimulateSkinOptions& options) {
   const spectral::WavelengthGrid grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
   std::string light_note;
   const spectral::Spectrum light = spectral::light_spectrum(options.light, grid, &light_note);
+  check_json_kind(options.camera, {"camera_calibration"}, "simulate skin --camera");
   const spectral::CameraResponse camera = capture::read_camera(options.camera, grid);
   const spectral::SkinParameters skin = spectral::skin_parameters_from(options.params, "--params");
-  const image::Map melanin = image::read_quantity(options.melanin, "melanin");
-  const image::Map haemoglobin = image::read_quantity(options.haemoglobin, "haemoglobin");
+  check_not_swapped(options.melanin, options.haemoglobin, "simulate skin");
+  const image::Map melanin = read_checked_quantity(options.melanin, "melanin", "simulate skin --melanin");
+  const image::Map haemoglobin =
+      read_checked_quantity(options.haemoglobin, "haemoglobin", "simulate skin --haemoglobin");
   image::Map shading;
-  if (!options.shading.empty()) shading = image::read_quantity(options.shading, "shading");
+  if (!options.shading.empty())
+    shading = read_checked_quantity(options.shading, "shading", "simulate skin --shading");
   capture::SkinPhotoOptions photo_options = options.photo;
   if (!options.noise.empty())
     std::tie(photo_options.noise_photon, photo_options.noise_thermal) = parse_noise(options.noise);

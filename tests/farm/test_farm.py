@@ -209,8 +209,9 @@ def test_invert_batch_with_a_corrupt_photo_matches_single_machine(cluster, tmp_p
     assert result.returncode == 1, (result.stdout, result.stderr)
     report = json.loads(result.stdout)
     assert report["failed_frames"] == [7], report
-    # Frame 6 is written before frame 7 fails its chunk; the frame-by-frame rerun then skips it.
-    assert report["written"] + report["skipped"] == 19 and report["skipped"] <= 1, report
+    # `invert` goes on past a failed frame (perfuse/base/sequence.h): frames 6, 8, 9 and 10 are written by
+    # the chunk that fails on frame 7; the frame-by-frame rerun then skips them.
+    assert report["written"] + report["skipped"] == 19 and report["skipped"] <= 4, report
     [failed] = [t for t in report["tasks"] if t["state"] == "failed"]
     assert "photo.0007.tif" in failed["error"], failed["error"]
 
@@ -279,3 +280,43 @@ def test_missing_binary_on_the_workers_fails_each_chunk_once(small_shot, tmp_pat
     assert not report.ok and [(t.first, t.last) for t in report.failed] == [(1, 4), (5, 8)]
     assert all("no perfuse binary" in t.error for t in report.failed)
     assert not any(t.state == "split" for t in report.tasks)
+
+
+def test_frame_tokens_are_the_clis():
+    """The farm's copy of the CLI's frame tokens (perfuse/base/sequence.h), against paths written by hand."""
+    from perfuse.farm import kinds
+    cases = {("H.%04d.exr", 7): "H.0007.exr", ("H.%d.exr", 1001): "H.1001.exr", ("p.####.tif", 7): "p.0007.tif",
+             ("p.#.tif", 42): "p.42.tif", ("g.$F4.bgeo", 7): "g.0007.bgeo", ("g.$F.bgeo", 7): "g.7.bgeo",
+             ("f##/m#.ply", 12): "f12/m12.ply", ("100%%/H.%04d.exr", 3): "100%/H.0003.exr",
+             ("H.%04d.exr", -7): "H.-007.exr", ("plain.exr", 5): "plain.exr", ("$FOO/H.exr", 5): "$FOO/H.exr"}
+    for (pattern, frame), path in cases.items():
+        assert kinds.frame_path(pattern, frame) == path, pattern
+    assert kinds.has_frame_token("H.$F4.exr") and not kinds.has_frame_token("H.%4d.exr")
+    assert not kinds.has_frame_token("50%%.exr")
+
+
+def test_each_replaces_the_remains_of_an_interrupted_frame():
+    """`each` runs a frame only when its --output is missing, so it passes --overwrite (the verbs refuse
+    existing outputs otherwise) unless the verb's arguments choose a policy themselves."""
+    from perfuse.farm import kinds
+    each = kinds.kind("each")
+    steps = each.steps({"output": "d.%04d.csv", "extra": ["geo", "divergence", "--out", "d.%04d.csv"]}, 3, 4)
+    assert [s.argv for s in steps] == [["geo", "divergence", "--out", "d.0003.csv", "--overwrite"],
+                                       ["geo", "divergence", "--out", "d.0004.csv", "--overwrite"]]
+    assert all(s.farm_skips for s in steps)
+    own = each.steps({"output": "d.%04d.csv", "extra": ["x", "--skip-existing"]}, 1, 1)
+    assert own[0].argv == ["x", "--skip-existing"]
+
+
+def test_console_script_needs_no_library_and_finds_the_built_perfuse():
+    """From the source tree the script needs neither PERFUSE_LIBRARY nor --perfuse: the farm never loads
+    the C library, and the binary built beside it is the default when none is on the PATH."""
+    script = Path(__file__).resolve().parents[2] / "core" / "python" / "scripts" / "perfuse-farm"
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PERFUSE_CLI")}
+    env["PERFUSE_LIBRARY"] = "/nonexistent/libperfuse.so"  # would fail `import perfuse`
+    env["PATH"] = "/usr/bin:/bin"
+    result = subprocess.run([script, "--help"], capture_output=True, text=True, env=env)
+    assert result.returncode == 0, result.stderr
+    built = Path(__file__).resolve().parents[2] / "build" / "bin" / "perfuse"
+    if built.is_file():
+        assert str(built) in " ".join(result.stdout.split()), result.stdout

@@ -25,6 +25,9 @@ const std::vector<FileKind>& file_kinds() {
       {"confidence_map", "a confidence map", "", "`invert`"},
       {"beta_map", "a beta map", "(haemoglobin per unit divergence)", "`geo fit`"},
       {"divergence_map", "a divergence map", "", "`geo divergence`"},
+      {"rig", "an appearance rig", "", "`rig build`"},
+      {"session", "a capture session", "(perfuse_session.json)", "`session from-take` or `session simulate`"},
+      {"take", "a recorder take", "(session.json)", "`capture record`"},
   };
   return kinds;
 }
@@ -55,6 +58,21 @@ std::string file_kind_of(std::string_view kind_attribute, const std::vector<std:
     // "chromophore inversion (SPEC 3)" and unknown prose: the channel says which map it is.
   }
   if (channel_names.size() == 1) return map_kind(channel_names.front());
+  return {};
+}
+
+std::string kind_of_format(std::string_view format) {
+  static const std::pair<std::string_view, std::string_view> formats[] = {
+      {"perfuse camera ", "camera_calibration"},
+      {"perfuse chart samples ", "chart_samples"},
+      {"perfuse skin parameters ", "skin_parameters"},
+      {"perfuse.rig", "rig"},
+      {"perfuse.session", "session"},
+      {"perfuse.capture.session", "take"},
+  };
+  for (const auto& [prefix, name] : formats)
+    if (format.substr(0, prefix.size()) == prefix && (prefix.back() == ' ' || format.size() == prefix.size()))
+      return std::string(name);
   return {};
 }
 

@@ -62,8 +62,8 @@ image::Map albedo_lut(const SkinReflectanceTable& table, std::string_view workin
   color::transform(map, "", space, config);
   map.set_unit("albedo (diffuse reflectance)");
   image::Metadata& meta = map.metadata();
-  meta["perfuse:Kind"] =
-      image::MetadataValue::from_string("albedo lookup table (x = melanin, y = haemoglobin)");
+  // What the file is (perfuse/base/file_kind.h): `rig build --albedo-lut` takes only this kind.
+  meta["perfuse:Kind"] = image::MetadataValue::from_string("albedo_lut");
   meta["perfuse:Model"] = image::MetadataValue::from_string(skin_model_name(table.model));
   meta["perfuse:SkinParameters"] = image::MetadataValue::from_string(table.skin.to_string(false));
   meta["perfuse:MelaninAxis"] = image::MetadataValue::from_string(table.melanin.to_string());
@@ -93,8 +93,7 @@ image::Map albedo(const image::Map& melanin, const image::Map& haemoglobin, cons
   out.set_color_space(lut.color_space());
   out.set_unit("albedo (diffuse reflectance)");
   out.metadata() = lut.metadata();
-  out.metadata()["perfuse:Kind"] =
-      image::MetadataValue::from_string("albedo from melanin and haemoglobin maps");
+  out.metadata()["perfuse:Kind"] = image::MetadataValue::from_string("albedo");
   const auto body = [&](const tbb::blocked_range<int>& rows) {
     for (int y = rows.begin(); y < rows.end(); ++y)
       for (int x = 0; x < W; ++x) {

@@ -272,7 +272,8 @@ image::Map skin_lut(const SkinReflectanceTable& table, const CameraResponse& fil
       }
     }
   image::Metadata& meta = map.metadata();
-  meta["perfuse:Kind"] = image::MetadataValue::from_string("skin RGB lookup table (SPEC 3)");
+  // What the file is (perfuse/base/file_kind.h): `invert` and `session project` take only this kind.
+  meta["perfuse:Kind"] = image::MetadataValue::from_string("skin_table");
   meta["perfuse:Model"] = image::MetadataValue::from_string(
       table.model == SkinModel::kKubelkaMunk
           ? "km (Kubelka-Munk two-layer, SPEC 1.1)"

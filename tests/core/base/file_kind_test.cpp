@@ -53,6 +53,18 @@ TEST(FileKind, WhatAFileSaysItIs) {
   EXPECT_EQ(file_kind_of("something else entirely", {"R", "G", "B"}), "");
 }
 
+TEST(FileKind, JsonDocumentsByTheirFormat) {
+  EXPECT_EQ(kind_of_format("perfuse camera 1"), "camera_calibration");
+  EXPECT_EQ(kind_of_format("perfuse chart samples 1"), "chart_samples");
+  EXPECT_EQ(kind_of_format("perfuse skin parameters 1"), "skin_parameters");
+  EXPECT_EQ(kind_of_format("perfuse.rig"), "rig");
+  EXPECT_EQ(kind_of_format("perfuse.session"), "session");
+  EXPECT_EQ(kind_of_format("perfuse.capture.session"), "take");
+  EXPECT_EQ(kind_of_format("perfuse.sessions"), "");
+  EXPECT_EQ(kind_of_format("perfuse camera"), "");
+  EXPECT_EQ(kind_of_format(""), "");
+}
+
 TEST(FileKind, TheRefusalNamesBothKinds) {
   EXPECT_EQ(refusal("albedo_lut.exr", "albedo_lut", {"skin_table"}, "invert --lut"),
             "albedo_lut.exr is an albedo table (lookdev); invert --lut needs a skin table from "

@@ -95,8 +95,7 @@ image::Map simulate_skin_photo(const image::Map& melanin, const image::Map& haem
     }
     photo.data()[i] = static_cast<float>(std::round(std::clamp(value, 0.0, 1.0) * levels) / levels);
   }
-  photo.metadata()["perfuse:Kind"] =
-      image::MetadataValue::from_string("simulated cross-polarised skin photo (Kubelka-Munk, SPEC 3)");
+  photo.metadata()["perfuse:Kind"] = image::MetadataValue::from_string("skin_photo");  // base/file_kind.h
   photo.metadata()["perfuse:SkinParameters"] = image::MetadataValue::from_string(skin.to_string(false));
   return photo;
 }

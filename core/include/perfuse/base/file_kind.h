@@ -1,9 +1,10 @@
 // perfuse/base/file_kind.h — what a file says it is, checked against what an input wants.
 //
 // Tables, models and calibrations carry their kind by name: the EXR attribute "perfuse:Kind"
-// ("skin_table", "albedo_lut", …) or a JSON document's "kind". Maps say what they hold by their channel
-// name ("melanin", "haemoglobin", …) and unit. Every verb checks what it is given, so an albedo table
-// handed to `invert` fails at once, naming both kinds, instead of giving wrong maps.
+// ("skin_table", "albedo_lut", …) or a JSON document's "format" / "schema" ("perfuse camera 1", …). Maps say
+// what they hold by their channel name ("melanin", "haemoglobin", …) and unit. Every verb checks what it is
+// given, so an albedo table handed to `invert` fails at once, naming both kinds, instead of giving wrong
+// maps.
 //
 // Files that say nothing (no kind attribute, a map whose one channel is "Y" or "R") are accepted
 // everywhere: that is every file from other tools and from Perfuse before kinds were recorded. The
@@ -38,6 +39,11 @@ std::string map_kind(std::string_view quantity);
 // What a file says it is: its kind attribute (a kind's name, or the prose an older Perfuse wrote) or,
 // without one, a one-channel map's channel name (case-insensitive). "" when it says nothing.
 std::string file_kind_of(std::string_view kind_attribute, const std::vector<std::string>& channel_names);
+
+// The kind a JSON document says it is by its "format" ("perfuse camera 1", "perfuse chart samples 1",
+// "perfuse skin parameters 1") or "schema" ("perfuse.rig", "perfuse.session", "perfuse.capture.session");
+// "" for anything else.
+std::string kind_of_format(std::string_view format);
 
 // Checks that `found` (from file_kind_of) is one of `wanted`; "" is accepted. Otherwise throws
 // Error(kInvalidArgument) naming both, for example

@@ -32,8 +32,9 @@ def parser():
     p.add_argument("--frames", required=True, help="Frames: 1-150, 7, 1-10,20-30")
     p.add_argument("--chunk", type=int, default=4, help="Frames per task (default 4)")
     p.add_argument("--retries", type=int, default=2, help="Dask retries of a task that fails (default 2)")
-    p.add_argument("--perfuse", help=f"The perfuse binary on every worker (default: $PERFUSE_CLI, else "
-                                     f"perfuse on the worker's PATH; now {default_perfuse()!r})")
+    p.add_argument("--perfuse", help=f"The perfuse binary, at this path on every worker (default: $PERFUSE_CLI, "
+                                     f"else perfuse on the PATH, else the one built or installed with this "
+                                     f"package; now {default_perfuse()!r})")
     p.add_argument("--task-timeout", type=float, help="Seconds one verb invocation may run")
     p.add_argument("--threads", type=int, help="perfuse --threads for every verb (default: all cores)")
     p.add_argument("--wait-workers", type=int, default=1,

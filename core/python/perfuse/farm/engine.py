@@ -19,6 +19,7 @@ import shutil
 import subprocess
 import time
 import uuid
+from pathlib import Path
 from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Optional
 
@@ -182,9 +183,27 @@ def frame_ranges_text(frames):
     return ", ".join(frame_text(a, b) for a, b in chunks(frames, len(frames) or 1)) or "no frames"
 
 
+def built_perfuse():
+    """The `perfuse` binary that came with this package, or None: <repo>/build/bin/perfuse in a source tree
+    (this file is <repo>/core/python/perfuse/farm/engine.py), <prefix>/bin/perfuse when installed
+    (<prefix>/lib[/<arch>]/python3/dist-packages/perfuse/farm/engine.py)."""
+    here = Path(__file__).resolve().parent
+    candidates = []
+    if here.parents[1].name == "python" and here.parents[2].name == "core":
+        candidates.append(here.parents[3] / "build" / "bin" / "perfuse")
+    if here.parents[1].name in ("dist-packages", "site-packages"):
+        candidates += [here.parents[4] / "bin" / "perfuse", here.parents[5] / "bin" / "perfuse"]
+    return next((str(c) for c in candidates if c.is_file() and os.access(c, os.X_OK)), None)
+
+
 def default_perfuse():
-    """--perfuse's default: $PERFUSE_CLI, else `perfuse` on each worker's PATH."""
-    return os.environ.get("PERFUSE_CLI") or "perfuse"
+    """--perfuse's default: $PERFUSE_CLI, else `perfuse` on each worker's PATH when this machine has one
+    there, else the binary built or installed with this package (the same path on every worker)."""
+    if os.environ.get("PERFUSE_CLI"):
+        return os.environ["PERFUSE_CLI"]
+    if shutil.which("perfuse"):
+        return "perfuse"
+    return built_perfuse() or "perfuse"
 
 
 def task_spec(key, steps, perfuse, cwd, env, timeout, global_options):

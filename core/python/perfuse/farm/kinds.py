@@ -7,8 +7,13 @@ the per-frame outputs when their names are known), so the farm never needs to kn
     rig-eval          perfuse rig eval RIG --curve C --frames A-B --out H.%04d.exr --skip-existing
     invert            perfuse invert PHOTO --lut L --frames A-B --out-dir D --skip-existing   (issue 5)
     session-project   perfuse session project SESSION --frames A-B --out-dir D --skip-existing (issue 8)
-    each              any per-frame verb, once per frame, %04d in its arguments replaced by the frame
-                      (geo divergence, convert, ...); the farm skips frames whose --output exists
+    each              any per-frame verb, once per frame, the frame tokens in its arguments replaced by the
+                      frame (geo divergence, convert, ...); the farm skips frames whose --output exists and
+                      passes --overwrite for the others (a retry of a frame that wrote only part of its
+                      outputs replaces that part; a finished frame is never run again)
+
+Frame tokens are the CLI's (perfuse/base/sequence.h): %d, %0Nd (zero-padded to N), a run of N '#'
+(zero-padded to N; a single # as %d), $F / $FN (Houdini); %% is a literal %.
 
 `verb` names the CLI subcommand path; a kind whose verb the built `perfuse` lacks is refused before
 anything is submitted (see `verb_available`). New kinds: `register(BatchKind(...))`.
@@ -19,24 +24,40 @@ import subprocess
 from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
-# The CLI's frame-number pattern (core/cli/verb_rig.cpp): %d or %0Nd.
-FRAME_PATTERN = re.compile(r"%(0?[1-9])?d")
+# The CLI's frame tokens (perfuse/base/sequence.h, one meaning each): %% (a literal %), %d / %0Nd, a run of
+# '#', $F / $FN (not $F followed by a letter). %Nd without the 0 is refused by the CLI and not a token here.
+FRAME_PATTERN = re.compile(r"%%|%(?:0([1-9]))?d|(#+)|\$F([1-9])?(?![A-Za-z_0-9])")
+
+
+def _digits(match):
+    """Digits of zero padding of one token match, or None for %% (not a token)."""
+    if match.group(0) == "%%":
+        return None
+    if match.group(2):
+        run = len(match.group(2))
+        return 0 if run == 1 else run
+    width = match.group(1) or match.group(3)
+    return int(width) if width else 0
+
+
+def has_frame_token(path):
+    """Whether `path` holds a frame token."""
+    return any(_digits(m) is not None for m in FRAME_PATTERN.finditer(path))
 
 
 def frame_path(pattern, frame):
-    """`pattern` with its first %d / %04d replaced by `frame`, as the CLI does; %% stays a literal %."""
+    """`pattern` with every frame token replaced by `frame`, as the CLI does (a path without a token is
+    used as written; in one with a token, %% is a literal %)."""
+    if not has_frame_token(pattern):
+        return pattern
+
     def one(match):
-        width = int(match.group(1)) if match.group(1) else 0
-        return f"{frame:0{width}d}"
-    return FRAME_PATTERN.sub(one, pattern, count=1)
+        digits = _digits(match)
+        return "%" if digits is None else (f"{frame:0{digits}d}" if digits else str(frame))
+    return FRAME_PATTERN.sub(one, pattern)
 
 
-def substitute_frame(argument, frame):
-    """Every %d / %0Nd in one argument replaced by `frame` (the `each` kind)."""
-    def one(match):
-        width = int(match.group(1)) if match.group(1) else 0
-        return f"{frame:0{width}d}"
-    return FRAME_PATTERN.sub(one, argument)
+substitute_frame = frame_path  # every token of one argument of the `each` kind
 
 
 @dataclass
@@ -105,7 +126,7 @@ def _range(first, last):
 # ---- rig eval over a shot -----------------------------------------------------------------------------
 
 def _rig_eval_validate(params):
-    if not FRAME_PATTERN.search(params["out"]):
+    if not has_frame_token(params["out"]):
         raise ValueError(f"rig-eval --out {params['out']!r}: expected a frame pattern such as H.%04d.exr")
 
 
@@ -131,12 +152,12 @@ INVERT_MAPS = ("melanin", "haemoglobin", "shading", "confidence")
 
 
 def _photo_digits(photo):
-    """Digits of PHOTO's frame pattern as `perfuse invert` reads it: a run of '#', or %d / %0Nd."""
-    hashes = re.search(r"#+", photo)
-    if hashes:
-        return len(hashes.group(0))
-    match = FRAME_PATTERN.search(photo)
-    return int(match.group(1)) if match and match.group(1) else 0
+    """Digits of PHOTO's first frame token as `perfuse invert` reads it (0: unpadded)."""
+    for match in FRAME_PATTERN.finditer(photo):
+        digits = _digits(match)
+        if digits is not None:
+            return digits
+    return 0
 
 
 def _invert_outputs(params, frame):
@@ -148,7 +169,7 @@ def _invert_outputs(params, frame):
 
 
 def _invert_validate(params):
-    if not (re.search(r"#", params["photo"]) or FRAME_PATTERN.search(params["photo"])):
+    if not has_frame_token(params["photo"]):
         raise ValueError(f"invert {params['photo']!r}: expected a frame pattern such as photo.%04d.tif or "
                          f"photo.####.tif")
 
@@ -194,14 +215,17 @@ def _each_validate(params):
     if not command:
         raise ValueError("each: give the verb after --, e.g. -- geo divergence --rest r.obj "
                          "--mesh m.%04d.obj --out d.%04d.csv")
-    if not FRAME_PATTERN.search(params["output"]):
+    if not has_frame_token(params["output"]):
         raise ValueError(f"each --output {params['output']!r}: expected a frame pattern such as d.%04d.csv")
 
 
 def _each_steps(params, first, last):
     steps = []
+    # The farm runs a frame only when its --output is missing; what else of that frame is there is the
+    # remains of an interrupted attempt, replaced (the verbs refuse existing outputs otherwise).
+    policy = [] if {"--overwrite", "--skip-existing"} & set(params["extra"]) else ["--overwrite"]
     for frame in range(first, last + 1):
-        argv = [substitute_frame(argument, frame) for argument in params["extra"]]
+        argv = [substitute_frame(argument, frame) for argument in params["extra"]] + policy
         steps.append(Step([frame], argv, [[frame_path(params["output"], frame)]], farm_skips=True))
     return steps
 
