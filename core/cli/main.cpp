@@ -3,6 +3,10 @@
 #include <cstdio>
 #include <map>
 #include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
@@ -25,13 +29,97 @@ VerbRegistration::VerbRegistration(const char* name, int order, AddVerb add) {
 
 namespace {
 constexpr int kExitOk = 0, kExitFailed = 1, kExitUsage = 2;
+
+// Levenshtein distance: how many single-character edits make `a` into `b`.
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j)
+    row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
 }
+
+// The name of `names` nearest to `word`, when near enough to be a slip (a third of its letters, at
+// least two); "" otherwise.
+std::string nearest(const std::string& word, const std::vector<std::string>& names) {
+  std::string best;
+  std::size_t best_distance = std::max<std::size_t>(2, word.size() / 3) + 1;
+  for (const std::string& name : names) {
+    const std::size_t d = edit_distance(word, name);
+    if (d < best_distance) best = name, best_distance = d;
+  }
+  return best;
+}
+
+// The verbs the command line chose, outermost first ("perfuse", "rig", "eval").
+std::vector<CLI::App*> chosen_verbs(CLI::App& app) {
+  std::vector<CLI::App*> chain = {&app};
+  for (std::vector<CLI::App*> chosen = app.get_subcommands(); !chosen.empty();
+       chosen = chain.back()->get_subcommands())
+    chain.push_back(chosen.front());
+  return chain;
+}
+
+// A usage error that helps: an unknown option or verb named with the nearest valid one ("unknown option
+// --melanine; did you mean --melanin?"). Empty when every argument was understood (the parser's own
+// message then says what is wrong).
+std::string unknown_argument_message(CLI::App& app) {
+  const std::vector<CLI::App*> chain = chosen_verbs(app);
+  std::vector<std::string> extras;
+  for (CLI::App* verb : chain)
+    for (const std::string& extra : verb->remaining(false))
+      extras.push_back(extra);
+  if (extras.empty()) return {};
+  std::string where;
+  for (CLI::App* verb : chain)
+    where += (where.empty() ? "" : " ") + verb->get_name();
+  for (const std::string& extra : extras) {
+    if (extra.size() < 2 || extra[0] != '-' || extra == "--") continue;
+    const std::string option = extra.substr(0, extra.find('='));
+    std::vector<std::string> names;  // the verb's options and, falling through, its parents'
+    for (CLI::App* verb : chain)
+      for (const CLI::Option* o : verb->get_options()) {
+        for (const std::string& name : o->get_lnames())
+          names.push_back("--" + name);
+        for (const std::string& name : o->get_snames())
+          names.push_back("-" + name);
+      }
+    const std::string guess = nearest(option, names);
+    return fmt::format("{}: unknown option {}{}", where, option,
+                       guess.empty() ? "" : fmt::format("; did you mean {}?", guess));
+  }
+  // No unknown option: an unknown verb where one was expected, or an argument too many.
+  CLI::App* last = chain.back();
+  std::vector<std::string> verbs;
+  for (const CLI::App* sub : last->get_subcommands([](CLI::App*) { return true; }))
+    verbs.push_back(sub->get_name());
+  if (!verbs.empty()) {
+    const std::string guess = nearest(extras.front(), verbs);
+    return fmt::format("{}: unknown verb \"{}\"{}", where, extras.front(),
+                       guess.empty() ? fmt::format(" (one of: {})", fmt::join(verbs, ", "))
+                                     : fmt::format("; did you mean {}?", guess));
+  }
+  return fmt::format("{}: unexpected argument \"{}\"", where, extras.front());
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"Perfuse: dynamic facial blood flow — capture, rigs and tools for digital skin colour.",
                "perfuse"};
   app.set_version_flag("--version", std::string("perfuse ") + perfuse::version_string());
   app.require_subcommand(1);
+  // Global options anywhere on the line (`perfuse mc run … --threads 1`): a verb passes what it does not
+  // know to its parent. Set before the verbs are added, which inherit it.
+  app.fallthrough();
   int threads = 0;
   bool quiet = false;
   app.add_option("--threads", threads, "Worker threads (0: all cores)")->check(CLI::NonNegativeNumber);
@@ -56,7 +144,8 @@ int main(int argc, char** argv) {
     app.exit(e);
     return kExitOk;
   } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "perfuse: usage error: %s\n", e.what());
+    const std::string unknown = unknown_argument_message(app);
+    std::fprintf(stderr, "perfuse: usage error: %s\n", unknown.empty() ? e.what() : unknown.c_str());
     std::fprintf(stderr, "Run with --help for more information.\n");
     return kExitUsage;
   }
