@@ -138,6 +138,41 @@ def test_dark_series_writes_a_sidecar(tmp_path):
     assert all((out / r["image"]).exists() for r in rows)
 
 
+def test_dark_fit_reads_the_series_capture_dark_writes(tmp_path):
+    """`dark fit --series` on a recorded dark series equals `dark fit FRAMES --temperatures`, value for value.
+    The fake camera reports no temperature, so the test writes temperatures into the sidecar."""
+    out = tmp_path / "dark01"
+    perfuse("-q", "capture", "dark", "--camera", "fake:D", "--frames", 3, "--fps", 20, "--region", "0,0,16,4",
+            "--pixel-format", "Mono16", "--out-dir", out, check_rc=0)
+    series = out / "dark_series.csv"
+    empty = perfuse("-q", "dark", "fit", "--series", series, "--out", tmp_path / "none.exr", check_rc=1)
+    assert "fake_D/frame_000000.tif has no sensor temperature" in empty.stderr, empty.stderr
+    with open(series, newline="") as f:
+        rows = list(csv.DictReader(f))
+    for row, t in zip(rows, (30, 35, 41)):
+        row["temperature_c"] = t
+    with open(series, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    perfuse("-q", "dark", "fit", "--series", series, "--out", tmp_path / "series.exr", check_rc=0)
+    perfuse("-q", "dark", "fit", *[out / r["image"] for r in rows], "--temperatures", "30,35,41", "--out",
+            tmp_path / "frames.exr", check_rc=0)
+    import perfuse as pf
+
+    def values(path):
+        m = pf.load(str(path))
+        return list(m.channel_names), m.array.tolist()
+    assert values(tmp_path / "series.exr") == values(tmp_path / "frames.exr")
+    # Two cameras in one series: choose one.
+    with open(series, "a", newline="") as f:
+        f.write(f"other,{rows[0]['image']},30,10000,0\n")
+    both = perfuse("-q", "dark", "fit", "--series", series, "--out", tmp_path / "both.exr", check_rc=1)
+    assert "holds 2 cameras: fake_D (3 frames), other (1 frames); choose one with --camera" in both.stderr
+    perfuse("-q", "dark", "fit", "--series", series, "--camera", "fake_D", "--out", tmp_path / "one.exr", check_rc=0)
+    assert values(tmp_path / "one.exr") == values(tmp_path / "frames.exr")
+
+
 @pytest.mark.skipif(GV_SIMULATOR is None, reason="aravis-tools (arv-fake-gv-camera-0.8) is not installed")
 @pytest.mark.parametrize("lost_per_thousand", [0, 30])
 def test_gige_vision_simulator_on_loopback(tmp_path, lost_per_thousand):

@@ -97,10 +97,18 @@ void validate_build_inputs(const Map& hn, const Map& neutral_melanin,
       throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: given twice", what));
     check_input(e.map, what, hn);
   }
+  const auto known = [&names] {
+    std::string list;
+    for (const std::string& n : names)
+      list += (list.empty() ? "" : ", ") + n;
+    return list;
+  };
   for (const auto& [name, gain] : options.gains) {
     if (!names.count(name)) {
       throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("gain for \"{}\": no expression of that name", name));
+                  fmt::format("gain for \"{}\": the rig has no expression of that name (it has: {}); add "
+                              "--expression {}=FILE or leave the gain out",
+                              name, known(), name));
     }
     if (!std::isfinite(gain) || gain <= 0) {
       throw Error(ErrorCode::kInvalidArgument,
@@ -110,7 +118,8 @@ void validate_build_inputs(const Map& hn, const Map& neutral_melanin,
   for (const auto& [name, angle] : options.angles) {
     if (!names.count(name)) {
       throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("angle for \"{}\": no expression of that name", name));
+                  fmt::format("angle for \"{}\": the rig has no expression of that name (it has: {})", name,
+                              known()));
     }
     if (!std::isfinite(angle)) {
       throw Error(ErrorCode::kInvalidArgument, fmt::format("angle for \"{}\" is not finite", name));
