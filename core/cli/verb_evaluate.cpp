@@ -4,7 +4,9 @@
 // perfuse evaluate inversion --lut lut.exr --out-dir D [--supersample 4] [--grid 1024] [--json] — the
 // thesis' §3.4.2 and §3.5 experiments (SPEC §3): every normalisation × method on a supersampled synthetic
 // skin image, the metamerism picture, camera effects; heatmaps PNG and inversion_summary.csv.
-// Both make --out-dir when it is missing and refuse to replace its files unless --overwrite.
+// Both make --out-dir when it is missing and refuse to replace its files unless --overwrite, and end with
+// a verdict: what the camera (or table) is good enough for, by which figure, against which threshold
+// (docs/calibration.md and docs/inversion.md, "Verdict"), also in --json as "verdict".
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -140,6 +142,143 @@ void prepare_report_folder(const std::string& folder, const std::vector<std::fil
   check_outputs(outputs, policy);
 }
 
+// ---- verdicts -----------------------------------------------------------------------------------------
+
+// A figure against the thresholds of a verdict (docs/calibration.md, docs/inversion.md: "Verdict").
+struct Verdict {
+  std::string answer;                      // "good", "usable" or "not good enough"
+  std::string figure;                      // what was measured
+  double value = 0, good = 0, usable = 0;  // the figure and its two thresholds (fractions)
+  std::string text;                        // the one paragraph
+  nlohmann::json json() const {
+    return {{"answer", answer},       {"figure", figure},           {"value", value},
+            {"good_threshold", good}, {"usable_threshold", usable}, {"text", text}};
+  }
+};
+
+std::string percent(double fraction) {
+  return fmt::format("{:.3g} %", 100 * fraction);
+}
+
+// "a, b and c".
+std::string listing(const std::vector<std::string>& items) {
+  std::string text;
+  for (std::size_t i = 0; i < items.size(); ++i)
+    text += (i == 0 ? "" : i + 1 == items.size() ? " and " : ", ") + items[i];
+  return text;
+}
+
+// Conditions within `good` and those over it, each with its figure: "bits8 (9.1 %)".
+std::pair<std::vector<std::string>, std::vector<std::string>> split_conditions(
+    const std::vector<std::pair<std::string, double>>& figures, double good) {
+  std::vector<std::string> within, over;
+  for (const auto& [name, value] : figures)
+    (value <= good ? within : over).push_back(fmt::format("{} ({})", name, percent(value)));
+  return {within, over};
+}
+
+// Thresholds of docs/calibration.md, "Verdict": the worst channel's curve RMS under ideal capture.
+constexpr double kCalibrationGood = 0.05, kCalibrationUsable = 0.15;
+
+Verdict calibration_verdict(const nlohmann::json& summary, const std::vector<Condition>& conditions,
+                            const std::string& camera, const std::string& light) {
+  const auto worst = [&](const std::string& name) {
+    double w = 0;
+    for (const auto& [channel, value] : summary.at(name).items())
+      w = std::max(w, value.get<double>());
+    return w;
+  };
+  std::string worst_channel;
+  double ideal = -1;
+  for (const auto& [channel, value] : summary.at("ideal").items())
+    if (value.get<double>() > ideal) ideal = value.get<double>(), worst_channel = channel;
+  std::vector<std::pair<std::string, double>> figures;
+  for (const Condition& c : conditions)
+    if (c.name != "ideal") figures.emplace_back(c.name, worst(c.name));
+  const auto [within, over] = split_conditions(figures, kCalibrationGood);
+  Verdict v;
+  v.figure = "ideal: worst channel's curve RMS relative to its peak";
+  v.value = ideal, v.good = kCalibrationGood, v.usable = kCalibrationUsable;
+  const std::string figure = fmt::format(
+      "the recovered {} x {} curves are within {} of the true ones (worst channel {}, RMS relative to its "
+      "peak, under ideal capture: 16-bit linear, even light, no noise)",
+      camera, light, percent(ideal), worst_channel);
+  if (ideal <= kCalibrationGood) {
+    v.answer = "good";
+    v.text = fmt::format(
+        "Verdict: good enough to calibrate from a chart photo and build the skin table for the "
+        "inversion: {}, within the {} threshold",
+        figure, percent(kCalibrationGood));
+  } else if (ideal <= kCalibrationUsable) {
+    v.answer = "usable";
+    v.text = fmt::format(
+        "Verdict: usable for the inversion (its normalisation absorbs most of a curve error), "
+        "not for colorimetry: {}, over the {} threshold but within {}",
+        figure, percent(kCalibrationGood), percent(kCalibrationUsable));
+  } else {
+    v.answer = "not good enough";
+    v.text = fmt::format(
+        "Verdict: not good enough to calibrate from a chart: {}, over the {} threshold; measure "
+        "the camera's curves instead",
+        figure, percent(kCalibrationUsable));
+  }
+  v.text += " (docs/calibration.md, Verdict).";
+  if (!within.empty())
+    v.text += fmt::format(" Within {} also: {}.", percent(kCalibrationGood), listing(within));
+  if (!over.empty()) v.text += fmt::format(" Over it: {}.", listing(over));
+  v.text += " Capture the chart as linear 16-bit RAW.";
+  return v;
+}
+
+// Thresholds of docs/inversion.md, "Verdict": median relative errors of a 16-bit linear photo.
+constexpr double kInversionGood = 0.01, kInversionUsable = 0.05;
+
+Verdict inversion_verdict(const std::vector<std::pair<std::string, capture::InversionErrors>>& effects,
+                          const std::string& lut, const std::string& method) {
+  const auto worse = [](const capture::InversionErrors& e) {
+    return std::max(e.haemoglobin_median, e.melanin_median);
+  };
+  const capture::InversionErrors* linear = nullptr;
+  std::vector<std::pair<std::string, double>> figures;
+  for (const auto& [name, e] : effects) {
+    if (name == "bits16") linear = &e;
+    if (name != "bits16") figures.emplace_back(name, worse(e));
+  }
+  if (!linear) throw Error(ErrorCode::kInternal, "inversion_verdict: no bits16 condition");
+  const double value = worse(*linear);
+  const auto [within, over] = split_conditions(figures, kInversionGood);
+  const std::string figure = fmt::format(
+      "a 16-bit linear photo inverts through {} ({}) to a median error of {} (haemoglobin) and {} (melanin)",
+      lut, method, percent(linear->haemoglobin_median), percent(linear->melanin_median));
+  Verdict v;
+  v.figure = "bits16: the larger of the haemoglobin and melanin median relative errors";
+  v.value = value, v.good = kInversionGood, v.usable = kInversionUsable;
+  if (value <= kInversionGood) {
+    v.answer = "good";
+    v.text = fmt::format(
+        "Verdict: good enough for melanin and haemoglobin maps from 16-bit linear photos: {}, "
+        "within the {} threshold",
+        figure, percent(kInversionGood));
+  } else if (value <= kInversionUsable) {
+    v.answer = "usable";
+    v.text = fmt::format(
+        "Verdict: usable for relative maps (expression changes), not absolute values: {}, over "
+        "the {} threshold but within {}",
+        figure, percent(kInversionGood), percent(kInversionUsable));
+  } else {
+    v.answer = "not good enough";
+    v.text = fmt::format(
+        "Verdict: not good enough: {}, over the {} threshold; rebuild the table (finer --grid, "
+        "the camera's own curves)",
+        figure, percent(kInversionUsable));
+  }
+  v.text += " (docs/inversion.md, Verdict).";
+  if (!within.empty())
+    v.text += fmt::format(" Within {} also: {}.", percent(kInversionGood), listing(within));
+  if (!over.empty()) v.text += fmt::format(" Over it: {}.", listing(over));
+  return v;
+}
+
 void run_evaluate(const EvaluateOptions& options) {
   const std::filesystem::path out_dir(options.out_dir);
   const std::vector<Condition> conditions = thesis_conditions();
@@ -183,10 +322,12 @@ void run_evaluate(const EvaluateOptions& options) {
   progress.finish();
   const std::filesystem::path csv_path = out_dir / "calibration_errors.csv";
   write_text_atomically(csv_path, csv);
+  const Verdict verdict = calibration_verdict(summary, conditions, options.camera, options.light);
+  summary["verdict"] = verdict.json();
   if (options.json)
     std::cout << summary.dump(2) << "\n";
   else
-    std::cout << csv;
+    std::cout << csv << "\n" << verdict.text << "\n";
 }
 
 struct EvaluateInversionOptions {
@@ -412,6 +553,7 @@ void run_evaluate_inversion(const EvaluateInversionOptions& options) {
     brightest = std::max<double>(brightest, truth.photo.data()[i]);
   const double exposure = 0.9 / std::max(brightest, 1e-12);
   std::vector<image::Map> effect_panels;
+  std::vector<std::pair<std::string, capture::InversionErrors>> effect_errors;
   for (const capture::CameraEffect& effect : effects) {
     const auto start = std::chrono::steady_clock::now();
     const image::Map seen = capture::apply_camera_effect(
@@ -420,6 +562,13 @@ void run_evaluate_inversion(const EvaluateInversionOptions& options) {
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const capture::InversionErrors e = capture::inversion_errors(maps, truth.melanin, truth.haemoglobin);
     record("camera", normalisation, inverse_options.method, effect.name, e, seconds);
+    effect_errors.emplace_back(effect.name, capture::InversionErrors{{},
+                                                                     {},
+                                                                     e.melanin_median,
+                                                                     e.melanin_p95,
+                                                                     e.haemoglobin_median,
+                                                                     e.haemoglobin_p95,
+                                                                     e.flagged_fraction});
     effect_panels.push_back(capture::error_heatmap(e.haemoglobin, options.heatmap_top_camera, effect.name));
     progress.advance();
   }
@@ -433,10 +582,13 @@ void run_evaluate_inversion(const EvaluateInversionOptions& options) {
   progress.finish();
   const fs::path csv_path = out_dir / "inversion_summary.csv";
   write_text_atomically(csv_path, csv);
+  const Verdict verdict =
+      inversion_verdict(effect_errors, options.lut, fmt::format("{} {}", options.normalise, options.method));
+  summary["verdict"] = verdict.json();
   if (options.json)
     std::cout << summary.dump(2) << "\n";
   else
-    std::cout << csv;
+    std::cout << csv << "\n" << verdict.text << "\n";
 }
 
 Run add_evaluate(CLI::App& app) {
