@@ -55,6 +55,8 @@ def render(perfuse):
              "Generated from the program's own `--help` by `scripts/cli_reference.py` (the test `cli_reference`",
              "fails when this page and the program disagree). Conventions for every verb — `--json`, `--threads`,",
              "`--quiet`, exit codes 0 / 1 / 2, atomic outputs — are in the [README](../README.md#the-command-line).",
+             "Every verb that writes refuses an existing output unless `--overwrite` (per-frame verbs keep it with",
+             "`--skip-existing`); frame patterns are `%04d`, `####` or `$F4` (core/include/perfuse/base/sequence.h).",
              ""]
     for words, text in sections(perfuse):
         if not words:
