@@ -4,6 +4,9 @@
 // perfuse evaluate inversion --lut lut.exr --out-dir D [--supersample 4] [--grid 1024] [--json] — the
 // thesis' §3.4.2 and §3.5 experiments (SPEC §3): every normalisation × method on a supersampled synthetic
 // skin image, the metamerism picture, camera effects; heatmaps PNG and inversion_summary.csv.
+// Both make --out-dir when it is missing and refuse to replace its files unless --overwrite, and end with
+// a verdict: what the camera (or table) is good enough for, by which figure, against which threshold
+// (docs/calibration.md and docs/inversion.md, "Verdict"), also in --json as "verdict".
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -17,9 +20,12 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "checked_inputs.h"
+#include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
+#include "perfuse/base/sequence.h"
 #include "perfuse/capture/chart_simulation.h"
 #include "perfuse/capture/curve_plot.h"
 #include "perfuse/capture/inversion_evaluation.h"
@@ -39,6 +45,7 @@ struct EvaluateOptions {
   std::string camera, light = "A", chart = "colorchecker24", out_dir, wavelengths = "400:700:10",
                       free_ends = "R:long,B:short";
   bool json = false;
+  OutputFlags output;
 };
 
 struct Condition {
@@ -122,18 +129,173 @@ void write_plot(const spectral::CameraResponse& truth, const spectral::CameraRes
                    path, options);
 }
 
+// The report's folder: made when missing (a fresh folder per camera is the common case), and the files
+// the run will write refused there unless --overwrite.
+void prepare_report_folder(const std::string& folder, const std::vector<std::filesystem::path>& outputs,
+                           const OutputPolicy& policy) {
+  std::error_code ec;
+  if (!std::filesystem::exists(folder, ec)) std::filesystem::create_directories(folder, ec);
+  if (!std::filesystem::is_directory(folder, ec)) {
+    throw Error(ErrorCode::kFileWrite, fmt::format("--out-dir '{}': not a folder and cannot be made{}",
+                                                   folder, ec ? " (" + ec.message() + ")" : ""));
+  }
+  check_outputs(outputs, policy);
+}
+
+// ---- verdicts -----------------------------------------------------------------------------------------
+
+// A figure against the thresholds of a verdict (docs/calibration.md, docs/inversion.md: "Verdict").
+struct Verdict {
+  std::string answer;                      // "good", "usable" or "not good enough"
+  std::string figure;                      // what was measured
+  double value = 0, good = 0, usable = 0;  // the figure and its two thresholds (fractions)
+  std::string text;                        // the one paragraph
+  nlohmann::json json() const {
+    return {{"answer", answer},       {"figure", figure},           {"value", value},
+            {"good_threshold", good}, {"usable_threshold", usable}, {"text", text}};
+  }
+};
+
+std::string percent(double fraction) {
+  return fmt::format("{:.3g} %", 100 * fraction);
+}
+
+// "a, b and c".
+std::string listing(const std::vector<std::string>& items) {
+  std::string text;
+  for (std::size_t i = 0; i < items.size(); ++i)
+    text += (i == 0 ? "" : i + 1 == items.size() ? " and " : ", ") + items[i];
+  return text;
+}
+
+// Conditions within `good` and those over it, each with its figure: "bits8 (9.1 %)".
+std::pair<std::vector<std::string>, std::vector<std::string>> split_conditions(
+    const std::vector<std::pair<std::string, double>>& figures, double good) {
+  std::vector<std::string> within, over;
+  for (const auto& [name, value] : figures)
+    (value <= good ? within : over).push_back(fmt::format("{} ({})", name, percent(value)));
+  return {within, over};
+}
+
+// Thresholds of docs/calibration.md, "Verdict": the worst channel's curve RMS under ideal capture.
+constexpr double kCalibrationGood = 0.05, kCalibrationUsable = 0.15;
+
+Verdict calibration_verdict(const nlohmann::json& summary, const std::vector<Condition>& conditions,
+                            const std::string& camera, const std::string& light) {
+  const auto worst = [&](const std::string& name) {
+    double w = 0;
+    for (const auto& [channel, value] : summary.at(name).items())
+      w = std::max(w, value.get<double>());
+    return w;
+  };
+  std::string worst_channel;
+  double ideal = -1;
+  for (const auto& [channel, value] : summary.at("ideal").items())
+    if (value.get<double>() > ideal) ideal = value.get<double>(), worst_channel = channel;
+  std::vector<std::pair<std::string, double>> figures;
+  for (const Condition& c : conditions)
+    if (c.name != "ideal") figures.emplace_back(c.name, worst(c.name));
+  const auto [within, over] = split_conditions(figures, kCalibrationGood);
+  Verdict v;
+  v.figure = "ideal: worst channel's curve RMS relative to its peak";
+  v.value = ideal, v.good = kCalibrationGood, v.usable = kCalibrationUsable;
+  const std::string figure = fmt::format(
+      "the recovered {} x {} curves are within {} of the true ones (worst channel {}, RMS relative to its "
+      "peak, under ideal capture: 16-bit linear, even light, no noise)",
+      camera, light, percent(ideal), worst_channel);
+  if (ideal <= kCalibrationGood) {
+    v.answer = "good";
+    v.text = fmt::format(
+        "Verdict: good enough to calibrate from a chart photo and build the skin table for the "
+        "inversion: {}, within the {} threshold",
+        figure, percent(kCalibrationGood));
+  } else if (ideal <= kCalibrationUsable) {
+    v.answer = "usable";
+    v.text = fmt::format(
+        "Verdict: usable for the inversion (its normalisation absorbs most of a curve error), "
+        "not for colorimetry: {}, over the {} threshold but within {}",
+        figure, percent(kCalibrationGood), percent(kCalibrationUsable));
+  } else {
+    v.answer = "not good enough";
+    v.text = fmt::format(
+        "Verdict: not good enough to calibrate from a chart: {}, over the {} threshold; measure "
+        "the camera's curves instead",
+        figure, percent(kCalibrationUsable));
+  }
+  v.text += " (docs/calibration.md, Verdict).";
+  if (!within.empty())
+    v.text += fmt::format(" Within {} also: {}.", percent(kCalibrationGood), listing(within));
+  if (!over.empty()) v.text += fmt::format(" Over it: {}.", listing(over));
+  v.text += " Capture the chart as linear 16-bit RAW.";
+  return v;
+}
+
+// Thresholds of docs/inversion.md, "Verdict": median relative errors of a 16-bit linear photo.
+constexpr double kInversionGood = 0.01, kInversionUsable = 0.05;
+
+Verdict inversion_verdict(const std::vector<std::pair<std::string, capture::InversionErrors>>& effects,
+                          const std::string& lut, const std::string& method) {
+  const auto worse = [](const capture::InversionErrors& e) {
+    return std::max(e.haemoglobin_median, e.melanin_median);
+  };
+  const capture::InversionErrors* linear = nullptr;
+  std::vector<std::pair<std::string, double>> figures;
+  for (const auto& [name, e] : effects) {
+    if (name == "bits16") linear = &e;
+    if (name != "bits16") figures.emplace_back(name, worse(e));
+  }
+  if (!linear) throw Error(ErrorCode::kInternal, "inversion_verdict: no bits16 condition");
+  const double value = worse(*linear);
+  const auto [within, over] = split_conditions(figures, kInversionGood);
+  const std::string figure = fmt::format(
+      "a 16-bit linear photo inverts through {} ({}) to a median error of {} (haemoglobin) and {} (melanin)",
+      lut, method, percent(linear->haemoglobin_median), percent(linear->melanin_median));
+  Verdict v;
+  v.figure = "bits16: the larger of the haemoglobin and melanin median relative errors";
+  v.value = value, v.good = kInversionGood, v.usable = kInversionUsable;
+  if (value <= kInversionGood) {
+    v.answer = "good";
+    v.text = fmt::format(
+        "Verdict: good enough for melanin and haemoglobin maps from 16-bit linear photos: {}, "
+        "within the {} threshold",
+        figure, percent(kInversionGood));
+  } else if (value <= kInversionUsable) {
+    v.answer = "usable";
+    v.text = fmt::format(
+        "Verdict: usable for relative maps (expression changes), not absolute values: {}, over "
+        "the {} threshold but within {}",
+        figure, percent(kInversionGood), percent(kInversionUsable));
+  } else {
+    v.answer = "not good enough";
+    v.text = fmt::format(
+        "Verdict: not good enough: {}, over the {} threshold; rebuild the table (finer --grid, "
+        "the camera's own curves)",
+        figure, percent(kInversionUsable));
+  }
+  v.text += " (docs/inversion.md, Verdict).";
+  if (!within.empty())
+    v.text += fmt::format(" Within {} also: {}.", percent(kInversionGood), listing(within));
+  if (!over.empty()) v.text += fmt::format(" Over it: {}.", listing(over));
+  return v;
+}
+
 void run_evaluate(const EvaluateOptions& options) {
   const std::filesystem::path out_dir(options.out_dir);
-  if (!std::filesystem::is_directory(out_dir))
-    throw Error(ErrorCode::kFileWrite, fmt::format("--out-dir '{}': not a folder", options.out_dir));
+  const std::vector<Condition> conditions = thesis_conditions();
+  std::vector<std::filesystem::path> outputs = {out_dir / "calibration_errors.csv"};
+  for (const Condition& condition : conditions) {
+    outputs.push_back(out_dir / fmt::format("curves_{}.png", condition.name));
+    if (condition.jpeg_quality > 0) outputs.push_back(out_dir / fmt::format("chart_{}.jpg", condition.name));
+  }
+  prepare_report_folder(options.out_dir, outputs, options.output.policy());
   capture::CalibrationOptions calibration;
   calibration.grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
   calibration.free_ends = capture::parse_free_ends(options.free_ends);
   const capture::Chart chart = capture::read_chart(options.chart, calibration.grid);
+  check_json_kind(options.camera, {"camera_calibration"}, "evaluate calibration --camera");
   const spectral::CameraResponse truth =
       spectral::combined_with_light(capture::read_camera(options.camera, calibration.grid),
                                     spectral::light_spectrum(options.light, calibration.grid));
-  const std::vector<Condition> conditions = thesis_conditions();
   Progress progress("evaluating " + options.camera, static_cast<std::int64_t>(conditions.size()));
   nlohmann::json summary = nlohmann::json::object();
   std::string csv = "condition,channel,rms_relative,sigma,snr_db\n";
@@ -160,10 +322,12 @@ void run_evaluate(const EvaluateOptions& options) {
   progress.finish();
   const std::filesystem::path csv_path = out_dir / "calibration_errors.csv";
   write_text_atomically(csv_path, csv);
+  const Verdict verdict = calibration_verdict(summary, conditions, options.camera, options.light);
+  summary["verdict"] = verdict.json();
   if (options.json)
     std::cout << summary.dump(2) << "\n";
   else
-    std::cout << csv;
+    std::cout << csv << "\n" << verdict.text << "\n";
 }
 
 struct EvaluateInversionOptions {
@@ -171,6 +335,7 @@ struct EvaluateInversionOptions {
   int supersample = 4, grid = 1024;
   double heatmap_top = 0.01, heatmap_top_camera = 0.25;
   bool json = false;
+  OutputFlags output;
 };
 
 std::string lut_metadata(const image::Map& lut, const char* key, const std::string& path) {
@@ -242,11 +407,46 @@ std::vector<capture::CameraEffect> inversion_effects() {
   return effects;
 }
 
+// The normalisation × method pairs of the thesis' §3.4.2 comparison (bilinear works in cotton space only).
+struct Combination {
+  capture::Normalisation normalisation;
+  capture::InversionMethod method;
+};
+
+std::vector<Combination> inversion_combinations() {
+  std::vector<Combination> combinations;
+  for (auto n : {capture::Normalisation::kSpherical, capture::Normalisation::kCotton})
+    for (auto m : {capture::InversionMethod::kMesh, capture::InversionMethod::kNatural,
+                   capture::InversionMethod::kNearest, capture::InversionMethod::kBilinear})
+      if (m != capture::InversionMethod::kBilinear || n == capture::Normalisation::kCotton)
+        combinations.push_back({n, m});
+  return combinations;
+}
+
+// Every file `evaluate inversion` writes into `out_dir`.
+std::vector<std::filesystem::path> inversion_outputs(const std::filesystem::path& out_dir) {
+  std::vector<std::filesystem::path> outputs = {out_dir / "inversion_summary.csv",
+                                                out_dir / "haemoglobin_errors.png"};
+  for (const Combination& c : inversion_combinations()) {
+    outputs.push_back(out_dir / fmt::format("errors_{}_{}.png", capture::normalisation_name(c.normalisation),
+                                            capture::inversion_method_name(c.method)));
+    if (c.method == capture::InversionMethod::kMesh)
+      outputs.push_back(out_dir /
+                        fmt::format("metamerism_{}.png", capture::normalisation_name(c.normalisation)));
+  }
+  const std::vector<capture::CameraEffect> effects = inversion_effects();
+  for (const capture::CameraEffect& effect : effects)
+    if (effect.jpeg_quality > 0) outputs.push_back(out_dir / fmt::format("skin_{}.jpg", effect.name));
+  for (std::size_t row = 0; row * 6 < effects.size(); ++row)
+    outputs.push_back(out_dir / fmt::format("camera_effects_{}.png", row + 1));
+  return outputs;
+}
+
 void run_evaluate_inversion(const EvaluateInversionOptions& options) {
   namespace fs = std::filesystem;
   const fs::path out_dir(options.out_dir);
-  if (!fs::is_directory(out_dir))
-    throw Error(ErrorCode::kFileWrite, fmt::format("--out-dir '{}': not a folder", options.out_dir));
+  prepare_report_folder(options.out_dir, inversion_outputs(out_dir), options.output.policy());
+  check_image_kind(options.lut, {"skin_table"}, "evaluate inversion --lut");
   const image::Map lut = image::read_map(options.lut);
   const spectral::SkinLutAxes axes = spectral::skin_lut_axes(lut, options.lut);
   const std::string model_text = lut_metadata(lut, "perfuse:Model", options.lut);
@@ -261,19 +461,14 @@ void run_evaluate_inversion(const EvaluateInversionOptions& options) {
       options.camera.empty() ? lut_metadata(lut, "perfuse:Camera", options.lut) : options.camera;
   const std::string light_name =
       options.light.empty() ? lut_metadata(lut, "perfuse:Light", options.lut) : options.light;
+  // `lut build` records a calibrated camera.json's light as "none (in the calibrated camera curves)":
+  // its curves hold the light already, so it is flat here too.
+  const bool flat = light_name.rfind("none", 0) == 0;
   const spectral::CameraResponse filters = spectral::combined_with_light(
-      capture::read_camera(camera_path, grid), spectral::light_spectrum(light_name, grid));
+      capture::read_camera(camera_path, grid),
+      flat ? spectral::Spectrum(grid, 1.0) : spectral::light_spectrum(light_name, grid));
 
-  struct Combination {
-    capture::Normalisation normalisation;
-    capture::InversionMethod method;
-  };
-  std::vector<Combination> combinations;
-  for (auto n : {capture::Normalisation::kSpherical, capture::Normalisation::kCotton})
-    for (auto m : {capture::InversionMethod::kMesh, capture::InversionMethod::kNatural,
-                   capture::InversionMethod::kNearest, capture::InversionMethod::kBilinear})
-      if (m != capture::InversionMethod::kBilinear || n == capture::Normalisation::kCotton)
-        combinations.push_back({n, m});
+  const std::vector<Combination> combinations = inversion_combinations();
   const std::vector<capture::CameraEffect> effects = inversion_effects();
   Progress progress("evaluating inversion with " + options.lut,
                     static_cast<std::int64_t>(3 + combinations.size() + effects.size()));
@@ -358,6 +553,7 @@ void run_evaluate_inversion(const EvaluateInversionOptions& options) {
     brightest = std::max<double>(brightest, truth.photo.data()[i]);
   const double exposure = 0.9 / std::max(brightest, 1e-12);
   std::vector<image::Map> effect_panels;
+  std::vector<std::pair<std::string, capture::InversionErrors>> effect_errors;
   for (const capture::CameraEffect& effect : effects) {
     const auto start = std::chrono::steady_clock::now();
     const image::Map seen = capture::apply_camera_effect(
@@ -366,6 +562,13 @@ void run_evaluate_inversion(const EvaluateInversionOptions& options) {
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const capture::InversionErrors e = capture::inversion_errors(maps, truth.melanin, truth.haemoglobin);
     record("camera", normalisation, inverse_options.method, effect.name, e, seconds);
+    effect_errors.emplace_back(effect.name, capture::InversionErrors{{},
+                                                                     {},
+                                                                     e.melanin_median,
+                                                                     e.melanin_p95,
+                                                                     e.haemoglobin_median,
+                                                                     e.haemoglobin_p95,
+                                                                     e.flagged_fraction});
     effect_panels.push_back(capture::error_heatmap(e.haemoglobin, options.heatmap_top_camera, effect.name));
     progress.advance();
   }
@@ -379,10 +582,13 @@ void run_evaluate_inversion(const EvaluateInversionOptions& options) {
   progress.finish();
   const fs::path csv_path = out_dir / "inversion_summary.csv";
   write_text_atomically(csv_path, csv);
+  const Verdict verdict =
+      inversion_verdict(effect_errors, options.lut, fmt::format("{} {}", options.normalise, options.method));
+  summary["verdict"] = verdict.json();
   if (options.json)
     std::cout << summary.dump(2) << "\n";
   else
-    std::cout << csv;
+    std::cout << csv << "\n" << verdict.text << "\n";
 }
 
 Run add_evaluate(CLI::App& app) {
@@ -401,12 +607,13 @@ Run add_evaluate(CLI::App& app) {
       ->capture_default_str();
   calibration
       ->add_option("--out-dir", options->out_dir,
-                   "Folder for calibration_errors.csv and curves_CONDITION.png")
+                   "Folder for calibration_errors.csv and curves_CONDITION.png (made if missing)")
       ->required();
   calibration->add_option("--wavelengths", options->wavelengths, "FIRST:LAST:STEP in nm")
       ->capture_default_str();
   calibration->add_option("--free-ends", options->free_ends, "Unclamped ends")->capture_default_str();
   calibration->add_flag("--json", options->json, "Summary: RMS per condition and channel");
+  add_output_flags(calibration, options->output);
 
   auto inversion_options = std::make_shared<EvaluateInversionOptions>();
   CLI::App* inversion = verb->add_subcommand(
@@ -415,7 +622,7 @@ Run add_evaluate(CLI::App& app) {
   inversion->add_option("--lut", inversion_options->lut, "Skin LUT EXR from `perfuse lut build`")->required();
   inversion
       ->add_option("--out-dir", inversion_options->out_dir,
-                   "Folder for the heatmaps and inversion_summary.csv")
+                   "Folder for the heatmaps and inversion_summary.csv (made if missing)")
       ->required();
   inversion->add_option("--camera", inversion_options->camera,
                         "Camera curves (default: the LUT's perfuse:Camera)");
@@ -439,6 +646,7 @@ Run add_evaluate(CLI::App& app) {
                    "Relative error at the top of the colour bar, camera-effect heatmaps")
       ->capture_default_str();
   inversion->add_flag("--json", inversion_options->json, "Summary as JSON");
+  add_output_flags(inversion, inversion_options->output);
   return [options, calibration, inversion_options, inversion] {
     if (calibration->parsed()) run_evaluate(*options);
     if (inversion->parsed()) run_evaluate_inversion(*inversion_options);

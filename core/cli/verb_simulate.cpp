@@ -12,6 +12,8 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "checked_inputs.h"
+#include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
@@ -31,14 +33,17 @@ struct SimulateChartOptions {
   std::string chart = "colorchecker24", camera, light = "A", out, wavelengths = "400:700:10", noise;
   capture::ChartPhotoOptions photo;
   bool json = false;
+  OutputFlags output;
 };
 
 void run_simulate_chart(const SimulateChartOptions& options) {
+  check_output(options.out, options.output.policy());
   Progress progress("simulating " + options.out, 3);
   const spectral::WavelengthGrid grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
   const capture::Chart chart = capture::read_chart(options.chart, grid);
   std::string light_note;
   const spectral::Spectrum light = spectral::light_spectrum(options.light, grid, &light_note);
+  check_json_kind(options.camera, {"camera_calibration"}, "simulate chart --camera");
   const spectral::CameraResponse camera = capture::read_camera(options.camera, grid);
   capture::ChartPhotoOptions photo_options = options.photo;
   if (!options.noise.empty()) {
@@ -58,6 +63,7 @@ void run_simulate_chart(const SimulateChartOptions& options) {
       capture::simulate_chart_photo(chart, spectral::combined_with_light(camera, light), photo_options);
   progress.advance();
   image::Map out = photo.image;
+  out.metadata()["perfuse:Kind"] = image::MetadataValue::from_string("chart_photo");  // base/file_kind.h
   out.metadata()["perfuse:Chart"] = image::MetadataValue::from_string(chart.origin);
   out.metadata()["perfuse:Camera"] = image::MetadataValue::from_string(options.camera);
   out.metadata()["perfuse:Light"] = image::MetadataValue::from_string(options.light);
@@ -101,25 +107,26 @@ struct SimulateSkinOptions {
   std::string melanin, haemoglobin, shading, camera, light = "D65", out, wavelengths = "400:700:10", noise;
   std::string params = spectral::kVerbDefaultSkinParameters;
   capture::SkinPhotoOptions photo;
-  bool overwrite = false;
+  OutputFlags output;
 };
 
 void run_simulate_skin(const SimulateSkinOptions& options) {
+  check_output(options.out, options.output.policy());
   check_writable_target(options.out);
-  if (!options.overwrite && std::filesystem::exists(options.out)) {
-    throw Error(ErrorCode::kFileWrite,
-                fmt::format("{}: already exists (pass --overwrite to replace it)", options.out));
-  }
   Progress progress("simulating " + options.out, 3);
   const spectral::WavelengthGrid grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
   std::string light_note;
   const spectral::Spectrum light = spectral::light_spectrum(options.light, grid, &light_note);
+  check_json_kind(options.camera, {"camera_calibration"}, "simulate skin --camera");
   const spectral::CameraResponse camera = capture::read_camera(options.camera, grid);
   const spectral::SkinParameters skin = spectral::skin_parameters_from(options.params, "--params");
-  const image::Map melanin = image::read_quantity(options.melanin, "melanin");
-  const image::Map haemoglobin = image::read_quantity(options.haemoglobin, "haemoglobin");
+  check_not_swapped(options.melanin, options.haemoglobin, "simulate skin");
+  const image::Map melanin = read_checked_quantity(options.melanin, "melanin", "simulate skin --melanin");
+  const image::Map haemoglobin =
+      read_checked_quantity(options.haemoglobin, "haemoglobin", "simulate skin --haemoglobin");
   image::Map shading;
-  if (!options.shading.empty()) shading = image::read_quantity(options.shading, "shading");
+  if (!options.shading.empty())
+    shading = read_checked_quantity(options.shading, "shading", "simulate skin --shading");
   capture::SkinPhotoOptions photo_options = options.photo;
   if (!options.noise.empty())
     std::tie(photo_options.noise_photon, photo_options.noise_thermal) = parse_noise(options.noise);
@@ -174,6 +181,7 @@ Run add_simulate(CLI::App& app) {
   chart->add_option("--seed", options->photo.seed, "Noise seed")->capture_default_str();
   chart->add_flag("--bayer", options->photo.bayer, "Noise on an RGGB mosaic, then demosaiced");
   chart->add_flag("--json", options->json, "Machine-readable summary (points, irradiance)");
+  add_output_flags(chart, options->output);
 
   auto skin = std::make_shared<SimulateSkinOptions>();
   CLI::App* s = verb->add_subcommand(
@@ -194,7 +202,7 @@ Run add_simulate(CLI::App& app) {
   s->add_option("--noise", skin->noise, "SIGMA_P,SIGMA_T of Eq 3.12 (relative to full scale)");
   s->add_option("--seed", skin->photo.seed, "Noise seed")->capture_default_str();
   s->add_option("--out", skin->out, "Output image (TIFF/PNG: 16-bit integer; EXR: float)")->required();
-  s->add_flag("--overwrite", skin->overwrite, "Replace an existing output");
+  add_output_flags(s, skin->output);
   return [options, chart, skin, s] {
     if (chart->parsed()) run_simulate_chart(*options);
     if (s->parsed()) run_simulate_skin(*skin);
