@@ -29,7 +29,7 @@ class PerfusePreferences(bpy.types.AddonPreferences):
         update=lambda self, context: core.reset())
     library_path: StringProperty(
         name="Library", subtype="FILE_PATH",
-        description="libperfuse.so to load (empty: $PERFUSE_LIBRARY, then the bundled copy)",
+        description="The Perfuse library to load (empty: $PERFUSE_LIBRARY, then the bundled host runtime)",
         update=lambda self, context: core.reset())
 
     def draw(self, context):
@@ -68,6 +68,7 @@ class PERFUSE_PT_object(bpy.types.Panel):
             for line in text.splitlines():
                 layout.label(text=line, icon="ERROR")
             return
+        layout.label(text=text.splitlines()[-1], icon="INFO")  # which path computes: native or numpy
         layout.operator(ops.PERFUSE_OT_import_rig.bl_idname, icon="IMPORT")
         if obj is None or obj.type != "MESH":
             layout.label(text="Select a mesh to drive a rig", icon="INFO")

@@ -93,7 +93,16 @@ def status():
         perfuse = load()
     except CoreMissing as error:
         return False, str(error)
-    return True, f"Perfuse {perfuse.version()} ({Path(perfuse.__file__).parent})"
+    return True, f"Perfuse {perfuse.version()} ({Path(perfuse.__file__).parent})\n{path_in_use(perfuse)}"
+
+
+def path_in_use(perfuse):
+    """One line for the panel: which path computes — the bundled native host runtime, or the numpy path
+    (and why), which gives the same numbers more slowly (docs/python_fallback.md)."""
+    backend = perfuse.backend()
+    if backend.startswith("native"):
+        return f"Core: native, {Path(backend[len('native ('):-1]).name}"
+    return f"Core: numpy path, slower ({backend[len('numpy ('):-1]})"
 
 
 def reset():

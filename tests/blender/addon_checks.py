@@ -171,6 +171,7 @@ def check_install(args):
           f"the add-on's core runs on {backend}, not the bundled host runtime {runtime}")
     ok, text = core.status()
     check(ok and perfuse.version() in text, f"core status: {text}")
+    check(text.splitlines()[-1] == "Core: native, libperfuse_runtime.so", f"the panel's path line: {text}")
     # The preferences live under the add-on's own package name (AddonPreferences.bl_idname = __package__),
     # and the core finds them there: a Library preference that does not exist is what it reports.
     prefs = bpy.context.preferences.addons[ADDON].preferences
