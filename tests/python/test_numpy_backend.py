@@ -503,7 +503,10 @@ h0 = perfuse.load(rig.file_path("h0.exr"), ["h0"])
 np.save(sys.argv[2] + "/h0.npy", h0.array)
 positions = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
 report["divergence"] = perfuse.Divergence(positions, [4], [0, 1, 2, 3]).per_vertex(positions * 1.1).tolist()
-for name, call in {"save": lambda: h0.save(sys.argv[2] + "/x.exr"), "transform": lambda: h0.transform("ACEScg"),
+from perfuse import host
+baked = host.bake_sequence(rig, [1, 2], lambda frame: {"joy": 0.3 * frame}, sys.argv[2] + "/bake")
+report["baked"] = [str(path) for path in baked.written]
+for name, call in {"save": lambda: h0.save(sys.argv[2] + "/x.png"), "transform": lambda: h0.transform("ACEScg"),
                    "color_spaces": perfuse.color_spaces}.items():
     try:
         call()
@@ -548,6 +551,11 @@ def test_the_binding_works_with_the_numpy_backend_and_no_library(rigs, tmp_path)
     np.testing.assert_allclose(report["divergence"], 0.2, atol=1e-6)  # a uniform scale s: 2 (s - 1)
     for name in ("save", "transform", "color_spaces"):
         assert "needs the native library" in report[name] and "PERFUSE_BACKEND=numpy" in report[name], name
+    # The bake writes its EXR sequence on the numpy backend too (its own OpenEXR writer).
+    assert [os.path.basename(path) for path in report["baked"]] == ["haemoglobin.0001.exr", "haemoglobin.0002.exr"]
+    for frame, path in zip((1, 2), report["baked"]):
+        assert_equal_within_rounding(perfuse.load(path).array, native.evaluate({"joy": 0.3 * frame}).array,
+                                     f"baked frame {frame}")
     assert report["callback"] == [[int(perfuse.ErrorCode.FILE_NOT_FOUND), f"{tmp_path}/absent.exr: no such file"]]
 
 

@@ -10,6 +10,7 @@ import os
 import shutil
 import struct
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -195,3 +196,46 @@ def test_what_the_reader_does_not_decode_needs_the_native_library(tmp_path, oiio
     perfuse.Map.from_array(ramp(3, 4, 5) + 0.5, ["R", "G", "B"]).save(png)
     error = errors_of(lambda: _numpy.load(png))
     assert isinstance(error, perfuse.NativeLibraryRequired) and "PNG" in str(error) and str(png) in str(error)
+
+
+@pytest.mark.parametrize("pixel_type", ["float", "half"])
+def test_numpy_written_files_read_bit_exact_through_openimageio_and_the_host_runtime(tmp_path, pixel_type):
+    """The numpy backend's writer (exr.encode: scanline, ZIP, Perfuse's tags) against the two native
+    readers: OpenImageIO in libperfuse, and tinyexr in the host runtime (a child process on it)."""
+    pixels = ramp(3, 41, 29)
+    pixels[1, 3, 4] = np.nan
+    written = _numpy.Map.from_array(pixels, ["melanin", "haemoglobin", "beta"])
+    written.unit = "volume fraction"
+    path = tmp_path / "numpy.exr"
+    written.save(path, pixel_type)
+    expected = pixels if pixel_type == "float" else pixels.astype(np.float16).astype(np.float32)
+    native = perfuse.load(path)
+    assert native.channel_names == ("melanin", "haemoglobin", "beta")  # perfuse:ChannelOrder written
+    assert (native.unit, native.color_space) == ("volume fraction", "Raw")
+    assert np.array_equal(bits(native.array), bits(expected)), pixel_type
+    assert np.array_equal(bits(_numpy.load(path).array), bits(expected))
+    # Read as a file with a half channel, saved again "default": still half.
+    again = tmp_path / "again.exr"
+    _numpy.load(path).save(again)
+    assert np.array_equal(bits(perfuse.load(again).array), bits(expected))
+    runtime = os.path.join(os.path.dirname(os.environ.get("PERFUSE_LIBRARY", "build/lib/libperfuse.so")),
+                           "libperfuse_runtime.so")
+    code = ("import sys, numpy, perfuse; m = perfuse.load(sys.argv[1]); "
+            "print(m.channel_names, m.unit); numpy.save(sys.argv[2], m.array)")
+    env = dict(os.environ, PERFUSE_LIBRARY=runtime)
+    result = subprocess.run([sys.executable, "-c", code, str(path), str(tmp_path / "runtime.npy")], env=env,
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert "('melanin', 'haemoglobin', 'beta') volume fraction" in result.stdout
+    assert np.array_equal(bits(np.load(tmp_path / "runtime.npy")), bits(expected))
+
+
+def test_numpy_save_refuses_what_it_cannot_write(tmp_path):
+    written = _numpy.Map.from_array(ramp(1, 4, 4), ["Y"])
+    with pytest.raises(perfuse.NativeLibraryRequired, match="preview.png"):
+        written.save(tmp_path / "preview.png")
+    with pytest.raises(perfuse.InvalidArgumentError, match="uint8"):
+        written.save(tmp_path / "a.exr", "uint8")
+    with pytest.raises(perfuse.FileWriteError, match="does not exist"):
+        written.save(tmp_path / "missing" / "a.exr")
+    assert sorted(p.name for p in tmp_path.iterdir()) == []

@@ -263,3 +263,62 @@ def read_channels(path, names=None, data=None, header=None):
             planes[channel.name] = numpy.ascontiguousarray(image[:, start:stop]).view(channel.dtype).reshape(height, width)
         start = stop
     return planes
+
+
+# ---- writing (what the native writers write: scanline, ZIP, half or float, Perfuse's tags) ----
+
+def _apply_predictor_and_interleave(raw):
+    """The inverse of _undo_predictor_and_interleave: even bytes then odd bytes, each as its difference
+    (+128) from the byte before (ImfZip.cpp)."""
+    values = numpy.frombuffer(raw, dtype=numpy.uint8)
+    if values.size == 0:
+        return b""
+    half = (values.size + 1) // 2
+    split = numpy.empty_like(values)
+    split[:half] = values[0::2]
+    split[half:] = values[1::2]
+    out = split.copy()
+    out[1:] = split[1:] - split[:-1] + 128  # uint8 arithmetic wraps modulo 256, as the C loop does
+    return out.tobytes()
+
+
+def _attribute(name, kind, value):
+    return name.encode() + b"\0" + kind.encode() + b"\0" + struct.pack("<i", len(value)) + value
+
+
+def encode(planes, names, half, attributes):
+    """The bytes of a scanline OpenEXR file, ZIP-compressed (16 lines a chunk): planes (C, H, W) float32
+    in `names`' order (stored sorted by name, as OpenEXR requires); half: per channel; attributes:
+    {name: str} string attributes (perfuse:ChannelOrder, perfuse:ColorSpace, perfuse:Unit, ...)."""
+    channels, height, width = planes.shape
+    order = sorted(range(channels), key=lambda c: names[c].encode())
+    dtypes = [numpy.dtype("<f2") if half[c] else numpy.dtype("<f4") for c in order]
+    channel_list = b"".join(names[c].encode() + b"\0" + struct.pack("<iB3xii", 1 if half[c] else 2, 0, 1, 1)
+                            for c in order) + b"\0"
+    box = struct.pack("<iiii", 0, 0, width - 1, height - 1)
+    header = struct.pack("<ii", MAGIC, 2)
+    header += _attribute("channels", "chlist", channel_list)
+    header += _attribute("compression", "compression", bytes([COMPRESSIONS.index("zip")]))
+    header += _attribute("dataWindow", "box2i", box)
+    header += _attribute("displayWindow", "box2i", box)
+    header += _attribute("lineOrder", "lineOrder", b"\0")
+    header += _attribute("pixelAspectRatio", "float", struct.pack("<f", 1.0))
+    header += _attribute("screenWindowCenter", "v2f", struct.pack("<ff", 0.0, 0.0))
+    header += _attribute("screenWindowWidth", "float", struct.pack("<f", 1.0))
+    for name, text in sorted(attributes.items()):
+        header += _attribute(name, "string", text.encode("utf-8"))
+    header += b"\0"
+    lines = LINES_PER_CHUNK["zip"]
+    typed = [planes[c].astype(dtype) for c, dtype in zip(order, dtypes)]
+    chunks = []
+    for y in range(0, height, lines):
+        rows = range(y, min(y + lines, height))
+        raw = b"".join(plane[row].tobytes() for row in rows for plane in typed)
+        packed = zlib.compress(_apply_predictor_and_interleave(raw), 6)
+        chunks.append(struct.pack("<ii", y, len(packed) if len(packed) < len(raw) else len(raw)) +
+                      (packed if len(packed) < len(raw) else raw))
+    offsets, at = [], len(header) + 8 * len(chunks)
+    for chunk in chunks:
+        offsets.append(at)
+        at += len(chunk)
+    return header + struct.pack(f"<{len(offsets)}Q", *offsets) + b"".join(chunks)

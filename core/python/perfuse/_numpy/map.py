@@ -3,7 +3,8 @@ by perfuse._numpy.exr as the native library reads them through OpenImageIO (core
 the same channel order, pixel values, colour-space and unit tags.
 
 Map.array is the map's own float32 array (channels, height, width), so views stay valid after close(),
-as they do under the native backend. Saving and colour transforms need the native library.
+as they do under the native backend. Saving writes OpenEXR (exr.encode); colour transforms need the
+native library.
 """
 
 import os
@@ -14,7 +15,7 @@ from . import exr
 from .report import error, native_required
 from .._convert import int_in, path_in, text_in
 from .._map_base import MapBase, PixelType, names_in, pixel_type_in, selection_in
-from ..errors import ChannelNotFoundError, FileReadError, InvalidArgumentError, MissingFileError
+from ..errors import ChannelNotFoundError, FileReadError, FileWriteError, InvalidArgumentError, MissingFileError
 
 __all__ = ["Map", "PixelType", "load", "load_quantity", "read_file_info"]
 
@@ -31,8 +32,9 @@ def _release_nothing(store):
 class _Store:
     """What a numpy Map holds: pixels and tags."""
 
-    def __init__(self, pixels, names, color_space="Raw", unit=""):
+    def __init__(self, pixels, names, color_space="Raw", unit="", file_half=None):
         self.pixels, self.names, self.color_space, self.unit = pixels, list(names), color_space, unit
+        self.file_half = file_half  # per channel, whether the file it was read from stored it as half
 
 
 def default_channel_names(count):
@@ -142,10 +144,39 @@ class Map(MapBase):
         return self._live().pixels
 
     def save(self, path, pixel_type="default"):
-        """Needs the native library (image writing is OpenImageIO's): raises NativeLibraryRequired."""
-        pixel_type_in(pixel_type)
-        self._live()
-        raise native_required(f"Map.save ({os.fspath(path)})")
+        """Writes the map atomically (beside, then renamed) as OpenEXR — the one format the numpy backend
+        writes — scanline, ZIP, with the tags the native writers store (channel order, colour space, unit),
+        so either backend reads it back the same. pixel_type: "default" (the file's own type when read,
+        else float), "float" or "half"; other formats and types need the native library."""
+        code = pixel_type_in(pixel_type)
+        store, path = self._live(), os.fspath(path)
+        if not path.lower().endswith(".exr"):
+            raise native_required(f"Map.save ({path}): the numpy backend writes OpenEXR (.exr) only")
+        if code not in (PixelType.DEFAULT, PixelType.FLOAT, PixelType.HALF):
+            raise error(InvalidArgumentError, f"{path}: openexr cannot store {pixel_type} pixels (EXR: half or float)")
+        count = len(store.names)
+        if code == PixelType.DEFAULT:
+            half = list(store.file_half) if store.file_half and len(store.file_half) == count else [False] * count
+        else:
+            half = [code == PixelType.HALF] * count
+        attributes = {COLOR_SPACE_ATTRIBUTE: store.color_space}
+        if not any("," in name for name in store.names):
+            attributes[CHANNEL_ORDER_ATTRIBUTE] = ",".join(store.names)
+        if store.unit:
+            attributes[UNIT_ATTRIBUTE] = store.unit
+        data = exr.encode(numpy.ascontiguousarray(store.pixels, dtype=numpy.float32), store.names, half, attributes)
+        folder = os.path.dirname(path) or "."
+        if not os.path.isdir(folder):
+            raise error(FileWriteError, f"cannot write {path}: folder {folder} does not exist")
+        temporary = os.path.join(folder, f".{os.path.basename(path)}.tmp-{os.getpid()}.exr")
+        try:
+            with open(temporary, "wb") as stream:
+                stream.write(data)
+            os.replace(temporary, path)
+        except OSError as failure:
+            if os.path.exists(temporary):
+                os.remove(temporary)
+            raise error(FileWriteError, f"cannot write {path}: {failure.strerror or failure}") from None
 
     def transform(self, to_space, from_space=None, config=None):
         """Needs the native library (colour is OpenColorIO's): raises NativeLibraryRequired."""
@@ -265,7 +296,9 @@ def _read_map(path, channels=None):
     pixels = numpy.empty((len(wanted), info.height, info.width), dtype=numpy.float32)
     for c, channel in enumerate(wanted):
         pixels[c] = _as_float32(planes[channel], info.pixel_types[info.channel_names.index(channel)])
-    return Map._of(pixels, wanted, info.color_space, info.unit)
+    result = Map._of(pixels, wanted, info.color_space, info.unit)
+    result._live().file_half = [info.pixel_types[info.channel_names.index(c)] == "half" for c in wanted]
+    return result
 
 
 def load(path, channels=None):
