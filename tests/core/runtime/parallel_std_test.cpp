@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <mutex>
 #include <set>
 #include <stdexcept>
@@ -15,6 +16,8 @@
 #include "perfuse/base/threads.h"
 
 namespace {
+
+const std::thread::id caller = std::this_thread::get_id();
 
 TEST(ParallelStd, CoversEveryIndexExactlyOnceInChunksOfAtLeastTheGrain) {
   for (int count : {1, 2, 7, 64, 1000, 4097}) {
@@ -57,6 +60,42 @@ TEST(ParallelStd, TheBodysExceptionReachesTheCaller) {
                std::runtime_error);
   EXPECT_GT(calls.load(), 0);
   EXPECT_THROW(perfuse::parallel_chunks(10, 1, -1, [](int, int) {}), perfuse::Error);
+}
+
+TEST(ParallelStd, KeepsItsWorkersFromCallToCall) {
+  auto worker_ids = [] {
+    std::mutex mutex;
+    std::set<std::thread::id> ids;
+    perfuse::parallel_chunks(64, 1, 3, [&](int, int) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      std::lock_guard<std::mutex> lock(mutex);
+      if (std::this_thread::get_id() != caller) ids.insert(std::this_thread::get_id());
+    });
+    return ids;
+  };
+  const std::set<std::thread::id> first = worker_ids(), second = worker_ids();
+  ASSERT_FALSE(second.empty());
+  for (const auto& id : second)
+    EXPECT_TRUE(first.count(id)) << "a new thread in the second call";
+}
+
+TEST(ParallelStd, NestedAndConcurrentCallsCoverEveryIndex) {
+  // A parallel call inside a chunk runs on that chunk's thread; two callers at once both finish.
+  std::vector<std::atomic<int>> hits(200 * 50);
+  auto nested = [&] {
+    perfuse::parallel_chunks(200, 1, 2, [&](int begin, int end) {
+      for (int i = begin; i < end; ++i)
+        perfuse::parallel_chunks(50, 1, 2, [&](int b, int e) {
+          for (int j = b; j < e; ++j)
+            ++hits[i * 50 + j];
+        });
+    });
+  };
+  std::thread other(nested);
+  nested();
+  other.join();
+  for (std::size_t k = 0; k < hits.size(); ++k)
+    ASSERT_EQ(hits[k].load(), 2) << k;
 }
 
 TEST(ParallelStd, TheDefaultThreadCountFollowsSetDefaultThreads) {
