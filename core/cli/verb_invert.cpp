@@ -7,6 +7,7 @@
 // melanin.0001.exr and so on; a frame that fails is listed and the others are still written (exit 1).
 // Existing outputs are refused unless --overwrite (or kept, frame by frame, with --skip-existing).
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <chrono>
 #include <cmath>
@@ -132,7 +133,18 @@ void write_png(const image::Map& rgb, const fs::path& path) {
   image::write_map(rgb, path, options);
 }
 
-// The four PNG previews, each a job (run_invert writes them beside the EXRs, in parallel).
+// A grey ramp for keys: black (t = 0) to white.
+std::array<float, 3> grey(double t) {
+  const float v = static_cast<float>(std::clamp(t, 0.0, 1.0));
+  return {v, v, v};
+}
+
+std::string tick(double value) {
+  return fmt::format("{:.3g}", value);
+}
+
+// The four PNG previews, each a job (run_invert writes them beside the EXRs, in parallel). Each has a key
+// below the picture: what the colours mean, with values and the unit.
 std::vector<std::function<void()>> preview_jobs(const capture::InversionMaps& maps,
                                                 const capture::NormalisedSkinTable& table,
                                                 const fs::path& out_dir, const std::string& suffix) {
@@ -143,9 +155,13 @@ std::vector<std::function<void()>> preview_jobs(const capture::InversionMaps& ma
       {&maps.melanin, &axes.melanin, "melanin"}, {&maps.haemoglobin, &axes.haemoglobin, "haemoglobin"}};
   for (const auto& [map, axis, name] : chromophores)
     jobs.push_back([map = map, axis = axis, path = out_dir / (name + suffix + ".png")] {
-      write_png(capture::false_colour(*map, 0, axis->first, axis->last,
-                                      axis->spacing == spectral::AxisSpacing::kLog),
-                path);
+      const bool log = axis->spacing == spectral::AxisSpacing::kLog;
+      const double middle = log ? std::sqrt(axis->first * axis->last) : (axis->first + axis->last) / 2;
+      capture::ColourKey key{capture::viridis,
+                             {{0.0, tick(axis->first)}, {0.5, tick(middle)}, {1.0, tick(axis->last)}},
+                             map->unit() + (log ? " (log scale)" : ""),
+                             {{{0, 0, 0}, "no value"}}};
+      write_png(capture::with_key(capture::false_colour(*map, 0, axis->first, axis->last, log), key), path);
     });
   jobs.push_back([&maps, out_dir, suffix] {
     // Shading in grey up to its 99th percentile.
@@ -160,7 +176,11 @@ std::vector<std::function<void()>> preview_jobs(const capture::InversionMaps& ma
         for (int k = 0; k < 3; ++k)
           shading.at(x, y, k) = std::isfinite(d) ? std::min(d / top, 1.0f) : 0.0f;
       }
-    write_png(shading, out_dir / ("shading" + suffix + ".png"));
+    const capture::ColourKey key{grey,
+                                 {{0.0, "0"}, {1.0, tick(top)}},
+                                 "shading d, photo over table, to its 99th percentile",
+                                 {{{0, 0, 0}, "no value"}}};
+    write_png(capture::with_key(shading, key), out_dir / ("shading" + suffix + ".png"));
   });
   jobs.push_back([&maps, out_dir, suffix] {
     image::Map confidence(maps.confidence.width(), maps.confidence.height(), {"R", "G", "B"});
@@ -172,7 +192,11 @@ std::vector<std::function<void()>> preview_jobs(const capture::InversionMaps& ma
           confidence.at(x, y, k) = c;
         if (flags & capture::kFlagFold) confidence.at(x, y, 1) = 0;  // folds magenta-tinted
       }
-    write_png(confidence, out_dir / ("confidence" + suffix + ".png"));
+    const capture::ColourKey key{grey,
+                                 {{0.0, "0"}, {0.5, "0.5"}, {1.0, "1"}},
+                                 "confidence (0: not to be trusted)",
+                                 {{{1, 0, 1}, "fold: two skins look alike"}}};
+    write_png(capture::with_key(confidence, key), out_dir / ("confidence" + suffix + ".png"));
   });
   return jobs;
 }

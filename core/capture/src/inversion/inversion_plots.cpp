@@ -97,6 +97,56 @@ image::Map false_colour(const image::Map& values, int channel, double low, doubl
   return out;
 }
 
+image::Map with_key(const image::Map& picture, const ColourKey& key) {
+  if (picture.channels() != 3) throw Error(ErrorCode::kInvalidArgument, "with_key: expected an RGB picture");
+  constexpr int kBar = 14, kText = 10, kGap = 4, kMargin = 6;
+  const int bar_width = std::max(picture.width(), 240);
+  const int rows = 1 + (key.swatches.empty() ? 0 : 1);  // label line, then the swatches line
+  const int key_height = kMargin + kBar + kGap + kText + rows * (kGap + kText) + kMargin;
+  // The font advances 8 px a glyph: the canvas is as wide as the longest line of the key.
+  int swatches_width = 0;
+  for (const auto& swatch : key.swatches)
+    swatches_width += kText + 4 + 8 * static_cast<int>(swatch.second.size()) + 12;
+  const int text_width = std::max<int>(8 * static_cast<int>(key.label.size()), swatches_width);
+  const int width = std::max({picture.width(), bar_width + 2 * kMargin, text_width + 2 * kMargin});
+  image::Map out = canvas(width, picture.height() + key_height, kWhite);
+  for (int c = 0; c < 3; ++c)
+    for (int y = 0; y < picture.height(); ++y)
+      for (int x = 0; x < picture.width(); ++x)
+        out.at(x, y, c) = picture.at(x, y, c);
+  for (int x = 0; x < width; ++x)  // where the picture ends
+    put(out, x, picture.height(), kGrey);
+  const int x0 = kMargin, y0 = picture.height() + kMargin;
+  for (int x = 0; x < bar_width; ++x) {
+    const std::array<float, 3> colour = key.ramp(bar_width > 1 ? double(x) / (bar_width - 1) : 0.0);
+    for (int y = 0; y < kBar; ++y)
+      put(out, x0 + x, y0 + y, colour);
+  }
+  int y = y0 + kBar + kGap;
+  for (const auto& [t, text] : key.ticks) {
+    const int width = 8 * static_cast<int>(text.size());  // the font: 4 px a glyph at 2x
+    const int centre = x0 + static_cast<int>(std::lround(std::clamp(t, 0.0, 1.0) * (bar_width - 1)));
+    const int left = std::clamp(centre - width / 2, x0, x0 + bar_width - width);
+    for (int k = 0; k < kGap; ++k)
+      put(out, centre, y0 + kBar + k - kGap / 2, kBlack);
+    draw_text(out, left, y, text, kBlack);
+  }
+  y += kText + kGap;
+  draw_text(out, x0, y, key.label, kBlack);
+  if (!key.swatches.empty()) {
+    y += kText + kGap;
+    int x = x0;
+    for (const auto& [colour, text] : key.swatches) {
+      for (int dy = 0; dy < kText; ++dy)
+        for (int dx = 0; dx < kText; ++dx)
+          put(out, x + dx, y + dy, colour);
+      x += kText + 4;
+      x += draw_text(out, x, y, text, kBlack) + 12;
+    }
+  }
+  return out;
+}
+
 image::Map error_heatmap(const image::Map& values, double top, const std::string& title, int size) {
   const int bar = 16, label = 56, margin = 24;
   image::Map out = canvas(size + bar + label + 2 * 8, size + margin + 8, kWhite);

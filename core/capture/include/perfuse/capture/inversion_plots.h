@@ -5,7 +5,10 @@
 #pragma once
 
 #include <array>
+#include <functional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "perfuse/capture/skin_inversion.h"
 #include "perfuse/image/map.h"
@@ -27,6 +30,19 @@ image::Map error_heatmap(const image::Map& values, double top, const std::string
 // folded cells outlined in magenta; (b) the table's RGB manifold (orthographic view of the RGB cube);
 // (c) the normalised table mesh (`inverse`'s normalisation) with folded triangles in magenta.
 image::Map metamerism_picture(const SkinInverse& inverse, int panel_size = 320);
+
+// The key of a picture: its colour ramp with values, what the colours mean and in which unit.
+struct ColourKey {
+  std::function<std::array<float, 3>(double t)> ramp;  // t in [0, 1], left to right along the bar
+  std::vector<std::pair<double, std::string>> ticks;   // (t, text) under the bar
+  std::string label;  // the quantity and its unit (the font's alphabet: letters, digits, " .,:+-=()/")
+  std::vector<std::pair<std::array<float, 3>, std::string>> swatches;  // other colours and what they mean
+};
+
+// `picture` with `key` drawn below it on white: the bar (as wide as the picture, at least 240 px), its
+// ticks, the label and the swatches. The picture's pixels are unchanged, top-left; the canvas widens for
+// the text where the picture is narrower. Throws Error(kInvalidArgument) for a picture that is not RGB.
+image::Map with_key(const image::Map& picture, const ColourKey& key);
 
 // Side-by-side panels (same height) into one picture.
 image::Map side_by_side(const std::vector<image::Map>& panels, int gap = 8);
