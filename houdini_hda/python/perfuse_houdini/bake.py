@@ -102,13 +102,13 @@ def bake(node_path, frames, pattern, size=None, rig=None, beta=None, geometric_p
             divergence = ["--rest", rest_obj, "--mesh", mesh_obj]
             if overwrite or not out.exists():
                 _run([command, "-q", "geo", "divergence", *divergence, "--per", "texel", "--out", out,
-                      *(["--size", size] if size else [])], f"frame {frame}")
+                      "--overwrite", *(["--size", size] if size else [])], f"frame {frame}")
                 written.append(out)
             else:
                 skipped.append(out)
             if geometric and (overwrite or not targets[1].exists()):
                 targets[1].parent.mkdir(parents=True, exist_ok=True)
-                _run([command, "-q", "geo", "eval", *model, *divergence, "--out", targets[1]],
+                _run([command, "-q", "geo", "eval", *model, *divergence, "--out", targets[1], "--overwrite"],
                      f"frame {frame} (geometric haemoglobin)")
                 written.append(targets[1])
             if progress is not None and progress(done, len(frames)) is False:

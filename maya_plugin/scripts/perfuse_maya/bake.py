@@ -139,9 +139,9 @@ def bake_divergence(mesh, rest, frames, pattern, size=None, rig=None, beta=None,
                         target.parent.mkdir(parents=True, exist_ok=True)
                         if target == targets[0]:
                             _run([command, "-q", "geo", "divergence", *inputs, "--per", "texel", "--out", target,
-                                  *(["--size", size] if size else [])], f"frame {frame}")
+                                  "--overwrite", *(["--size", size] if size else [])], f"frame {frame}")
                         else:
-                            _run([command, "-q", "geo", "eval", *model, *inputs, "--out", target],
+                            _run([command, "-q", "geo", "eval", *model, *inputs, "--out", target, "--overwrite"],
                                  f"frame {frame} (geometric haemoglobin)")
                         written.append(target)
                 if not progress(done):
