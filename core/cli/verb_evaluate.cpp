@@ -36,6 +36,7 @@
 #include "perfuse/spectral/light_spectrum.h"
 #include "perfuse/spectral/skin_presets.h"
 #include "verbs.h"
+#include "verdicts.h"
 
 namespace perfuse::cli {
 
@@ -68,6 +69,13 @@ std::vector<Condition> thesis_conditions() {
     conditions.push_back({fmt::format("noise{:.3f}", sigma_t), 16, 0, 0, false, sigma_t});
   }
   return conditions;
+}
+
+std::vector<std::string> condition_names(const std::vector<Condition>& conditions) {
+  std::vector<std::string> names;
+  for (const Condition& c : conditions)
+    names.push_back(c.name);
+  return names;
 }
 
 // RMS of the recovered curve minus the true one, relative to the true peak, green peaks matched.
@@ -142,143 +150,6 @@ void prepare_report_folder(const std::string& folder, const std::vector<std::fil
   check_outputs(outputs, policy);
 }
 
-// ---- verdicts -----------------------------------------------------------------------------------------
-
-// A figure against the thresholds of a verdict (docs/calibration.md, docs/inversion.md: "Verdict").
-struct Verdict {
-  std::string answer;                      // "good", "usable" or "not good enough"
-  std::string figure;                      // what was measured
-  double value = 0, good = 0, usable = 0;  // the figure and its two thresholds (fractions)
-  std::string text;                        // the one paragraph
-  nlohmann::json json() const {
-    return {{"answer", answer},       {"figure", figure},           {"value", value},
-            {"good_threshold", good}, {"usable_threshold", usable}, {"text", text}};
-  }
-};
-
-std::string percent(double fraction) {
-  return fmt::format("{:.3g} %", 100 * fraction);
-}
-
-// "a, b and c".
-std::string listing(const std::vector<std::string>& items) {
-  std::string text;
-  for (std::size_t i = 0; i < items.size(); ++i)
-    text += (i == 0 ? "" : i + 1 == items.size() ? " and " : ", ") + items[i];
-  return text;
-}
-
-// Conditions within `good` and those over it, each with its figure: "bits8 (9.1 %)".
-std::pair<std::vector<std::string>, std::vector<std::string>> split_conditions(
-    const std::vector<std::pair<std::string, double>>& figures, double good) {
-  std::vector<std::string> within, over;
-  for (const auto& [name, value] : figures)
-    (value <= good ? within : over).push_back(fmt::format("{} ({})", name, percent(value)));
-  return {within, over};
-}
-
-// Thresholds of docs/calibration.md, "Verdict": the worst channel's curve RMS under ideal capture.
-constexpr double kCalibrationGood = 0.05, kCalibrationUsable = 0.15;
-
-Verdict calibration_verdict(const nlohmann::json& summary, const std::vector<Condition>& conditions,
-                            const std::string& camera, const std::string& light) {
-  const auto worst = [&](const std::string& name) {
-    double w = 0;
-    for (const auto& [channel, value] : summary.at(name).items())
-      w = std::max(w, value.get<double>());
-    return w;
-  };
-  std::string worst_channel;
-  double ideal = -1;
-  for (const auto& [channel, value] : summary.at("ideal").items())
-    if (value.get<double>() > ideal) ideal = value.get<double>(), worst_channel = channel;
-  std::vector<std::pair<std::string, double>> figures;
-  for (const Condition& c : conditions)
-    if (c.name != "ideal") figures.emplace_back(c.name, worst(c.name));
-  const auto [within, over] = split_conditions(figures, kCalibrationGood);
-  Verdict v;
-  v.figure = "ideal: worst channel's curve RMS relative to its peak";
-  v.value = ideal, v.good = kCalibrationGood, v.usable = kCalibrationUsable;
-  const std::string figure = fmt::format(
-      "the recovered {} x {} curves are within {} of the true ones (worst channel {}, RMS relative to its "
-      "peak, under ideal capture: 16-bit linear, even light, no noise)",
-      camera, light, percent(ideal), worst_channel);
-  if (ideal <= kCalibrationGood) {
-    v.answer = "good";
-    v.text = fmt::format(
-        "Verdict: good enough to calibrate from a chart photo and build the skin table for the "
-        "inversion: {}, within the {} threshold",
-        figure, percent(kCalibrationGood));
-  } else if (ideal <= kCalibrationUsable) {
-    v.answer = "usable";
-    v.text = fmt::format(
-        "Verdict: usable for the inversion (its normalisation absorbs most of a curve error), "
-        "not for colorimetry: {}, over the {} threshold but within {}",
-        figure, percent(kCalibrationGood), percent(kCalibrationUsable));
-  } else {
-    v.answer = "not good enough";
-    v.text = fmt::format(
-        "Verdict: not good enough to calibrate from a chart: {}, over the {} threshold; measure "
-        "the camera's curves instead",
-        figure, percent(kCalibrationUsable));
-  }
-  v.text += " (docs/calibration.md, Verdict).";
-  if (!within.empty())
-    v.text += fmt::format(" Within {} also: {}.", percent(kCalibrationGood), listing(within));
-  if (!over.empty()) v.text += fmt::format(" Over it: {}.", listing(over));
-  v.text += " Capture the chart as linear 16-bit RAW.";
-  return v;
-}
-
-// Thresholds of docs/inversion.md, "Verdict": median relative errors of a 16-bit linear photo.
-constexpr double kInversionGood = 0.01, kInversionUsable = 0.05;
-
-Verdict inversion_verdict(const std::vector<std::pair<std::string, capture::InversionErrors>>& effects,
-                          const std::string& lut, const std::string& method) {
-  const auto worse = [](const capture::InversionErrors& e) {
-    return std::max(e.haemoglobin_median, e.melanin_median);
-  };
-  const capture::InversionErrors* linear = nullptr;
-  std::vector<std::pair<std::string, double>> figures;
-  for (const auto& [name, e] : effects) {
-    if (name == "bits16") linear = &e;
-    if (name != "bits16") figures.emplace_back(name, worse(e));
-  }
-  if (!linear) throw Error(ErrorCode::kInternal, "inversion_verdict: no bits16 condition");
-  const double value = worse(*linear);
-  const auto [within, over] = split_conditions(figures, kInversionGood);
-  const std::string figure = fmt::format(
-      "a 16-bit linear photo inverts through {} ({}) to a median error of {} (haemoglobin) and {} (melanin)",
-      lut, method, percent(linear->haemoglobin_median), percent(linear->melanin_median));
-  Verdict v;
-  v.figure = "bits16: the larger of the haemoglobin and melanin median relative errors";
-  v.value = value, v.good = kInversionGood, v.usable = kInversionUsable;
-  if (value <= kInversionGood) {
-    v.answer = "good";
-    v.text = fmt::format(
-        "Verdict: good enough for melanin and haemoglobin maps from 16-bit linear photos: {}, "
-        "within the {} threshold",
-        figure, percent(kInversionGood));
-  } else if (value <= kInversionUsable) {
-    v.answer = "usable";
-    v.text = fmt::format(
-        "Verdict: usable for relative maps (expression changes), not absolute values: {}, over "
-        "the {} threshold but within {}",
-        figure, percent(kInversionGood), percent(kInversionUsable));
-  } else {
-    v.answer = "not good enough";
-    v.text = fmt::format(
-        "Verdict: not good enough: {}, over the {} threshold; rebuild the table (finer --grid, "
-        "the camera's own curves)",
-        figure, percent(kInversionUsable));
-  }
-  v.text += " (docs/inversion.md, Verdict).";
-  if (!within.empty())
-    v.text += fmt::format(" Within {} also: {}.", percent(kInversionGood), listing(within));
-  if (!over.empty()) v.text += fmt::format(" Over it: {}.", listing(over));
-  return v;
-}
-
 void run_evaluate(const EvaluateOptions& options) {
   const std::filesystem::path out_dir(options.out_dir);
   const std::vector<Condition> conditions = thesis_conditions();
@@ -322,7 +193,8 @@ void run_evaluate(const EvaluateOptions& options) {
   progress.finish();
   const std::filesystem::path csv_path = out_dir / "calibration_errors.csv";
   write_text_atomically(csv_path, csv);
-  const Verdict verdict = calibration_verdict(summary, conditions, options.camera, options.light);
+  const Verdict verdict =
+      calibration_verdict(summary, condition_names(conditions), options.camera, options.light);
   summary["verdict"] = verdict.json();
   if (options.json)
     std::cout << summary.dump(2) << "\n";
