@@ -45,9 +45,7 @@ int default_threads() {
   return set > 0 ? set : available_cores();
 }
 
-int requested_threads() {
-  return g_threads;
-}
+int requested_threads() { return g_threads; }
 
 namespace detail {
 
