@@ -267,14 +267,16 @@ void run_skin_fit(const SkinFitCliOptions& cli) {
                     {"mean_rms", fit.mean_rms},
                     {"max_rms", fit.max_rms},
                     {"melanin_order_spearman", fit.melanin_order_spearman},
-                    {"order_wavelength_nm", fit.order_wavelength_nm}};
+                    {"melanin_order_against", "ITA (CIE L*a*b*, D65, 2 degree observer, 380-780 nm)"}};
   nlohmann::ordered_json spectra = nlohmann::ordered_json::array();
   for (const spectral::SpectrumFit& s : fit.spectra) {
     spectra.push_back({{"name", s.name},
                        {"melanin_fraction", s.melanin_fraction},
                        {"blood_fraction", s.blood_fraction},
                        {"gain", s.gain},
-                       {"rms", s.rms}});
+                       {"rms", s.rms},
+                       {"ita_degrees", std::isfinite(s.ita_degrees) ? nlohmann::ordered_json(s.ita_degrees)
+                                                                    : nlohmann::ordered_json()}});
   }
   out["spectra"] = spectra;
   const std::string text = out.dump(2) + "\n";
@@ -291,13 +293,13 @@ void run_skin_fit(const SkinFitCliOptions& cli) {
                            fit.spectra.size(), cli.spectra, options.grid.to_string(),
                            cli.gain_range == "free" ? "free, removed" : "within " + cli.gain_range);
   std::cout << fmt::format(
-      "# median RMS {:.5f}, p90 {:.5f}; melanin vs reflectance at {} nm: Spearman {:.3f}\n", fit.median_rms,
-      fit.p90_rms, fit.order_wavelength_nm, fit.melanin_order_spearman);
+      "# median RMS {:.5f}, p90 {:.5f}; melanin vs ITA (CIE L*a*b*, D65): Spearman {:.3f}\n", fit.median_rms,
+      fit.p90_rms, fit.melanin_order_spearman);
   std::cout << fmt::format("# structure: {}\n", fit.skin.to_string(false));
-  std::cout << "name,melanin_fraction,blood_fraction,gain,rms\n";
+  std::cout << "name,melanin_fraction,blood_fraction,gain,rms,ita_degrees\n";
   for (const spectral::SpectrumFit& s : fit.spectra)
-    std::cout << fmt::format("{},{:.5f},{:.5f},{:.4f},{:.5f}\n", s.name, s.melanin_fraction, s.blood_fraction,
-                             s.gain, s.rms);
+    std::cout << fmt::format("{},{:.5f},{:.5f},{:.4f},{:.5f},{:.2f}\n", s.name, s.melanin_fraction,
+                             s.blood_fraction, s.gain, s.rms, s.ita_degrees);
   std::cout << fmt::format("# RMS median {:.5f}, 90th percentile {:.5f}, mean {:.5f}, max {:.5f}\n",
                            fit.median_rms, fit.p90_rms, fit.mean_rms, fit.max_rms);
 }

@@ -14,7 +14,9 @@
 #include "perfuse/base/error.h"
 #include "perfuse/spectral/absorption.h"
 #include "perfuse/spectral/kubelka_munk.h"
+#include "perfuse/spectral/light_spectrum.h"
 #include "perfuse/spectral/scattering.h"
+#include "perfuse/spectral/tristimulus.h"
 
 namespace perfuse::spectral {
 
@@ -431,17 +433,15 @@ SkinFitResult fit_skin_spectra(const SpectralTable& measured, const SkinParamete
   result.p90_rms = quantile(rms, 0.9);
   result.mean_rms = std::accumulate(rms.begin(), rms.end(), 0.0) / rms.size();
   result.max_rms = *std::max_element(rms.begin(), rms.end());
-  // The melanin order against the brightness at the grid wavelength nearest 650 nm.
-  const std::vector<double> nm = grid.wavelengths_nm();
-  const std::size_t at =
-      std::min_element(nm.begin(), nm.end(),
-                       [](double a, double b) { return std::abs(a - 650) < std::abs(b - 650); }) -
-      nm.begin();
-  result.order_wavelength_nm = nm[at];
-  std::vector<double> melanin, brightness;
-  for (const SpectrumFit& fit : result.spectra)
-    melanin.push_back(fit.melanin_fraction), brightness.push_back(fit.measured.values()[at]);
-  result.melanin_order_spearman = spearman_rank_correlation(melanin, brightness);
+  // The melanin order against the skin's colour: ITA° of each measured spectrum over the visible range
+  // (not R(650) of the fit grid: with a free gain the brightness at one wavelength is half the gain's).
+  std::vector<double> melanin, ita;
+  for (SpectrumFit& fit : result.spectra) {
+    fit.ita_degrees = measured_ita_degrees(measured, fit.name);
+    melanin.push_back(fit.melanin_fraction), ita.push_back(fit.ita_degrees);
+  }
+  const bool every_ita = std::all_of(ita.begin(), ita.end(), [](double a) { return std::isfinite(a); });
+  if (every_ita) result.melanin_order_spearman = spearman_rank_correlation(melanin, ita);
   return result;
 }
 
@@ -464,6 +464,35 @@ std::vector<double> average_ranks(const std::vector<double>& values) {
 }
 
 }  // namespace
+
+std::array<double, 3> cielab_d65(const Spectrum& reflectance) {
+  const WavelengthGrid& grid = reflectance.grid();
+  const Spectrum d65 = light_spectrum("D65", grid);
+  const std::array<double, 3> xyz = tristimulus_xyz(reflectance, d65);
+  const std::array<double, 3> white = tristimulus_xyz(Spectrum(grid, 1.0), d65);
+  // CIE 015:2018 Eq 8.1–8.4: the cube root, with its linear segment below (6/29)³.
+  const auto f = [](double t) {
+    constexpr double delta = 6.0 / 29.0;
+    return t > delta * delta * delta ? std::cbrt(t) : t / (3 * delta * delta) + 4.0 / 29.0;
+  };
+  const double fx = f(xyz[0] / white[0]), fy = f(xyz[1] / white[1]), fz = f(xyz[2] / white[2]);
+  return {116 * fy - 16, 500 * (fx - fy), 200 * (fy - fz)};
+}
+
+double individual_typology_angle_degrees(const Spectrum& reflectance) {
+  const std::array<double, 3> lab = cielab_d65(reflectance);
+  constexpr double kDegreesPerRadian = 57.295779513082320876;
+  return std::atan2(lab[0] - 50, lab[2]) * kDegreesPerRadian;
+}
+
+double measured_ita_degrees(const SpectralTable& measured, const std::string& column) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (measured.wavelengths_nm.empty()) return nan;
+  const double first = std::max(380.0, 5 * std::ceil(measured.wavelengths_nm.front() / 5 - 1e-9));
+  const double last = std::min(780.0, 5 * std::floor(measured.wavelengths_nm.back() / 5 + 1e-9));
+  if (first > 400 || last < 700) return nan;
+  return individual_typology_angle_degrees(measured.resampled(column, WavelengthGrid(first, last, 5)));
+}
 
 double spearman_rank_correlation(const std::vector<double>& a, const std::vector<double>& b) {
   if (a.size() != b.size()) {

@@ -153,6 +153,42 @@ TEST(SkinFit, SpearmanRankCorrelationByHand) {
   EXPECT_TRUE(std::isnan(spearman_rank_correlation({1, 1, 1}, {1, 2, 3})));
 }
 
+TEST(SkinFit, CieLabOfFlatSpectraIsTheClosedForm) {
+  const WavelengthGrid visible(380, 780, 5);
+  // A perfect reflector is the white point: L* = 100, a* = b* = 0.
+  const std::array<double, 3> white = cielab_d65(Spectrum(visible, 1.0));
+  EXPECT_NEAR(white[0], 100, 1e-9);
+  EXPECT_NEAR(white[1], 0, 1e-9);
+  EXPECT_NEAR(white[2], 0, 1e-9);
+  // A flat grey has Y/Yn = X/Xn = Z/Zn = R: L* = 116 R^(1/3) − 16 (CIE 015 Eq 8.1), no hue, and ITA° is
+  // ±90° (lightness without yellowness), +90 above L* = 50 and −90 below.
+  const std::array<double, 3> grey = cielab_d65(Spectrum(visible, 0.5));
+  EXPECT_NEAR(grey[0], 116 * std::cbrt(0.5) - 16, 1e-9);
+  EXPECT_NEAR(grey[1], 0, 1e-9);
+  EXPECT_NEAR(grey[2], 0, 1e-9);
+  EXPECT_NEAR(individual_typology_angle_degrees(Spectrum(visible, 0.5)), 90, 1e-6);
+  EXPECT_NEAR(std::abs(individual_typology_angle_degrees(Spectrum(visible, 0.1))), 90, 1e-6);
+  // Below (6/29)³ the linear segment: L* = (29/3)³ R = 903.3 R.
+  EXPECT_NEAR(cielab_d65(Spectrum(visible, 0.005))[0], std::pow(29.0 / 3, 3) * 0.005, 1e-9);
+  // Reflectance rising towards the red (as skin's does) is yellow and red: b* > 0, a* > 0, and so its ITA°
+  // lies between 0 and 90 when L* > 50.
+  std::vector<double> rising;
+  for (double nm : visible.wavelengths_nm())
+    rising.push_back(0.3 + 0.4 * (nm - 380) / 400);
+  const std::array<double, 3> skin_like = cielab_d65(Spectrum(visible, rising));
+  EXPECT_GT(skin_like[1], 0);
+  EXPECT_GT(skin_like[2], 0);
+  const double ita = individual_typology_angle_degrees(Spectrum(visible, rising));
+  EXPECT_NEAR(ita, std::atan2(skin_like[0] - 50, skin_like[2]) * 180 / std::acos(-1.0), 1e-9);
+  EXPECT_GT(ita, 0);
+  EXPECT_LT(ita, 90);
+  // A measured table that does not reach 400–700 nm gives no ITA°, and the order is then NaN.
+  const SpectralTable narrow = parse_spectral_table("wavelength_nm,a\n450,0.3\n700,0.5\n", "narrow.csv");
+  EXPECT_TRUE(std::isnan(measured_ita_degrees(narrow, "a")));
+  const SpectralTable wide = parse_spectral_table("wavelength_nm,a\n380,0.5\n800,0.5\n", "wide.csv");
+  EXPECT_NEAR(measured_ita_degrees(wide, "a"), 90, 1e-6);
+}
+
 TEST(SkinFit, BoundedGainIsTheFreeGainClamped) {
   // Spectra made at gain 1.2: a free gain recovers 1.2 with no residual; the range 1:1 holds the gain at 1
   // and leaves a residual; 0.9:1.1 stops at its upper bound.
@@ -187,24 +223,30 @@ TEST(SkinFit, DefaultPresetMeetsTheTargetsOnMeasuredSkin) {
   EXPECT_LE(fit.median_rms, 0.007);
   EXPECT_LE(fit.p90_rms, 0.012);
   EXPECT_LT(fit.median_rms, thesis.median_rms);
-  // Physiological ranges, and melanin ordered like the brightness at 650 nm (darker skin, more melanin).
-  std::vector<double> melanin, brightness;
+  // Physiological ranges, and melanin ordered like the skin's colour (ITA°: darker skin, more melanin).
+  std::vector<double> melanin, ita, brightness;
   for (std::size_t s = 0; s < fit.spectra.size(); ++s) {
     EXPECT_GE(fit.spectra[s].melanin_fraction, 0.002) << fit.spectra[s].name;
     EXPECT_LE(fit.spectra[s].melanin_fraction, 0.5) << fit.spectra[s].name;
     EXPECT_GE(fit.spectra[s].blood_fraction, 0.001) << fit.spectra[s].name;
     EXPECT_LE(fit.spectra[s].blood_fraction, 0.1) << fit.spectra[s].name;
+    // The NIST set spans light to dark skin (docs/skin_fit.md: 2° … 58°).
+    EXPECT_GT(fit.spectra[s].ita_degrees, -30) << fit.spectra[s].name;
+    EXPECT_LT(fit.spectra[s].ita_degrees, 70) << fit.spectra[s].name;
     melanin.push_back(fit.spectra[s].melanin_fraction);
+    ita.push_back(fit.spectra[s].ita_degrees);
     brightness.push_back(measured.resampled(measured.column_names[s], WavelengthGrid(650, 650, 1))[0]);
   }
-  // With a free gain the melanin follows the spectral shape, so the ordering is partial among the many
-  // light-skinned subjects (docs/skin_fit.md); the dark end must still carry clearly more melanin.
-  EXPECT_LT(spearman_rank_correlation(melanin, brightness), -0.3);
-  EXPECT_NEAR(fit.melanin_order_spearman, spearman_rank_correlation(melanin, brightness), 0.05);
-  std::vector<std::size_t> order(brightness.size());
+  // A second measure of lightness agrees in rank: ITA° against the reflectance at 650 nm (0.71 measured;
+  // R(650) leaves out b*, the yellowness that ITA° weighs).
+  EXPECT_GT(spearman_rank_correlation(ita, brightness), 0.6);
+  // Issue 21: the default preset's melanin ranks like ITA° (−0.92 measured, docs/skin_fit.md).
+  EXPECT_LT(fit.melanin_order_spearman, -0.85);
+  EXPECT_DOUBLE_EQ(fit.melanin_order_spearman, spearman_rank_correlation(melanin, ita));
+  // The dark end carries clearly more melanin: the ten lowest ITA° against the ten highest.
+  std::vector<std::size_t> order(ita.size());
   std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(),
-            [&](std::size_t a, std::size_t b) { return brightness[a] < brightness[b]; });
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return ita[a] < ita[b]; });
   double darkest = 0, brightest = 0;
   for (std::size_t k = 0; k < 10; ++k) {
     darkest += melanin[order[k]] / 10;

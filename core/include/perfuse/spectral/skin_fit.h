@@ -14,6 +14,7 @@
 // path_length_histogram.h) interpolated bilinearly in (ln Cm, ln Ch).
 #pragma once
 
+#include <array>
 #include <filesystem>
 #include <limits>
 #include <string>
@@ -71,6 +72,8 @@ struct SpectrumFit {
   double rms = 0;     // residual RMS reflectance, after the (bounded) gain
   Spectrum measured;  // on the fit grid
   Spectrum fitted;    // gain · f(λ) on the fit grid
+  // ITA° of the measured spectrum (measured_ita_degrees below; NaN where the table is too narrow).
+  double ita_degrees = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct SkinFitResult {
@@ -78,12 +81,26 @@ struct SkinFitResult {
   std::vector<SpectrumFit> spectra;
   double median_rms = 0, p90_rms = 0, mean_rms = 0, max_rms = 0;
   int outer_evaluations = 0;  // objective evaluations of the outer fit (0 without `free`)
-  // Spearman rank correlation of the fitted melanin with the measured reflectance at 650 nm (the
-  // wavelength nearest 650 nm on the fit grid; NaN for fewer than 3 spectra): −1 when melanin is ordered
-  // exactly like the brightness, darkest skin the most melanin.
+  // Spearman rank correlation of the fitted melanin with each measured spectrum's individual typology
+  // angle (ITA°, below; NaN for fewer than 3 spectra or when the spectra do not cover 400–700 nm): −1 when
+  // melanin is ordered exactly like the skin's lightness and yellowness, the darkest skin the most melanin.
   double melanin_order_spearman = std::numeric_limits<double>::quiet_NaN();
-  double order_wavelength_nm = 0;
 };
+
+// CIE 1976 L*a*b* of a reflectance under CIE D65 with the CIE 1931 2° observer, the white point that of a
+// perfect reflector under the same light (so the illuminant's own grid and scale cancel). `reflectance`
+// on a grid inside 360–830 nm; Error(kInvalidArgument) otherwise (from tristimulus_xyz).
+std::array<double, 3> cielab_d65(const Spectrum& reflectance);
+
+// Individual typology angle (Chardon, Cretois & Hourseau 1991), the usual colorimetric skin-type scale:
+//   ITA° = atan2(L* − 50, b*) · 180 / π          (L*, b* from cielab_d65)
+// above 55° very light, 41–55 light, 28–41 intermediate, 10–28 tan, −30–10 brown, below −30 dark.
+double individual_typology_angle_degrees(const Spectrum& reflectance);
+
+// The ITA° of a measured spectrum: resampled onto 380–780 nm at 5 nm where the table covers it (the CIE
+// observer's range; the observer is below 0.4 % of its peak outside it), NaN when the table does not
+// cover at least 400–700 nm.
+double measured_ita_degrees(const SpectralTable& measured, const std::string& column);
 
 // Spearman's rank correlation of two equally long samples (average ranks for ties); NaN for fewer than 3
 // values or a constant sample.
