@@ -22,7 +22,7 @@ What it makes (OUT_DIR/sample.json lists it all; samples/README.md explains the 
                           noise), the capture the main job inverts
   chart.tif, chart.json   a ColorChecker 24 photo through the same camera and light, and its patch centres
 
-Every random number comes from fixed seeds: two runs give the same files. OUT_DIR is made beside its
+Every random number comes from fixed seeds: two runs give the same pixels. OUT_DIR is made beside its
 final place and renamed into it, so a failed run leaves nothing half; an existing OUT_DIR is replaced only
 with --overwrite. A missing or damaged samples/face/ is reported by name with how to restore it.
 """
@@ -70,6 +70,45 @@ def run(argv):
     return result.stdout
 
 
+class Photographer:
+    """The cross-polarised UV-space photos, `perfuse simulate skin` two at a time in the background (each
+    uses about one core: the machine's two are then busy while Python makes the other maps)."""
+
+    def __init__(self, cli, out, parallel=2):
+        self.cli, self.out, self.parallel, self.running = cli, out, parallel, []
+
+    def take(self, name, seed):
+        while len([p for p, _ in self.running if p.poll() is None]) >= self.parallel:
+            self.running[0][0].wait()
+            self._check()
+        truth = self.out / "truth"
+        argv = [self.cli, "-q", "simulate", "skin", "--melanin", truth / "melanin.exr",
+                "--haemoglobin", truth / f"haemoglobin_{name}.exr", "--shading", truth / f"shading_{name}.exr",
+                "--camera", self.out / "camera.csv", "--light", "D65", "--exposure", PHOTO_EXPOSURE,
+                "--noise", PHOTO_NOISE, "--seed", seed, "--out", self.out / "photos" / f"{name}.tif"]
+        argv = [str(a) for a in argv]
+        self.running.append((subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True),
+                             argv))
+
+    def _check(self):
+        for process, argv in [r for r in self.running if r[0].poll() is not None]:
+            self.running.remove((process, argv))
+            if process.returncode != 0:
+                raise SystemExit(f"make_sample: failed: {' '.join(argv)}\n{process.stderr.read().strip()}")
+
+    def wait(self):
+        for process, _ in self.running:
+            process.wait()
+        self._check()
+
+    def stop(self):
+        """On a failure elsewhere: no photo keeps writing into the folder being removed."""
+        for process, _ in self.running:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+
+
 def expression_poses(face):
     """{name: positions} of every expression: the 41 ARKit targets and the six emotions."""
     poses = {name: face.target(name) for name in face.target_names}
@@ -84,6 +123,29 @@ def divergence_maps(perfuse, face, raster, poses):
     operator = perfuse.Divergence(face.neutral, sizes, corners)
     return {name: raster.interpolate(operator.per_vertex(positions).astype(np.float64))
             for name, positions in poses.items()}
+
+
+def make_expressions(perfuse, face, raster, out, poses, divergence, order, photographed, photos, maps):
+    """Truth divergence and haemoglobin of every expression; meshes, shading and photos of the photographed
+    poses. Returns {expression: share of the face drained to the floor}."""
+    melanin, neutral, beta, covered = maps
+    truth = out / "truth"
+    drained = {}
+    for name in ["neutral"] + order:
+        if name != "neutral":
+            div = divergence[name]
+            save(perfuse, div, truth / f"divergence_{name}.exr", "divergence", "1")
+            change = beta * subject.fill_outside(np.nan_to_num(div), covered)
+            haemoglobin = np.maximum(neutral + change, HAEMOGLOBIN_FLOOR * neutral)
+            drained[name] = float(((neutral + change < HAEMOGLOBIN_FLOOR * neutral) & covered).mean()
+                                  / covered.mean())
+            save(perfuse, haemoglobin, truth / f"haemoglobin_{name}.exr", "haemoglobin")
+        if name in photographed:
+            positions = face.neutral if name == "neutral" else poses[name]
+            (out / "mesh" / f"{name}.obj").write_text(face.obj_text(positions, f"Perfuse sample subject: {name}"))
+            save(perfuse, subject.shading(positions, raster), truth / f"shading_{name}.exr", "shading", "")
+            photos.take(name, 100 + photographed.index(name))
+    return drained
 
 
 def make(out, cli, size, perfuse, face_folder):
@@ -105,33 +167,22 @@ def make(out, cli, size, perfuse, face_folder):
     save(perfuse, beta, truth / "beta.exr", "beta", "haemoglobin per unit divergence")
     save(perfuse, covered.astype(np.float32), truth / "coverage.exr", "coverage", "")
 
-    # Every expression's real deformation → divergence → haemoglobin (the geometric model).
-    poses = expression_poses(face)
-    divergence = divergence_maps(perfuse, face, raster, poses)
-    drained = {}
-    for name, div in divergence.items():
-        save(perfuse, div, truth / f"divergence_{name}.exr", "divergence", "1")
-        change = beta * subject.fill_outside(np.nan_to_num(div), covered)
-        haemoglobin = np.maximum(neutral + change, HAEMOGLOBIN_FLOOR * neutral)
-        drained[name] = float(((neutral + change < HAEMOGLOBIN_FLOOR * neutral) & covered).mean() / covered.mean())
-        save(perfuse, haemoglobin, truth / f"haemoglobin_{name}.exr", "haemoglobin")
-
-    # Meshes of the photographed poses (OBJ, cm) for tools that read files; the targets live in face/.
+    # Every expression's real deformation → divergence → haemoglobin (the geometric model). The photographed
+    # poses first, so that their photos (`perfuse simulate skin`, two at a time) are taken while the 41
+    # targets' maps are made.
     photographed = ["neutral"] + list(subject.EMOTIONS)
-    for name in photographed:
-        positions = face.neutral if name == "neutral" else poses[name]
-        (out / "mesh" / f"{name}.obj").write_text(face.obj_text(positions, f"Perfuse sample subject: {name}"))
-
-    # Photos of the neutral and the six emotions, and of the chart, through the camera and D65.
-    for k, name in enumerate(photographed):
-        positions = face.neutral if name == "neutral" else poses[name]
-        save(perfuse, subject.shading(positions, raster), truth / f"shading_{name}.exr", "shading", "")
-        run([cli, "-q", "simulate", "skin", "--melanin", truth / "melanin.exr", "--haemoglobin",
-             truth / f"haemoglobin_{name}.exr", "--shading", truth / f"shading_{name}.exr",
-             "--camera", out / "camera.csv", "--light", "D65", "--exposure", PHOTO_EXPOSURE, "--noise", PHOTO_NOISE,
-             "--seed", 100 + k, "--out", out / "photos" / f"{name}.tif"])
-    chart = run([cli, "-q", "simulate", "chart", "--camera", out / "camera.csv", "--light", "D65",
-                 "--out", out / "chart.tif", "--json"])
+    poses = expression_poses(face)
+    order = list(subject.EMOTIONS) + face.target_names
+    divergence = divergence_maps(perfuse, face, raster, {name: poses[name] for name in order})
+    photos = Photographer(cli, out)
+    try:
+        drained = make_expressions(perfuse, face, raster, out, poses, divergence, order, photographed, photos,
+                                   (melanin, neutral, beta, covered))
+        chart = run([cli, "-q", "simulate", "chart", "--camera", out / "camera.csv", "--light", "D65",
+                     "--out", out / "chart.tif", "--json"])
+        photos.wait()
+    finally:
+        photos.stop()
     (out / "chart.json").write_text(chart)
 
     expressions = face.target_names + list(subject.EMOTIONS)

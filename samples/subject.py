@@ -47,11 +47,12 @@ HAEMOGLOBIN_REGIONS = [
 ]
 # β (haemoglobin per unit surface divergence): positive over most of the face (stretched skin fills,
 # compressed skin drains), negative where muscles bunch the skin into bulges that fill (SPEC §7, §6).
+# (name, centres, half-axes (cm), strength: the share of BETA_BUNCH at the centre)
 BUNCHING_REGIONS = [
-    ("cheeks (malar fat pads, zygomatic bulge)", [(4.0, -1.2, 9.3), (-4.0, -1.2, 9.3)], (1.9, 2.1, 2.4)),
-    ("brows and glabella", [(0.0, 4.9, 10.8), (2.8, 5.4, 10.0), (-2.8, 5.4, 10.0)], (1.3, 1.0, 1.5)),
-    ("nose bridge", [(0.0, 2.2, 11.6)], (1.0, 1.2, 1.2)),
-    ("chin boss", [(0.0, -6.9, 10.8)], (1.4, 1.1, 1.4)),
+    ("cheeks (malar fat pads, zygomatic bulge)", [(4.0, -1.2, 9.3), (-4.0, -1.2, 9.3)], (1.9, 2.1, 2.4), 1.0),
+    ("brows and glabella", [(0.0, 4.9, 10.8), (2.8, 5.4, 10.0), (-2.8, 5.4, 10.0)], (1.3, 1.0, 1.5), 0.5),
+    ("nose bridge", [(0.0, 2.2, 11.6)], (1.0, 1.2, 1.2), 1.0),
+    ("chin boss", [(0.0, -6.9, 10.8)], (1.4, 1.1, 1.4), 1.0),
 ]
 
 # Values (volume fractions) in the ranges `perfuse skin fit` reports for the 50 NIST subjects with the
@@ -224,9 +225,11 @@ def subject_maps(face, raster, seed=21):
 
     # β relative to the local blood content: stretch fills and compression drains (β > 0), except where
     # muscles bunch the skin into bulges, which fill (β < 0).
-    bunching = np.clip(sum(bump(points, centres, axes) for _, centres, axes in BUNCHING_REGIONS), 0, 1)
+    bunching = np.clip(sum(bump(points, centres, axes) for _, centres, axes, _ in BUNCHING_REGIONS), 0, 1)
+    strength = sum(k * bump(points, centres, axes) for _, centres, axes, k in BUNCHING_REGIONS) / \
+        np.maximum(sum(bump(points, centres, axes) for _, centres, axes, _ in BUNCHING_REGIONS), 1e-9)
     relative = BETA_STRETCH * (1 + 0.2 * fractal_noise(points, 0.3, 2, seed + 50))
-    relative = relative * (1 - bunching) + BETA_BUNCH * bunching
+    relative = relative * (1 - bunching) + BETA_BUNCH * strength * bunching
     beta = relative * haemoglobin
 
     maps = {}
