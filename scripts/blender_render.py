@@ -345,7 +345,8 @@ def build_scene(face, emotions, rig, size, samples, options=None):
 
 
 def load_face_module(folder):
-    sys.path.insert(0, str(Path(folder).resolve().parent))
+    """The face through samples/ict_face.py (numpy only, so Blender's Python runs it)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "samples"))
     import ict_face
     return ict_face.load_face(folder)
 
