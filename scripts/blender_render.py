@@ -19,12 +19,12 @@ poses  {"rig", "sample", "png", "size"} (blender_addon/make_screenshot.sh): the 
 The add-on must be installed (BLENDER_USER_SCRIPTS pointing at a folder with addons/perfuse_blender).
 """
 import json
-import math
 import sys
 import time
 from pathlib import Path
 
 import addon_utils
+import bmesh
 import bpy
 import mathutils
 import numpy as np
@@ -113,7 +113,6 @@ def eye_material():
 
 def sphere(name, centre_m, radius_m, material, pass_index):
     mesh = bpy.data.meshes.new(name)
-    import bmesh
     b = bmesh.new()
     bmesh.ops.create_uvsphere(b, u_segments=48, v_segments=24, radius=radius_m)
     b.to_mesh(mesh)
