@@ -2,7 +2,8 @@
 """The main job (the README's first command, `make demo`): the whole system on the bundled sample, a real
 scanned face (samples/README.md).
 
-    scripts/main_job.py [--build build] [--out build/demo] [--frames 24] [--no-blender] [--overwrite]
+    scripts/main_job.py [--build build] [--out build/demo] [--frames 12] [--size 512] [--render-samples 4]
+                        [--no-blender] [--face samples/face] [--overwrite]
 
   1 sample       samples/make_sample.py: the ICT face, its truth maps, 47 expressions' divergence and
                  haemoglobin, UV-space photos of the neutral and the six emotions, a chart photo
