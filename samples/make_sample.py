@@ -233,7 +233,11 @@ def main():
     except ict_face.FaceDataError as error:
         print(f"make_sample: {error}", file=sys.stderr)
         return 1
-    import perfuse
+    try:
+        import perfuse
+    except ImportError:  # run from a checkout without PYTHONPATH: the binding beside this folder
+        sys.path.insert(0, str(HERE.parent / "core" / "python"))
+        import perfuse
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-"))
     try:

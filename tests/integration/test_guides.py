@@ -95,7 +95,7 @@ def not_run(command):
 def sample(tmp_path_factory):
     folder = tmp_path_factory.mktemp("guide_sample") / "sample"
     subprocess.run([sys.executable, str(ROOT / "samples" / "make_sample.py"), str(folder), "--perfuse", CLI,
-                    "--size", "48", "--grid", "17"], check=True, stdout=subprocess.DEVNULL)
+                    "--size", "64"], check=True, stdout=subprocess.DEVNULL)
     return folder
 
 

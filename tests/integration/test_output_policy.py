@@ -64,7 +64,7 @@ def inputs(tmp_path_factory):
     root = tmp_path_factory.mktemp("inputs")
     sample = root / "sample"
     subprocess.run([sys.executable, str(ROOT / "samples" / "make_sample.py"), str(sample), "--perfuse", CLI,
-                    "--size", "48", "--grid", "17"], check=True, stdout=subprocess.DEVNULL)
+                    "--size", "64"], check=True, stdout=subprocess.DEVNULL)
     meta = json.loads((sample / "sample.json").read_text())
     truth = sample / "truth"
     i = {"root": root, "sample": sample, "camera_csv": sample / "camera.csv", "chart": sample / "chart.tif",
