@@ -79,6 +79,18 @@ std::vector<int> channel_indices(const fs::path& path, const FileInfo& info,
   return indices;
 }
 
+void apply_file_tags(Map& map, const std::vector<PixelType>& types, const FileInfo& info) {
+  map.set_file_pixel_types(types);
+  map.set_color_space(info.color_space);
+  map.set_unit(info.unit);
+  map.metadata() = info.metadata;
+}
+
+void check_writable_map(const Map& map, const fs::path& path) {
+  if (map.empty())
+    throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: cannot write an empty map", path.string()));
+}
+
 }  // namespace detail
 
 Map read_quantity(const fs::path& path, const std::string& quantity) {

@@ -26,13 +26,19 @@ std::string channel_order_of(const std::vector<std::string>& names);
 // Positions in info's channel list of `names` (empty: all), or Error(kChannelNotFound) naming the file.
 std::vector<int> channel_indices(const std::filesystem::path& path, const FileInfo& info,
                                  const std::vector<std::string>& names);
+// What a read map takes from its file: the channels' stored pixel types, the colour space, unit, metadata.
+void apply_file_tags(Map& map, const std::vector<PixelType>& types, const FileInfo& info);
+// Refuses an empty map for `path` (Error(kInvalidArgument) naming it).
+void check_writable_map(const Map& map, const std::filesystem::path& path);
 
 }  // namespace perfuse::image::detail
 
 namespace perfuse::image {
+using detail::apply_file_tags;
 using detail::channel_indices;
 using detail::channel_order_of;
 using detail::check_readable;
+using detail::check_writable_map;
 using detail::kChannelOrderAttribute;
 using detail::kColorSpaceAttribute;
 using detail::kUnitAttribute;

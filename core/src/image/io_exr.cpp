@@ -227,16 +227,12 @@ Map read_map(const fs::path& path, const ReadOptions& options) {
       }
     }
   }
-  map.set_file_pixel_types(types);
-  map.set_color_space(info.color_space);
-  map.set_unit(info.unit);
-  map.metadata() = info.metadata;
+  apply_file_tags(map, types, info);
   return map;
 }
 
 void write_map(const Map& map, const fs::path& path, const WriteOptions& options) {
-  if (map.empty())
-    throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: cannot write an empty map", path.string()));
+  check_writable_map(map, path);
   if (!is_exr_path(path)) refuse_format(path, "writes");
   if (options.pixel_type && *options.pixel_type != PixelType::kFloat &&
       *options.pixel_type != PixelType::kHalf) {
