@@ -16,6 +16,8 @@ What it makes (OUT_DIR/sample.json lists it all; samples/README.md explains the 
                           emotions): the core's per-vertex divergence (perfuse.Divergence, as the add-on's
                           geometric mode computes it) interpolated over each triangle
   truth/haemoglobin_E.exr H_E = H_neutral + beta * div_E (the geometric model, SPEC §6)
+  truth/state_S.exr       the gain map of each physiological state S (exercise, alcohol: samples/subject.py
+                          STATES, by facial region), for `perfuse rig build --state S=...`
   truth/shading_P.exr     the Lambertian shading of each photographed pose P under the photo light
   photos/P.tif            16-bit cross-polarised UV-space photos of the neutral and the six emotions through
                           the camera and D65 (`perfuse simulate skin`: exact Kubelka–Munk per pixel, Eq 3.12
@@ -166,6 +168,8 @@ def make(out, cli, size, perfuse, face_folder):
     save(perfuse, neutral, truth / "haemoglobin_neutral.exr", "haemoglobin")
     save(perfuse, beta, truth / "beta.exr", "beta", "haemoglobin per unit divergence")
     save(perfuse, covered.astype(np.float32), truth / "coverage.exr", "coverage", "")
+    for name, gain in subject.state_gains(face, raster).items():
+        save(perfuse, gain, truth / f"state_{name}.exr", "gain", "")
 
     # Every expression's real deformation → divergence → haemoglobin (the geometric model). The photographed
     # poses first, so that their photos (`perfuse simulate skin`, two at a time) are taken while the 41
@@ -203,6 +207,7 @@ def make(out, cli, size, perfuse, face_folder):
         "meshes": {name: f"mesh/{name}.obj" for name in photographed},
         "haemoglobin_floor_share": HAEMOGLOBIN_FLOOR,
         "drained_to_floor_fraction": {k: v for k, v in drained.items() if v > 0},
+        "states": {name: f"truth/state_{name}.exr" for name in subject.STATES},
         "truth": {"melanin": "truth/melanin.exr", "beta": "truth/beta.exr", "coverage": "truth/coverage.exr",
                   "haemoglobin": {name: f"truth/haemoglobin_{name}.exr" for name in ["neutral"] + expressions},
                   "divergence": {name: f"truth/divergence_{name}.exr" for name in expressions},

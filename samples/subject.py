@@ -55,6 +55,34 @@ BUNCHING_REGIONS = [
     ("chin boss", [(0.0, -6.9, 10.8)], (1.4, 1.1, 1.4), 1.0),
 ]
 
+# Physiological states (docs/rig.md "States"): a per-texel gain on the haemoglobin, G = 1 + base +
+# Σ amount · bump over facial regions (bumps as above, ≈ 1 at a region's centre). The thesis (§3.5,
+# Fig 3.22; Fig 5.3) measured exercise (nine flights of stairs) and alcohol (500 ml of beer over an hour)
+# at five points and found the rise "distinctly different" from point to point, "not a scalar rise across
+# the face"; it gives no per-region numbers we can use. Every number below is the project's illustrative
+# choice, following the common clinical picture: after exercise the face flushes for heat loss, most on the
+# cheeks and forehead, then the ears, least on the nose and chin; the alcohol flush is strongest on the
+# cheeks, the nose, the ears and round the eyes, with little on the forehead and chin.
+# (base rise, [(region, centres, half-axes (cm), amount)])
+STATES = {
+    "exercise": (0.12, [
+        ("cheeks", [(4.3, -0.3, 9.4), (-4.3, -0.3, 9.4)], (2.4, 2.2, 2.6), 0.60),
+        ("forehead", [(0.0, 8.0, 10.0)], (5.0, 2.6, 3.5), 0.50),
+        ("ears", [(8.1, 1.2, 0.4), (-8.1, 1.2, 0.4)], (1.6, 3.0, 2.4), 0.35),
+        ("neck", [(0.0, -13.0, 2.0)], (8.0, 3.5, 8.0), 0.25),
+        ("nose", [(0.0, 0.6, 12.2)], (1.5, 2.0, 1.6), 0.12),
+        ("chin", [(0.0, -7.2, 10.6)], (2.0, 1.4, 1.6), 0.10),
+    ]),
+    "alcohol": (0.06, [
+        ("cheeks", [(4.3, -0.3, 9.4), (-4.3, -0.3, 9.4)], (2.2, 2.0, 2.4), 0.55),
+        ("nose", [(0.0, 0.6, 12.2)], (1.6, 2.2, 1.8), 0.50),
+        ("ears", [(8.1, 1.2, 0.4), (-8.1, 1.2, 0.4)], (1.6, 3.0, 2.4), 0.45),
+        ("round the eyes", [(3.17, 3.48, 9.07), (-3.17, 3.48, 9.07)], (1.8, 1.3, 1.6), 0.30),
+        ("neck", [(0.0, -13.0, 2.0)], (8.0, 3.5, 8.0), 0.30),
+        ("forehead", [(0.0, 8.0, 10.0)], (5.0, 2.8, 3.5), 0.08),
+    ]),
+}
+
 # Values (volume fractions) in the ranges `perfuse skin fit` reports for the 50 NIST subjects with the
 # default preset (docs/skin_fit.md: Cm 0.045–0.219, median 0.066; Ch 0.0054–0.0453, median 0.0118).
 MELANIN_BASE = 0.060
@@ -238,6 +266,21 @@ def subject_maps(face, raster, seed=21):
         image[covered] = values
         maps[name] = fill_outside(image, covered)
     return maps["melanin"], maps["haemoglobin"], maps["beta"], covered
+
+
+def state_gains(face, raster):
+    """{state: gain map} (size × size, filled outside the charts) of every preset in STATES, from the
+    neutral face's surface point at each texel."""
+    covered = raster.covered
+    points = raster.interpolate(face.neutral)[covered]
+    gains = {}
+    for name, (base, regions) in STATES.items():
+        gain = 1.0 + base + sum(amount * np.clip(bump(points, centres, axes), 0, 1)
+                                for _, centres, axes, amount in regions)
+        image = np.full(covered.shape, np.nan)
+        image[covered] = gain
+        gains[name] = fill_outside(image, covered)
+    return gains
 
 
 def vertex_normals(positions, triangle_vertices):

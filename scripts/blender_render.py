@@ -3,7 +3,7 @@
     blender -b --factory-startup --python-exit-code 1 -P scripts/blender_render.py -- face ARGS.json
     blender -b --factory-startup --python-exit-code 1 -P scripts/blender_render.py -- poses ARGS.json
 
-face   {"rig", "face", "emotions", "out", "size", "samples", "poses", "performance"} (the main job): the ICT
+face   {"rig", "face", "emotions", "out", "size", "samples", "poses", "states", "performance"} (the main job): the ICT
        face (samples/face/, metres, z up) with its 41 ARKit shape keys and the six wheel emotions as shape
        keys (their ARKit combinations), simple eyes and a mouth cavity, skin with subsurface scattering, a
        three-point light. The rig is imported by the add-on, which drives its 47 expression inputs from
@@ -364,6 +364,20 @@ def face_mode(args):
         set_keys(obj, values)
         scene.frame_set(1)
         render_still(out / f"pose_{name}{EXTENSION[scene.render.image_settings.file_format]}", timings)
+    # The rig's physiological states at the neutral pose, through the object's custom properties that
+    # the add-on drives the group's state inputs from (perfuse_state_NAME).
+    set_keys(obj, {})
+    for name, intensities in args.get("states", {}).items():
+        for state, value in intensities.items():
+            obj[f"perfuse_state_{state}"] = float(value)
+        obj.update_tag()  # a Python ID-property write does not tag the object (the UI's does)
+        bpy.context.view_layer.update()
+        scene.frame_set(1)
+        render_still(out / f"state_{name}{EXTENSION[scene.render.image_settings.file_format]}", timings)
+        for state in intensities:
+            obj[f"perfuse_state_{state}"] = 0.0
+        obj.update_tag()
+        bpy.context.view_layer.update()
     # The performance: the shape keys keyed per frame; the add-on's drivers carry them to the colour.
     set_keys(obj, {})
     for frame, values in enumerate(args["performance"], start=1):

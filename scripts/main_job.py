@@ -12,10 +12,12 @@ scanned face (samples/README.md).
   4 invert       perfuse invert: the seven photos -> melanin, haemoglobin, shading, confidence
   5 rig          perfuse geo fit: beta per texel from the six emotions' real deformations; the 41 ARKit
                  targets' maps by the geometric model (inverted neutral + fitted beta x each target's
-                 divergence); the albedo LUT with arterial added blood; perfuse rig build (47 expressions)
+                 divergence); the albedo LUT with arterial added blood; perfuse rig build (47 expressions
+                 and the states exercise and alcohol, gain maps by facial region)
   6 animate      perfuse rig eval over a walk around the emotion wheel, haemoglobin and albedo per frame
   7 pictures     the contact sheet: maps on the face's UV layout with legends
-  8 Blender      Cycles renders through the add-on: neutral and the six emotions; an 8-frame performance
+  8 Blender      Cycles renders through the add-on: neutral and the six emotions; neutral, after exercise
+                 and after alcohol (the states' custom properties at 1); an 8-frame performance
                  with shape keys keyed and the colour following, beside the same frames with the static
                  neutral texture
 
@@ -255,8 +257,24 @@ def run_job(build, out, final, args):
             source = out / "maps" / name / "haemoglobin.exr" if name in manifest["photos"] else \
                 out / "arkit" / f"{name}.exr"
             argv += ["--expression", f"{name}={source}"]
+        for name, path in manifest.get("states", {}).items():  # exercise, alcohol: gain maps by region
+            argv += ["--state", f"{name}={sample / path}"]
         job.perfuse(*argv)
         rig_errors(names)
+        state_errors()
+
+    def state_errors():
+        """Each state at intensity 1 against its closed form: the rig's neutral times the painted gain
+        (the stored gain map is downsampled by the rig's factor, so the two differ where the gain bends)."""
+        mask = covered["mask"]
+        with perfuse.Rig.load(out / "sample.perfuse") as r:
+            neutral_rig = r.evaluate({}).array[0]
+            for name in r.states:
+                h = r.evaluate({}, states={name: 1.0}).array[0]
+                gain = truth(f"state_{name}.exr")
+                valid = mask & np.isfinite(h) & (neutral_rig > 0)
+                job.errors[f"rig_state_{name}_vs_gain_median_relative"] = \
+                    relative_errors(h, neutral_rig * gain, valid)["median"]
 
     def fit_beta():
         """β per texel (SPEC §6) from the six photographed emotions against the neutral. The inverted maps
@@ -419,6 +437,7 @@ def run_job(build, out, final, args):
             "out": str(out / "renders"), "size": RENDER_SIZE, "samples": args.render_samples,
             "look": {"denoise": "passes", "exposure": RENDER_EXPOSURE},
             "poses": {"neutral": {}, **{name: {name: 1.0} for name in subject.EMOTIONS}},
+            "states": {name: {name: 1.0} for name in manifest.get("states", {})},
             "performance": walk}))
         env = dict(job.env, BLENDER_USER_SCRIPTS=str(out / "blender" / "scripts"))
         env.pop("PYTHONPATH", None)
@@ -444,6 +463,11 @@ def run_job(build, out, final, args):
         poses = [renders / f"pose_{name}.png" for name in names]
         labels = [(k, 0, name) for k, name in enumerate(names)]
         mosaic(poses, len(poses), labels, out / "blender_poses.png")
+        states = list(manifest.get("states", {}))
+        if states:  # the neutral, then each physiological state at intensity 1 (docs/rig.md "States")
+            views = [renders / "pose_neutral.png"] + [renders / f"state_{name}.png" for name in states]
+            labels = [(0, 0, "neutral")] + [(k + 1, 0, f"after {name} (state at 1)") for k, name in enumerate(states)]
+            mosaic(views, len(views), labels, out / "blender_states.png")
         dynamic = [renders / f"dynamic_{f:04d}.png" for f in range(1, PERFORMANCE_FRAMES + 1)]
         static = [renders / f"static_{f:04d}.png" for f in range(1, PERFORMANCE_FRAMES + 1)]
         labels = []
@@ -477,11 +501,13 @@ def report(summary):
     out = summary["out"]
     print("\nmain job: done in %.0f s; results in %s/" % (summary["total_seconds"], out))
     print("  contact_sheet.png         the maps on the face's UV layout: melanin, haemoglobin, beta; the six")
-    print("                            emotions' albedo and haemoglobin change (red fills, blue drains)")
+    print("                            emotions' albedo and haemoglobin change (red fills, blue drains); the")
+    print("                            states: neutral, exercise, alcohol and their gain maps by region")
     print("  sample.perfuse/           the appearance rig: 41 ARKit targets and the six wheel emotions")
     print("  maps/POSE/                melanin, haemoglobin, shading, confidence per photo")
     print("  frames/                   haemoglobin and albedo for the wheel walk (wheel_walk.csv)")
     print("  blender_poses.png         Cycles through the add-on: neutral and the six emotions")
+    print("  blender_states.png        Cycles: neutral, after exercise, after alcohol (the rig's states)")
     print("  blender_performance.png   Cycles: 8 frames with shape keys keyed, colour following (top), and")
     print("                            the same frames with the static neutral texture (bottom)")
     print("  summary.json              stage times and ground-truth errors")

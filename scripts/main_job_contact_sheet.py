@@ -6,6 +6,8 @@ texels outside the charts grey, the charts' borders drawn):
      albedo, and the β fit's correlation (where β could be fitted)
   2  the six wheel emotions' albedo with their dynamic haemoglobin (the rig at weight 1)
   3  the same six as haemoglobin change from the neutral (red fills, blue drains)
+  4  the physiological states (rig states, docs/rig.md): the neutral's albedo, then after exercise and
+     after alcohol (intensity 1), their gain maps by facial region, and joy after exercise
 
 and at the bottom the flush's colour: the albedo as blood is added at the fitted saturation, and with the
 added blood arterial (the rig's lookup).
@@ -132,6 +134,8 @@ def make(perfuse, job, out, sample, manifest, covered, identifiable):
     titles[0].append(f"albedo, neutral (sRGB, x{ALBEDO_DISPLAY_GAIN:g})")
     rows[0].append(tile(ramp(np.abs(pcc), 0, 1, CORRELATION), covered))
     titles[0].append("|PCC| of the beta fit")
+    rows.append([])
+    titles.append([])
     neutral_rig = None
     with perfuse.Rig.load(out / "sample.perfuse") as rig:
         neutral_rig = rig.evaluate({}).array[0]
@@ -143,10 +147,30 @@ def make(perfuse, job, out, sample, manifest, covered, identifiable):
             change = rig.evaluate({name: 1.0}).array[0] - neutral_rig
             rows[2].append(tile(ramp(change, -0.015, 0.015, DIVERGING), covered))
             titles[2].append(f"{name}: haemoglobin change")
+        states = [name for name in ("exercise", "alcohol") if name in rig.states]
+        if states:
+            views = [("neutral", {}, {})] + [(f"after {name}", {}, {name: 1.0}) for name in states]
+            for title, weights, intensities in views:
+                albedo_path = previews / f"albedo_state_{title.replace(' ', '_')}.exr"
+                rig.evaluate_output("albedo", dict(weights, **intensities)).save(albedo_path)
+                rows[3].append(tile(display_albedo(albedo_path), covered))
+                titles[3].append(f"{title}: albedo (x{ALBEDO_DISPLAY_GAIN:g})")
+            for name in states:
+                gain = load(sample / manifest["states"][name])[0]
+                rows[3].append(tile(ramp(gain, 1.0, 2.0, HAEMOGLOBIN), covered))
+                titles[3].append(f"{name}: gain map by region")
+            if len(rows[3]) < 6:
+                albedo_path = previews / "albedo_state_joy_exercise.exr"
+                rig.evaluate_output("albedo", {"joy": 1.0, states[0]: 1.0}).save(albedo_path)
+                rows[3].append(tile(display_albedo(albedo_path), covered))
+                titles[3].append(f"joy after {states[0]}: albedo")
 
     columns = 6
     width = columns * TILE + (columns + 1) * GAP
-    heights = [LABEL + TILE + BAR, LABEL + TILE + GAP, LABEL + TILE + BAR]
+    if not rows[3]:  # a rig without states: three rows
+        rows.pop()
+        titles.pop()
+    heights = [LABEL + TILE + BAR, LABEL + TILE + GAP, LABEL + TILE + BAR] + [LABEL + TILE + BAR] * (len(rows) > 3)
     sheet = np.full((sum(heights) + GAP, width, 3), 0.12)
     texts = []
     y = GAP
@@ -173,6 +197,14 @@ def make(perfuse, job, out, sample, manifest, covered, identifiable):
     texts.append((GAP, y_bar + 24, "-0.015 (drains)", 12))
     texts.append((width // 2 - 40, y_bar + 24, "0 (no change)", 12))
     texts.append((width - GAP - 105, y_bar + 24, "+0.015 (fills)", 12))
+    if len(rows) > 3:  # the gain maps' bar under their tiles
+        y_bar = sum(heights[:3]) + GAP + LABEL + TILE + 4
+        for c in range(len(rows[3])):
+            if titles[3][c].endswith("gain map by region"):
+                x = GAP + c * (TILE + GAP)
+                sheet[y_bar:y_bar + 10, x:x + TILE] = colour_bar(TILE, HAEMOGLOBIN)
+                texts.append((x, y_bar + 24, "gain 1 (no change)", 12))
+                texts.append((x + TILE - 7 * len("2"), y_bar + 24, "2", 12))
 
     # The flush's colour: albedo at the face's median melanin as the blood rises from its resting level,
     # with every drop at the fitted saturation (γ 0.48, the rest LUT) and with the added blood arterial

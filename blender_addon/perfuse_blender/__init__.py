@@ -98,6 +98,12 @@ class PERFUSE_PT_object(bpy.types.Panel):
                 row = box.row()
                 row.prop(obj, f'["{ops.WHEEL_X}"]', text="Wheel x")
                 row.prop(obj, f'["{ops.WHEEL_Y}"]', text="Wheel y")
+            states = [name for name in node.node_tree.get("perfuse_states", []) if ops.state_property(name) in obj]
+            if states:  # the rig's physiological states, keyable intensities 0..1
+                box = layout.box()
+                box.label(text="States")
+                for name in states:
+                    box.prop(obj, f'["{ops.state_property(name)}"]', text=name)
             box = layout.box()
             row = box.row()
             row.prop(obj.perfuse, "geometric")

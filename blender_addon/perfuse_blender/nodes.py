@@ -2,7 +2,8 @@
 
 Each op becomes one node: texture_fetch → Image Texture (Linear, Extend, Non-Color) + Separate Color
 (red); texture_fetch_2d → Combine XYZ (u, v, 0) → Image Texture; weight_input → a group input named after
-the expression; attribute_input → Attribute (Geometry); constant → Value; add / multiply / divide /
+the expression; state_input → a group input named after the state (0..1; the add-on drives it from the
+object's custom property perfuse_state_NAME, animatable); attribute_input → Attribute (Geometry); constant → Value; add / multiply / divide /
 maximum / minimum / log → Math. The group's outputs: Haemoglobin, Melanin, Albedo (and Geometric
 Haemoglobin / Geometric Albedo when the rig has β). Everything evaluates in the renderer (Cycles and
 EEVEE): no per-frame Python for the blend.
@@ -131,6 +132,14 @@ class BlenderGraphHost:
             self.weights[name] = self.inputs_node.outputs[name]
         return self.weights[name]
 
+    def state(self, name):
+        if name not in self.weights:
+            socket = _new_socket(self.tree, "INPUT", name, "NodeSocketFloat")
+            socket.default_value = 0.0
+            socket.min_value, socket.max_value = 0.0, 1.0
+            self.weights[name] = self.inputs_node.outputs[name]
+        return self.weights[name]
+
     def attribute(self, name):
         node = self._node("ShaderNodeAttribute")
         node.attribute_type, node.attribute_name = "GEOMETRY", name
@@ -181,6 +190,8 @@ def build_group(perfuse, rig, folder, created, graph=None):
     # The inputs first, in rig order, so the node shows them in the order of the rig's expressions.
     for name in host.graph_weights(graph):
         builder.weight(name)
+    for name in host.graph_states(graph):  # then the states (exercise, alcohol, …)
+        builder.state(name)
     results = host.walk_graph(graph, folder, builder)
     out = builder._node("NodeGroupOutput", (builder.column // 8 + 2) * 220, 0)
     for key, label, socket_type in OUTPUTS:
@@ -192,5 +203,6 @@ def build_group(perfuse, rig, folder, created, graph=None):
     group["perfuse_stamp"] = _rig_stamp(rig) if graph is None or graph == host.host_graph(rig) else ""
     group["perfuse_subject"] = rig.manifest.get("subject", "")
     group["perfuse_expressions"] = list(rig.expressions)
+    group["perfuse_states"] = host.graph_states(graph)
     group["perfuse_outputs"] = sorted(results)
     return group, graph

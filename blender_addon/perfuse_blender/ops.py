@@ -176,6 +176,41 @@ def ensure_wheel_properties(obj):
             pass
 
 
+def state_property(name):
+    """The object's custom property that drives rig state `name` (0..1, keyable): perfuse_state_NAME."""
+    return f"perfuse_state_{name}"
+
+
+def drive_states(obj):
+    """The Perfuse Skin's state inputs (exercise, alcohol, …) driven by the object's custom properties
+    perfuse_state_NAME (made at 0 when missing; float 0..1, animatable). Returns the states driven."""
+    material, node = perfuse_group_node(obj)
+    if node is None:
+        return []
+    tree = material.node_tree
+    driven = []
+    for name in node.node_tree.get("perfuse_states", []):
+        if node.inputs.get(name) is None:
+            continue
+        prop = state_property(name)
+        value = obj.get(prop, 0.0)
+        obj[prop] = float(value) if isinstance(value, (int, float)) else 0.0
+        try:
+            obj.id_properties_ui(prop).update(min=0.0, max=1.0, soft_min=0.0, soft_max=1.0,
+                                              description=f"Perfuse state {name}: intensity 0..1 (keyable)")
+        except (AttributeError, TypeError):
+            pass
+        path = f'nodes["{node.name}"].inputs["{name}"].default_value'
+        tree.driver_remove(path)
+        driver = tree.driver_add(path).driver
+        driver.type = "SCRIPTED"
+        _driver_variable(driver, "state", "OBJECT", obj, f'["{prop}"]')
+        driver.expression = "state"
+        _check_simple(driver, name)
+        driven.append(name)
+    return driven
+
+
 def _check_simple(driver, what):
     if len(driver.expression) >= 255 or not driver.is_simple_expression:  # never: + - * / min max only
         raise Failure(f"the driver of {what} is not a simple expression (farms would need Python): "
@@ -253,6 +288,7 @@ def drive_weights(obj, use_wheel):
         driver.expression = " + ".join(terms)
         _check_simple(driver, link.expression)
         driven.append(link.expression)
+    drive_states(obj)
     return driven, spokes
 
 
@@ -299,6 +335,9 @@ class PERFUSE_OT_import_rig(bpy.types.Operator, ImportHelper):
                 message += " (no albedo LUT in this rig: the Albedo output is unconnected)"
             if obj is not None:
                 make_material(obj, group, created)
+                states = drive_states(obj)
+                if states:
+                    message += f"; states {', '.join(states)} on custom properties perfuse_state_*"
                 if self.drive_shape_keys and shape_key_names(obj):
                     match = auto_match(obj, rig.expressions)
                     drive_weights(obj, use_wheel=False)

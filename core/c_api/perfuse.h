@@ -121,6 +121,10 @@ PERFUSE_API int perfuse_rig_height(PerfuseRig rig);
 PERFUSE_API int perfuse_rig_expression_count(PerfuseRig rig);
 /* NULL for an index outside [0, count). */
 PERFUSE_API const char* perfuse_rig_expression_name(PerfuseRig rig, int index);
+/* The rig's states (exercise, alcohol, ...: per-texel gain maps on the haemoglobin; docs/rig.md "States"),
+ * 0 when it has none; a name is NULL for an index outside [0, count). */
+PERFUSE_API int perfuse_rig_state_count(PerfuseRig rig);
+PERFUSE_API const char* perfuse_rig_state_name(PerfuseRig rig, int index);
 /* The rig's manifest as JSON (what rig.json holds, including the host graph "graph": {ops, output});
  * valid while the rig lives. Hosts build their shading nodes from its graph. */
 PERFUSE_API const char* perfuse_rig_json(PerfuseRig rig);
@@ -129,10 +133,19 @@ PERFUSE_API const char* perfuse_rig_json(PerfuseRig rig);
  * clamp_negative is non-zero (then it counts as 0). The result is width x height x 1 ("haemoglobin"). */
 PERFUSE_API PerfuseError perfuse_rig_evaluate(PerfuseRig rig, const char* const* names, const double* weights,
                                               int count, int clamp_negative, PerfuseMap* out_map);
+/* perfuse_rig_evaluate with states: state_names[i] at intensity state_intensities[i] (0 ... 1; i <
+ * state_count; states not given are 0) multiplies the result by max(0, 1 + sum w_s (G_s - 1)). A name the
+ * rig lacks or an intensity outside 0 ... 1 is an error naming it. */
+PERFUSE_API PerfuseError perfuse_rig_evaluate_states(PerfuseRig rig, const char* const* names,
+                                                     const double* weights, int count,
+                                                     const char* const* state_names,
+                                                     const double* state_intensities, int state_count,
+                                                     int clamp_negative, PerfuseMap* out_map);
 /* Any output of the rig's host graph (rig.json "graph"."outputs": "haemoglobin", "melanin", and when the
  * rig has them "albedo", "geometric_haemoglobin", "geometric_albedo") by the core's CPU interpreter of the
  * graph — the reference a host's shading network is compared with. Weights are the graph's raw inputs
- * (negatives count as 0, then Eq 5.1); names not given are 0; a name the rig lacks is an error.
+ * (negatives count as 0, then Eq 5.1), and state names among them their raw intensities (clamped to
+ * 0 ... 1 as a host's graph does); names not given are 0; a name the rig lacks is an error.
  * divergence: a width x height x 1 texel map of the "perfuse_divergence" attribute for the geometric
  * outputs (NULL otherwise). The result is width x height x 1, or x 3 (R, G, B) for the albedo outputs. */
 PERFUSE_API PerfuseError perfuse_rig_evaluate_output(PerfuseRig rig, const char* output,

@@ -293,26 +293,47 @@ const char* perfuse_rig_expression_name(PerfuseRig rig, int index) {
   return rig->rig.expressions[index].name.c_str();
 }
 
+int perfuse_rig_state_count(PerfuseRig rig) {
+  return rig ? static_cast<int>(rig->rig.states.size()) : 0;
+}
+
+const char* perfuse_rig_state_name(PerfuseRig rig, int index) {
+  if (!rig || index < 0 || index >= perfuse_rig_state_count(rig)) return nullptr;
+  return rig->rig.states[index].name.c_str();
+}
+
 const char* perfuse_rig_json(PerfuseRig rig) {
   return rig ? rig->json.c_str() : nullptr;
 }
 
-PerfuseError perfuse_rig_evaluate(PerfuseRig rig, const char* const* names, const double* weights, int count,
-                                  int clamp_negative, PerfuseMap* out_map) {
+PerfuseError perfuse_rig_evaluate_states(PerfuseRig rig, const char* const* names, const double* weights,
+                                         int count, const char* const* state_names,
+                                         const double* state_intensities, int state_count, int clamp_negative,
+                                         PerfuseMap* out_map) {
   return guarded([&] {
     require(out_map != nullptr, "out_map is NULL");
     *out_map = nullptr;
     require(rig != nullptr, "rig handle is NULL");
     require(count >= 0, "count must not be negative");
     require(count == 0 || (names != nullptr && weights != nullptr), "names and weights must not be NULL");
+    require(state_count >= 0, "state_count must not be negative");
+    require(state_count == 0 || (state_names != nullptr && state_intensities != nullptr),
+            "state_names and state_intensities must not be NULL");
     std::map<std::string, double> blend_shape_weights;
     const std::vector<std::string> expression_names = names_of(names, count, "names");
     for (int i = 0; i < count; ++i)
       blend_shape_weights[expression_names[i]] = weights[i];
-    const perfuse::rig::Weights normalised =
-        perfuse::rig::blend_weights(blend_shape_weights, clamp_negative != 0);
+    perfuse::rig::Weights normalised = perfuse::rig::blend_weights(blend_shape_weights, clamp_negative != 0);
+    const std::vector<std::string> states = names_of(state_names, state_count, "state_names");
+    for (int i = 0; i < state_count; ++i)
+      normalised.states[states[i]] = state_intensities[i];
     *out_map = new_handle(perfuse::rig::haemoglobin(rig->rig, normalised));
   });
+}
+
+PerfuseError perfuse_rig_evaluate(PerfuseRig rig, const char* const* names, const double* weights, int count,
+                                  int clamp_negative, PerfuseMap* out_map) {
+  return perfuse_rig_evaluate_states(rig, names, weights, count, nullptr, nullptr, 0, clamp_negative, out_map);
 }
 
 PerfuseError perfuse_rig_evaluate_output(PerfuseRig rig, const char* output, const char* const* names,
@@ -328,8 +349,9 @@ PerfuseError perfuse_rig_evaluate_output(PerfuseRig rig, const char* output, con
     const std::vector<std::string> expression_names = names_of(names, count, "names");
     std::map<std::string, double> raw;
     for (int i = 0; i < count; ++i) {
-      if (rig->rig.find_expression(expression_names[i]) < 0) {
-        throw Error(ErrorCode::kInvalidArgument, "the rig has no expression \"" + expression_names[i] + "\"");
+      if (rig->rig.find_expression(expression_names[i]) < 0 && rig->rig.find_state(expression_names[i]) < 0) {
+        throw Error(ErrorCode::kInvalidArgument,
+                    "the rig has no expression or state \"" + expression_names[i] + "\"");
       }
       raw[expression_names[i]] = weights[i];
     }

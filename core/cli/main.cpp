@@ -10,6 +10,7 @@
 
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
+#include "perfuse/base/text.h"
 #include "perfuse/base/threads.h"
 #include "perfuse/base/version.h"
 #include "verbs.h"
@@ -29,35 +30,6 @@ VerbRegistration::VerbRegistration(const char* name, int order, AddVerb add) {
 
 namespace {
 constexpr int kExitOk = 0, kExitFailed = 1, kExitUsage = 2;
-
-// Levenshtein distance: how many single-character edits make `a` into `b`.
-std::size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j)
-    row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t above = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = above;
-    }
-  }
-  return row[b.size()];
-}
-
-// The name of `names` nearest to `word`, when near enough to be a slip (a third of its letters, at
-// least two); "" otherwise.
-std::string nearest(const std::string& word, const std::vector<std::string>& names) {
-  std::string best;
-  std::size_t best_distance = std::max<std::size_t>(2, word.size() / 3) + 1;
-  for (const std::string& name : names) {
-    const std::size_t d = edit_distance(word, name);
-    if (d < best_distance) best = name, best_distance = d;
-  }
-  return best;
-}
 
 // The verbs the command line chose, outermost first ("perfuse", "rig", "eval").
 std::vector<CLI::App*> chosen_verbs(CLI::App& app) {
@@ -92,7 +64,7 @@ std::string unknown_argument_message(CLI::App& app) {
         for (const std::string& name : o->get_snames())
           names.push_back("-" + name);
       }
-    const std::string guess = nearest(option, names);
+    const std::string guess = perfuse::nearest_name(option, names);
     return fmt::format("{}: unknown option {}{}", where, option,
                        guess.empty() ? "" : fmt::format("; did you mean {}?", guess));
   }
@@ -102,7 +74,7 @@ std::string unknown_argument_message(CLI::App& app) {
   for (const CLI::App* sub : last->get_subcommands([](CLI::App*) { return true; }))
     verbs.push_back(sub->get_name());
   if (!verbs.empty()) {
-    const std::string guess = nearest(extras.front(), verbs);
+    const std::string guess = perfuse::nearest_name(extras.front(), verbs);
     return fmt::format("{}: unknown verb \"{}\"{}", where, extras.front(),
                        guess.empty() ? fmt::format(" (one of: {})", fmt::join(verbs, ", "))
                                      : fmt::format("; did you mean {}?", guess));

@@ -1,11 +1,11 @@
 // perfuse rig build|info|validate|eval — the appearance rig (SPEC §4, §5; docs/rig.md).
 //   perfuse rig build --neutral H.exr --melanin M.exr --expression anger=Ha.exr … [--radius R]
 //                     [--factor F] [--gain NAME=G …] [--angle NAME=DEG …] [--albedo-lut LUT.exr]
-//                     [--beta BETA.exr] --out NAME.perfuse
+//                     [--beta BETA.exr] [--state NAME=GAIN.exr …] --out NAME.perfuse
 //   perfuse rig info RIG [--json]
 //   perfuse rig validate RIG
 //   perfuse rig eval RIG (--weights anger=0.3,joy=0.7 | --wheel X,Y | --curve FILE [--frames A-B])
-//                    [--output haemoglobin|albedo|melanin] [--skip-existing | --overwrite] --out
+//                    [--state exercise=0.8,…] [--output haemoglobin|albedo|melanin] [--skip-existing | --overwrite] --out
 //                    H.exr|H.%04d.exr
 // Frame patterns and the output policy: perfuse/base/sequence.h. A sequence goes on past a frame that
 // fails to write, lists it and exits 1.
@@ -20,6 +20,7 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 
 #include "checked_inputs.h"
@@ -32,6 +33,7 @@
 #include "perfuse/base/sequence.h"
 #include "perfuse/base/text.h"
 #include "perfuse/image/io.h"
+#include "perfuse/image/map_algo.h"
 #include "perfuse/rig/blend_weights.h"
 #include "perfuse/rig/build_rig.h"
 #include "perfuse/rig/haemoglobin.h"
@@ -94,20 +96,21 @@ rig::RigAlbedoLut read_albedo_lut(const std::string& path) {
 
 struct BuildOptions {
   std::string neutral, melanin, out, subject, albedo_lut, beta;
-  std::vector<std::string> expressions, gains, angles;
+  std::vector<std::string> expressions, gains, angles, states;
   int radius = 32, factor = 4;
   double sigma_floor = -1;
   bool json = false;
   OutputFlags output;
   // Parsed in the parse callback (usage errors exit 2).
   std::map<std::string, double> parsed_gains, parsed_angles;
-  std::vector<std::pair<std::string, std::string>> parsed_expressions;
+  std::vector<std::pair<std::string, std::string>> parsed_expressions, parsed_states;
 };
 
 void check_build_usage(BuildOptions& o) {
   o.parsed_gains = named_numbers(o.gains, "--gain");
   o.parsed_angles = named_numbers(o.angles, "--angle");
   o.parsed_expressions = name_values(o.expressions, "--expression");
+  o.parsed_states = name_values(o.states, "--state", "NAME=GAIN.exr (a state's gain map)");
 }
 
 void run_build(const BuildOptions& o) {
@@ -115,7 +118,8 @@ void run_build(const BuildOptions& o) {
   const auto& angles = o.parsed_angles;
   const auto& expressions = o.parsed_expressions;
   check_output(o.out, o.output.policy());
-  const int total = 2 + 2 * int(expressions.size()) + 1 + !o.albedo_lut.empty() + !o.beta.empty();
+  const int total = 2 + 2 * int(expressions.size()) + 1 + !o.albedo_lut.empty() + !o.beta.empty() +
+                    int(o.parsed_states.size());
   Progress progress("building rig " + o.out, total);
   check_not_swapped(o.melanin, o.neutral, "rig build");
   if (!o.albedo_lut.empty()) check_image_kind(o.albedo_lut, {"albedo_lut"}, "rig build --albedo-lut");
@@ -170,6 +174,19 @@ void run_build(const BuildOptions& o) {
     rig.provenance["beta"] = o.beta;
     progress.advance();
   }
+  for (const auto& [name, path] : o.parsed_states) {
+    const std::string consumer = "rig build --state " + name;
+    check_image_kind(path, {"gain_map"}, consumer);
+    rig::NamedMap gain{name, image::read_quantity(path, "gain"), path};
+    std::int64_t masked = 0;
+    rig.states.push_back(rig::state_from_map(rig, gain, 0, &masked));
+    if (masked > 0) {
+      std::fprintf(stderr, "perfuse: note: %s: %lld NaN or Inf texels stored as gain 1 (no change)\n",
+                   path.c_str(), (long long)masked);
+    }
+    rig.provenance["state_" + name] = path;
+    progress.advance();
+  }
   rig::write_rig(rig, o.out, o.output.overwrite);
   progress.finish();
   for (const auto& [input, count] : report.non_finite) {
@@ -185,11 +202,16 @@ void run_build(const BuildOptions& o) {
                           {"non_finite", report.non_finite}};
     for (const auto& e : rig.expressions)
       out["downsample_error"][e.name] = {{"bias", e.bias_error}, {"scale", e.scale_error}};
+    for (const auto& state : rig.states)
+      out["downsample_error"][state.name] = {{"gain", state.gain_error}};
     std::cout << out.dump(2) << "\n";
   } else {
-    std::cout << fmt::format("{}: {} expression{}, {} x {}, radius {}, factor {}\n", o.out,
-                             rig.expressions.size(), rig.expressions.size() == 1 ? "" : "s", rig.width,
-                             rig.height, rig.radius, rig.downsample_factor);
+    std::cout << fmt::format("{}: {} expression{}{}, {} x {}, radius {}, factor {}\n", o.out,
+                             rig.expressions.size(), rig.expressions.size() == 1 ? "" : "s",
+                             rig.states.empty() ? ""
+                                                : fmt::format(", {} state{}", rig.states.size(),
+                                                              rig.states.size() == 1 ? "" : "s"),
+                             rig.width, rig.height, rig.radius, rig.downsample_factor);
   }
 }
 
@@ -222,23 +244,28 @@ void run_info(const InfoOptions& o) {
                              e.wheel_angle_degrees ? fmt::format("{:g}°", *e.wheel_angle_degrees) : "(state)",
                              e.gain, e.bias_error, e.scale_error);
   }
+  for (const auto& state : rig.states) {
+    const auto stats = image::channel_stats(state.gain)[0];
+    std::cout << fmt::format("  {:<12} {:<12} gain {:.3g} … {:.3g}    downsampling error: gain {:.3g}\n",
+                             state.name, "(state map)", stats.min, stats.max, state.gain_error);
+  }
 }
 
 void run_validate(const InfoOptions& o) {
   const rig::Rig rig = rig::read_rig(o.rig);
-  std::cout << fmt::format("{}: valid ({} expressions, {} x {})\n", o.rig, rig.expressions.size(), rig.width,
-                           rig.height);
+  std::cout << fmt::format("{}: valid ({} expressions, {} states, {} x {})\n", o.rig, rig.expressions.size(),
+                           rig.states.size(), rig.width, rig.height);
 }
 
 // ---- eval ------------------------------------------------------------------------------------------
 
 struct EvalOptions {
   std::string rig, out, curve, frames, neutral, output = "haemoglobin";
-  std::vector<std::string> weights, wheel, gains;
+  std::vector<std::string> weights, wheel, gains, states;
   bool clamp_negative = false;
   OutputFlags existing;
   // Parsed in the parse callback (usage errors exit 2).
-  std::map<std::string, double> parsed_weights, parsed_gains;
+  std::map<std::string, double> parsed_weights, parsed_gains, parsed_states;
   double wheel_x = 0, wheel_y = 0;
   FramePattern out_pattern;
   std::vector<int> frame_list;  // --frames; empty: every keyed frame of the curve
@@ -261,6 +288,10 @@ void check_eval_usage(EvalOptions& o) {
   }
   o.parsed_weights = named_numbers(o.weights, "--weights");
   o.parsed_gains = named_numbers(o.gains, "--gain");
+  o.parsed_states = named_numbers(o.states, "--state");
+  for (const auto& [name, w] : o.parsed_states)
+    if (w < 0 || w > 1)
+      throw CLI::ValidationError("--state", fmt::format("{}={}: an intensity is 0 … 1", name, w));
   if (!o.wheel.empty()) {
     if (o.wheel.size() != 2) throw CLI::ValidationError("--wheel", "expected X,Y");
     o.wheel_x = number(o.wheel[0], "--wheel");
@@ -319,6 +350,22 @@ void run_eval(const EvalOptions& o) {
     weights.push_back(validate(rig::blend_weights(o.parsed_weights, o.clamp_negative)));
     frames.push_back({0, {o.out}});
   }
+  // States: the same intensities in every frame; a name the rig lacks fails before anything is written.
+  std::vector<std::string> state_names;
+  for (const auto& state : rig.states)
+    state_names.push_back(state.name);
+  for (const auto& [name, w] : o.parsed_states) {
+    if (rig.find_state(name) < 0) {
+      const std::string guess = nearest_name(name, state_names);
+      throw Error(ErrorCode::kInvalidArgument,
+                  fmt::format("--state: {} has no state \"{}\"{} (it has: {})", o.rig, name,
+                              guess.empty() ? "" : fmt::format("; did you mean {}?", guess),
+                              state_names.empty() ? "none; add one with rig build --state NAME=GAIN.exr"
+                                                  : fmt::format("{}", fmt::join(state_names, ", "))));
+    }
+  }
+  for (auto& w : weights)
+    w.states = o.parsed_states;
   // --skip-existing: frames whose output is already there are left as they are (reruns, farm retries).
   const std::vector<FrameAction> plan = plan_frames(frames, o.existing.policy());
   for (std::size_t f = 0; f < frames.size(); ++f)
@@ -339,7 +386,9 @@ void run_eval(const EvalOptions& o) {
     if (o.output == "haemoglobin") {
       rig::haemoglobin(h, rig, weights[f]);
     } else {  // the graph, fed the normalised weights (the graph's own normalisation leaves them as they are)
-      h = rig::interpret_graph(graph, rig, weights[f].expressions, o.output);
+      std::map<std::string, double> inputs = weights[f].expressions;
+      inputs.insert(weights[f].states.begin(), weights[f].states.end());
+      h = rig::interpret_graph(graph, rig, inputs, o.output);
       if (o.output == "albedo") h.set_color_space(rig.albedo_lut->working_space);
     }
     image::write_map(h, frames[f].outputs.front());
@@ -376,6 +425,9 @@ Run add_rig(CLI::App& app) {
   b->add_option("--albedo-lut", build->albedo_lut,
                 "Albedo LUT (EXR from perfuse albedo --lut-out) stored in the rig for hosts' Albedo output");
   b->add_option("--beta", build->beta, "β map (from perfuse geo fit) stored for the geometric model");
+  b->add_option("--state", build->states,
+                "NAME=GAIN.exr: a physiological state (exercise, alcohol, …) as a per-texel gain map on the "
+                "haemoglobin, the neutral's size, 1 = no change (repeatable; docs/rig.md \"States\")");
   b->add_option("--out", build->out, "Rig folder to write (NAME.perfuse)")->required();
   add_output_flags(b, build->output);
   b->add_flag("--json", build->json, "Machine-readable output");
@@ -402,6 +454,9 @@ Run add_rig(CLI::App& app) {
       "Frames of the curve: A-B, A-BxSTEP, a comma list (default: every frame from the first key to "
       "the last)");
   e->add_option("--gain", eval->gains, "NAME=G: override an expression's gain")->delimiter(',');
+  e->add_option("--state", eval->states,
+                "NAME=W,… state intensities 0 … 1 (H · max(0, 1 + Σ W (gain − 1)); rig info lists states)")
+      ->delimiter(',');
   e->add_option("--neutral", eval->neutral, "Transfer to another neutral haemoglobin map");
   e->add_option("--output", eval->output, "What to write: haemoglobin, albedo (needs the rig's LUT), melanin")
       ->capture_default_str();

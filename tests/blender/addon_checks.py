@@ -270,6 +270,65 @@ def check_render(args):
           f"bake of the driven weights too")
 
 
+def check_states(args):
+    """A rig with states (exercise, alcohol): the group has one input per state after the expressions,
+    each driven by the object's custom property perfuse_state_NAME; renders of the Haemoglobin at set and
+    keyed intensities equal the core's rig.evaluate(weights, states=...) at the texels; the bake too."""
+    perfuse = enable()
+    scene = bpy.context.scene
+    obj = plane()
+    obj.shape_key_add(name="Basis")
+    obj.shape_key_add(name="joy", from_mix=False)
+    result, error = run_op(bpy.ops.import_scene.perfuse_rig, filepath=args["state_rig"])
+    check(result == {"FINISHED"}, f"import failed: {error}")
+    rig = perfuse.Rig.load(args["state_rig"])
+    check(rig.states == ["exercise", "alcohol"], f"rig states {rig.states}")
+    material, node = emission_material(obj, "Haemoglobin")
+    names = [s.name for s in node.inputs]
+    check(names == rig.expressions + rig.states, f"group inputs {names}, rig {rig.expressions} + {rig.states}")
+    for name in rig.states:
+        prop = f"perfuse_state_{name}"
+        check(prop in obj.keys() and obj[prop] == 0.0, f"no custom property {prop} at 0 on {obj.name}")
+    render_setup(scene, args["size"])
+    folder = Path(args["scratch"])
+    keys = obj.data.shape_keys.key_blocks
+    worst = 0.0
+    for joy, exercise, alcohol in [(0.0, 0.8, 0.0), (0.7, 1.0, 0.5), (0.3, 0.0, 1.0)]:
+        keys["joy"].value = joy
+        obj["perfuse_state_exercise"], obj["perfuse_state_alcohol"] = exercise, alcohol
+        obj.update_tag()  # a Python ID-property write does not tag the object (the UI's does)
+        bpy.context.view_layer.update()
+        got = render(scene, folder / f"state_{joy}_{exercise}_{alcohol}.exr", frame=1)[0]
+        expected = rig.evaluate({"joy": joy}, states={"exercise": exercise, "alcohol": alcohol}).array[0]
+        plain = rig.evaluate({"joy": joy}).array[0]
+        difference = float(np.abs(got - expected).max())
+        worst = max(worst, difference)
+        check(difference < 2e-5, f"joy={joy} exercise={exercise} alcohol={alcohol}: differs by {difference}")
+        check(float(np.abs(expected - plain).max()) > 20 * 2e-5, "the state changes too little to be seen")
+    # Keyed intensity (an animatable property): frame 2 is halfway between 0 and 1.
+    keys["joy"].value = 0.0
+    obj["perfuse_state_alcohol"] = 0.0
+    obj.update_tag()
+    for frame, value in [(1, 0.0), (3, 1.0)]:
+        obj["perfuse_state_exercise"] = value
+        obj.keyframe_insert('["perfuse_state_exercise"]', frame=frame)
+    for frame, value in [(1, 0.0), (2, 0.5), (3, 1.0)]:
+        got = render(scene, folder / f"state_frame_{frame}.exr", frame=frame)[0]
+        expected = rig.evaluate({}, states={"exercise": value}).array[0]
+        difference = float(np.abs(got - expected).max())
+        worst = max(worst, difference)
+        check(difference < 2e-5, f"keyed exercise, frame {frame} ({value}): differs by {difference}")
+    scene.frame_start, scene.frame_end = 1, 3
+    result, error = run_op(bpy.ops.perfuse.bake, directory=str(folder / "bake"))
+    check(result == {"FINISHED"}, error)
+    for frame, value in [(1, 0.0), (2, 0.5), (3, 1.0)]:
+        baked = perfuse.load(folder / "bake" / f"haemoglobin.{frame:04d}.exr").array[0]
+        difference = float(np.abs(baked - rig.evaluate({}, states={"exercise": value}).array[0]).max())
+        check(difference < 1e-6, f"bake with keyed exercise, frame {frame}: differs by {difference}")
+    print(f"PASS states: renders with states set and keyed equal rig.evaluate(states=...) (max |diff| "
+          f"{worst:.2e}); the bake too")
+
+
 def check_wheel(args):
     """Wheel drivers (simple expressions) give the core's wheel weights."""
     perfuse = enable()

@@ -45,15 +45,22 @@ def smooth(rng, size, scale):
             0.1 * scale * rng.standard_normal((size, size))).astype(np.float32)
 
 
-def make_rig(folder, size=SIZE):
+def make_rig(folder, size=SIZE, states=False):
+    """The session's rig; with states=True another one, state_subject.perfuse, that also has two states
+    (gain maps exercise about 1.5, alcohol about 1.3, varying over the texture)."""
     rng = np.random.default_rng(5)
     for name, scale in [("neutral", 0.03), ("melanin", 0.05), ("joy", 0.05), ("anger", 0.06), ("fear", 0.015)]:
         perfuse.Map.from_array(smooth(rng, size, scale), ["Y"]).save(folder / f"{name}.exr")
-    rig = folder / "subject.perfuse"
-    subprocess.run([CLI, "rig", "build", "--neutral", folder / "neutral.exr", "--melanin", folder / "melanin.exr",
-                    "--expression", f"joy={folder / 'joy.exr'}", "--expression", f"anger={folder / 'anger.exr'}",
-                    "--expression", f"fear={folder / 'fear.exr'}", "--angle", "joy=0", "--angle", "fear=120",
-                    "--angle", "anger=240", "--radius", "3", "--out", rig], check=True, capture_output=True)
+    rig = folder / ("state_subject.perfuse" if states else "subject.perfuse")
+    command = [CLI, "rig", "build", "--neutral", folder / "neutral.exr", "--melanin", folder / "melanin.exr",
+               "--expression", f"joy={folder / 'joy.exr'}", "--expression", f"anger={folder / 'anger.exr'}",
+               "--expression", f"fear={folder / 'fear.exr'}", "--angle", "joy=0", "--angle", "fear=120",
+               "--angle", "anger=240", "--radius", "3", "--out", rig]
+    if states:
+        for name, level in (("exercise", 1.5), ("alcohol", 1.3)):
+            perfuse.Map.from_array(smooth(rng, size, level), ["gain"]).save(folder / f"{name}_gain.exr")
+            command += ["--state", f"{name}={folder / f'{name}_gain.exr'}"]
+    subprocess.run(command, check=True, capture_output=True)
     return rig
 
 
@@ -143,6 +150,12 @@ def test_install(session):
 
 def test_render_follows_shape_keys_and_keys(session):
     blender(session, "render", {})
+
+
+def test_state_inputs_driven_by_custom_properties(session):
+    folder = session["root"] / "state_rig"
+    folder.mkdir(exist_ok=True)
+    blender(session, "states", {"state_rig": str(make_rig(folder, states=True))})
 
 
 def test_wheel_drivers(session):

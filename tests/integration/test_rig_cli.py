@@ -171,3 +171,40 @@ def test_existing_rig_is_not_overwritten_unless_asked(tmp_path, maps):
     build(tmp_path, maps, "--overwrite", "--factor", "2")
     assert json.loads((rig / "rig.json").read_text())["downsample_factor"] == 2
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+
+
+def test_states_build_eval_info_and_their_errors(tmp_path, maps):
+    """rig build --state NAME=GAIN.exr and rig eval --state NAME=W (docs/rig.md "States"): a constant gain G
+    at intensity w multiplies the map by 1 + w (G − 1) (the expectation by oiiotool)."""
+    gain = tmp_path / "flush_gain.exr"
+    oiiotool("--pattern", "constant:color=1.5", SIZE, "1", "--chnames", "gain", "-d", "float", "-o", gain)
+    rig = build(tmp_path, maps, "--state", f"flush={gain}")
+    info = perfuse("rig", "info", rig, check_rc=0).stdout
+    assert re.search(r"flush\s+\(state map\)\s+gain 1\.5 … 1\.5", info), info
+    doc = json.loads(perfuse("rig", "info", "--json", rig, check_rc=0).stdout)
+    assert doc["states"][0]["name"] == "flush" and doc["states"][0]["gain"]["file"] == "state_flush.exr"
+    assert any(op["op"] == "state_input" and op["state"] == "flush" for op in doc["graph"]["ops"])
+    perfuse("rig", "eval", rig, "--weights", "joy=1", "--state", "flush=0.6", "--out", tmp_path / "s.exr", check_rc=0)
+    oiiotool(maps["joy"], "--mulc", "1.3", "-o", tmp_path / "s_expected.exr")
+    assert max_abs_difference(tmp_path / "s.exr", tmp_path / "s_expected.exr") < 1e-6
+    perfuse("rig", "eval", rig, "--weights", "joy=1", "--state", "flush=0.6", "--output", "melanin",
+            "--out", tmp_path / "m.exr", check_rc=0)  # the graph path: melanin does not change
+    assert max_abs_difference(tmp_path / "m.exr", maps["melanin"]) < 1e-7
+    # A misspelt state: exit 1, the nearest name; out of range: a usage error; nothing written.
+    result = perfuse("rig", "eval", rig, "--weights", "joy=1", "--state", "flsh=0.5", "--out", tmp_path / "x.exr",
+                     check_rc=1)
+    assert 'no state "flsh"; did you mean flush?' in result.stderr, result.stderr
+    result = perfuse("rig", "eval", rig, "--weights", "joy=1", "--state", "flush=1.5", "--out", tmp_path / "x.exr",
+                     check_rc=2)
+    assert "0 … 1" in result.stderr
+    # A state named like an expression, or a haemoglobin map given as the gain: clear errors, no rig.
+    result = perfuse("rig", "build", "--neutral", maps["neutral"], "--melanin", maps["melanin"],
+                     "--expression", f"joy={maps['joy']}", "--state", f"joy={gain}", "--out", tmp_path / "bad.perfuse",
+                     check_rc=1)
+    assert "already has" in result.stderr
+    oiiotool(maps["joy"], "--chnames", "haemoglobin", "-o", tmp_path / "h_named.exr")
+    result = perfuse("rig", "build", "--neutral", maps["neutral"], "--melanin", maps["melanin"],
+                     "--expression", f"joy={maps['joy']}", "--state", f"flush={tmp_path / 'h_named.exr'}",
+                     "--out", tmp_path / "bad.perfuse", check_rc=1)
+    assert "h_named.exr" in result.stderr and "gain map" in result.stderr, result.stderr
+    assert not (tmp_path / "bad.perfuse").exists() and not (tmp_path / "x.exr").exists()

@@ -36,6 +36,9 @@ WEIGHT_SETS = [
     {"fear": 1e-7, "sadness": 0.999},
 ]
 NEGATIVE_SETS = [{"anger": -0.5, "joy": 0.7}, {"sadness": -2.0}, {"joy": -1e-7, "fear": 0.4}]
+STATES = ["flush", "chill"]  # rig states (per-texel gain maps), on the rigs built with states=True
+STATE_SETS = [({"joy": 0.6}, {"flush": 0.8}), ({}, {"flush": 1.0, "chill": 0.5}), ({"anger": 1.0}, {"chill": 1.0}),
+              ({"fear": 0.3}, {"flush": 0.0})]
 
 
 def smooth_field(rng, width, height, scale):
@@ -44,8 +47,9 @@ def smooth_field(rng, width, height, scale):
         0.002 * rng.standard_normal((height, width))
 
 
-def build_rig(folder, width, height, factor, albedo=False, beta=False, seed=3):
-    """A rig by the CLI: four spokes and an extra state, gains on two, optionally an albedo LUT and β."""
+def build_rig(folder, width, height, factor, albedo=False, beta=False, seed=3, states=False):
+    """A rig by the CLI: four spokes and an extra state, gains on two, optionally an albedo LUT, β and two
+    rig states (gain maps: flush about 1.4, chill about 0.7)."""
     rng = np.random.default_rng(seed)
     for name in ["neutral", "melanin"] + EXPRESSIONS:
         scale = 0.05 if name == "melanin" else 0.02 + 0.01 * rng.random()
@@ -65,6 +69,11 @@ def build_rig(folder, width, height, factor, albedo=False, beta=False, seed=3):
     if beta:
         perfuse.Map.from_array(smooth_field(rng, width, height, 0.4).astype(np.float32), ["Y"]).save(folder / "beta.exr")
         command += ["--beta", folder / "beta.exr"]
+    if states:
+        for name, level in zip(STATES, (1.4, 0.7)):
+            gain = smooth_field(rng, width, height, level).astype(np.float32)
+            perfuse.Map.from_array(gain, ["gain"]).save(folder / f"{name}_{width}.exr")
+            command += ["--state", f"{name}={folder / f'{name}_{width}.exr'}"]
     subprocess.run(command, check=True, capture_output=True)
     return rig
 
@@ -76,9 +85,9 @@ def rigs(tmp_path_factory):
     if not perfuse.backend().startswith("native"):
         pytest.skip(f"the native library is the expectation; perfuse.backend() is {perfuse.backend()}")
     folder = tmp_path_factory.mktemp("numpy_rigs")
-    return {"full 42x30 f4": build_rig(folder, 42, 30, 4, albedo=True, beta=True),
+    return {"full 42x30 f4": build_rig(folder, 42, 30, 4, albedo=True, beta=True, states=True),
             "square 48 f4": build_rig(folder, 48, 48, 4, seed=5),
-            "odd 37x23 f3": build_rig(folder, 37, 23, 3, seed=6),
+            "odd 37x23 f3": build_rig(folder, 37, 23, 3, seed=6, states=True),
             "f1 20x16": build_rig(folder, 20, 16, 1, seed=8)}
 
 
@@ -115,6 +124,34 @@ def test_evaluate_equals_native(rigs):
             worst = max(worst, assert_same_map(ours.evaluate(weights, clamp_negative=True),
                                                theirs.evaluate(weights, clamp_negative=True), f"{name} {weights}"))
     print(f"evaluate: worst max|numpy - native| / max|native| = {worst:.3g}")
+
+
+@needs_native
+def test_evaluate_with_states_equals_native(rigs):
+    worst = 0.0
+    for name in ("full 42x30 f4", "odd 37x23 f3"):
+        ours, theirs = both(rigs[name])
+        assert ours.states == theirs.states == STATES
+        for weights, states in STATE_SETS:
+            worst = max(worst, assert_same_map(ours.evaluate(weights, states=states),
+                                               theirs.evaluate(weights, states=states), f"{name} {states}"))
+            # The graph's raw inputs (states among them) by both interpreters, every output.
+            for output in ("haemoglobin", "albedo") if name.startswith("full") else ("haemoglobin",):
+                raw = dict(weights, **states)
+                worst = max(worst, assert_same_map(ours.evaluate_output(output, raw),
+                                                   theirs.evaluate_output(output, raw), f"{name} {output} {raw}"))
+    assert both(rigs["square 48 f4"])[1].states == []
+    print(f"evaluate with states: worst max|numpy - native| / max|native| = {worst:.3g}")
+
+
+@needs_native
+def test_state_errors_are_the_native_ones(rigs):
+    ours, theirs = both(rigs["full 42x30 f4"])
+    for states in ({"flsh": 0.5}, {"flush": 1.5}, {"chill": float("nan")}, {"exercise": 0.5}):
+        mine, native = failure(lambda: ours.evaluate({}, states=states)), \
+            failure(lambda: theirs.evaluate({}, states=states))
+        assert (str(mine), mine.code) == (str(native), native.code), states
+    assert "did you mean flush?" in str(failure(lambda: theirs.evaluate({}, states={"flsh": 0.5})))
 
 
 @needs_native

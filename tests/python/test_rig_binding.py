@@ -167,3 +167,31 @@ def test_divergence_errors():
     divergence = perfuse.Divergence(positions, sizes, corners)
     with pytest.raises(perfuse.InvalidArgumentError):
         divergence.per_vertex(positions[:-1])
+
+
+def test_states_multiply_the_haemoglobin_by_their_gain(rig_folder, tmp_path):
+    """A rig with a state (a gain map: 2 on the left half, 1.25 on the right): at intensity w each texel's
+    haemoglobin is the stateless one times 1 + w (G − 1) away from the halves' border (the closed form);
+    host.evaluate_output splits a host's inputs into weights and states as the bake does."""
+    from perfuse import host
+
+    folder, _, _ = rig_folder
+    gain = np.where(np.arange(48)[None, :] < 24, 2.0, 1.25) * np.ones((48, 1))
+    perfuse.Map.from_array(gain.astype(np.float32), ["gain"]).save(tmp_path / "gain.exr")
+    path = tmp_path / "states.perfuse"
+    subprocess.run([CLI, "rig", "build", "--neutral", folder / "neutral.exr", "--melanin", folder / "melanin.exr",
+                    "--expression", f"joy={folder / 'joy.exr'}", "--radius", "4", "--state",
+                    f"exercise={tmp_path / 'gain.exr'}", "--out", path], check=True, capture_output=True)
+    with perfuse.Rig.load(path) as rig:
+        assert rig.states == ["exercise"] and rig.expressions == ["joy"]
+        assert [op["state"] for op in rig.graph["ops"] if op["op"] == "state_input"] == ["exercise"]
+        plain = rig.evaluate({"joy": 0.7}).array[0]
+        for w in (0.25, 1.0):
+            h = rig.evaluate({"joy": 0.7}, states={"exercise": w}).array[0]
+            ratio = h / plain
+            np.testing.assert_allclose(ratio[:, :16], 1 + w * 1.0, rtol=1e-6)
+            np.testing.assert_allclose(ratio[:, 32:], 1 + w * 0.25, rtol=1e-6)
+            via_host = host.evaluate_output(rig, "haemoglobin", {"joy": 0.7, "exercise": w}).array[0]
+            np.testing.assert_array_equal(via_host, h)
+        with pytest.raises(perfuse.PerfuseError, match="did you mean exercise"):
+            rig.evaluate({}, states={"exercize": 0.5})

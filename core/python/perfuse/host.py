@@ -15,6 +15,7 @@ DESIGN "Hosts": the adapters are thin; what they have in common lives in this mo
   lists them), so each host only says how to make one node of each kind.
   interpret_graph() evaluates the same graph with numpy: the reference a host's nodes are compared with
   when the core has no evaluation of that output, and the numpy backend's Rig.evaluate_output.
+  State inputs (rig states: exercise, alcohol, …) are GraphHost.state; graph_states lists them.
 
 - Wheel: the spokes of a rig, its barycentric wheel weights (the core's wheel_weights.h, mirrored), and
   the same function as one side-effect-free arithmetic expression per expression (for host drivers).
@@ -154,7 +155,8 @@ def match_names(host_names, expressions, mapping=None):
 # The host graph
 
 SCALAR_BINARY = ("add", "multiply", "divide", "maximum", "minimum")
-OP_KINDS = ("texture_fetch", "texture_fetch_2d", "weight_input", "attribute_input", "constant", "log") + SCALAR_BINARY
+OP_KINDS = ("texture_fetch", "texture_fetch_2d", "weight_input", "state_input", "attribute_input", "constant",
+            "log") + SCALAR_BINARY
 DIVERGENCE_ATTRIBUTE = "perfuse_divergence"
 
 
@@ -238,6 +240,36 @@ def graph_weights(graph):
     return names
 
 
+def graph_states(graph):
+    """The state input names of a graph (rig states: exercise, alcohol, …), in op order, without repeats."""
+    names = []
+    for op in graph["ops"]:
+        if op.get("op") == "state_input" and op["state"] not in names:
+            names.append(op["state"])
+    return names
+
+
+def nearest_name(word, names):
+    """The name of `names` nearest to `word` when near enough to be a slip (a third of its letters, at
+    least two edits), else "": the core's perfuse::nearest_name (perfuse/base/text.h)."""
+    def distance(a, b):
+        row = list(range(len(b) + 1))
+        for i in range(1, len(a) + 1):
+            diagonal, row[0] = row[0], i
+            for j in range(1, len(b) + 1):
+                above = row[j]
+                row[j] = min(row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] != b[j - 1]))
+                diagonal = above
+        return row[len(b)]
+
+    best, best_distance = "", max(2, len(word) // 3) + 1
+    for name in names:
+        d = distance(word, name)
+        if d < best_distance:
+            best, best_distance = name, d
+    return best
+
+
 class GraphHost:
     """What walk_graph calls, one method per op kind; a host adapter subclasses it and returns its own
     node (or socket) handles. Scalars and colours are whatever the host uses; walk_graph only passes them
@@ -255,6 +287,11 @@ class GraphHost:
     def weight(self, name):
         """weight_input: the raw weight of expression `name` (the host's driven value)."""
         raise NotImplementedError("weight_input")
+
+    def state(self, name):
+        """state_input: the raw intensity (0..1) of rig state `name` (exercise, alcohol, …; e.g. a custom
+        property). A host that does not drive states leaves this: its states stay at 0 (no change)."""
+        return self.constant(0.0)
 
     def attribute(self, name):
         """attribute_input: a per-vertex float attribute of the mesh, interpolated over faces."""
@@ -275,7 +312,8 @@ def check_graph(graph):
     if not isinstance(ops, list):
         raise ValueError("graph: \"ops\" must be a list")
     needs = {"texture_fetch": ("file", "channel"), "texture_fetch_2d": ("file", "channels", "a", "b"),
-             "weight_input": ("weight",), "attribute_input": ("attribute",), "constant": ("value",),
+             "weight_input": ("weight",), "state_input": ("state",), "attribute_input": ("attribute",),
+             "constant": ("value",),
              "log": ("a",)}
     for i, op in enumerate(ops):
         kind = op.get("op") if isinstance(op, dict) else None
@@ -330,6 +368,8 @@ def walk_graph(graph, folder, host, outputs=None):
             value = host.texture_2d(op, folder / op["file"], values[op["a"]], values[op["b"]])
         elif kind == "weight_input":
             value = host.weight(op["weight"])
+        elif kind == "state_input":
+            value = host.state(op["state"])
         elif kind == "attribute_input":
             value = host.attribute(op["attribute"])
         elif kind == "constant":
@@ -367,6 +407,9 @@ class _NumpyHost(GraphHost):
         return sample_bilinear(self.load(path, list(op["channels"])), u, v)
 
     def weight(self, name):
+        return numpy.full(self.u.shape, float(self.weights.get(name, 0.0)))
+
+    def state(self, name):
         return numpy.full(self.u.shape, float(self.weights.get(name, 0.0)))
 
     def attribute(self, name):
@@ -547,10 +590,16 @@ def bake_path(folder, output, frame, pattern=BAKE_PATTERN):
 
 
 def evaluate_output(rig, output, weights):
-    """The core's CPU evaluation of one output for raw weights {expression: value} (negatives count as 0)."""
+    """The core's CPU evaluation of one output for raw weights {expression: value} (negatives count as 0)
+    and raw state intensities {state: value} in the same dict (clamped to 0..1, as the graph does)."""
     weights = {name: value for name, value in weights.items() if name != "neutral"}
+    state_names = set(getattr(rig, "states", ()))
     if output == "haemoglobin":
-        return rig.evaluate(weights, clamp_negative=True)
+        states = {name: min(1.0, max(0.0, float(value))) for name, value in weights.items() if name in state_names}
+        expressions = {name: value for name, value in weights.items() if name not in state_names}
+        if not states:
+            return rig.evaluate(expressions, clamp_negative=True)
+        return rig.evaluate(expressions, clamp_negative=True, states=states)
     if hasattr(rig, "evaluate_output"):
         clamped = {name: max(0.0, float(value)) for name, value in weights.items()}
         return rig.evaluate_output(output, clamped)

@@ -6,6 +6,8 @@ entries), as hosts use them; perfuse._numpy.rig and perfuse._numpy.divergence ar
     h = rig.evaluate({"joy": 0.6, "anger": 0.4})   # a Map, width x height x 1 ("haemoglobin")
     rig.graph                             # the host graph: {"ops": [...], "outputs": {...}, "output": n}
     rig.evaluate_output("albedo", {"joy": 0.6})     # any graph output by the core's graph interpreter
+    rig.states                            # ["alcohol", "exercise"]: per-texel gain maps (docs/rig.md)
+    rig.evaluate({"joy": 1}, states={"exercise": 0.8})
 
     divergence = perfuse.Divergence(rest_positions, face_sizes, face_vertices)
     per_vertex = divergence.per_vertex(frame_positions)   # numpy float32, one value per vertex
@@ -54,13 +56,21 @@ class Rig(RigBase):
         return [text_out(_native.lib.perfuse_rig_expression_name(handle, i)) for i in range(count)]
 
     @property
+    def states(self):
+        """The rig's state names (per-texel gain maps on the haemoglobin), in rig order; [] for none."""
+        handle = self._live()
+        count = _native.lib.perfuse_rig_state_count(handle)
+        return [text_out(_native.lib.perfuse_rig_state_name(handle, i)) for i in range(count)]
+
+    @property
     def manifest(self):
         """rig.json as a dict (what the library validated)."""
         return json.loads(text_out(_native.lib.perfuse_rig_json(self._live())))
 
     def evaluate_output(self, output, weights, divergence=None):
-        """Any graph output for raw blend-shape weights {expression: weight} (negatives count as 0), by the
-        core's CPU interpreter of the graph. `divergence`: a Map (width x height x 1) of the per-vertex
+        """Any graph output for raw blend-shape weights {expression: weight} (negatives count as 0) and
+        raw state intensities {state: w} (clamped to 0..1) in the same dict, by the core's CPU interpreter
+        of the graph. `divergence`: a Map (width x height x 1) of the per-vertex
         divergence baked to texels, for the geometric outputs. Returns a Map (x 3 R, G, B for albedo)."""
         names = [text_in(name, "expression name") for name in weights]
         values = (ctypes.c_double * max(1, len(names)))(*[float(weights[name]) for name in weights])
@@ -71,14 +81,20 @@ class Rig(RigBase):
                                                       ctypes.byref(handle)))
         return Map._adopt(handle.value)
 
-    def evaluate(self, weights, clamp_negative=False):
+    def evaluate(self, weights, clamp_negative=False, states=None):
         """Haemoglobin for blend-shape weights {expression: weight}: the neutral takes max(0, 1 - sum),
-        then all are normalised to sum to one. Returns a Map (width x height x 1, "haemoglobin")."""
+        then all are normalised to sum to one; states {state: intensity 0..1} then multiply it by
+        max(0, 1 + sum w (gain - 1)). Returns a Map (width x height x 1, "haemoglobin")."""
         names = [text_in(name, "expression name") for name in weights]
-        values = (ctypes.c_double * len(names))(*[float(weights[name]) for name in weights])
+        values = (ctypes.c_double * max(1, len(names)))(*[float(weights[name]) for name in weights])
+        states = states or {}
+        state_names = [text_in(name, "state name") for name in states]
+        intensities = (ctypes.c_double * max(1, len(state_names)))(*[float(states[name]) for name in states])
         handle = ctypes.c_void_p()
-        check(_native.lib.perfuse_rig_evaluate(self._live(), _native.name_array(names), values, len(names),
-                                               int(bool(clamp_negative)), ctypes.byref(handle)))
+        check(_native.lib.perfuse_rig_evaluate_states(self._live(), _native.name_array(names), values, len(names),
+                                                      _native.name_array(state_names), intensities,
+                                                      len(state_names), int(bool(clamp_negative)),
+                                                      ctypes.byref(handle)))
         return Map._adopt(handle.value)
 
     def map(self, name):

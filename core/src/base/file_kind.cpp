@@ -25,6 +25,7 @@ const std::vector<FileKind>& file_kinds() {
       {"confidence_map", "a confidence map", "", "`invert`"},
       {"beta_map", "a beta map", "(haemoglobin per unit divergence)", "`geo fit`"},
       {"divergence_map", "a divergence map", "", "`geo divergence`"},
+      {"gain_map", "a gain map", "(a rig state's factor on the haemoglobin)", ""},
       {"rig", "an appearance rig", "", "`rig build`"},
       {"session", "a capture session", "(perfuse_session.json)", "`session from-take` or `session simulate`"},
       {"take", "a recorder take", "(session.json)", "`capture record`"},

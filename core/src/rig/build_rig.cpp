@@ -167,6 +167,46 @@ RigExpression expression_from_map(const NamedMap& e, const Map& sigma_n, const M
 
 }  // namespace
 
+RigState state_from_map(const Rig& rig, const NamedMap& gain, int nthreads, std::int64_t* non_finite) {
+  const std::string what =
+      fmt::format("state \"{}\"{}", gain.name, gain.source.empty() ? "" : " (" + gain.source + ")");
+  if (!valid_expression_name(gain.name)) {
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("{}: expected a name of letters, digits, '_' or '-' (not \"neutral\")", what));
+  }
+  if (rig.find_expression(gain.name) >= 0 || rig.find_state(gain.name) >= 0) {
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("{}: the rig already has an expression or state of that name", what));
+  }
+  if (gain.map.empty() || gain.map.channels() != 1 || gain.map.width() != rig.width ||
+      gain.map.height() != rig.height) {
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("{}: {} x {} x {}, expected a gain map of {} x {} x 1 like the neutral", what,
+                            gain.map.width(), gain.map.height(), gain.map.channels(), rig.width, rig.height));
+  }
+  Map full = gain.map;
+  std::int64_t masked = 0;
+  for (std::size_t i = 0; i < full.pixel_count(); ++i) {
+    float& g = full.data()[i];
+    if (!std::isfinite(g)) {  // outside the painted area: no change
+      g = 1.0f;
+      ++masked;
+      continue;
+    }
+    if (g < 0) {
+      throw Error(ErrorCode::kInvalidArgument,
+                  fmt::format("{}: gain {} at pixel {}, {}, expected >= 0 (a factor on the haemoglobin)", what,
+                              g, i % full.width(), i / full.width()));
+    }
+  }
+  if (non_finite) *non_finite = masked;
+  RigState state;
+  state.name = gain.name;
+  state.source = gain.source;
+  state.gain_error = downsample(full, rig.downsample_factor, "gain", state.gain, nthreads);
+  return state;
+}
+
 double default_gain(const std::string& name) {
   if (name == "anger") return 1.27;
   if (name == "fear") return 0.81;

@@ -21,6 +21,7 @@
 #include "perfuse/base/error.h"
 #include "perfuse/base/parallel.h"
 #include "perfuse/base/simd.h"
+#include "perfuse/base/text.h"
 #include "perfuse/blend/disc_statistics.h"
 #include "perfuse/image/map_algo.h"
 
@@ -430,6 +431,73 @@ class LowRowCache {
   int cached_[2] = {-1, -1};
 };
 
+// A state's term of the factor F = 1 + Σ w_s (G_s − 1) (rig.h "States"): its intensity and gain plane.
+struct StateTerm {
+  float weight;
+  const float* gain;
+};
+
+std::string names_of_states(const Rig& rig) {
+  std::string names;
+  for (const auto& s : rig.states)
+    names += (names.empty() ? "" : ", ") + s.name;
+  return names.empty() ? "none" : names;
+}
+
+std::vector<StateTerm> state_terms_for(const Rig& rig, const Weights& weights) {
+  constexpr double kRoundOff = 1e-6;
+  std::vector<StateTerm> terms;
+  for (const auto& [name, w] : weights.states) {
+    const int index = rig.find_state(name);
+    if (index < 0) {
+      std::vector<std::string> known;
+      for (const auto& s : rig.states)
+        known.push_back(s.name);
+      const std::string guess = nearest_name(name, known);
+      throw Error(ErrorCode::kInvalidArgument,
+                  fmt::format("the rig has no state \"{}\"{} (it has: {})", name,
+                              guess.empty() ? "" : fmt::format("; did you mean {}?", guess),
+                              names_of_states(rig)));
+    }
+    if (!std::isfinite(w) || w < -kRoundOff || w > 1 + kRoundOff) {
+      throw Error(ErrorCode::kInvalidArgument,
+                  fmt::format("intensity of state \"{}\" is {}, expected 0 … 1", name, w));
+    }
+    const double clamped = std::clamp(w, 0.0, 1.0);
+    if (clamped != 0) terms.push_back({float(clamped), rig.states[index].gain.plane(0)});
+  }
+  return terms;
+}
+
+// H ← H · max(0, up(F)) over `region`: F combined at the stored resolution (it is linear in the gains),
+// upsampled by resample_bilinear's rule (the same tables as the evaluation), one output row at a time.
+void apply_states(Map& dst, const Rig& rig, const std::vector<StateTerm>& terms, const image::Roi& region,
+                  const std::vector<int>& x0s, const std::vector<int>& x1s, const std::vector<float>& wxs,
+                  int nthreads) {
+  if (terms.empty() || region.width() <= 0 || region.height() <= 0) return;
+  const int low_w = rig.low_width(), low_h = rig.low_height(), width = rig.width;
+  std::vector<float> factor(std::size_t(low_w) * low_h, 1.0f);
+  for (const StateTerm& t : terms)
+    for (std::size_t i = 0; i < factor.size(); ++i)
+      factor[i] += t.weight * (t.gain[i] - 1.0f);
+  const double scale_y = double(low_h) / rig.height;
+  const int columns = region.width();
+  parallel_chunks(region.height(), 64, nthreads, [&](int row_begin, int row_end) {
+    for (int r = row_begin; r < row_end; ++r) {
+      const int y = region.y_begin + r;
+      const auto [y0, y1, wy] = vertical_sample(y, scale_y, low_h);
+      const float* a = factor.data() + std::size_t(y0) * low_w;
+      const float* b = factor.data() + std::size_t(y1) * low_w;
+      float* out = dst.plane(0) + std::size_t(y) * width + region.x_begin;
+      for (int i = 0; i < columns; ++i) {
+        const float top = a[x0s[i]] + wxs[i] * (a[x1s[i]] - a[x0s[i]]);
+        const float bottom = b[x0s[i]] + wxs[i] * (b[x1s[i]] - b[x0s[i]]);
+        out[i] *= std::max(0.0f, top + wy * (bottom - top));
+      }
+    }
+  });
+}
+
 void check_rig(const Rig& rig) {
   if (rig.h0.empty() || rig.h0.width() != rig.width || rig.h0.height() != rig.height ||
       rig.neutral_bias.width() != rig.low_width() || rig.neutral_bias.height() != rig.low_height()) {
@@ -500,6 +568,7 @@ void evaluate_avx2(Map& dst, const Rig& rig, const std::vector<Term>& terms, con
 void haemoglobin(Map& dst, const Rig& rig, const Weights& weights, image::Roi roi, int nthreads) {
   check_rig(rig);
   const std::vector<Term> terms = terms_for(rig, weights);
+  const std::vector<StateTerm> state_terms = state_terms_for(rig, weights);
   if (dst.empty()) {
     Map allocated(rig.width, rig.height, {"haemoglobin"});
     allocated.set_color_space(rig.color_space);
@@ -528,6 +597,7 @@ void haemoglobin(Map& dst, const Rig& rig, const Weights& weights, image::Roi ro
 #if defined(PERFUSE_RIG_AVX2)
   if (cpu_has_avx2_fma()) {
     evaluate_avx2(dst, rig, terms, region, x0s, x1s, wxs, nthreads);
+    apply_states(dst, rig, state_terms, region, x0s, x1s, wxs, nthreads);
     return;
   }
 #endif
@@ -558,6 +628,7 @@ void haemoglobin(Map& dst, const Rig& rig, const Weights& weights, image::Roi ro
     _mm_sfence();  // streaming stores visible before the task ends
 #endif
   });
+  apply_states(dst, rig, state_terms, region, x0s, x1s, wxs, nthreads);
 }
 
 Map haemoglobin(const Rig& rig, const Weights& weights, int nthreads) {

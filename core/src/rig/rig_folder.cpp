@@ -95,6 +95,9 @@ json graph_json(const RigGraph& graph) {
       case GraphOpKind::kWeightInput:
         o["weight"] = op.weight;
         break;
+      case GraphOpKind::kStateInput:
+        o["state"] = op.state;
+        break;
       case GraphOpKind::kAttributeInput:
         o["attribute"] = op.attribute;
         break;
@@ -185,6 +188,13 @@ std::string rig_json(const Rig& rig) {
          {"downsample_error", {{"bias", e.bias_error}, {"scale", e.scale_error}}},
          {"source", e.source}});
   }
+  json states = json::array();
+  for (const RigState& state : rig.states) {
+    states.push_back({{"name", state.name},
+                      {"gain", file_json(state.gain_file)},
+                      {"downsample_error", state.gain_error},
+                      {"source", state.source}});
+  }
   json provenance = json::object();
   for (const auto& [k, v] : rig.provenance)
     provenance[k] = v;
@@ -206,6 +216,7 @@ std::string rig_json(const Rig& rig) {
               {"provenance", provenance},
               {"graph", graph_json(rig_graph(rig))}};
   if (rig.beta) doc["maps"]["beta"] = file_json(rig.beta_file);
+  if (!rig.states.empty()) doc["states"] = states;  // optional: a rig without states reads as before
   if (rig.albedo_lut) {
     doc["albedo_lut"] = {{"file", rig.albedo_lut->file},
                          {"channels", {"R", "G", "B"}},
@@ -318,6 +329,30 @@ static Rig parse_rig_document(const json& doc, const std::string& origin) {
     if (e.contains("source") && e["source"].is_string()) expression.source = e["source"].get<std::string>();
     rig.expressions.push_back(std::move(expression));
   }
+  // States (optional): names unique across expressions and states (they share the graph's inputs).
+  if (doc.contains("states")) {
+    const json& states = doc["states"];
+    if (!states.is_array()) bad(origin, "rig.states must be an array");
+    for (std::size_t i = 0; i < states.size(); ++i) {
+      const std::string where = fmt::format("rig.states[{}]", i);
+      const json& entry = states[i];
+      RigState state;
+      state.name = string_field(entry, "name", where, origin);
+      if (!valid_expression_name(state.name)) {
+        bad(origin, fmt::format("{}.name \"{}\" is not a valid state name ([A-Za-z0-9_-], not \"neutral\")",
+                                where, state.name));
+      }
+      if (!names.insert(state.name).second) {
+        bad(origin, fmt::format("{}.name \"{}\" is repeated (expression and state names are unique)", where,
+                                state.name));
+      }
+      state.gain_file = file_field(entry, "gain", where, origin);
+      if (entry.contains("downsample_error") && entry["downsample_error"].is_number())
+        state.gain_error = entry["downsample_error"].get<double>();
+      if (entry.contains("source") && entry["source"].is_string()) state.source = entry["source"].get<std::string>();
+      rig.states.push_back(std::move(state));
+    }
+  }
   // The graph is derived (rig_graph() rebuilds it), but hosts read it: its file names are checked too.
   if (doc.contains("graph")) {
     const json& graph = doc["graph"];
@@ -364,6 +399,8 @@ Rig read_rig(const fs::path& folder) {
     e.bias = read_rig_map(folder, e.bias_file, lw, lh);
     e.scale = read_rig_map(folder, e.scale_file, lw, lh);
   }
+  for (auto& state : rig.states)
+    state.gain = read_rig_map(folder, state.gain_file, lw, lh);
   if (rig.beta) rig.beta = read_rig_map(folder, rig.beta_file, w, h);
   if (rig.albedo_lut) {
     RigAlbedoLut& albedo = *rig.albedo_lut;
@@ -401,6 +438,18 @@ Rig read_rig(const fs::path& folder) {
     check_finite(e.bias, e.bias_file);
     check_finite(e.scale, e.scale_file);
   }
+  for (const auto& state : rig.states) {
+    check_finite(state.gain, state.gain_file);
+    const float* g = state.gain.plane(0);
+    for (std::size_t i = 0; i < state.gain.pixel_count(); ++i) {
+      if (g[i] < 0) {
+        throw Error(ErrorCode::kFileRead,
+                    fmt::format("{}: channel \"{}\" is {} at pixel {}, {}: a state's gain must be >= 0",
+                                (folder / state.gain_file.file).string(), state.gain_file.channel, g[i],
+                                i % state.gain.width(), i / state.gain.width()));
+      }
+    }
+  }
   if (rig.beta) check_finite(*rig.beta, rig.beta_file);
   if (rig.albedo_lut) check_finite(rig.albedo_lut->lut, {rig.albedo_lut->file, "R, G, B"});
   return rig;
@@ -432,6 +481,8 @@ void write_rig(const Rig& source, const fs::path& folder, bool overwrite) {
     e.bias_file = {"expression_" + e.name + ".exr", "bias"};
     e.scale_file = {"expression_" + e.name + ".exr", "scale"};
   }
+  for (auto& state : rig.states)
+    state.gain_file = {"state_" + state.name + ".exr", "gain"};
   if (rig.beta) rig.beta_file = {"beta.exr", "beta"};
   if (rig.albedo_lut) rig.albedo_lut->file = "albedo_lut.exr";
 
@@ -459,6 +510,8 @@ void write_rig(const Rig& source, const fs::path& folder, bool overwrite) {
       std::copy(e.scale.plane(0), e.scale.plane(0) + e.scale.pixel_count(), packed.plane(1));
       image::write_map(packed, temporary / e.bias_file.file, options);
     }
+    for (const auto& state : rig.states)
+      write_one(state.gain, state.gain_file);
     if (rig.beta) write_one(*rig.beta, rig.beta_file);
     if (rig.albedo_lut) {
       image::Map lut = rig.albedo_lut->lut;

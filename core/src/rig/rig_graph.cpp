@@ -21,6 +21,7 @@ constexpr KindName kKindNames[] = {
     {GraphOpKind::kTextureFetch, "texture_fetch"},
     {GraphOpKind::kTextureFetch2D, "texture_fetch_2d"},
     {GraphOpKind::kWeightInput, "weight_input"},
+    {GraphOpKind::kStateInput, "state_input"},
     {GraphOpKind::kAttributeInput, "attribute_input"},
     {GraphOpKind::kConstant, "constant"},
     {GraphOpKind::kAdd, "add"},
@@ -130,31 +131,67 @@ RigGraph rig_graph(const Rig& rig) {
   const auto add = [&](int a, int b) { return binary(GraphOpKind::kAdd, a, b); };
   const auto mul = [&](int a, int b) { return binary(GraphOpKind::kMultiply, a, b); };
 
+  // Every op is pushed in its own statement, so the op order is the same whatever the compiler's order
+  // of evaluating arguments (it is the order GCC's right-to-left evaluation gave before, which existing
+  // rig.json files and perfuse._numpy.rig_graph hold).
+
   // Eq 5.1 in the graph: c_i = max(0, r_i), s = Σ c_i, d = max(1, s), neutral share max(0, 1 − s).
   std::vector<int> clamped;
   int sum = -1;
   for (const RigExpression& e : rig.expressions) {
+    const int zero = constant(0);
     GraphOp w;
     w.kind = GraphOpKind::kWeightInput;
     w.weight = e.name;
-    const int c = binary(GraphOpKind::kMaximum, push(w), constant(0));
+    const int raw = push(w);
+    const int c = binary(GraphOpKind::kMaximum, raw, zero);
     clamped.push_back(c);
     sum = sum < 0 ? c : add(sum, c);
   }
   const int one = constant(1);
   const int denominator = binary(GraphOpKind::kMaximum, sum, one);
-  const int neutral_share = binary(GraphOpKind::kMaximum, add(one, mul(sum, constant(-1))), constant(0));
-  int bias = mul(neutral_share, fetch("neutral_bias", rig.neutral_bias_file));
+  const int minus_one = constant(-1);
+  const int minus_sum = mul(sum, minus_one);
+  const int rest = add(one, minus_sum);
+  const int neutral_share = binary(GraphOpKind::kMaximum, rest, constant(0));
+  const int neutral_bias = fetch("neutral_bias", rig.neutral_bias_file);
+  int bias = mul(neutral_share, neutral_bias);
   int scale = neutral_share;
   for (std::size_t i = 0; i < rig.expressions.size(); ++i) {
     const RigExpression& e = rig.expressions[i];
     const int w = mul(clamped[i], constant(e.gain));  // c_i · g_i
-    bias = add(bias, mul(w, fetch(e.name + ".bias", e.bias_file)));
-    scale = add(scale, mul(w, fetch(e.name + ".scale", e.scale_file)));
+    const int bias_i = fetch(e.name + ".bias", e.bias_file);
+    const int weighted_bias = mul(w, bias_i);
+    bias = add(bias, weighted_bias);
+    const int scale_i = fetch(e.name + ".scale", e.scale_file);
+    const int weighted_scale = mul(w, scale_i);
+    scale = add(scale, weighted_scale);
   }
   // H = (B + H0 · S) / d (Eq 4.15).
-  const int haemoglobin =
-      binary(GraphOpKind::kDivide, add(bias, mul(fetch("h0", rig.h0_file), scale)), denominator);
+  const int h0 = fetch("h0", rig.h0_file);
+  const int h0_scale = mul(h0, scale);
+  const int numerator = add(bias, h0_scale);
+  int haemoglobin = binary(GraphOpKind::kDivide, numerator, denominator);
+  // States: F = max(0, 1 + Σ c_s (G_s − 1)), c_s = min(1, max(0, r_s)); H' = H · F. A rig without
+  // states has none of these ops (its graph is the one it always had).
+  int state_factor = -1;
+  if (!rig.states.empty()) {
+    int factor = one;
+    for (const RigState& state : rig.states) {
+      GraphOp r;
+      r.kind = GraphOpKind::kStateInput;
+      r.state = state.name;
+      const int raw = push(r);
+      const int at_least_zero = binary(GraphOpKind::kMaximum, raw, constant(0));
+      const int c = binary(GraphOpKind::kMinimum, at_least_zero, one);
+      const int gain = fetch(state.name + ".gain", state.gain_file);
+      const int change = add(gain, minus_one);
+      const int term = mul(c, change);
+      factor = add(factor, term);
+    }
+    state_factor = binary(GraphOpKind::kMaximum, factor, constant(0));
+    haemoglobin = mul(haemoglobin, state_factor);
+  }
   graph.outputs["haemoglobin"] = haemoglobin;
   graph.output = haemoglobin;
   const int melanin = fetch("neutral_melanin", rig.neutral_melanin_file);
@@ -167,13 +204,18 @@ RigGraph rig_graph(const Rig& rig) {
     const double f0 = axis.log ? std::log(axis.first) : axis.first;
     const double f1 = axis.log ? std::log(axis.last) : axis.last;
     const double k = 1.0 / (f1 - f0);
-    const int t = binary(GraphOpKind::kMinimum, add(mul(f, constant(k)), constant(-f0 * k)), one);
+    const int offset = constant(-f0 * k);
+    const int scaled = mul(f, constant(k));
+    const int shifted = add(scaled, offset);
+    const int t = binary(GraphOpKind::kMinimum, shifted, one);
     double a = double(axis.count - 1) / axis.count, b = 0.5 / axis.count;
     if (flip) {  // v = 1 − (y + 0.5) / H
       a = -a;
       b = 1.0 - b;
     }
-    return add(mul(t, constant(a)), constant(b));
+    const int intercept = constant(b);
+    const int sloped = mul(t, constant(a));
+    return add(sloped, intercept);
   };
   auto albedo = [&](int h) {
     GraphOp op;
@@ -189,8 +231,12 @@ RigGraph rig_graph(const Rig& rig) {
     GraphOp attribute;
     attribute.kind = GraphOpKind::kAttributeInput;
     attribute.attribute = kDivergenceAttribute;
-    const int geometric = add(fetch("neutral_haemoglobin", rig.neutral_haemoglobin_file),
-                              mul(fetch("beta", rig.beta_file), push(attribute)));
+    const int divergence = push(attribute);
+    const int beta = fetch("beta", rig.beta_file);
+    const int beta_term = mul(beta, divergence);
+    const int neutral = fetch("neutral_haemoglobin", rig.neutral_haemoglobin_file);
+    int geometric = add(neutral, beta_term);
+    if (state_factor >= 0) geometric = mul(geometric, state_factor);
     graph.outputs["geometric_haemoglobin"] = geometric;
     if (rig.albedo_lut) graph.outputs["geometric_albedo"] = albedo(geometric);
   }
@@ -248,6 +294,8 @@ image::Map interpret_graph(const RigGraph& graph, const Rig& rig,
     const int index = dot == std::string::npos ? -1 : rig.find_expression(name.substr(0, dot));
     if (index >= 0 && name.substr(dot) == ".bias") return rig.expressions[index].bias;
     if (index >= 0 && name.substr(dot) == ".scale") return rig.expressions[index].scale;
+    const int state = dot == std::string::npos ? -1 : rig.find_state(name.substr(0, dot));
+    if (state >= 0 && name.substr(dot) == ".gain") return rig.states[state].gain;
     throw Error(ErrorCode::kInvalidArgument, fmt::format("graph: unknown texture \"{}\"", name));
   };
   for (int i = 0; i < n; ++i) {
@@ -281,6 +329,11 @@ image::Map interpret_graph(const RigGraph& graph, const Rig& rig,
       }
       case GraphOpKind::kWeightInput: {
         const auto it = raw_weights.find(op.weight);
+        v.scalar = it == raw_weights.end() ? 0.0 : it->second;
+        break;
+      }
+      case GraphOpKind::kStateInput: {
+        const auto it = raw_weights.find(op.state);
         v.scalar = it == raw_weights.end() ? 0.0 : it->second;
         break;
       }

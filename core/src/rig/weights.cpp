@@ -17,6 +17,12 @@ int Rig::find_expression(const std::string& name) const {
   return -1;
 }
 
+int Rig::find_state(const std::string& name) const {
+  for (std::size_t i = 0; i < states.size(); ++i)
+    if (states[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
 bool valid_expression_name(const std::string& name) {
   if (name.empty() || name.size() > 64 || name == "neutral") return false;
   return std::all_of(name.begin(), name.end(), [](unsigned char c) {

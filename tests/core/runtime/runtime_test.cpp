@@ -30,6 +30,7 @@
 #include "perfuse/rig/build_rig.h"
 #include "perfuse/rig/haemoglobin.h"
 #include "perfuse/rig/rig_folder.h"
+#include "perfuse/rig/rig_graph.h"
 #include "perfuse/rig/wheel_weights.h"
 
 namespace fs = std::filesystem;
@@ -75,7 +76,7 @@ Map noise(int width, int height, float mean, float spread, unsigned seed, const 
   return map;
 }
 
-fs::path small_rig(const fs::path& folder) {
+fs::path small_rig(const fs::path& folder, bool with_states = false) {
   perfuse::rig::RigBuildOptions options;
   options.radius = 4;
   options.downsample_factor = 3;
@@ -87,7 +88,11 @@ fs::path small_rig(const fs::path& folder) {
                                {"anger", noise(41, 29, 0.08f, 0.01f, 4, "haemoglobin"), "a"},
                                {"fear", noise(41, 29, 0.04f, 0.004f, 5, "haemoglobin"), "f"}},
                               options);
-  const fs::path path = folder / "subject.perfuse";
+  if (with_states) {  // two gain maps varying over the texture (rig.h "States")
+    rig.states.push_back(perfuse::rig::state_from_map(rig, {"exercise", noise(41, 29, 1.5f, 0.1f, 6, "gain"), "e"}));
+    rig.states.push_back(perfuse::rig::state_from_map(rig, {"alcohol", noise(41, 29, 1.2f, 0.1f, 7, "gain"), "a"}));
+  }
+  const fs::path path = folder / (with_states ? "states.perfuse" : "subject.perfuse");
   perfuse::rig::write_rig(rig, path);
   return path;
 }
@@ -135,12 +140,60 @@ TEST(HostRuntime, LeavesOutOnlyTheColourFunctions) {
   EXPECT_EQ(rt.symbol("perfuse_color_space_names"), nullptr);
   for (const char* name :
        {"perfuse_rig_load", "perfuse_rig_evaluate", "perfuse_rig_evaluate_output", "perfuse_rig_map",
+        "perfuse_rig_evaluate_states", "perfuse_rig_state_count", "perfuse_rig_state_name",
         "perfuse_geometric_haemoglobin", "perfuse_rig_wheel_weights", "perfuse_divergence_create",
         "perfuse_divergence_per_vertex", "perfuse_divergence_set_uv_layout", "perfuse_divergence_per_texel",
         "perfuse_map_load", "perfuse_map_save"}) {
     EXPECT_NE(rt.symbol(name), nullptr) << name;
   }
   EXPECT_STREQ(RT(rt, perfuse_version_string)(), PERFUSE_VERSION_STRING);
+}
+
+TEST(HostRuntime, RigStatesEqualTheCoreBitForBit) {
+  perfuse::testing::ScratchFolder scratch;
+  const fs::path folder = small_rig(scratch.path(), true);
+  const perfuse::rig::Rig core_rig = perfuse::rig::read_rig(folder);
+  Runtime rt;
+  ASSERT_TRUE(rt.loaded());
+  PerfuseRig rig = nullptr;
+  ASSERT_EQ(RT(rt, perfuse_rig_load)(folder.c_str(), &rig), PERFUSE_OK) << rt.last_error();
+  ASSERT_EQ(RT(rt, perfuse_rig_state_count)(rig), 2);
+  EXPECT_STREQ(RT(rt, perfuse_rig_state_name)(rig, 0), "exercise");
+  EXPECT_STREQ(RT(rt, perfuse_rig_state_name)(rig, 1), "alcohol");
+  EXPECT_EQ(RT(rt, perfuse_rig_state_name)(rig, 2), nullptr);
+  const char* joy = "joy";
+  const double half = 0.5;
+  const char* states[] = {"exercise", "alcohol"};
+  for (const auto& intensities : std::vector<std::vector<double>>{{0.8, 0.0}, {1.0, 0.3}, {0.0, 0.0}}) {
+    PerfuseMap out = nullptr;
+    ASSERT_EQ(RT(rt, perfuse_rig_evaluate_states)(rig, &joy, &half, 1, states, intensities.data(), 2, 0, &out),
+              PERFUSE_OK)
+        << rt.last_error();
+    perfuse::rig::Weights weights = perfuse::rig::blend_weights({{"joy", 0.5}});
+    weights.states = {{"exercise", intensities[0]}, {"alcohol", intensities[1]}};
+    expect_same_pixels(pixels_of(rt, out), perfuse::rig::haemoglobin(core_rig, weights, 1));
+    RT(rt, perfuse_map_release)(out);
+  }
+  // The graph's state inputs through perfuse_rig_evaluate_output (the interpreter).
+  const char* names[] = {"joy", "exercise"};
+  const double raw[] = {0.5, 0.8};
+  PerfuseMap out = nullptr;
+  ASSERT_EQ(RT(rt, perfuse_rig_evaluate_output)(rig, "haemoglobin", names, raw, 2, nullptr, &out), PERFUSE_OK)
+      << rt.last_error();
+  expect_same_pixels(pixels_of(rt, out),
+                     perfuse::rig::interpret_graph(perfuse::rig::rig_graph(core_rig), core_rig,
+                                                   {{"joy", 0.5}, {"exercise", 0.8}}));
+  RT(rt, perfuse_map_release)(out);
+  // A misspelt state and an intensity out of range are errors naming them.
+  const char* misspelt = "exercize";
+  EXPECT_EQ(RT(rt, perfuse_rig_evaluate_states)(rig, nullptr, nullptr, 0, &misspelt, &half, 1, 0, &out),
+            PERFUSE_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(rt.last_error().find("did you mean exercise?"), std::string::npos) << rt.last_error();
+  const double too_much = 1.5;
+  EXPECT_EQ(RT(rt, perfuse_rig_evaluate_states)(rig, nullptr, nullptr, 0, states, &too_much, 1, 0, &out),
+            PERFUSE_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(rt.last_error().find("expected 0 … 1"), std::string::npos) << rt.last_error();
+  RT(rt, perfuse_rig_release)(rig);
 }
 
 TEST(HostRuntime, RigEvaluationEqualsTheCoreBitForBit) {

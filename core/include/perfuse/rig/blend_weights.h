@@ -11,6 +11,9 @@ namespace perfuse::rig {
 struct Weights {
   double neutral = 1.0;
   std::map<std::string, double> expressions;
+  // Intensities ws in [0, 1] of the rig's states by name (rig.h "States"): not part of the
+  // normalisation; states not listed are at 0. blend_weights and wheel_weights leave it empty.
+  std::map<std::string, double> states;
 };
 
 // Blend-shape weights wi per expression → the neutral takes w0 = max(0, 1 − Σ wi), then every weight is

@@ -50,6 +50,14 @@ Rig build_rig(const image::Map& neutral_haemoglobin, const image::Map& neutral_m
               const std::vector<NamedMap>& expressions, const RigBuildOptions& options,
               RigBuildReport* report = nullptr);
 
+// A state of `rig` (rig.h "States") from a full-resolution gain map `gain.map` (W × H × 1, the rig's
+// size; 1 = no change): non-finite texels become 1 (their count in *non_finite), then the map is
+// downsampled by the rig's factor (box filter) like bias and scale, its error measured. Throws
+// Error(kInvalidArgument) naming the state for a bad or taken name, a wrong size, or a negative gain.
+// The caller appends the result to rig.states.
+RigState state_from_map(const Rig& rig, const NamedMap& gain, int nthreads = 0,
+                        std::int64_t* non_finite = nullptr);
+
 // The thesis' global gains (§4): anger 1.27, fear 0.81; 1 for any other name.
 double default_gain(const std::string& name);
 

@@ -12,8 +12,11 @@
 namespace perfuse::rig {
 
 // dst: W × H × 1 ("haemoglobin"), allocated when empty. weights: normalised (blend_weights,
-// wheel_weights). Throws Error(kInvalidArgument) naming an expression the rig does not have (and listing
-// those it has), or for weights that are not finite.
+// wheel_weights), and weights.states the states' intensities (0 … 1): the result is then multiplied by
+// max(0, up(1 + Σ w_s (G_s − 1))) (rig.h "States"; F combined at the stored resolution, upsampled by the
+// same rule). Throws Error(kInvalidArgument) naming an expression or state the rig does not have (and
+// listing those it has; "did you mean" for a slip), weights that are not finite, or an intensity
+// outside 0 … 1.
 void haemoglobin(image::Map& dst, const Rig& rig, const Weights& weights, image::Roi roi = {},
                  int nthreads = 0);
 image::Map haemoglobin(const Rig& rig, const Weights& weights, int nthreads = 0);

@@ -12,6 +12,14 @@
 // gi is the expression's global gain (anger 1.27, fear 0.81 by default, §4): it multiplies that
 // expression's whole contribution, bias and scale, and is applied at evaluation, so it can be changed
 // without rebuilding (set it to 1 to get the captured map back).
+//
+// States (exercise, alcohol, …; docs/rig.md "States"): a state s is a per-texel gain map Gs, stored
+// downsampled by f like the bias and scale maps, with an intensity ws in [0, 1] (like a shape-key value):
+//
+//   H' = H · max(0, 1 + Σs ws (up(Gs) − 1))
+//
+// so a state at intensity 1 multiplies each texel's haemoglobin by its gain, and at 0 leaves it alone.
+// The factor applies to every haemoglobin output (the captured rig's and the geometric model's).
 #pragma once
 
 #include <map>
@@ -43,6 +51,15 @@ struct RigExpression {
   double bias_error = 0, scale_error = 0;
   std::string source;  // what it was built from (provenance; may be empty)
   RigFile bias_file, scale_file;
+};
+
+// A physiological state: a gain map on the haemoglobin (the equation is at the top of this header).
+struct RigState {
+  std::string name;        // [A-Za-z0-9_-]+, not "neutral", no expression's name
+  image::Map gain;         // w × h × 1 ("gain"): Gs, downsampled like bias and scale; finite, >= 0
+  double gain_error = 0;   // largest |up(stored) − full-resolution gain| (measured at build)
+  std::string source;      // what it was built from (provenance; may be empty)
+  RigFile gain_file;
 };
 
 // An axis of the albedo LUT: `count` samples from `first` to `last` (both included), linear or logarithmic
@@ -79,6 +96,7 @@ struct Rig {
   image::Map h0;                   // W × H × 1 ("h0")
   image::Map neutral_bias;         // w × h × 1 ("bias"): μn, downsampled
   std::vector<RigExpression> expressions;
+  std::vector<RigState> states;  // optional (rig.json "states"; rigs without it have none)
   // Optional: the albedo LUT, and the geometric model's per-texel coefficient β (SPEC §6,
   // H = H_neutral + β · div; W × H × 1 "beta", finite: the build writes 0 where β was not fitted).
   std::optional<RigAlbedoLut> albedo_lut;
@@ -91,6 +109,8 @@ struct Rig {
   int low_height() const { return (height + downsample_factor - 1) / downsample_factor; }
   // The index of an expression, or -1.
   int find_expression(const std::string& name) const;
+  // The index of a state, or -1.
+  int find_state(const std::string& name) const;
 };
 
 // Whether `name` may name an expression: [A-Za-z0-9_-]+, at most 64 characters, not "neutral".

@@ -7,10 +7,13 @@
 //                           s = Σ c_i, d = max(1, s), B = max(0, 1 − s) · bias0 + Σ c_i g_i bias_i,
 //                           S = max(0, 1 − s) + Σ c_i g_i scale_i — so hosts connect shape-key values
 //                           directly and the normalisation happens in the graph;
+//                           With states (rig.h "States"), H is then multiplied by the state factor
+//                           F = max(0, 1 + Σs c_s (Gs − 1)), c_s = min(1, max(0, r_s)) for the raw
+//                           state intensities r_s (state inputs) and Gs the state's gain texture;
 //   melanin                 the neutral melanin map;
 //   albedo                  the albedo LUT (x = melanin, y = haemoglobin) at the LUT coordinates of
 //                           (melanin, haemoglobin), when the rig has a LUT;
-//   geometric_haemoglobin   H_neutral + β · div (SPEC §6), div a per-vertex attribute
+//   geometric_haemoglobin   (H_neutral + β · div) · F (SPEC §6), div a per-vertex attribute
 //                           ("perfuse_divergence"), when the rig has β; geometric_albedo likewise.
 //
 // Texture fetches are bilinear, pixel centres aligned, edges clamped (a host's linear filter with
@@ -32,6 +35,7 @@ enum class GraphOpKind {
   kTextureFetch,    // scalar: texture `texture`, file.file / file.channel, at the mesh UV
   kTextureFetch2D,  // colour: texture `texture` (channels R, G, B of file.file) at (a, b) = (u, v)
   kWeightInput,     // scalar: the raw blend-shape weight of expression `weight`
+  kStateInput,      // scalar: the raw intensity of state `state` (hosts: 0 … 1, e.g. a custom property)
   kAttributeInput,  // scalar: per-vertex attribute `attribute`, interpolated
   kConstant,        // scalar `value`
   kAdd,
@@ -47,10 +51,11 @@ GraphOpKind parse_graph_op_kind(const std::string& name);  // throws Error(kInva
 struct GraphOp {
   GraphOpKind kind = GraphOpKind::kConstant;
   // Texture fetches: "h0", "neutral_bias", "neutral_haemoglobin", "neutral_melanin", "beta",
-  // "albedo_lut", "<expression>.bias", "<expression>.scale".
+  // "albedo_lut", "<expression>.bias", "<expression>.scale", "<state>.gain".
   std::string texture;
   RigFile file;           // texture fetch: file and channel (2-D fetch: channel "R,G,B")
   std::string weight;     // weight input: an expression name
+  std::string state;      // state input: a state name
   std::string attribute;  // attribute input: "perfuse_divergence"
   double value = 0;       // constant
   int a = -1, b = -1;     // operands (op indices < this op's index)
@@ -67,8 +72,8 @@ struct RigGraph {
 RigGraph rig_graph(const Rig& rig);
 
 // Evaluates output `output` of `graph` at the rig's full resolution: W × H × 1 (named after the output)
-// or W × H × 3 (R, G, B: the albedo outputs). `raw_weights` are blend-shape weights by expression name
-// (missing: 0). `attributes` holds a W × H × 1 texel map per attribute input the output needs (e.g. the
+// or W × H × 3 (R, G, B: the albedo outputs). `raw_weights` are the graph's raw inputs by name: blend-shape
+// weights of expressions and intensities of states (names are unique across both; missing: 0). `attributes` holds a W × H × 1 texel map per attribute input the output needs (e.g. the
 // per-vertex divergence baked to texels). Only the ops the output depends on are evaluated. Throws
 // Error(kInvalidArgument) for a malformed graph (an operand not earlier, an unknown texture or output, a
 // missing attribute) naming the op.

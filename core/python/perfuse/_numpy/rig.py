@@ -6,6 +6,8 @@ perfuse_rig_wheel_weights with numpy, on a rig folder read by perfuse._numpy.rig
   the core's terms are), upsampled with resample_bilinear's pixel-centre rule (the same source rows,
   columns and float weights), then bias + H0 · scale. The combination is float64, the full-resolution
   passes float32 as the core's are, so the two differ by rounding alone (the core fuses multiply-adds).
+  States: F = 1 + Σ w (G − 1) combined at the stored resolution (float32, as the core's), upsampled by
+  the same tables, and H · max(0, F).
 - evaluate_output: the rig's host graph by perfuse.host.interpret_graph (the one numpy interpreter of
   the graph), fed the maps this rig read.
 - wheel_weights: perfuse.host.wheel_weights (the core's wheel_weights.h, mirrored).
@@ -86,6 +88,11 @@ class Rig(RigBase):
         return [e.name for e in self._live().expressions]
 
     @property
+    def states(self):
+        """The rig's state names (per-texel gain maps on the haemoglobin), in rig order; [] for none."""
+        return [s.name for s in self._live().states]
+
+    @property
     def manifest(self):
         """rig.json as a dict (what was validated; the graph as the core builds it)."""
         self._live()
@@ -125,13 +132,34 @@ class Rig(RigBase):
         full += top
         return full
 
-    def evaluate(self, weights, clamp_negative=False):
+    def _state_terms(self, states):
+        """haemoglobin.cpp's state terms: (intensity as float, gain plane) of each state not at 0."""
+        rig = self._live()
+        terms = []
+        for name in states:
+            key = text_in(name, "state name").decode("utf-8")
+            index = rig.find_state(key)
+            if index < 0:
+                guess = host.nearest_name(key, self.states)
+                raise error(InvalidArgumentError, f"the rig has no state \"{key}\""
+                            f"{f'; did you mean {guess}?' if guess else ''} (it has: {', '.join(self.states) or 'none'})")
+            w = float(states[name])
+            if not math.isfinite(w) or w < -_ROUND_OFF or w > 1 + _ROUND_OFF:
+                raise error(InvalidArgumentError, f"intensity of state \"{key}\" is {format_number(w)}, expected 0 … 1")
+            w = min(1.0, max(0.0, w))
+            if w != 0:
+                terms.append((numpy.float32(w), rig.states[index].gain.array[0]))
+        return terms
+
+    def evaluate(self, weights, clamp_negative=False, states=None):
         """Haemoglobin for blend-shape weights {expression: weight}: the neutral takes max(0, 1 - sum),
-        then all are normalised to sum to one. Returns a Map (width x height x 1, "haemoglobin")."""
+        then all are normalised to sum to one; states {state: intensity 0..1} then multiply it by
+        max(0, 1 + sum w (gain - 1)). Returns a Map (width x height x 1, "haemoglobin")."""
         raw = {text_in(name, "expression name").decode("utf-8"): weights[name] for name in weights}
         rig = self._live()
         neutral, normalised = blend_weights(raw, clamp_negative)
         terms = self._terms(neutral, normalised)
+        state_terms = self._state_terms(states or {})
         bias = numpy.zeros((rig.low_height, rig.low_width))
         scale = numpy.zeros_like(bias)
         for weight, bias_plane, scale_plane in terms:
@@ -140,6 +168,11 @@ class Rig(RigBase):
         pixels = self._upsample(scale.astype(numpy.float32))
         pixels *= rig.maps["h0"].array[0]
         pixels += self._upsample(bias.astype(numpy.float32))
+        if state_terms:
+            factor = numpy.ones((rig.low_height, rig.low_width), numpy.float32)
+            for weight, gain in state_terms:
+                factor += weight * (gain.astype(numpy.float32) - numpy.float32(1))
+            pixels *= numpy.maximum(self._upsample(factor), numpy.float32(0))
         return Map._of(pixels[numpy.newaxis], ["haemoglobin"], rig.color_space, rig.haemoglobin_unit)
 
     # ---- the host graph ----
@@ -160,21 +193,23 @@ class Rig(RigBase):
         for e in rig.expressions:
             add(e.bias_file.file, [e.bias_file.channel], e.bias)
             add(e.scale_file.file, [e.scale_file.channel], e.scale)
+        for state in rig.states:
+            add(state.gain_file.file, [state.gain_file.channel], state.gain)
         if rig.albedo_lut is not None:
             add(rig.albedo_lut.file, ["R", "G", "B"], rig.albedo_lut.lut)
         return arrays
 
     def evaluate_output(self, output, weights, divergence=None):
-        """Any graph output for raw blend-shape weights {expression: weight} (negatives count as 0), by
-        perfuse.host.interpret_graph. `divergence`: a Map (width x height x 1) of the per-vertex divergence
+        """Any graph output for raw blend-shape weights {expression: weight} (negatives count as 0) and
+        raw state intensities {state: w} (clamped to 0..1) in the same dict, by perfuse.host.interpret_graph. `divergence`: a Map (width x height x 1) of the per-vertex divergence
         baked to texels, for the geometric outputs. Returns a Map (x 3 R, G, B for albedo)."""
         rig = self._live()
         output = text_in(output, "output").decode("utf-8")
         raw = {}
         for name in weights:
             key = text_in(name, "expression name").decode("utf-8")
-            if rig.find_expression(key) < 0:
-                raise error(InvalidArgumentError, f"the rig has no expression \"{key}\"")
+            if rig.find_expression(key) < 0 and rig.find_state(key) < 0:
+                raise error(InvalidArgumentError, f"the rig has no expression or state \"{key}\"")
             raw[key] = float(weights[name])
         graph = self._manifest["graph"]
         if output not in graph["outputs"]:

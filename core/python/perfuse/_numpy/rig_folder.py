@@ -63,6 +63,16 @@ class Expression:
 
 
 @dataclass
+class State:
+    """perfuse::rig::RigState: a per-texel gain map on the haemoglobin (docs/rig.md "States")."""
+    name: str
+    gain_file: RigFile
+    gain_error: float = 0.0
+    source: str = ""
+    gain: object = None  # Map, low resolution
+
+
+@dataclass
 class RigData:
     """perfuse::rig::Rig (perfuse/rig/rig.h): the manifest's fields and, once read, its maps."""
 
@@ -82,6 +92,7 @@ class RigData:
     beta_file: Optional[RigFile] = None
     albedo_lut: Optional[AlbedoLut] = None
     expressions: list = field(default_factory=list)
+    states: list = field(default_factory=list)
     provenance: dict = field(default_factory=dict)
     maps: dict = field(default_factory=dict)  # "neutral_haemoglobin", "neutral_melanin", "h0", "neutral_bias", "beta"
 
@@ -95,6 +106,9 @@ class RigData:
 
     def find_expression(self, name):
         return next((i for i, e in enumerate(self.expressions) if e.name == name), -1)
+
+    def find_state(self, name):
+        return next((i for i, s in enumerate(self.states) if s.name == name), -1)
 
 
 def format_number(value):
@@ -262,6 +276,26 @@ def parse_rig_json(text, origin):
         if isinstance(entry.get("source"), str):
             expression.source = entry["source"]
         rig.expressions.append(expression)
+    # States (optional): names unique across expressions and states (they share the graph's inputs).
+    if "states" in doc:
+        states = doc["states"]
+        if not isinstance(states, list):
+            raise fields.bad("rig.states must be an array")
+        for i, entry in enumerate(states):
+            where = f"rig.states[{i}]"
+            name = fields.string(entry, "name", where)
+            if not valid_expression_name(name):
+                raise fields.bad(f"{where}.name \"{name}\" is not a valid state name ([A-Za-z0-9_-], not \"neutral\")")
+            if name in names:
+                raise fields.bad(f"{where}.name \"{name}\" is repeated (expression and state names are unique)")
+            names.add(name)
+            state = State(name, fields.file(entry, "gain", where))
+            error_value = entry.get("downsample_error")
+            if isinstance(error_value, (int, float)) and not isinstance(error_value, bool):
+                state.gain_error = float(error_value)
+            if isinstance(entry.get("source"), str):
+                state.source = entry["source"]
+            rig.states.append(state)
     # The graph is derived (rig_graph rebuilds it), but hosts read it: its file names are checked too.
     if "graph" in doc:
         graph = doc["graph"]
@@ -337,6 +371,8 @@ def read_rig(folder):
     for expression in rig.expressions:
         expression.bias = _read_rig_map(folder, expression.bias_file, *low)
         expression.scale = _read_rig_map(folder, expression.scale_file, *low)
+    for state in rig.states:
+        state.gain = _read_rig_map(folder, state.gain_file, *low)
     if rig.beta_file is not None:
         rig.maps["beta"] = _read_rig_map(folder, rig.beta_file, *full)
     if rig.albedo_lut is not None:
@@ -346,6 +382,16 @@ def read_rig(folder):
     for expression in rig.expressions:
         _check_finite(folder, expression.bias, expression.bias_file)
         _check_finite(folder, expression.scale, expression.scale_file)
+    for state in rig.states:
+        _check_finite(folder, state.gain, state.gain_file)
+        negative = numpy.flatnonzero(state.gain.array.ravel() < 0)
+        if negative.size:
+            i, width = int(negative[0]), state.gain.width
+            path = os.path.join(folder, state.gain_file.file)
+            value = numpy.float32(state.gain.array.ravel()[i])  # a float as fmt writes it (shortest)
+            text = format_number(value) if float(value).is_integer() else str(value)
+            raise error(FileReadError, f"{path}: channel \"{state.gain_file.channel}\" is {text} at "
+                        f"pixel {i % width}, {i // width}: a state's gain must be >= 0", path)
     if rig.beta_file is not None:
         _check_finite(folder, rig.maps["beta"], rig.beta_file)
     if rig.albedo_lut is not None:
@@ -380,6 +426,9 @@ def rig_manifest(rig):
                 "color_space": rig.color_space, "radius": rig.radius, "downsample_factor": rig.downsample_factor,
                 "sigma_floor": rig.sigma_floor, "maps": maps, "expressions": expressions,
                 "provenance": dict(rig.provenance), "graph": rig_graph.rig_graph(rig)}
+    if rig.states:
+        manifest["states"] = [{"name": s.name, "gain": _file_json(s.gain_file), "downsample_error": s.gain_error,
+                               "source": s.source} for s in rig.states]
     if rig.albedo_lut is not None:
         lut = rig.albedo_lut
         manifest["albedo_lut"] = {"file": lut.file, "channels": ["R", "G", "B"], "working_space": lut.working_space,

@@ -2,10 +2,8 @@
 in the same order with the same constants), in the JSON form rig.json and perfuse_rig_json carry:
 {"ops": [...], "outputs": {name: index}, "output": index}. Evaluating it is perfuse.host.interpret_graph's.
 
-The op order: where both arguments of one of rig_graph.cpp's calls append ops (binary(max, push(w),
-constant(0)), the LUT coordinates, the geometric output), the core's order is its compiler's order of
-evaluating arguments, which C++ leaves unspecified; GCC's, right to left, is followed here (marked
-"right first"). A rig built by a clang build of the core would list those ops the other way round.
+The op order: rig_graph.cpp pushes every op in its own statement, in the order GCC's right-to-left
+evaluation of arguments once gave (marked "right first" here), so every compiler lists the same ops.
 """
 
 import math
@@ -55,6 +53,17 @@ def rig_graph(rig):
         scale = add(scale, multiply(weight, fetch(expression.name + ".scale", expression.scale_file)))
     # H = (B + H0 · S) / d (Eq 4.15).
     haemoglobin = binary("divide", add(bias, multiply(fetch("h0", rig.h0_file), scale)), denominator)
+    # States: F = max(0, 1 + Σ c_s (G_s − 1)), c_s = min(1, max(0, r_s)); H' = H · F.
+    state_factor = None
+    if rig.states:
+        factor = one
+        for state in rig.states:
+            raw = push({"op": "state_input", "state": state.name})
+            c = binary("minimum", binary("maximum", raw, constant(0)), one)
+            change = add(fetch(state.name + ".gain", state.gain_file), constant(-1))
+            factor = add(factor, multiply(c, change))
+        state_factor = binary("maximum", factor, constant(0))
+        haemoglobin = multiply(haemoglobin, state_factor)
     outputs = {"haemoglobin": haemoglobin}
     melanin = fetch("neutral_melanin", rig.neutral_melanin_file)
     outputs["melanin"] = melanin
@@ -88,6 +97,8 @@ def rig_graph(rig):
         attribute = push({"op": "attribute_input", "attribute": "perfuse_divergence"})  # right first
         beta_term = multiply(fetch("beta", rig.beta_file), attribute)  # right first
         geometric = add(fetch("neutral_haemoglobin", rig.neutral_haemoglobin_file), beta_term)
+        if state_factor is not None:
+            geometric = multiply(geometric, state_factor)
         outputs["geometric_haemoglobin"] = geometric
         if rig.albedo_lut is not None:
             outputs["geometric_albedo"] = albedo(geometric)
