@@ -192,7 +192,9 @@ TEST(RigStates, RoundTripAndOldRigsWithoutStates) {
   const Map a = perfuse::rig::haemoglobin(rig, w), b = perfuse::rig::haemoglobin(back, w);
   for (std::size_t i = 0; i < a.pixel_count(); ++i)
     ASSERT_EQ(a.data()[i], b.data()[i]);
-  EXPECT_EQ(perfuse::rig::rig_json(back), perfuse::rig::rig_json(rig));
+  std::stringstream written;
+  written << std::ifstream(folder / "new.perfuse" / "rig.json").rdbuf();
+  EXPECT_EQ(perfuse::rig::rig_json(back), written.str());  // what was read writes back the same text
 }
 
 TEST(RigStates, ErrorsNameTheStateAndTheFile) {
