@@ -7,7 +7,7 @@ texels outside the charts grey, the charts' borders drawn):
   2  the six wheel emotions' albedo with their dynamic haemoglobin (the rig at weight 1)
   3  the same six as haemoglobin change from the neutral (red fills, blue drains)
   4  the physiological states (rig states, docs/rig.md): the neutral's albedo, then after exercise and
-     after alcohol (intensity 1), their gain maps by facial region, and joy after exercise
+     after alcohol (intensity 1), their gain maps by facial region, and exercise's haemoglobin change
 
 and at the bottom the flush's colour: the albedo as blood is added at the fitted saturation, and with the
 added blood arterial (the rig's lookup).
@@ -159,11 +159,10 @@ def make(perfuse, job, out, sample, manifest, covered, identifiable):
                 gain = load(sample / manifest["states"][name])[0]
                 rows[3].append(tile(ramp(gain, 1.0, 2.0, HAEMOGLOBIN), covered))
                 titles[3].append(f"{name}: gain map by region")
-            if len(rows[3]) < 6:
-                albedo_path = previews / "albedo_state_joy_exercise.exr"
-                rig.evaluate_output("albedo", {"joy": 1.0, states[0]: 1.0}).save(albedo_path)
-                rows[3].append(tile(display_albedo(albedo_path), covered))
-                titles[3].append(f"joy after {states[0]}: albedo")
+            if len(rows[3]) < 6:  # the first state's change, on row 3's scale (its bar above)
+                change = rig.evaluate({}, states={states[0]: 1.0}).array[0] - neutral_rig
+                rows[3].append(tile(ramp(change, -0.015, 0.015, DIVERGING), covered))
+                titles[3].append(f"after {states[0]}: haemoglobin change")
 
     columns = 6
     width = columns * TILE + (columns + 1) * GAP
