@@ -155,6 +155,29 @@ def test_the_maps_follow_the_anatomy_and_the_measured_ranges(maps):
     assert m[near(p, covered, (3.2, 3.4, 9.3), 1.0)].mean() > np.median(m[face_front])
 
 
+def test_the_states_rise_by_region_as_their_presets_say(face, maps):
+    """Exercise and alcohol (samples/subject.py STATES, docs/rig.md "States"): gain maps >= 1, finite, filled
+    outside the charts, that differ by region — at the same landmarks as above, read at the texels: after
+    exercise the cheeks and forehead rise most, the nose and chin least; after alcohol the nose and cheeks
+    rise most, the forehead and chin least — not one scalar across the face."""
+    gains = subject.state_gains(face, subject.rasterize(face, 256))
+    covered, p = maps["covered"], maps["points"]
+    assert sorted(gains) == ["alcohol", "exercise"]
+    regions = {"cheek": (4.4, 0.0, 9.6), "nose": (0.0, 0.1, 13.0), "forehead": (0.0, 8.5, 10.0),
+               "chin": (0.0, -7.3, 10.8), "ear": (8.2, 1.5, 0.0)}
+    rise = {}
+    for name, gain in gains.items():
+        assert gain.shape == covered.shape and np.isfinite(gain).all() and gain.min() >= 1.0
+        base = subject.STATES[name][0]
+        assert gain[covered].min() == pytest.approx(1 + base, abs=0.02)  # the base rise where no region reaches
+        # The regional part of the rise (above the base).
+        rise[name] = {r: gain[near(p, covered, centre, 1.2)].mean() - 1 - base for r, centre in regions.items()}
+    e, a = rise["exercise"], rise["alcohol"]
+    assert min(e["cheek"], e["forehead"]) > 2 * max(e["nose"], e["chin"]), e
+    assert min(a["nose"], a["cheek"]) > 2 * max(a["forehead"], a["chin"]), a
+    assert a["nose"] > 2 * e["nose"] and e["forehead"] > 2 * a["forehead"]  # the two states differ in shape
+
+
 def test_melanin_varies_finely_without_tiling(maps):
     m, covered = maps["melanin"], maps["covered"]
     tile = m[32:224, 16:112]  # inside the face tile
