@@ -46,11 +46,16 @@ def test_main_job_runs_and_its_errors_are_the_documented_ones(tmp_path):
     assert errors["albedo_lut_params_file_vs_default_max"] < 1e-6
     assert errors["albedo_lut_saturation_interpolation_max"] < 0.002
     assert errors["wheel_walk_weights_vs_core_max"] < 1e-9
+    # The states at intensity 1 against their closed form, the rig's neutral × the painted gain (docs/rig.md
+    # "States"; 0.2 % median measured at --size 128: the gain map's downsampling by the rig's factor).
+    for state in ("exercise", "alcohol"):
+        assert errors[f"rig_state_{state}_vs_gain_median_relative"] < 0.01
     for made in ("contact_sheet.png", "sample.perfuse/rig.json", "frames/albedo.0005.exr", "lut.exr",
                  "albedo_lut.exr", "beta.exr", "arkit/jawOpen.exr"):
         assert (out / made).exists(), made
     rig = json.loads((out / "sample.perfuse" / "rig.json").read_text())
     assert "albedo" in rig["graph"]["outputs"] and "geometric_haemoglobin" in rig["graph"]["outputs"]
+    assert [state["name"] for state in rig["states"]] == ["exercise", "alcohol"]
     # The rig: a map per ARKit target (no wheel angle) and the six emotions on the default wheel.
     angles = {e["name"]: e["wheel_angle_degrees"] for e in rig["expressions"]}
     targets = json.loads((ROOT / "samples" / "face" / "ict_facekit.json").read_text())["targets"]
