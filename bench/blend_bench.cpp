@@ -95,6 +95,35 @@ void eval_perfuse(benchmark::State& state) {
   set_pixels(state);
 }
 
+// The same rig with two states (rig.h "States": exercise and alcohol gain maps, stored downsampled like
+// the rest) at intensities 0.8 and 0.5: what the state factor's extra pass over the output costs, beside
+// BM_rig_eval_4096_6expr/perfuse.
+void eval_states_perfuse(benchmark::State& state) {
+  static const perfuse::rig::Rig rig = [] {
+    perfuse::rig::Rig r = bench_rig();
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> uniform(1.0f, 1.8f);
+    for (const char* name : {"exercise", "alcohol"}) {
+      perfuse::rig::RigState s;
+      s.name = name;
+      s.gain = Map(r.low_width(), r.low_height(), {"gain"});
+      for (std::size_t i = 0; i < s.gain.pixel_count(); ++i)
+        s.gain.data()[i] = uniform(rng);
+      r.states.push_back(std::move(s));
+    }
+    return r;
+  }();
+  perfuse::rig::Weights weights = six_weights();
+  weights.states = {{"exercise", 0.8}, {"alcohol", 0.5}};
+  Map out;
+  perfuse::rig::haemoglobin(out, rig, weights);
+  for (auto _ : state) {
+    perfuse::rig::haemoglobin(out, rig, weights);
+    benchmark::ClobberMemory();
+  }
+  set_pixels(state);
+}
+
 // The neutral alone (one low-resolution plane instead of 13): what the Eq 4.15 pass costs without the
 // expressions' planes, for telling memory from arithmetic.
 void eval_neutral_perfuse(benchmark::State& state) {
@@ -273,6 +302,10 @@ void build_perfuse(benchmark::State& state) {
 
 // Threads: the process default (all cores) on both sides of each pair.
 BENCHMARK(eval_perfuse)->Name("BM_rig_eval_4096_6expr/perfuse")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(eval_states_perfuse)
+    ->Name("BM_rig_eval_4096_6expr/perfuse_with_2_states")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(eval_neutral_perfuse)
     ->Name("BM_rig_eval_4096_neutral_only/perfuse")
     ->Unit(benchmark::kMillisecond)
