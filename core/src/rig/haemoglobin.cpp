@@ -483,16 +483,30 @@ void apply_states(Map& dst, const Rig& rig, const std::vector<StateTerm>& terms,
   const double scale_y = double(low_h) / rig.height;
   const int columns = region.width();
   parallel_chunks(region.height(), 64, nthreads, [&](int row_begin, int row_end) {
+    // The last two low rows upsampled horizontally (consecutive output rows share them), so an output
+    // row is one vertical blend and a multiply per texel (vectorised).
+    std::vector<float> rows[2] = {std::vector<float>(columns), std::vector<float>(columns)};
+    int cached[2] = {-1, -1};
+    auto row_of = [&](int k) -> const float* {
+      for (int slot = 0; slot < 2; ++slot)
+        if (cached[slot] == k) return rows[slot].data();
+      const int slot = cached[0] == -1 || (cached[1] != -1 && cached[0] < cached[1]) ? 0 : 1;
+      const float* lo = factor.data() + std::size_t(k) * low_w;
+      float* up = rows[slot].data();
+      for (int i = 0; i < columns; ++i)
+        up[i] = lo[x0s[i]] + wxs[i] * (lo[x1s[i]] - lo[x0s[i]]);
+      cached[slot] = k;
+      return up;
+    };
     for (int r = row_begin; r < row_end; ++r) {
       const int y = region.y_begin + r;
       const auto [y0, y1, wy] = vertical_sample(y, scale_y, low_h);
-      const float* a = factor.data() + std::size_t(y0) * low_w;
-      const float* b = factor.data() + std::size_t(y1) * low_w;
+      const float* top = row_of(y0);
+      const float* bottom = row_of(y1);
       float* out = dst.plane(0) + std::size_t(y) * width + region.x_begin;
       for (int i = 0; i < columns; ++i) {
-        const float top = a[x0s[i]] + wxs[i] * (a[x1s[i]] - a[x0s[i]]);
-        const float bottom = b[x0s[i]] + wxs[i] * (b[x1s[i]] - b[x0s[i]]);
-        out[i] *= std::max(0.0f, top + wy * (bottom - top));
+        const float f = top[i] + wy * (bottom[i] - top[i]);
+        out[i] *= f > 0.0f ? f : 0.0f;
       }
     }
   });
