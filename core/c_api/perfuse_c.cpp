@@ -333,7 +333,8 @@ PerfuseError perfuse_rig_evaluate_states(PerfuseRig rig, const char* const* name
 
 PerfuseError perfuse_rig_evaluate(PerfuseRig rig, const char* const* names, const double* weights, int count,
                                   int clamp_negative, PerfuseMap* out_map) {
-  return perfuse_rig_evaluate_states(rig, names, weights, count, nullptr, nullptr, 0, clamp_negative, out_map);
+  return perfuse_rig_evaluate_states(rig, names, weights, count, nullptr, nullptr, 0, clamp_negative,
+                                     out_map);
 }
 
 PerfuseError perfuse_rig_evaluate_output(PerfuseRig rig, const char* output, const char* const* names,

@@ -5,8 +5,8 @@
 //   perfuse rig info RIG [--json]
 //   perfuse rig validate RIG
 //   perfuse rig eval RIG (--weights anger=0.3,joy=0.7 | --wheel X,Y | --curve FILE [--frames A-B])
-//                    [--state exercise=0.8,…] [--output haemoglobin|albedo|melanin] [--skip-existing | --overwrite] --out
-//                    H.exr|H.%04d.exr
+//                    [--state exercise=0.8,…] [--output haemoglobin|albedo|melanin] [--skip-existing |
+//                    --overwrite] --out H.exr|H.%04d.exr
 // Frame patterns and the output policy: perfuse/base/sequence.h. A sequence goes on past a frame that
 // fails to write, lists it and exits 1.
 #include <algorithm>

@@ -195,8 +195,8 @@ RigState state_from_map(const Rig& rig, const NamedMap& gain, int nthreads, std:
     }
     if (g < 0) {
       throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("{}: gain {} at pixel {}, {}, expected >= 0 (a factor on the haemoglobin)", what,
-                              g, i % full.width(), i / full.width()));
+                  fmt::format("{}: gain {} at pixel {}, {}, expected >= 0 (a factor on the haemoglobin)",
+                              what, g, i % full.width(), i / full.width()));
     }
   }
   if (non_finite) *non_finite = masked;

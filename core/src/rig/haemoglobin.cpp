@@ -454,10 +454,10 @@ std::vector<StateTerm> state_terms_for(const Rig& rig, const Weights& weights) {
       for (const auto& s : rig.states)
         known.push_back(s.name);
       const std::string guess = nearest_name(name, known);
-      throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("the rig has no state \"{}\"{} (it has: {})", name,
-                              guess.empty() ? "" : fmt::format("; did you mean {}?", guess),
-                              names_of_states(rig)));
+      throw Error(
+          ErrorCode::kInvalidArgument,
+          fmt::format("the rig has no state \"{}\"{} (it has: {})", name,
+                      guess.empty() ? "" : fmt::format("; did you mean {}?", guess), names_of_states(rig)));
     }
     if (!std::isfinite(w) || w < -kRoundOff || w > 1 + kRoundOff) {
       throw Error(ErrorCode::kInvalidArgument,

@@ -349,7 +349,8 @@ static Rig parse_rig_document(const json& doc, const std::string& origin) {
       state.gain_file = file_field(entry, "gain", where, origin);
       if (entry.contains("downsample_error") && entry["downsample_error"].is_number())
         state.gain_error = entry["downsample_error"].get<double>();
-      if (entry.contains("source") && entry["source"].is_string()) state.source = entry["source"].get<std::string>();
+      if (entry.contains("source") && entry["source"].is_string())
+        state.source = entry["source"].get<std::string>();
       rig.states.push_back(std::move(state));
     }
   }

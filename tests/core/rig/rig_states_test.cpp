@@ -72,7 +72,8 @@ void expect_error(Call call, const std::string& fragment) {
 double max_relative_difference(const Map& a, const Map& b) {
   double worst = 0;
   for (std::size_t i = 0; i < a.pixel_count(); ++i)
-    worst = std::max(worst, std::abs(double(a.data()[i]) - b.data()[i]) / std::max(1e-9, std::abs(double(b.data()[i]))));
+    worst = std::max(
+        worst, std::abs(double(a.data()[i]) - b.data()[i]) / std::max(1e-9, std::abs(double(b.data()[i]))));
   return worst;
 }
 
@@ -159,9 +160,10 @@ TEST(RigStates, TheGraphEqualsTheFastEvaluator) {
     // The graph clamps a host's raw intensity to 0 … 1, as the evaluator's range is.
     Weights one = perfuse::rig::blend_weights({{"joy", 0.5}}, true);
     one.states = {{"exercise", 1.0}};
-    EXPECT_LT(max_relative_difference(perfuse::rig::interpret_graph(graph, rig, {{"joy", 0.5}, {"exercise", 1.7}}),
-                                      perfuse::rig::haemoglobin(rig, one)),
-              2e-6);
+    EXPECT_LT(
+        max_relative_difference(perfuse::rig::interpret_graph(graph, rig, {{"joy", 0.5}, {"exercise", 1.7}}),
+                                perfuse::rig::haemoglobin(rig, one)),
+        2e-6);
   }
 }
 
@@ -204,7 +206,8 @@ TEST(RigStates, ErrorsNameTheStateAndTheFile) {
   w.states = {{"exercize", 0.5}};
   expect_error([&] { perfuse::rig::haemoglobin(rig, w); }, "no state \"exercize\"; did you mean exercise?");
   w.states = {{"exercise", 1.5}};
-  expect_error([&] { perfuse::rig::haemoglobin(rig, w); }, "intensity of state \"exercise\" is 1.5, expected 0 … 1");
+  expect_error([&] { perfuse::rig::haemoglobin(rig, w); },
+               "intensity of state \"exercise\" is 1.5, expected 0 … 1");
   expect_error([&] { add_state(rig, "joy", Map(kW, kH, {"gain"}, 1.0f)); }, "already has");
   expect_error([&] { add_state(rig, "cold", region_gain(-0.5f, 1.0f, 3)); }, "expected >= 0");
   expect_error([&] { add_state(rig, "small", Map(kW / 2, kH, {"gain"}, 1.0f)); }, "24 x 40 x 1");
@@ -233,7 +236,8 @@ TEST(RigStates, ErrorsNameTheStateAndTheFile) {
   Map bad = rig.states[0].gain;
   bad.at(3, 2, 0) = -0.25f;
   perfuse::image::write_map(bad, path / "state_exercise.exr");
-  expect_error([&] { perfuse::rig::read_rig(path); }, "state_exercise.exr: channel \"gain\" is -0.25 at pixel 3, 2");
+  expect_error([&] { perfuse::rig::read_rig(path); },
+               "state_exercise.exr: channel \"gain\" is -0.25 at pixel 3, 2");
 }
 
 }  // namespace

@@ -89,8 +89,10 @@ fs::path small_rig(const fs::path& folder, bool with_states = false) {
                                {"fear", noise(41, 29, 0.04f, 0.004f, 5, "haemoglobin"), "f"}},
                               options);
   if (with_states) {  // two gain maps varying over the texture (rig.h "States")
-    rig.states.push_back(perfuse::rig::state_from_map(rig, {"exercise", noise(41, 29, 1.5f, 0.1f, 6, "gain"), "e"}));
-    rig.states.push_back(perfuse::rig::state_from_map(rig, {"alcohol", noise(41, 29, 1.2f, 0.1f, 7, "gain"), "a"}));
+    rig.states.push_back(
+        perfuse::rig::state_from_map(rig, {"exercise", noise(41, 29, 1.5f, 0.1f, 6, "gain"), "e"}));
+    rig.states.push_back(
+        perfuse::rig::state_from_map(rig, {"alcohol", noise(41, 29, 1.2f, 0.1f, 7, "gain"), "a"}));
   }
   const fs::path path = folder / (with_states ? "states.perfuse" : "subject.perfuse");
   perfuse::rig::write_rig(rig, path);
@@ -166,8 +168,9 @@ TEST(HostRuntime, RigStatesEqualTheCoreBitForBit) {
   const char* states[] = {"exercise", "alcohol"};
   for (const auto& intensities : std::vector<std::vector<double>>{{0.8, 0.0}, {1.0, 0.3}, {0.0, 0.0}}) {
     PerfuseMap out = nullptr;
-    ASSERT_EQ(RT(rt, perfuse_rig_evaluate_states)(rig, &joy, &half, 1, states, intensities.data(), 2, 0, &out),
-              PERFUSE_OK)
+    ASSERT_EQ(
+        RT(rt, perfuse_rig_evaluate_states)(rig, &joy, &half, 1, states, intensities.data(), 2, 0, &out),
+        PERFUSE_OK)
         << rt.last_error();
     perfuse::rig::Weights weights = perfuse::rig::blend_weights({{"joy", 0.5}});
     weights.states = {{"exercise", intensities[0]}, {"alcohol", intensities[1]}};

@@ -55,10 +55,10 @@ struct RigExpression {
 
 // A physiological state: a gain map on the haemoglobin (the equation is at the top of this header).
 struct RigState {
-  std::string name;        // [A-Za-z0-9_-]+, not "neutral", no expression's name
-  image::Map gain;         // w × h × 1 ("gain"): Gs, downsampled like bias and scale; finite, >= 0
-  double gain_error = 0;   // largest |up(stored) − full-resolution gain| (measured at build)
-  std::string source;      // what it was built from (provenance; may be empty)
+  std::string name;       // [A-Za-z0-9_-]+, not "neutral", no expression's name
+  image::Map gain;        // w × h × 1 ("gain"): Gs, downsampled like bias and scale; finite, >= 0
+  double gain_error = 0;  // largest |up(stored) − full-resolution gain| (measured at build)
+  std::string source;     // what it was built from (provenance; may be empty)
   RigFile gain_file;
 };
 

@@ -73,10 +73,10 @@ RigGraph rig_graph(const Rig& rig);
 
 // Evaluates output `output` of `graph` at the rig's full resolution: W × H × 1 (named after the output)
 // or W × H × 3 (R, G, B: the albedo outputs). `raw_weights` are the graph's raw inputs by name: blend-shape
-// weights of expressions and intensities of states (names are unique across both; missing: 0). `attributes` holds a W × H × 1 texel map per attribute input the output needs (e.g. the
-// per-vertex divergence baked to texels). Only the ops the output depends on are evaluated. Throws
-// Error(kInvalidArgument) for a malformed graph (an operand not earlier, an unknown texture or output, a
-// missing attribute) naming the op.
+// weights of expressions and intensities of states (names are unique across both; missing: 0). `attributes`
+// holds a W × H × 1 texel map per attribute input the output needs (e.g. the per-vertex divergence baked to
+// texels). Only the ops the output depends on are evaluated. Throws Error(kInvalidArgument) for a malformed
+// graph (an operand not earlier, an unknown texture or output, a missing attribute) naming the op.
 image::Map interpret_graph(const RigGraph& graph, const Rig& rig,
                            const std::map<std::string, double>& raw_weights,
                            const std::string& output = "haemoglobin",
