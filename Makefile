@@ -19,8 +19,11 @@ build: configure
 	@cmake --build $(BUILD) -j $(JOBS)
 
 # The main job needs the CLI, the library its Python binding loads and the Blender add-on's zip: build only
-# those, so a fresh machine runs it without first compiling every test and benchmark.
-demo: configure
+# those, so a fresh machine runs it without first compiling every test and benchmark. Its renders use
+# Debian's Blender, so the bpy wheels the tests need (scripts/install_blender_wheels.sh) wait for `make test`.
+demo:
+	@bash scripts/install_deps.sh --no-blender-wheels
+	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release --log-level=WARNING $(CMAKE_FLAGS)
 	@cmake --build $(BUILD) -j $(JOBS) --target perfuse_cli perfuse blender_addon_zip
 	@/usr/bin/python3 scripts/main_job.py --build $(BUILD)
 

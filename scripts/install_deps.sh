@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs every Debian package Perfuse builds, tests and runs with (--bench: and the benchmarks' peers),
 # then the Blender Python modules the add-on is tested in (scripts/install_blender_wheels.sh: one venv per
-# Blender under .venv/, pinned by scripts/requirements/). Idempotent: when everything is present it only
+# Blender under .venv/, pinned by scripts/requirements/; --no-blender-wheels: not those, for `make demo`,
+# whose renders use Debian's Blender — they are only for the tests, and about 1 GB of downloads each). Idempotent: when everything is present it only
 # checks and returns; otherwise it runs apt-get (as root, or through sudo) and pip.
 set -euo pipefail
 
@@ -19,9 +20,14 @@ packages=(
 
 # Peers that benchmarks compare against (make bench): never dependencies of the product.
 bench_packages=(python3-scipy python3-opencv python3-vtk9 python3-skimage hyperfine libcgal-dev)
-if [[ "${1:-}" == "--bench" ]]; then
-  packages+=("${bench_packages[@]}")
-fi
+blender_wheels=1
+for option in "$@"; do
+  case "$option" in
+    --bench) packages+=("${bench_packages[@]}") ;;
+    --no-blender-wheels) blender_wheels=0 ;;
+    *) echo "install_deps: unknown option $option (expected --bench or --no-blender-wheels)" >&2; exit 1 ;;
+  esac
+done
 
 missing=()
 for package in "${packages[@]}"; do
@@ -47,4 +53,6 @@ else
 fi
 
 # Blender 4.5 and 5.0 as Python modules (PyPI's bpy), for tests/blender: fails (exit 1) if PyPI cannot be reached.
-bash "$(dirname "$0")/install_blender_wheels.sh"
+if [[ $blender_wheels -eq 1 ]]; then
+  bash "$(dirname "$0")/install_blender_wheels.sh"
+fi

@@ -37,8 +37,9 @@ foreach(requirements ${bpy_requirements})
   string(REGEX REPLACE "^([0-9]+\\.[0-9]+).*" "\\1" version ${full_version})
   set(python ${PROJECT_SOURCE_DIR}/.venv/blender-${full_version}/bin/python)
   if(NOT EXISTS ${python})
-    message(WARNING "No venv with Blender ${full_version}'s bpy module (${python}): its tests will fail; make it "
-                    "with: bash scripts/install_blender_wheels.sh ${full_version}")
+    # `make demo` does not make the venvs (its renders use Debian's Blender); `make test` does.
+    message(STATUS "No venv with Blender ${full_version}'s bpy module (${python}): its tests will fail until "
+                   "`make test` (or bash scripts/install_blender_wheels.sh ${full_version}) makes it")
   endif()
   add_test(NAME blender_binding_${version}
            COMMAND ${python} ${PROJECT_SOURCE_DIR}/tests/blender/bpy_launcher.py

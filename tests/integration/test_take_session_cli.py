@@ -79,9 +79,19 @@ def test_from_take_develops_validates_and_projects(recorded, tmp_path):
     # dark grey the sheet is filled with (0.1 of full scale), and the 99.5th percentile of the values at white.
     assert summary["contact_sheet"] == str(take / "previews" / "contact_sheet.png")
     sheet = pf.load(summary["contact_sheet"]).array  # (3, height, width), 0..1
-    assert sheet.shape == (3, 240, 2 * 320 + 4)
-    assert np.all(np.abs(sheet[:, :, 320:324] - 26 / 255) < 1e-6)
-    assert sheet.max() == 1.0 and sheet[:, :, :320].mean() > 0.1 and sheet[:, :, 324:].mean() > 0.1
+    assert sheet.shape == (3, 240 + 18, 2 * 320 + 4)
+    assert np.all(np.abs(sheet[:, :240, 320:324] - 26 / 255) < 1e-6)
+    views = sheet[:, :240]
+    assert views.max() == 1.0 and views[:, :, :320].mean() > 0.1 and views[:, :, 324:].mean() > 0.1
+    # Under each view its camera's name, centred, in the plots' 3 x 5 font at 2x (each lit font cell is
+    # 2 x 2 pixels): "RIG_L" lights 9 + 9 + 11 + 3 + 7 cells, "RIG_R" 9 + 9 + 11 + 3 + 9; the rest of the
+    # band is the gap's grey.
+    band = sheet[0, 240:]
+    lit = np.abs(band - 230 / 255) < 1e-6
+    assert np.all(lit | (np.abs(band - 26 / 255) < 1e-6))
+    assert lit[:, :320].sum() == 4 * 39 and lit[:, 324:].sum() == 4 * 41
+    columns = np.nonzero(lit[:, :320].any(axis=0))[0]
+    assert columns.min() == (320 - 5 * 8) // 2 and columns.max() <= (320 - 5 * 8) // 2 + 4 * 8 + 5
     lines = [PROGRESS.match(line).groups() for line in result.stderr.splitlines() if line.startswith("progress:")]
     assert [(int(f), s) for _, _, f, s, _ in lines] == [(f, "written") for f in recorded["complete"]]
     assert take_bytes(take) == before  # the raw frames, index and session.json are never modified

@@ -27,6 +27,7 @@ const std::map<char, std::array<const char*, 5>>& glyphs() {
       {'+', {"000", "010", "111", "010", "000"}}, {'=', {"000", "111", "000", "111", "000"}},
       {'(', {"010", "100", "100", "100", "010"}}, {')', {"010", "001", "001", "001", "010"}},
       {'/', {"001", "001", "010", "100", "100"}}, {' ', {"000", "000", "000", "000", "000"}},
+      {'_', {"000", "000", "000", "000", "111"}},
       {'A', {"010", "101", "111", "101", "101"}}, {'B', {"110", "101", "110", "101", "110"}},
       {'C', {"111", "100", "100", "100", "111"}}, {'D', {"110", "101", "101", "101", "110"}},
       {'E', {"111", "100", "110", "100", "111"}}, {'F', {"111", "100", "110", "100", "100"}},
@@ -148,6 +149,13 @@ image::Map plot_curves(const std::vector<PlotSeries>& series, const std::string&
 int draw_text(image::Map& rgb, int x, int y, const std::string& text, const std::array<float, 3>& colour) {
   if (rgb.channels() < 3) throw Error(ErrorCode::kInvalidArgument, "draw_text: needs an RGB map");
   return Canvas{rgb}.text(x, y, text, colour);
+}
+
+int text_width(const std::string& text) {
+  int width = 0;
+  for (char raw : text)
+    if (glyphs().count(static_cast<char>(std::toupper(static_cast<unsigned char>(raw))))) width += 8;
+  return width;
 }
 
 namespace {

@@ -13,6 +13,7 @@
 #include "perfuse/base/error.h"
 #include "perfuse/base/quantile.h"
 #include "perfuse/base/sequence.h"
+#include "perfuse/capture/curve_plot.h"
 #include "perfuse/capture/raw_development.h"
 #include "perfuse/color/color_config.h"
 #include "perfuse/image/io.h"
@@ -223,8 +224,9 @@ std::vector<const TakeGroup*> select_groups(const RecordedTake& take,
 // (`thumbnails`, kept from the development), side by side in the rig's order with a 4-pixel dark gap,
 // under one exposure — the 99.5th percentile of every value shown maps to white, so the cameras'
 // exposures compare — then encoded to sRGB through the colour module (the camera's linear RGB shown as
-// linear Rec.709). Mono cameras show grey.
+// linear Rec.709). Mono cameras show grey. Under each view, on a band of the gap's grey, the camera's name.
 constexpr int kSheetHeight = 240;
+constexpr int kLabelBand = 18;  // the plots' font is 10 px high at 2×: 4 px above it, 4 below
 
 image::Map contact_thumbnail(const image::Map& developed) {
   const int width = std::max(
@@ -235,9 +237,12 @@ image::Map contact_thumbnail(const image::Map& developed) {
 void write_contact_sheet(const std::vector<Camera>& cameras,
                          const std::map<std::string, image::Map>& thumbnails, const fs::path& target) {
   std::vector<const image::Map*> views;
+  std::vector<std::string> names;
   for (const Camera& camera : cameras)
-    if (const auto view = thumbnails.find(camera.name); view != thumbnails.end())
+    if (const auto view = thumbnails.find(camera.name); view != thumbnails.end()) {
       views.push_back(&view->second);
+      names.push_back(camera.name);
+    }
   if (views.empty()) return;
   std::vector<float> values;
   for (const image::Map* view : views)
@@ -250,7 +255,7 @@ void write_contact_sheet(const std::vector<Camera>& cameras,
   int width = -kGap;
   for (const image::Map* view : views)
     width += view->width() + kGap;
-  image::Map sheet(width, kSheetHeight, {"R", "G", "B"});
+  image::Map sheet(width, kSheetHeight + kLabelBand, {"R", "G", "B"});
   sheet.set_color_space("Linear Rec.709");  // black where no view is drawn (a new map is zero)
   int x0 = 0;
   for (const image::Map* view : views) {
@@ -273,6 +278,17 @@ void write_contact_sheet(const std::vector<Camera>& cameras,
       for (int y = 0; y < kSheetHeight; ++y)
         std::fill_n(sheet.plane(c) + std::size_t(y) * width + x0, kGap, kGapGrey);
     x0 += kGap;
+  }
+  for (int c = 0; c < 3; ++c)  // the label band
+    std::fill_n(sheet.plane(c) + std::size_t(kSheetHeight) * width, std::size_t(kLabelBand) * width, kGapGrey);
+  constexpr float kLabelGrey = 0.9f;
+  x0 = 0;
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    std::string name = names[v];
+    while (!name.empty() && text_width(name) > views[v]->width()) name.pop_back();
+    draw_text(sheet, x0 + (views[v]->width() - text_width(name)) / 2, kSheetHeight + 4, name,
+              {kLabelGrey, kLabelGrey, kLabelGrey});
+    x0 += views[v]->width() + kGap;
   }
   fs::create_directories(target.parent_path());
   image::WriteOptions png;

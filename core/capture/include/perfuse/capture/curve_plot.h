@@ -14,7 +14,7 @@ namespace perfuse::capture {
 
 struct PlotSeries {
   spectral::Spectrum curve;
-  std::string label;            // legend text (letters, digits, " .,:+-=()/")
+  std::string label;            // legend text (letters, digits, " .,:+-=()/_")
   std::array<float, 3> colour;  // linear RGB in [0, 1]
   bool dashed = false;
 };
@@ -28,6 +28,8 @@ image::Map plot_curves(const std::vector<PlotSeries>& series, const std::string&
 // Draws `text` (the legend alphabet above, upper case) into an RGB map with the plots' 3 × 5 font at 2×,
 // top-left at (x, y); returns its width in pixels. For figure labels elsewhere (inversion heatmaps).
 int draw_text(image::Map& rgb, int x, int y, const std::string& text, const std::array<float, 3>& colour);
+// The width in pixels draw_text would draw `text` at (characters outside the alphabet are skipped).
+int text_width(const std::string& text);
 
 // A false-colour map of a field over a chart's patch grid (the irradiance of SPEC §2.1) with a scale bar:
 // field(x, y) in patches (x = column + ½ at a patch centre), each patch outlined and labelled with its
