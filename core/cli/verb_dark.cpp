@@ -16,6 +16,7 @@
 #include "checked_inputs.h"
 #include "output_flags.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/file_kind.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/capture/dark_current.h"
 #include "perfuse/image/io.h"
@@ -56,6 +57,11 @@ void read_dark_series(const std::string& path, const std::string& camera, std::v
   std::string line;
   std::getline(in, line);
   if (line.rfind("camera,image,temperature_c", 0) != 0) {
+    std::vector<std::string> header;
+    std::stringstream cells(line);
+    for (std::string cell; std::getline(cells, cell, ',');)
+      header.push_back(cell);
+    check_file_kind(path, csv_kind_of(header), {"dark_series"}, "dark fit --series");
     throw Error(ErrorCode::kFileRead,
                 fmt::format("--series {}: expected the header camera,image,temperature_c,... of the "
                             "dark_series.csv `capture dark` writes, got \"{}\"",

@@ -129,6 +129,26 @@ def test_dark_and_json_inputs(files, tmp_path):
            "from `chart sample`" in refused.stderr, refused.stderr
 
 
+def test_csv_inputs_by_their_header(files, tmp_path):
+    """A weights curve, camera curves, spectra and a dark series each say what they are by their header."""
+    curve = tmp_path / "weights.csv"
+    curve.write_text("frame,joy\n1,0\n2,1\n")
+    spectra = tmp_path / "skin.csv"
+    spectra.write_text("wavelength_nm,subject_01\n" + "".join(f"{n},0.5\n" for n in range(400, 701, 10)))
+    as_camera = perfuse("-q", "lut", "build", "--camera", curve, "--light", "A", "--out", tmp_path / "l.exr",
+                        check_rc=1)
+    assert "weights.csv is a weights curve (CSV frame,<expression>,...); --camera needs a camera sensitivity " \
+           "table" in as_camera.stderr, as_camera.stderr
+    spectra_as_camera = perfuse("-q", "lut", "build", "--camera", spectra, "--light", "A", "--out",
+                                tmp_path / "l.exr", check_rc=1)
+    assert "skin.csv is a spectral table (CSV wavelength_nm,<name>,...); --camera needs a camera sensitivity " \
+           "table" in spectra_as_camera.stderr, spectra_as_camera.stderr
+    series = perfuse("-q", "dark", "fit", "--series", curve, "--out", tmp_path / "d.exr", check_rc=1)
+    assert "weights.csv is a weights curve (CSV frame,<expression>,...); dark fit --series needs a dark-frame " \
+           "series from `capture dark`" in series.stderr, series.stderr
+    assert not (tmp_path / "l.exr").exists() and not (tmp_path / "d.exr").exists()
+
+
 def test_files_that_say_nothing_are_accepted_and_old_prose_is_read(files, tmp_path):
     # A skin table without its kind (as from another tool, or from before kinds were written): accepted.
     plain = tmp_path / "plain_lut.exr"

@@ -84,12 +84,12 @@ def test_from_take_develops_validates_and_projects(recorded, tmp_path):
     views = sheet[:, :240]
     assert views.max() == 1.0 and views[:, :, :320].mean() > 0.1 and views[:, :, 324:].mean() > 0.1
     # Under each view its camera's name, centred, in the plots' 3 x 5 font at 2x (each lit font cell is
-    # 2 x 2 pixels): "RIG_L" lights 9 + 9 + 11 + 3 + 7 cells, "RIG_R" 9 + 9 + 11 + 3 + 9; the rest of the
+    # 2 x 2 pixels): "RIG_L" lights 10 + 9 + 11 + 3 + 7 cells, "RIG_R" 10 + 9 + 11 + 3 + 10; the rest of the
     # band is the gap's grey.
     band = sheet[0, 240:]
     lit = np.abs(band - 230 / 255) < 1e-6
     assert np.all(lit | (np.abs(band - 26 / 255) < 1e-6))
-    assert lit[:, :320].sum() == 4 * 39 and lit[:, 324:].sum() == 4 * 41
+    assert lit[:, :320].sum() == 4 * 40 and lit[:, 324:].sum() == 4 * 43
     columns = np.nonzero(lit[:, :320].any(axis=0))[0]
     assert columns.min() == (320 - 5 * 8) // 2 and columns.max() <= (320 - 5 * 8) // 2 + 4 * 8 + 5
     lines = [PROGRESS.match(line).groups() for line in result.stderr.splitlines() if line.startswith("progress:")]

@@ -28,6 +28,10 @@ const std::vector<FileKind>& file_kinds() {
       {"rig", "an appearance rig", "", "`rig build`"},
       {"session", "a capture session", "(perfuse_session.json)", "`session from-take` or `session simulate`"},
       {"take", "a recorder take", "(session.json)", "`capture record`"},
+      {"weights_curve", "a weights curve", "(CSV frame,<expression>,...)", ""},
+      {"camera_curves", "a camera sensitivity table", "(CSV wavelength_nm,R,G,B)", ""},
+      {"spectra", "a spectral table", "(CSV wavelength_nm,<name>,...)", ""},
+      {"dark_series", "a dark-frame series", "(CSV camera,image,temperature_c,...)", "`capture dark`"},
   };
   return kinds;
 }
@@ -58,6 +62,25 @@ std::string file_kind_of(std::string_view kind_attribute, const std::vector<std:
     // "chromophore inversion (SPEC 3)" and unknown prose: the channel says which map it is.
   }
   if (channel_names.size() == 1) return map_kind(channel_names.front());
+  return {};
+}
+
+std::string csv_kind_of(const std::vector<std::string>& header) {
+  if (header.size() < 2) return {};
+  std::vector<std::string> names;
+  for (const std::string& cell : header)
+    names.push_back(lowercase(trim(cell)));
+  if (names[0] == "frame") return "weights_curve";
+  if (names[0] == "camera" && names[1] == "image") return "dark_series";
+  if (names[0].rfind("wavelength", 0) == 0) {
+    bool r = false, g = false, b = false;
+    for (std::size_t i = 1; i < names.size(); ++i) {
+      r |= names[i] == "r";
+      g |= names[i] == "g";
+      b |= names[i] == "b";
+    }
+    return r && g && b ? "camera_curves" : "spectra";
+  }
   return {};
 }
 

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "perfuse/base/error.h"
+#include "perfuse/base/file_kind.h"
 #include "perfuse/base/text.h"
 
 namespace perfuse::rig {
@@ -127,6 +128,7 @@ WeightsCurve read_weights_curve(const std::filesystem::path& path) {
     const std::string where = fmt::format("{}:{}", name, line_number);
     if (curve.names.empty() && curve.frames.empty()) {
       if (cells.size() < 2 || cells[0] != "frame") {
+        check_file_kind(name, csv_kind_of(cells), {"weights_curve"}, "rig eval --curve");
         throw Error(ErrorCode::kFileRead,
                     fmt::format("{}: expected the header \"frame,<expression>,…\"", where));
       }

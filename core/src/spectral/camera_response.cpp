@@ -10,6 +10,8 @@
 #include <sstream>
 
 #include "perfuse/base/error.h"
+#include "perfuse/base/file_kind.h"
+#include "perfuse/base/text.h"
 #include "perfuse/spectral/spectral_table.h"
 
 namespace perfuse::spectral {
@@ -89,6 +91,26 @@ SpectralTable parse_camera_json(const std::string& text, const std::string& orig
 
 }  // namespace
 
+namespace {
+
+// The header row of a CSV: its first line that is neither blank nor a '#' comment, split at commas
+// (empty when the file cannot be read: read_spectral_table says why).
+std::vector<std::string> csv_header(const std::filesystem::path& path) {
+  std::ifstream file(path, std::ios::binary);
+  std::vector<std::string> cells;
+  for (std::string line; std::getline(file, line);) {
+    const std::string trimmed = trim(line);
+    if (trimmed.empty() || trimmed[0] == '#') continue;
+    std::stringstream row(trimmed);
+    for (std::string cell; std::getline(row, cell, ',');)
+      cells.push_back(trim(cell));
+    break;
+  }
+  return cells;
+}
+
+}  // namespace
+
 CameraResponse read_camera_response(const std::filesystem::path& path, const WavelengthGrid& grid) {
   SpectralTable table;
   std::string extension = path.extension().string();
@@ -109,6 +131,7 @@ CameraResponse read_camera_response(const std::filesystem::path& path, const Wav
     if (!file) throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot be read", path.string()));
     table = parse_camera_json(text.str(), path.string());
   } else {
+    check_file_kind(path.string(), csv_kind_of(csv_header(path)), {"camera_curves"}, "--camera");
     table = read_spectral_table(path);
   }
   CameraResponse camera;

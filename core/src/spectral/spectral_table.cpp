@@ -17,6 +17,7 @@
 #include <system_error>
 
 #include "perfuse/base/error.h"
+#include "perfuse/base/file_kind.h"
 
 namespace perfuse::spectral {
 
@@ -118,6 +119,7 @@ SpectralTable parse_spectral_table(std::string_view text, const std::string& ori
     const std::vector<std::string> fields = split_csv(trimmed);
     if (!have_header) {
       if (fields.size() < 2 || lowercase(fields[0]).rfind("wavelength", 0) != 0) {
+        check_file_kind(origin, csv_kind_of(fields), {"spectra", "camera_curves"}, "a spectral input");
         throw Error(ErrorCode::kInvalidArgument,
                     fmt::format("{}:{}: expected a header row \"wavelength_nm,NAME,...\", got \"{}\"", origin,
                                 line_number, trimmed));

@@ -65,6 +65,18 @@ TEST(FileKind, JsonDocumentsByTheirFormat) {
   EXPECT_EQ(kind_of_format(""), "");
 }
 
+TEST(FileKind, CsvFilesByTheirHeader) {
+  EXPECT_EQ(csv_kind_of({"frame", "joy", "anger"}), "weights_curve");
+  EXPECT_EQ(csv_kind_of({"camera", "image", "temperature_c", "exposure_us", "gain"}), "dark_series");
+  EXPECT_EQ(csv_kind_of({"wavelength_nm", "R", "G", "B"}), "camera_curves");
+  EXPECT_EQ(csv_kind_of({" Wavelength ", "b", "g", "r", "ir"}), "camera_curves");  // any order, any case
+  EXPECT_EQ(csv_kind_of({"wavelength_nm", "R", "G"}), "spectra");
+  EXPECT_EQ(csv_kind_of({"wavelength_nm", "subject_01"}), "spectra");
+  EXPECT_EQ(csv_kind_of({"wavelength_nm"}), "");  // one column says nothing
+  EXPECT_EQ(csv_kind_of({"time", "joy"}), "");
+  EXPECT_EQ(csv_kind_of({}), "");
+}
+
 TEST(FileKind, TheRefusalNamesBothKinds) {
   EXPECT_EQ(refusal("albedo_lut.exr", "albedo_lut", {"skin_table"}, "invert --lut"),
             "albedo_lut.exr is an albedo table (lookdev); invert --lut needs a skin table from "

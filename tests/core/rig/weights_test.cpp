@@ -121,6 +121,19 @@ TEST(WeightsCurve, CsvAndJsonInterpolateBetweenKeys) {
   }
   EXPECT_THROW(perfuse::rig::read_weights_curve(folder / "bad.csv"), perfuse::Error);
   EXPECT_THROW(perfuse::rig::read_weights_curve(folder / "missing.csv"), perfuse::Error);
+  {
+    std::ofstream camera(folder / "camera.csv");
+    camera << "# a camera\nwavelength_nm,R,G,B\n400,0.1,0.2,0.3\n";
+  }
+  try {
+    perfuse::rig::read_weights_curve(folder / "camera.csv");
+    ADD_FAILURE() << "camera curves read as a weights curve";
+  } catch (const perfuse::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("camera.csv is a camera sensitivity table (CSV wavelength_nm,R,G,B); "
+                                         "rig eval --curve needs a weights curve"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -40,6 +40,11 @@ std::string map_kind(std::string_view quantity);
 // without one, a one-channel map's channel name (case-insensitive). "" when it says nothing.
 std::string file_kind_of(std::string_view kind_attribute, const std::vector<std::string>& channel_names);
 
+// What a CSV says it is by its header row (the cells, unquoted): "weights_curve" (frame,<expression>,…),
+// "dark_series" (camera,image,…), "camera_curves" (wavelength…,R,G,B in any order, case-insensitive),
+// "spectra" (wavelength… and other columns); "" for anything else.
+std::string csv_kind_of(const std::vector<std::string>& header);
+
 // The kind a JSON document says it is by its "format" ("perfuse camera 1", "perfuse chart samples 1",
 // "perfuse skin parameters 1") or "schema" ("perfuse.rig", "perfuse.session", "perfuse.capture.session");
 // "" for anything else.
