@@ -11,7 +11,7 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 perfuse="$PWD/$build/bin/perfuse"
 export PERFUSE_LIBRARY="$PWD/$build/lib/libperfuse.so" PYTHONPATH="$PWD/core/python"
-/usr/bin/python3 samples/make_sample.py "$tmp/sample" --perfuse "$perfuse" --size 128 >/dev/null
+/usr/bin/python3 samples/make_sample.py "$tmp/sample" --perfuse "$perfuse" --size 256 >/dev/null
 truth="$tmp/sample/truth"
 "$perfuse" -q albedo --melanin "$truth/melanin.exr" --haemoglobin "$truth/haemoglobin_neutral.exr" \
   --space "Linear Rec.709" --out "$tmp/albedo.exr" --lut-out "$tmp/lut.exr" --grid 64
