@@ -49,6 +49,33 @@ inline std::pair<std::vector<std::string>, std::vector<std::string>> split_condi
   return {within, over};
 }
 
+// What each of the three answers says before the figure, and what to do when it is not good enough.
+struct VerdictSentences {
+  std::string good, usable, poor, poor_advice;
+};
+
+// Grades v.value against v.good and v.usable and writes the paragraph: "Verdict: <sentence>: <figure>,
+// <against the threshold> (<page>, Verdict). Within <good> also: …. Over it: …."
+inline void grade(Verdict& v, const std::string& figure, const VerdictSentences& says, const std::string& page,
+                  const std::vector<std::pair<std::string, double>>& other_conditions) {
+  if (v.value <= v.good) {
+    v.answer = "good";
+    v.text = fmt::format("Verdict: {}: {}, within the {} threshold", says.good, figure, percent(v.good));
+  } else if (v.value <= v.usable) {
+    v.answer = "usable";
+    v.text = fmt::format("Verdict: {}: {}, over the {} threshold but within {}", says.usable, figure,
+                         percent(v.good), percent(v.usable));
+  } else {
+    v.answer = "not good enough";
+    v.text = fmt::format("Verdict: {}: {}, over the {} threshold; {}", says.poor, figure, percent(v.usable),
+                         says.poor_advice);
+  }
+  v.text += fmt::format(" ({}, Verdict).", page);
+  const auto [within, over] = split_conditions(other_conditions, v.good);
+  if (!within.empty()) v.text += fmt::format(" Within {} also: {}.", percent(v.good), listing(within));
+  if (!over.empty()) v.text += fmt::format(" Over it: {}.", listing(over));
+}
+
 // Thresholds of docs/calibration.md, "Verdict": the worst channel's curve RMS under ideal capture.
 constexpr double kCalibrationGood = 0.05, kCalibrationUsable = 0.15;
 
@@ -67,7 +94,6 @@ inline Verdict calibration_verdict(const nlohmann::json& summary, const std::vec
   std::vector<std::pair<std::string, double>> figures;
   for (const std::string& name : conditions)
     if (name != "ideal") figures.emplace_back(name, worst(name));
-  const auto [within, over] = split_conditions(figures, kCalibrationGood);
   Verdict v;
   v.figure = "ideal: worst channel's curve RMS relative to its peak";
   v.value = ideal, v.good = kCalibrationGood, v.usable = kCalibrationUsable;
@@ -75,29 +101,11 @@ inline Verdict calibration_verdict(const nlohmann::json& summary, const std::vec
       "the recovered {} x {} curves are within {} of the true ones (worst channel {}, RMS relative to its "
       "peak, under ideal capture: 16-bit linear, even light, no noise)",
       camera, light, percent(ideal), worst_channel);
-  if (ideal <= kCalibrationGood) {
-    v.answer = "good";
-    v.text = fmt::format(
-        "Verdict: good enough to calibrate from a chart photo and build the skin table for the "
-        "inversion: {}, within the {} threshold",
-        figure, percent(kCalibrationGood));
-  } else if (ideal <= kCalibrationUsable) {
-    v.answer = "usable";
-    v.text = fmt::format(
-        "Verdict: usable for the inversion (its normalisation absorbs most of a curve error), "
-        "not for colorimetry: {}, over the {} threshold but within {}",
-        figure, percent(kCalibrationGood), percent(kCalibrationUsable));
-  } else {
-    v.answer = "not good enough";
-    v.text = fmt::format(
-        "Verdict: not good enough to calibrate from a chart: {}, over the {} threshold; measure "
-        "the camera's curves instead",
-        figure, percent(kCalibrationUsable));
-  }
-  v.text += " (docs/calibration.md, Verdict).";
-  if (!within.empty())
-    v.text += fmt::format(" Within {} also: {}.", percent(kCalibrationGood), listing(within));
-  if (!over.empty()) v.text += fmt::format(" Over it: {}.", listing(over));
+  grade(v, figure,
+        {"good enough to calibrate from a chart photo and build the skin table for the inversion",
+         "usable for the inversion (its normalisation absorbs most of a curve error), not for colorimetry",
+         "not good enough to calibrate from a chart", "measure the camera's curves instead"},
+        "docs/calibration.md", figures);
   v.text += " Capture the chart as linear 16-bit RAW.";
   return v;
 }
@@ -118,36 +126,17 @@ inline Verdict inversion_verdict(const std::vector<std::pair<std::string, captur
   }
   if (!linear) throw Error(ErrorCode::kInternal, "inversion_verdict: no bits16 condition");
   const double value = worse(*linear);
-  const auto [within, over] = split_conditions(figures, kInversionGood);
   const std::string figure = fmt::format(
       "a 16-bit linear photo inverts through {} ({}) to a median error of {} (haemoglobin) and {} (melanin)",
       lut, method, percent(linear->haemoglobin_median), percent(linear->melanin_median));
   Verdict v;
   v.figure = "bits16: the larger of the haemoglobin and melanin median relative errors";
   v.value = value, v.good = kInversionGood, v.usable = kInversionUsable;
-  if (value <= kInversionGood) {
-    v.answer = "good";
-    v.text = fmt::format(
-        "Verdict: good enough for melanin and haemoglobin maps from 16-bit linear photos: {}, "
-        "within the {} threshold",
-        figure, percent(kInversionGood));
-  } else if (value <= kInversionUsable) {
-    v.answer = "usable";
-    v.text = fmt::format(
-        "Verdict: usable for relative maps (expression changes), not absolute values: {}, over "
-        "the {} threshold but within {}",
-        figure, percent(kInversionGood), percent(kInversionUsable));
-  } else {
-    v.answer = "not good enough";
-    v.text = fmt::format(
-        "Verdict: not good enough: {}, over the {} threshold; rebuild the table (finer --grid, "
-        "the camera's own curves)",
-        figure, percent(kInversionUsable));
-  }
-  v.text += " (docs/inversion.md, Verdict).";
-  if (!within.empty())
-    v.text += fmt::format(" Within {} also: {}.", percent(kInversionGood), listing(within));
-  if (!over.empty()) v.text += fmt::format(" Over it: {}.", listing(over));
+  grade(v, figure,
+        {"good enough for melanin and haemoglobin maps from 16-bit linear photos",
+         "usable for relative maps (expression changes), not absolute values", "not good enough",
+         "rebuild the table (finer --grid, the camera's own curves)"},
+        "docs/inversion.md", figures);
   return v;
 }
 
