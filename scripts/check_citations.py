@@ -34,7 +34,7 @@ APPENDIX = r"App\.\s*[A-Z]"
 SECTION_ITEM = rf"(?:§\s*{RANGE}|{APPENDIX})"
 EQ_ITEM = rf"Eq\.?\s*{RANGE}"
 # A qualifier and the list of sections that follows it ("thesis §3.4.2 and §3.5", "science.md §2.1, Eq 3.7").
-QUALIFIED = re.compile(rf"(?P<q>science\.md|thesis'?)\s+(?P<body>{SECTION_ITEM}"
+QUALIFIED = re.compile(rf"(?P<q>science\.md|[Tt]hesis'?|<a id=\"thesis-[^\"]+\"></a>)\s*(?P<body>{SECTION_ITEM}"
                        rf"(?:\s*(?:,|and|or|/|;)\s*(?:{SECTION_ITEM}|{EQ_ITEM}))*)")
 SECTION = re.compile(rf"§\s*(?P<a>{NUM})(?:\s*[–-]\s*(?P<b>{NUM}))?")
 APP = re.compile(r"App\.\s*(?P<a>[A-Z])\b")
@@ -43,9 +43,11 @@ EQ = re.compile(rf"\bEq\.?\s+(?P<first>{EQ_NUM}|\d+)(?:\s*[–-]\s*(?P<last>{EQ_
                 rf"(?P<more>(?:\s*(?:,|and|=|or)\s*(?:Eq\.?\s*)?{EQ_NUM}(?:\s*[–-]\s*{EQ_NUM})?)*)")
 EQ_MORE = re.compile(rf"(?P<a>{EQ_NUM})(?:\s*[–-]\s*(?P<b>{EQ_NUM}))?")
 # Whose equation, when it is not the thesis': "Meyer et al. Eq 8", "CIE 015:2018 Eq 8.1".
-EXTERNAL = re.compile(r"([A-Z][\w'-]+ et al\.|CIE \d{3}:\d{4})\s*$")
+EXTERNAL = re.compile(r"([A-Z][\w'-]+ et al\.|CIE \d{3}:\d{4}|Real-Time Collision Detection)\s*$")
 SPEC = re.compile(r"\bSPEC\b")
 ANCHOR = re.compile(r'<a id="([^"]+)"></a>')
+# The scripts that read and rewrite citations quote the forms they look for.
+OWN_SCRIPTS = {"scripts/check_citations.py", "scripts/cite_science.py"}
 COMMENT_LEADER = re.compile(r"^\s*(?://+|#+|\*|--)\s?")
 
 
@@ -118,6 +120,12 @@ def check_text(text, where, science, own_page=False):
     for match in SECTION.finditer(joined):
         kind = qualified.get(match.start(), "science" if own_page else None)
         cited = match.group(0)
+        external = EXTERNAL.search(joined[max(0, match.start() - 40):match.start()])
+        if external and kind != "thesis":
+            if external.group(1) not in science.references:
+                report(match.start(), f"'{external.group(1)} {cited}': {external.group(1)} is not in "
+                                      f"{SCIENCE}'s references")
+            continue
         if kind is None:
             report(match.start(), f"'{cited}' says neither 'docs/science.md {cited}' nor 'thesis {cited}'")
             continue
@@ -174,7 +182,7 @@ def scanned_files(root=ROOT):
         names += ["README.md"]
     for name in names:
         path = root / name
-        if name and path.is_file() and path.suffix.lower() not in BINARY and path.name != "check_citations.py":
+        if name and path.is_file() and path.suffix.lower() not in BINARY and name not in OWN_SCRIPTS:
             try:
                 yield name, path.read_text(encoding="utf-8")
             except UnicodeDecodeError:

@@ -32,7 +32,8 @@ LIST_TAIL = rf"(?:\s*(?:,|and)\s*§\s*{NUM}(?:\s*[–-]\s*{NUM})?)*"
 SPEC_SECTIONS = re.compile(rf"(?:`?(?:\.\./shared/)?SPEC\.md`?|\bSPEC\b)\s*(?:section\s+)?"
                            rf"(?P<list>§?\s*{NUM}(?:\s*[–-]\s*{NUM})?{LIST_TAIL})")
 SPEC_EQ = re.compile(r"\bSPEC\s+(?=Eq\b)")
-THESIS_BARE = re.compile(rf"\bthesis(?P<apos>'?)\s+(?P<a>\d+\.\d+(?:\.\d+)*)(?:\s*-\s*(?P<b>\d+\.\d+(?:\.\d+)*))?\b")
+# "thesis 3.3" in a help line: a section number (not a value such as "the thesis' 0.25 mm" or "thesis 0.97").
+THESIS_BARE = re.compile(r"\bthesis\s+(?P<a>[1-9]\.[1-9](?:\.\d+)?)(?:\s*-\s*(?P<b>[1-9]\.[1-9](?:\.\d+)?))?(?=[)\s,;:])")
 ITEM = re.compile(rf"§?\s*(?P<a>{NUM})(?:\s*[–-]\s*(?P<b>{NUM}))?")
 
 
@@ -58,7 +59,7 @@ def rewrite_list(text, sections):
 def rewrite(text, sections):
     text = SPEC_SECTIONS.sub(lambda m: rewrite_list(m.group("list"), sections), text)
     text = SPEC_EQ.sub("docs/science.md ", text)
-    text = THESIS_BARE.sub(lambda m: f"thesis{m.group('apos')} §{m.group('a')}"
+    text = THESIS_BARE.sub(lambda m: f"thesis §{m.group('a')}"
                                      + (f"–{m.group('b')}" if m.group("b") else ""), text)
     return text
 

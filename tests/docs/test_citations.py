@@ -38,6 +38,7 @@ def test_the_checker_accepts_resolving_citations():
             "// thesis §3.4.2 and §3.5; Eq 8.16–8.24; Eq 4.15 = Eq 5.2; thesis App. C\n"
             "# docs/science.md §5.3 (thesis §8.2.2), Eq 4.12, 4.15\n"
             "// Meyer et al. Eq 8 and CIE 015:2018 Eq 8.1–8.4 are other publications' numbers\n"
+            "// (Ericson, Real-Time Collision Detection §5.1.5) too\n"
             "// a thesis that spans\n// lines: thesis\n// §3.3\n")
     assert problems(good) == []
 
