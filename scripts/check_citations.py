@@ -4,7 +4,7 @@
     scripts/check_citations.py [--perfuse build/bin/perfuse]    # exit 1, naming file:line, for any that does not
 
 What it reads: every tracked text file under core/, blender_addon/, maya_plugin/, houdini_hda/, farm/,
-scripts/, samples/, docs/ and README.md, and (with --perfuse) the `--help` of every verb. What it checks
+scripts/, samples/, docs/, tests/ and README.md, and (with --perfuse) the `--help` of every verb. What it checks
 (docs/science.md, "How the code cites this page"):
 
 - `Eq X.Y` (and lists or ranges: `Eq 4.12, 4.15`, `Eq 8.16–8.24`) has an anchor `eq-X.Y` in
@@ -14,6 +14,9 @@ scripts/, samples/, docs/ and README.md, and (with --perfuse) the `--help` of ev
 - `thesis §X.Y` / `thesis App. B` names a thesis section the page's thesis index lists (`thesis-X.Y`);
 - a `§` with neither (outside docs/science.md itself, where a bare § is the page's own) is ambiguous;
 - `SPEC` (the restatement outside the repository that the code used to cite) is not cited any more.
+
+A line that quotes text Perfuse once wrote (a legacy file kind it still reads) carries the words
+"not a citation" and is skipped.
 
 The test `docs_citations` (tests/docs/test_citations.py) runs these checks.
 """
@@ -25,7 +28,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 SCIENCE = "docs/science.md"
-SCANNED = ("core", "blender_addon", "maya_plugin", "houdini_hda", "farm", "scripts", "samples", "docs", "README.md")
+SCANNED = ("core", "blender_addon", "maya_plugin", "houdini_hda", "farm", "scripts", "samples", "docs", "tests",
+           "README.md")
+# Data that quotes old text (a fuzz corpus), not prose that cites.
+SKIPPED = ("tests/core/rig/fuzz_corpus/",)
+# A line that quotes text Perfuse once wrote (a legacy kind it still reads) says so, and is not read.
+NOT_A_CITATION = "not a citation"
 BINARY = {".png", ".npz", ".exr", ".tif", ".tiff", ".jpg", ".zip", ".hdalibrary"}
 
 NUM = r"\d+(?:\.\d+)*"
@@ -47,7 +55,7 @@ EXTERNAL = re.compile(r"([A-Z][\w'-]+ et al\.|CIE \d{3}:\d{4}|Real-Time Collisio
 SPEC = re.compile(r"\bSPEC\b")
 ANCHOR = re.compile(r'<a id="([^"]+)"></a>')
 # The scripts that read and rewrite citations quote the forms they look for.
-OWN_SCRIPTS = {"scripts/check_citations.py", "scripts/cite_science.py"}
+OWN_SCRIPTS = {"scripts/check_citations.py", "scripts/cite_science.py", "tests/docs/test_citations.py"}
 COMMENT_LEADER = re.compile(r"^\s*(?://+|#+|\*|--)\s?")
 
 
@@ -73,7 +81,7 @@ def _joined(text):
     wrap), and the offset at which each line starts."""
     parts, starts, offset = [], [], 0
     for line in text.splitlines():
-        stripped = COMMENT_LEADER.sub("", line)
+        stripped = "" if NOT_A_CITATION in line else COMMENT_LEADER.sub("", line)
         starts.append(offset)
         parts.append(stripped)
         offset += len(stripped) + 1
@@ -182,7 +190,8 @@ def scanned_files(root=ROOT):
         names += ["README.md"]
     for name in names:
         path = root / name
-        if name and path.is_file() and path.suffix.lower() not in BINARY and name not in OWN_SCRIPTS:
+        if name and path.is_file() and path.suffix.lower() not in BINARY and name not in OWN_SCRIPTS \
+                and not name.startswith(SKIPPED):
             try:
                 yield name, path.read_text(encoding="utf-8")
             except UnicodeDecodeError:

@@ -57,6 +57,11 @@ def rewrite_list(text, sections):
 
 
 def rewrite(text, sections):
+    return "".join(line if cc.NOT_A_CITATION in line else rewrite_line(line, sections)
+                   for line in text.splitlines(keepends=True))
+
+
+def rewrite_line(text, sections):
     text = SPEC_SECTIONS.sub(lambda m: rewrite_list(m.group("list"), sections), text)
     text = SPEC_EQ.sub("docs/science.md ", text)
     text = THESIS_BARE.sub(lambda m: f"thesis §{m.group('a')}"
@@ -71,7 +76,7 @@ def main():
     science = cc.Science.load()
     changed = []
     for name, text in cc.scanned_files():
-        if name in (cc.SCIENCE, "scripts/cite_science.py"):
+        if name == cc.SCIENCE:
             continue
         new = rewrite(text, science.sections)
         if new != text:

@@ -61,6 +61,13 @@ def test_the_checker_names_the_line_of_a_citation_that_does_not_resolve(text, li
     assert found[0].startswith(f"snippet:{line}: ") and words in found[0], found
 
 
+def test_a_line_quoting_old_prose_says_so_and_is_neither_read_nor_rewritten():
+    line = '{"skin RGB lookup table (SPEC 3)", "skin_table"},  // old prose: not a citation\n'
+    assert problems(line) == []
+    assert len(problems(line.replace("not a citation", "old prose"))) == 1
+    assert cite_science.rewrite(line, SCIENCE.sections) == line
+
+
 def test_on_the_page_itself_a_bare_section_is_its_own():
     assert problems("see §4.4 and §5.9\n", own_page=True) == []
     assert len(problems("see §4.9\n", own_page=True)) == 1

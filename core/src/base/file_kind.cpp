@@ -48,14 +48,15 @@ std::string file_kind_of(std::string_view kind_attribute, const std::vector<std:
     if (find_file_kind(kind_attribute)) return std::string(kind_attribute);
     // The prose of Perfuse before kinds were names.
     static const std::pair<std::string_view, std::string_view> legacy[] = {
-        {"skin RGB lookup table (SPEC 3)", "skin_table"},
+        {"skin RGB lookup table (SPEC 3)", "skin_table"},  // old prose: not a citation
         {"albedo lookup table (x = melanin, y = haemoglobin)", "albedo_lut"},
         {"albedo from melanin and haemoglobin maps", "albedo"},
-        {"simulated cross-polarised skin photo (Kubelka-Munk, SPEC 3)", "skin_photo"},
+        {"simulated cross-polarised skin photo (Kubelka-Munk, SPEC 3)", "skin_photo"},  // not a citation
     };
     for (const auto& [prose, name] : legacy)
       if (kind_attribute == prose) return std::string(name);
-    // "chromophore inversion (SPEC 3)" and unknown prose: the channel says which map it is.
+    // "chromophore inversion (SPEC 3)" (old prose, not a citation) and unknown prose: the channel says
+    // which map it is.
   }
   if (channel_names.size() == 1) return map_kind(channel_names.front());
   return {};

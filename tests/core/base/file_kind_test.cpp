@@ -40,11 +40,11 @@ TEST(FileKind, WhatAFileSaysItIs) {
   EXPECT_EQ(file_kind_of("skin_table", {"R", "G", "B"}), "skin_table");
   EXPECT_EQ(file_kind_of("albedo_lut", {"R", "G", "B"}), "albedo_lut");
   // The prose an older Perfuse wrote is read as the kind it describes.
-  EXPECT_EQ(file_kind_of("skin RGB lookup table (SPEC 3)", {"R", "G", "B"}), "skin_table");
+  EXPECT_EQ(file_kind_of("skin RGB lookup table (SPEC 3)", {"R", "G", "B"}), "skin_table");  // not a citation
   EXPECT_EQ(file_kind_of("albedo lookup table (x = melanin, y = haemoglobin)", {"R", "G", "B"}),
             "albedo_lut");
   EXPECT_EQ(file_kind_of("albedo from melanin and haemoglobin maps", {"R", "G", "B"}), "albedo");
-  EXPECT_EQ(file_kind_of("chromophore inversion (SPEC 3)", {"melanin"}), "melanin_map");
+  EXPECT_EQ(file_kind_of("chromophore inversion (SPEC 3)", {"melanin"}), "melanin_map");  // not a citation
   // A map by its one channel, in any case; several channels or an unnamed quantity say nothing.
   EXPECT_EQ(file_kind_of("", {"haemoglobin"}), "haemoglobin_map");
   EXPECT_EQ(file_kind_of("", {"MELANIN"}), "melanin_map");

@@ -8,8 +8,8 @@
 //
 // Files that say nothing (no kind attribute, a map whose one channel is "Y" or "R") are accepted
 // everywhere: that is every file from other tools and from Perfuse before kinds were recorded. The
-// descriptive kinds Perfuse wrote before they were names ("skin RGB lookup table (SPEC 3)", …) are read
-// as the kinds they describe.
+// descriptive kinds Perfuse wrote before they were names (prose such as "skin RGB lookup table (…)") are
+// read as the kinds they describe.
 #pragma once
 
 #include <string>
