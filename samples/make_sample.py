@@ -15,7 +15,7 @@ What it makes (OUT_DIR/sample.json lists it all; samples/README.md explains the 
   truth/divergence_E.exr  per-texel surface divergence of every expression E (the 41 targets, the six
                           emotions): the core's per-vertex divergence (perfuse.Divergence, as the add-on's
                           geometric mode computes it) interpolated over each triangle
-  truth/haemoglobin_E.exr H_E = H_neutral + beta * div_E (the geometric model, SPEC §6)
+  truth/haemoglobin_E.exr H_E = H_neutral + beta * div_E (the geometric model, docs/science.md §6)
   truth/shading_P.exr     the Lambertian shading of each photographed pose P under the photo light
   photos/P.tif            16-bit cross-polarised UV-space photos of the neutral and the six emotions through
                           the camera and D65 (`perfuse simulate skin`: exact Kubelka–Munk per pixel, Eq 3.12

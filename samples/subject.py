@@ -46,7 +46,7 @@ HAEMOGLOBIN_REGIONS = [
     ("neck and scalp", [(0.0, -13.0, 2.0), (0.0, 13.0, 0.0)], (8.0, 3.5, 8.0), -0.25),
 ]
 # β (haemoglobin per unit surface divergence): positive over most of the face (stretched skin fills,
-# compressed skin drains), negative where muscles bunch the skin into bulges that fill (SPEC §7, §6).
+# compressed skin drains), negative where muscles bunch the skin into bulges that fill (docs/science.md §7, §6).
 # (name, centres, half-axes (cm), strength: the share of BETA_BUNCH at the centre)
 BUNCHING_REGIONS = [
     ("cheeks (malar fat pads, zygomatic bulge)", [(4.0, -1.2, 9.3), (-4.0, -1.2, 9.3)], (1.9, 2.1, 2.4), 1.0),

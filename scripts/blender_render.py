@@ -34,7 +34,7 @@ EYE_CENTRES_CM = [(3.17, 3.48, 9.07), (-3.17, 3.48, 9.07)]  # the eye openings (
 EYEBALL_RADIUS_CM, EYEBALL_DEPTH_CM = 1.18, 0.95  # 24 mm eyeball, centre behind the lid opening
 MOUTH_CAVITY_CM, MOUTH_CAVITY_RADIUS_CM = (0.0, -3.4, 7.6), 2.3
 # Skin's diffuse mean free paths (Jensen et al. 2001, Blender's skin preset: 3.67, 1.37, 0.68 mm),
-# halved: the captured albedo already holds the lateral bleeding the photos saw (SPEC §4, Rendering).
+# halved: the captured albedo already holds the lateral bleeding the photos saw (docs/science.md §4, Rendering).
 SKIN_RADIUS_M = (0.5 * 3.67e-3, 0.5 * 1.37e-3, 0.5 * 0.68e-3)
 DENOISE_ITERATIONS, DENOISE_SPACE = 3, 4.0
 EXTENSION = {"PNG": ".png", "OPEN_EXR_MULTILAYER": ".exr"}

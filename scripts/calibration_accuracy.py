@@ -125,7 +125,7 @@ def main():
         ("colorchecker24", "even light, linear asserted", even, ("--assume-linear",)),
         ("colorchecker24", "even light, γ estimated", even, ()),
         ("colorchecker24", "photo encoded γ 2.2, γ estimated", even, (), 2.2),
-        ("colorchecker24", "falloff 0.1 + 0.1 vertical, spring (SPEC)", uneven,
+        ("colorchecker24", "falloff 0.1 + 0.1 vertical, spring (science.md §2.1)", uneven,
          ("--assume-linear", "--illumination-model", "spring")),
         ("colorchecker24", "falloff 0.1 + 0.1 vertical, surface", uneven,
          ("--assume-linear", "--illumination-model", "surface")),

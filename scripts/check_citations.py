@@ -42,7 +42,7 @@ APPENDIX = r"App\.\s*[A-Z]"
 SECTION_ITEM = rf"(?:§\s*{RANGE}|{APPENDIX})"
 EQ_ITEM = rf"Eq\.?\s*{RANGE}"
 # A qualifier and the list of sections that follows it ("thesis §3.4.2 and §3.5", "science.md §2.1, Eq 3.7").
-QUALIFIED = re.compile(rf"(?P<q>science\.md|[Tt]hesis'?|<a id=\"thesis-[^\"]+\"></a>)\s*(?P<body>{SECTION_ITEM}"
+QUALIFIED = re.compile(rf"(?P<q>\[(?:docs/)?science\.md\]\([\w./]*science\.md\)|science\.md|[Tt]hesis'?|<a id=\"thesis-[^\"]+\"></a>)\s*(?P<body>{SECTION_ITEM}"
                        rf"(?:\s*(?:,|and|or|/|;)\s*(?:{SECTION_ITEM}|{EQ_ITEM}))*)")
 SECTION = re.compile(rf"§\s*(?P<a>{NUM})(?:\s*[–-]\s*(?P<b>{NUM}))?")
 APP = re.compile(r"App\.\s*(?P<a>[A-Z])\b")
@@ -118,7 +118,7 @@ def check_text(text, where, science, own_page=False):
 
     qualified = {}  # offset of a § or App. inside a qualified list → "science" or "thesis"
     for group in QUALIFIED.finditer(joined):
-        kind = "science" if group.group("q").startswith("science") else "thesis"
+        kind = "science" if "science" in group.group("q") else "thesis"
         base = group.start("body")
         for item in SECTION.finditer(group.group("body")):
             qualified[base + item.start()] = kind

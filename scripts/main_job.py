@@ -259,7 +259,7 @@ def run_job(build, out, final, args):
         rig_errors(names)
 
     def fit_beta():
-        """β per texel (SPEC §6) from the six photographed emotions against the neutral. The inverted maps
+        """β per texel (docs/science.md §6) from the six photographed emotions against the neutral. The inverted maps
         carry the sensor noise per texel (the inversion's error above), so they are smoothed first by a
         Gaussian of BETA_FIT_SMOOTHING texels (about 2 mm here; an expression's haemoglobin change is
         smooth at that scale); the divergence comes from the face's real deformations."""

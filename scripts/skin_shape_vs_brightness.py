@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """How well can a gain-free fit order subjects by their brightness at 650 nm?
 
-A fit with a free gain per spectrum (SPEC §1.3, `perfuse skin fit`) sees only each spectrum's *shape*:
+A fit with a free gain per spectrum (docs/science.md §1.3, `perfuse skin fit`) sees only each spectrum's *shape*:
 scaling a spectrum leaves its fitted melanin unchanged. So its melanin can follow the brightness at 650 nm
 no better than the shape itself predicts that brightness. This script measures that bound on a spectra
 file (`wavelength_nm` then one column per spectrum, `#` comments): each spectrum over 450-680 nm is

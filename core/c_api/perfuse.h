@@ -110,7 +110,7 @@ PERFUSE_API PerfuseError perfuse_color_transform(PerfuseMap map, const char* fro
  * failure (a missing config file is FILE_NOT_FOUND, a bad one COLOR_SPACE). */
 PERFUSE_API const char* perfuse_color_space_names(const char* config_path);
 
-/* ---- the appearance rig (SPEC §4; docs/rig.md) ---- */
+/* ---- the appearance rig (docs/science.md §4; docs/rig.md) ---- */
 /* Loads and validates a rig folder (NAME.perfuse/ with rig.json and its EXR maps); the first problem
  * found is the error message. */
 PERFUSE_API PerfuseError perfuse_rig_load(const char* folder, PerfuseRig* out_rig);
@@ -148,7 +148,7 @@ PERFUSE_API PerfuseError perfuse_rig_map(PerfuseRig rig, const char* name, Perfu
 PERFUSE_API PerfuseError perfuse_rig_wheel_weights(PerfuseRig rig, double x, double y, double* out_neutral,
                                                    double* out_weights);
 
-/* ---- surface divergence (SPEC §5, §6; docs/geometry.md) ---- */
+/* ---- surface divergence (docs/science.md §5, §6; docs/geometry.md) ---- */
 /* Precomputes the divergence operator of a rest (neutral) mesh: rest_xyz holds vertex_count x 3 floats;
  * face_sizes[f] corners per face (>= 3), face_vertices the faces' vertex indices one after another. */
 PERFUSE_API PerfuseError perfuse_divergence_create(const float* rest_xyz, int vertex_count,

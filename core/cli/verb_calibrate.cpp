@@ -1,5 +1,5 @@
 // perfuse calibrate --samples samples.json --chart C --out camera.json [--overwrite] — camera × light curves
-// from chart samples by the Finlayson–Hubel solver (SPEC §2.1, Eq 3.10).
+// from chart samples by the Finlayson–Hubel solver (docs/science.md §2.1, Eq 3.10).
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -153,7 +153,8 @@ Run add_calibrate(CLI::App& app) {
       "Decode the samples as v^G before solving (default: G estimated from the neutral patches)");
   verb->add_flag("--assume-linear", options->assume_linear, "The samples are linear (--gamma 1)");
   verb->add_option("--illumination-model", options->illumination_model,
-                   "auto, spring (SPEC 2.1, from the neutral patches) or surface (quadratic, self-calibrated "
+                   "auto, spring (docs/science.md §2.1, from the neutral patches) or surface (quadratic, "
+                   "self-calibrated "
                    "from all patches); auto: spring when neutral patches lie in the first and last rows and "
                    "columns")
       ->capture_default_str();

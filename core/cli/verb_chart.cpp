@@ -1,5 +1,5 @@
 // perfuse chart sample PHOTO --points ... --chart C --out samples.json [--overlay o.png] [--overwrite] —
-// patch observations from a chart photo (SPEC §2.1, patch localisation).
+// patch observations from a chart photo (docs/science.md §2.1, patch localisation).
 #include <fstream>
 #include <iostream>
 #include <memory>

@@ -1,7 +1,7 @@
 // perfuse dark fit (FRAMES... --temperatures T,... | --series DARK/dark_series.csv [--camera NAME]) --out
 // dark.exr; perfuse dark subtract RAW --dark dark.exr --temperature T --out OUT — the sensor's dark signal
-// against temperature (SPEC §2.3), subtracted from raw frames before demosaicing. --series reads the
-// frame list and temperatures `capture dark` writes.
+// against temperature (docs/science.md §2.3), subtracted from raw frames before demosaicing. --series reads
+// the frame list and temperatures `capture dark` writes.
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -147,7 +147,8 @@ void run_dark_subtract(const DarkOptions& options) {
 }
 
 Run add_dark(CLI::App& app) {
-  CLI::App* verb = app.add_subcommand("dark", "Dark current against sensor temperature (SPEC 2.3)");
+  CLI::App* verb =
+      app.add_subcommand("dark", "Dark current against sensor temperature (docs/science.md §2.3)");
   verb->require_subcommand(1);
   auto options = std::make_shared<DarkOptions>();
   CLI::App* fit = verb->add_subcommand("fit", "Per-pixel N = S T + B from lens-cap frames");

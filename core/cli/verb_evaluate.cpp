@@ -1,12 +1,12 @@
 // perfuse evaluate calibration --camera CAM --light L --chart C --out-dir D [--json] — the thesis' §3.3
-// experiments (SPEC §2.2): simulate a chart photo, degrade it (8 bit, JPEG 50–100, gamma mismatch, noise),
-// sample, calibrate, and compare the recovered curves with the true camera × light curves.
-// perfuse evaluate inversion --lut lut.exr --out-dir D [--supersample 4] [--grid 1024] [--json] — the
-// thesis' §3.4.2 and §3.5 experiments (SPEC §3): every normalisation × method on a supersampled synthetic
-// skin image, the metamerism picture, camera effects; heatmaps PNG and inversion_summary.csv.
-// Both make --out-dir when it is missing and refuse to replace its files unless --overwrite, and end with
-// a verdict: what the camera (or table) is good enough for, by which figure, against which threshold
-// (docs/calibration.md and docs/inversion.md, "Verdict"), also in --json as "verdict".
+// experiments (docs/science.md §2.2): simulate a chart photo, degrade it (8 bit, JPEG 50–100, gamma mismatch,
+// noise), sample, calibrate, and compare the recovered curves with the true camera × light curves. perfuse
+// evaluate inversion --lut lut.exr --out-dir D [--supersample 4] [--grid 1024] [--json] — the thesis' §3.4.2
+// and §3.5 experiments (docs/science.md §3): every normalisation × method on a supersampled synthetic skin
+// image, the metamerism picture, camera effects; heatmaps PNG and inversion_summary.csv. Both make --out-dir
+// when it is missing and refuse to replace its files unless --overwrite, and end with a verdict: what the
+// camera (or table) is good enough for, by which figure, against which threshold (docs/calibration.md and
+// docs/inversion.md, "Verdict"), also in --json as "verdict".
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -345,7 +345,7 @@ void run_evaluate_inversion(const EvaluateInversionOptions& options) {
   Progress progress("evaluating inversion with " + options.lut,
                     static_cast<std::int64_t>(3 + combinations.size() + effects.size()));
 
-  // §3.4.2: the supersampled synthetic image, at half exposure (the normalisation must remove it).
+  // thesis §3.4.2: the supersampled synthetic image, at half exposure (the normalisation must remove it).
   const capture::SupersampledSkinImage truth =
       capture::supersampled_skin_image(axes, model, skin, filters, options.supersample);
   image::Map photo = truth.photo;
@@ -413,7 +413,7 @@ void run_evaluate_inversion(const EvaluateInversionOptions& options) {
     }
   progress.advance();
 
-  // §3.5: camera effects on the same image, through the chosen normalisation and method.
+  // thesis §3.5: camera effects on the same image, through the chosen normalisation and method.
   capture::InverseOptions inverse_options;
   inverse_options.method = capture::parse_inversion_method(options.method);
   inverse_options.grid_resolution = options.grid;
@@ -464,8 +464,8 @@ void run_evaluate_inversion(const EvaluateInversionOptions& options) {
 }
 
 Run add_evaluate(CLI::App& app) {
-  CLI::App* verb =
-      app.add_subcommand("evaluate", "Evaluate a camera for calibration (thesis 3.3) or inversion (3.4-3.5)");
+  CLI::App* verb = app.add_subcommand(
+      "evaluate", "Evaluate a camera for calibration (thesis §3.3) or inversion (thesis §3.4–3.5)");
   verb->require_subcommand(1);
   auto options = std::make_shared<EvaluateOptions>();
   CLI::App* calibration =
@@ -490,7 +490,7 @@ Run add_evaluate(CLI::App& app) {
   auto inversion_options = std::make_shared<EvaluateInversionOptions>();
   CLI::App* inversion = verb->add_subcommand(
       "inversion",
-      "Chromophore inversion: every normalisation x method, metamerism, camera effects (thesis 3.4-3.5)");
+      "Chromophore inversion: every normalisation x method, metamerism, camera effects (thesis §3.4–3.5)");
   inversion->add_option("--lut", inversion_options->lut, "Skin LUT EXR from `perfuse lut build`")->required();
   inversion
       ->add_option("--out-dir", inversion_options->out_dir,

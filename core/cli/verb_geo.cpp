@@ -1,4 +1,5 @@
-// perfuse geo divergence|curvature|fit|eval — the geometric haemoglobin model (SPEC §5, §6) on meshes:
+// perfuse geo divergence|curvature|fit|eval — the geometric haemoglobin model (docs/science.md §5, §6) on
+// meshes:
 //   geo divergence --rest N.obj --mesh F.obj [--per vertex|face|texel] [--size 2048] --out D.exr|D.csv
 //   geo curvature  --mesh F.obj [--per vertex|texel] [--size 2048] --out K.exr|K.csv
 //   geo fit        --divergence 'div.%04d.exr' --haemoglobin 'H.%04d.exr' --frames 0-149 --out beta.exr

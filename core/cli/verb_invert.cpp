@@ -1,8 +1,9 @@
 // perfuse invert PHOTO --lut lut.exr [--method mesh|natural|nearest|bilinear] [--normalise spherical|cotton]
 // [--mask M] --out-dir D [--frames 1-150] [--skip-existing | --overwrite] [--assume-linear] [--camera FILE]
 // [--light L] [--grid N] [--dark L] [--saturation S] [--no-previews] [--json]
-// — chromophore inversion (SPEC §3): a calibrated cross-polarised photo (TIFF, EXR, …) → melanin.exr,
-// haemoglobin.exr, shading.exr, confidence.exr and PNG previews. PHOTO may hold a frame pattern (`####`,
+// — chromophore inversion (docs/science.md §3): a calibrated cross-polarised photo (TIFF, EXR, …) →
+// melanin.exr, haemoglobin.exr, shading.exr, confidence.exr and PNG previews. PHOTO may hold a frame pattern
+// (`####`,
 // `%04d`, `$F4`: perfuse/base/sequence.h) with --frames: one set of outputs per frame, named
 // melanin.0001.exr and so on; a frame that fails is listed and the others are still written (exit 1).
 // Existing outputs are refused unless --overwrite (or kept, frame by frame, with --skip-existing).
@@ -393,7 +394,8 @@ void run_invert(const InvertOptions& options) {
 Run add_invert(CLI::App& app) {
   auto options = std::make_shared<InvertOptions>();
   CLI::App* verb = app.add_subcommand(
-      "invert", "Chromophore inversion: photo -> melanin, haemoglobin, shading, confidence (SPEC 3)");
+      "invert",
+      "Chromophore inversion: photo -> melanin, haemoglobin, shading, confidence (docs/science.md §3)");
   verb->add_option("PHOTO", options->photo,
                    "Linear camera RGB photo (TIFF, EXR, ...); '####' or '%04d' for a sequence with --frames")
       ->required();

@@ -2,7 +2,7 @@
 // lut.exr [--grid N]
 // [--melanin-range a:b] [--haemoglobin-range a:b] [--spacing log|linear] [--photons N]
 // [--params FILE|thesis|default] [--overwrite] — the RGB skin
-// lookup table of SPEC §3, in camera RGB under the light, as EXR with metadata.
+// lookup table of docs/science.md §3, in camera RGB under the light, as EXR with metadata.
 #include <cctype>
 #include <cstdio>
 #include <filesystem>
@@ -135,7 +135,7 @@ void run_lut_build(const LutBuildOptions& options) {
 
 Run add_lut(CLI::App& app) {
   auto options = std::make_shared<LutBuildOptions>();
-  CLI::App* verb = app.add_subcommand("lut", "Skin lookup tables (SPEC 3)");
+  CLI::App* verb = app.add_subcommand("lut", "Skin lookup tables (docs/science.md §3)");
   verb->require_subcommand(1);
   CLI::App* build =
       verb->add_subcommand("build", "RGB skin lookup table over (melanin, haemoglobin), as EXR");

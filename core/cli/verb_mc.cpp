@@ -1,5 +1,6 @@
 // perfuse mc run --layers "n;mua;mus;g;d | ..." [--n-above 1] [--n-below 1] --photons N [--seed S] [--json]
-// — MCML-equivalent photon transport in a layered slab (SPEC §1.2). Lengths in mm, coefficients in mm^-1.
+// — MCML-equivalent photon transport in a layered slab (docs/science.md §1.2). Lengths in mm, coefficients in
+// mm^-1.
 #include <iostream>
 #include <memory>
 #include <string>

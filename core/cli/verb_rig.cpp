@@ -1,4 +1,4 @@
-// perfuse rig build|info|validate|eval — the appearance rig (SPEC §4, §5; docs/rig.md).
+// perfuse rig build|info|validate|eval — the appearance rig (docs/science.md §4; thesis §4, §5; docs/rig.md).
 //   perfuse rig build --neutral H.exr --melanin M.exr --expression anger=Ha.exr … [--radius R]
 //                     [--factor F] [--gain NAME=G …] [--angle NAME=DEG …] [--albedo-lut LUT.exr]
 //                     [--beta BETA.exr] --out NAME.perfuse
@@ -215,7 +215,7 @@ void run_info(const InfoOptions& o) {
         rig.albedo_lut->haemoglobin.count, rig.albedo_lut->working_space, rig.albedo_lut->melanin.first,
         rig.albedo_lut->melanin.last, rig.albedo_lut->haemoglobin.first, rig.albedo_lut->haemoglobin.last);
   }
-  if (rig.beta) std::cout << "  beta         fitted (geometric model, SPEC 6)\n";
+  if (rig.beta) std::cout << "  beta         fitted (geometric model, docs/science.md §6)\n";
   for (const auto& e : rig.expressions) {
     std::cout << fmt::format("  {:<12} {:<12} gain {:<6g} downsampling error: bias {:.3g}, scale {:.3g}\n",
                              e.name,

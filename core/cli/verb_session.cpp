@@ -31,10 +31,10 @@
 // (stdout, or stderr with --json), goes on past a failed frame and exits 1 when any frame failed.
 // `align` writes D/align_NNNN.json per frame: the rigid transform (point-to-plane ICP) taking that frame's
 // mesh onto the first frame's. `track` reads `project`'s frame_NNNN.exr, computes DIS optical flow between
-// `refine` writes D/refined_NNNN.obj: the frame's mesh after photometric refinement (SPEC §5, Eq 7.2–7.5).
-// `track` reads `project`'s frame_NNNN.exr, computes DIS optical flow between
-// consecutive frames, composes it to the first frame of the range and writes D/tracked_NNNN.exr: every
-// channel warped onto the first frame's texels, plus flow_x, flow_y (sequential: one task per range).
+// `refine` writes D/refined_NNNN.obj: the frame's mesh after photometric refinement (docs/science.md §5,
+// Eq 7.2–7.5). `track` reads `project`'s frame_NNNN.exr, computes DIS optical flow between consecutive
+// frames, composes it to the first frame of the range and writes D/tracked_NNNN.exr: every channel warped
+// onto the first frame's texels, plus flow_x, flow_y (sequential: one task per range).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -245,8 +245,8 @@ void run_project(const SessionOptions& options) {
   session_projection.allow_missing_views = options.allow_missing_views;
   session_projection.uv = options.uv;
   session_projection.facing_camera = options.facing_camera;
-  // The per-texel chromophore inversion (SPEC §3) of the projected colour, when there is a skin LUT:
-  // haemoglobin, melanin, confidence, and the inversion's shading as the irradiance.
+  // The per-texel chromophore inversion (docs/science.md §3) of the projected colour, when there is a skin
+  // LUT: haemoglobin, melanin, confidence, and the inversion's shading as the irradiance.
   ProjectedFrameStep invert;
   std::optional<SkinInverse> inverse;
   const fs::path lut = !options.lut.empty()   ? fs::path(options.lut)
@@ -732,8 +732,8 @@ Run add_session(CLI::App& app) {
   refine->add_option("--out-dir", refine_options->out_dir, "Folder for refined_NNNN.obj")->required();
   add_output_flags(refine, refine_options->output, true);
 
-  CLI::App* multiplex =
-      session->add_subcommand("multiplex", "Reorder time-multiplexed captures by their phase (SPEC §7)");
+  CLI::App* multiplex = session->add_subcommand(
+      "multiplex", "Reorder time-multiplexed captures by their phase (docs/science.md §7)");
   multiplex->add_option("IN_DIR", multiplex_options->session, "Folder of frame_NNNN.exr, one per capture")
       ->required();
   multiplex->add_option("--capture-period", multiplex_options->capture_period, "Seconds between captures")

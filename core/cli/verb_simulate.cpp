@@ -1,7 +1,7 @@
 // perfuse simulate chart — a synthetic colour-chart photo (known layout, perspective, uneven light,
-// n bits, Eq 3.12 noise) for evaluating a calibration (SPEC §2.1, §2.2).
+// n bits, Eq 3.12 noise) for evaluating a calibration (docs/science.md §2.1, §2.2).
 // perfuse simulate skin — a synthetic cross-polarised skin photo from melanin and haemoglobin maps
-// (exact Kubelka–Munk per pixel, SPEC §3 run forwards), the ground truth of the inversion.
+// (exact Kubelka–Munk per pixel, docs/science.md §3 run forwards), the ground truth of the inversion.
 #include <cmath>
 #include <filesystem>
 #include <iostream>

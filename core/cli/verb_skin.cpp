@@ -1,8 +1,8 @@
 // perfuse skin spectrum --model km|mc --melanin F --haemoglobin F [--params FILE|thesis|default]
 // [--wavelengths 400:700:10] [--photons N] [--json] [--plot out.png] — the skin model's diffuse
-// reflectance (specular excluded), SPEC §1.
+// reflectance (specular excluded), docs/science.md §1.
 // perfuse skin fit SPECTRA.csv --model km|mc [--free LIST] [--params FILE|thesis|default] --out fit.json
-// [--plot-dir D] [--json] — the model fitted to measured skin spectra (SPEC §1.3, skin_fit.h).
+// [--plot-dir D] [--json] — the model fitted to measured skin spectra (docs/science.md §1.3, skin_fit.h).
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -315,7 +315,7 @@ void run_skin_fit(const SkinFitCliOptions& cli) {
 Run add_skin(CLI::App& app) {
   auto options = std::make_shared<SkinSpectrumOptions>();
   auto fit = std::make_shared<SkinFitCliOptions>();
-  CLI::App* verb = app.add_subcommand("skin", "The spectral skin model (SPEC 1)");
+  CLI::App* verb = app.add_subcommand("skin", "The spectral skin model (docs/science.md §1)");
   verb->require_subcommand(1);
   CLI::App* spectrum = verb->add_subcommand("spectrum", "Diffuse reflectance of skin (specular excluded)");
   spectrum->add_option("--model", options->model, "km (Kubelka-Munk) or mc (Monte Carlo)")

@@ -1,7 +1,7 @@
 """Perfuse Maya plug-in (Python API 2.0): two dependency nodes over the perfuse binding.
 
 perfuseDivergence  inMesh, restMesh (meshes) -> outDivergence (doubleArray, one value per vertex): the
-                   core's per-vertex surface divergence of inMesh against restMesh (SPEC §8). Connect
+                   core's per-vertex surface divergence of inMesh against restMesh (thesis §8). Connect
                    e.g. skinCluster/blendShape output -> inMesh and the rest shape's outMesh -> restMesh.
 perfuseWheel       rigFolder (string), x, y (double, the wheel position in the unit disc) -> weight
                    (multi double, in rig expression order): the rig's wheel weights, to drive the

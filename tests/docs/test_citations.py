@@ -39,6 +39,7 @@ def test_the_checker_accepts_resolving_citations():
             "# docs/science.md §5.3 (thesis §8.2.2), Eq 4.12, 4.15\n"
             "// Meyer et al. Eq 8 and CIE 015:2018 Eq 8.1–8.4 are other publications' numbers\n"
             "// (Ericson, Real-Time Collision Detection §5.1.5) too\n"
+            "a guide's [science.md](science.md) §4.4 and [docs/science.md](../docs/science.md) §1.1, §2\n"
             "// a thesis that spans\n// lines: thesis\n// §3.3\n")
     assert problems(good) == []
 

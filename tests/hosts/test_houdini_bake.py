@@ -1,7 +1,7 @@
 """The Houdini bake (perfuse_houdini.bake, the Bake button and `hython -m perfuse_houdini.bake`) against
 the hou stand-in: per-frame OBJ out of the SOP's inputs, texel-space maps by the perfuse command. A
 uniform scale s gives the analytic divergence 2 (s − 1) in every texel; with a β map the geometric
-haemoglobin is the rig's neutral + β · divergence (SPEC §6); maps already there are not rewritten."""
+haemoglobin is the rig's neutral + β · divergence (docs/science.md §6); maps already there are not rewritten."""
 import numpy as np
 import pytest
 

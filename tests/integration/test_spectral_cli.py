@@ -2,7 +2,7 @@
 
 Independent expectation: the chart photo is simulated from a real camera's curves under CIE A, so the
 lookup table built from the recovered camera.json (whose curves hold camera × A) must show the same
-normalised colours (SPEC §3: only the direction of RGB matters) as the table built from the true camera
+normalised colours (docs/science.md §3: only the direction of RGB matters) as the table built from the true camera
 CSV with `--light A`, to within the calibration's error. Bad camera.json files fail with one line naming
 the file and exit code 1.
 

@@ -173,7 +173,7 @@ def host_graph(rig):
     """The rig's host graph (a dict, see /docs/blender.md "The graph"): {"ops": [...], "outputs":
     {"haemoglobin": i, "melanin": j, ...}}. rig: a perfuse.Rig or its manifest dict. A first-form graph
     is rewritten: raw weight inputs, clamped at 0, the neutral max(0, 1 − Σ), all divided by max(1, Σ)
-    (SPEC Eq 5.1, blend_weights.h), in front of the old ops; a melanin output (the neutral melanin
+    (docs/science.md Eq 5.1, blend_weights.h), in front of the old ops; a melanin output (the neutral melanin
     map) is added when the graph has none."""
     manifest = _manifest_of(rig)
     graph = manifest["graph"]

@@ -141,7 +141,7 @@ class Divergence(DivergenceBase):
 
 
 def geometric_haemoglobin(neutral, beta, divergence):
-    """The geometric model per texel (SPEC §6): H = neutral + β · divergence where β and the divergence are
+    """The geometric model per texel (docs/science.md §6): H = neutral + β · divergence where β and the divergence are
     finite, the neutral elsewhere. Three Maps of one size, one channel each (e.g. rig.map("neutral_haemoglobin"),
     rig.map("beta"), Divergence.per_texel); the result is "haemoglobin" with the neutral's tags."""
     handle = ctypes.c_void_p()

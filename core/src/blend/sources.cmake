@@ -1,4 +1,4 @@
-# core/blend — local statistics and histogram matching (SPEC §4). Layers: uses base and image only.
+# core/blend — local statistics and histogram matching (docs/science.md §4). Layers: uses base and image only.
 perfuse_module_sources(
   RUNTIME ${CMAKE_CURRENT_LIST_DIR}/disc_statistics.cpp
   CORE_ONLY ${CMAKE_CURRENT_LIST_DIR}/match.cpp)

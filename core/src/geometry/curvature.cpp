@@ -1,5 +1,5 @@
-// Gaussian and mean curvature on meshes (SPEC §5): angle defect and cotangent Laplacian with the mixed
-// Voronoi areas of Meyer, Desbrun, Schröder & Barr (2003), over the fan triangles of every polygon.
+// Gaussian and mean curvature on meshes (docs/science.md §5): angle defect and cotangent Laplacian with the
+// mixed Voronoi areas of Meyer, Desbrun, Schröder & Barr (2003), over the fan triangles of every polygon.
 #include <algorithm>
 #include <cmath>
 #include <limits>

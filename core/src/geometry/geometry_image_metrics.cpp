@@ -1,5 +1,6 @@
-// The geometry-image method (SPEC §5, §8.3.2): image derivatives of G with orthogonal Gaussian
-// smoothing, the tangent frame per texel, surface divergence (Eq 8.16–8.24) and curvature (Eq 8.6–8.15).
+// The geometry-image method (docs/science.md §5, thesis §8.3.2): image derivatives of G with orthogonal
+// Gaussian smoothing, the tangent frame per texel, surface divergence (Eq 8.16–8.24) and curvature
+// (Eq 8.6–8.15).
 #include <algorithm>
 #include <cmath>
 #include <limits>

@@ -233,7 +233,7 @@ Rig build_rig(const Map& neutral_haemoglobin, const Map& neutral_melanin,
 
   rig.provenance["tool"] = std::string("perfuse ") + version_string();
   rig.provenance["created"] = now_utc();
-  rig.provenance["method"] = "Gaussian local histogram matching (SPEC §4, Eq 4.12, 4.15)";
+  rig.provenance["method"] = "Gaussian local histogram matching (docs/science.md §4, Eq 4.12, 4.15)";
   if (report) *report = found;
   return rig;
 }

@@ -1,4 +1,4 @@
-# core/rig — the appearance rig: build, wheel, evaluation, folder on disk, host graph (SPEC §4, §5).
+# core/rig — the appearance rig: build, wheel, evaluation, folder on disk, host graph (docs/science.md §4; thesis §4, §5).
 # Layers: uses base, image and blend.
 perfuse_module_sources(
   RUNTIME ${CMAKE_CURRENT_LIST_DIR}/weights.cpp

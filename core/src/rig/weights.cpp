@@ -1,4 +1,4 @@
-// Rig names, blend-shape weights (Eq 5.1) and the wheel (SPEC §4).
+// Rig names, blend-shape weights (Eq 5.1) and the wheel (docs/science.md §4).
 #include <algorithm>
 #include <cmath>
 

@@ -1,4 +1,5 @@
-// absorption.cpp — chromophore absorption (SPEC §1); the contract is in perfuse/spectral/absorption.h.
+// absorption.cpp — chromophore absorption (docs/science.md §1); the contract is in
+// perfuse/spectral/absorption.h.
 #include "perfuse/spectral/absorption.h"
 
 #include <fmt/format.h>
@@ -12,7 +13,7 @@ namespace perfuse::spectral {
 
 namespace {
 
-// Haemoglobin in whole blood: 150 g/L over 64 500 g/mol (SPEC §1).
+// Haemoglobin in whole blood: 150 g/L over 64 500 g/mol (docs/science.md §1).
 constexpr double kHaemoglobinMolar = 150.0 / 64500.0;
 
 void require_fraction(double value, const char* name) {

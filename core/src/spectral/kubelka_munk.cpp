@@ -1,4 +1,4 @@
-// kubelka_munk.cpp — the two-flux skin model of SPEC §1.1; the contract is in
+// kubelka_munk.cpp — the two-flux skin model of docs/science.md §1.1; the contract is in
 // perfuse/spectral/kubelka_munk.h.
 #include "perfuse/spectral/kubelka_munk.h"
 
@@ -43,7 +43,7 @@ LayerReflectance kubelka_munk_layer(double absorption_mm_inv, double scattering_
   const double K = std::sqrt(2 * mua * (2 * mua + 4 * mus));
   const double beta = std::sqrt(2 * mua / (2 * mua + 4 * mus));
   if (std::isinf(d)) return {(1 - beta) / (1 + beta), 0.0};
-  // SPEC §1.1 divided through by e^{Kd} so that thick layers do not overflow:
+  // docs/science.md §1.1 divided through by e^{Kd} so that thick layers do not overflow:
   // R = (1 − β²)(1 − e^{−2Kd}) / ((1 + β)² − (1 − β)² e^{−2Kd}), T = 4β e^{−Kd} / (same).
   const double one_minus_e2 = -std::expm1(-2 * K * d);
   const double denominator = 4 * beta + (1 - beta) * (1 - beta) * one_minus_e2;
@@ -69,7 +69,7 @@ Spectrum kubelka_munk_reflectance(const SkinParameters& skin, const WavelengthGr
   skin.validate();
   const Spectrum mua_epi = epidermis_absorption_mm_inv(skin.melanin_fraction, skin.eumelanin_share, grid);
   const Spectrum mua_derm = dermis_absorption_mm_inv(skin.blood_fraction, skin.oxygen_saturation, grid);
-  // SPEC §1.1 Choice: the two-flux μs is 3/8 of μs' (km_scattering_factor).
+  // docs/science.md §1.1 Choice: the two-flux μs is 3/8 of μs' (km_scattering_factor).
   const Spectrum mus_epi = reduced_scattering_mm_inv(grid, skin.km_scattering_factor);
   const Spectrum mus_derm =
       reduced_scattering_mm_inv(grid, skin.km_scattering_factor * skin.dermis_scattering_scale);

@@ -1,4 +1,4 @@
-// monte_carlo_reflectance.cpp — the SPEC §1 skin through monte_carlo(); the contract is in
+// monte_carlo_reflectance.cpp — the docs/science.md §1 skin through monte_carlo(); the contract is in
 // perfuse/spectral/monte_carlo_reflectance.h.
 #include "perfuse/spectral/monte_carlo_reflectance.h"
 
@@ -13,7 +13,7 @@ std::vector<LayeredSlab> skin_slabs(const SkinParameters& skin, const Wavelength
   skin.validate();
   const Spectrum mua_epi = epidermis_absorption_mm_inv(skin.melanin_fraction, skin.eumelanin_share, grid);
   const Spectrum mua_derm = dermis_absorption_mm_inv(skin.blood_fraction, skin.oxygen_saturation, grid);
-  // SPEC §1: μs = μs' / (1 − g); the dermis scatters dermis_scattering_scale as much.
+  // docs/science.md §1: μs = μs' / (1 − g); the dermis scatters dermis_scattering_scale as much.
   const Spectrum mus_epi = scattering_mm_inv(reduced_scattering_mm_inv(grid), skin.anisotropy);
   const Spectrum mus_derm =
       scattering_mm_inv(reduced_scattering_mm_inv(grid, skin.dermis_scattering_scale), skin.anisotropy);

@@ -135,8 +135,8 @@ struct Direction {
   double ux = 0, uy = 0, uz = 1;
 };
 
-// Henyey–Greenstein deflection (SPEC Eq 2.15) and a uniform azimuth, as MCML's Spin, with g and its
-// constants from `layer`.
+// Henyey–Greenstein deflection (docs/science.md Eq 2.15) and a uniform azimuth, as MCML's Spin, with g and
+// its constants from `layer`.
 inline void scatter(Direction& u, const TransportLayer& layer, Random& random) {
   double cost;
   if (layer.g == 0) {

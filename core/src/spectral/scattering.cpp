@@ -1,4 +1,5 @@
-// scattering.cpp — reduced scattering of skin (SPEC §1); the contract is in perfuse/spectral/scattering.h.
+// scattering.cpp — reduced scattering of skin (docs/science.md §1); the contract is in
+// perfuse/spectral/scattering.h.
 #include "perfuse/spectral/scattering.h"
 
 #include <fmt/format.h>

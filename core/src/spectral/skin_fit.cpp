@@ -1,4 +1,4 @@
-// skin_fit.cpp — the skin model against measured spectra (SPEC §1.3); the contract is in
+// skin_fit.cpp — the skin model against measured spectra (docs/science.md §1.3); the contract is in
 // perfuse/spectral/skin_fit.h.
 #include "perfuse/spectral/skin_fit.h"
 
@@ -100,7 +100,7 @@ class SkinModelEvaluator {
   virtual void evaluate(double melanin, double blood, std::vector<double>& out) const = 0;
 };
 
-// Exact Kubelka–Munk (SPEC §1.1) with the per-wavelength ingredients computed once.
+// Exact Kubelka–Munk (docs/science.md §1.1) with the per-wavelength ingredients computed once.
 class KubelkaMunkEvaluator final : public SkinModelEvaluator {
  public:
   KubelkaMunkEvaluator(const SkinParameters& skin, const WavelengthGrid& grid) : skin_(skin) {

@@ -1,4 +1,5 @@
-// skin_lut.cpp — the RGB skin lookup table (SPEC §3); the contract is in perfuse/spectral/skin_lut.h.
+// skin_lut.cpp — the RGB skin lookup table (docs/science.md §3); the contract is in
+// perfuse/spectral/skin_lut.h.
 #include "perfuse/spectral/skin_lut.h"
 
 #include <fmt/format.h>
@@ -190,7 +191,7 @@ void fill_monte_carlo(SkinReflectanceTable& table, const MonteCarloOptions& opti
   const SkinParameters& skin = table.skin;
   const WavelengthGrid& grid = table.grid;
   const int L = grid.size(), M = table.melanin.count, H = table.haemoglobin.count;
-  // Absorption per axis value and wavelength; the white run uses the smallest of each (SPEC §3 via
+  // Absorption per axis value and wavelength; the white run uses the smallest of each (docs/science.md §3 via
   // the issue: "run with the smallest absorption in the table's range and reweight only the excess").
   std::vector<Spectrum> mua_epi(M), mua_derm(H);
   for (int m = 0; m < M; ++m)
@@ -276,8 +277,8 @@ image::Map skin_lut(const SkinReflectanceTable& table, const CameraResponse& fil
   meta["perfuse:Kind"] = image::MetadataValue::from_string("skin_table");
   meta["perfuse:Model"] = image::MetadataValue::from_string(
       table.model == SkinModel::kKubelkaMunk
-          ? "km (Kubelka-Munk two-layer, SPEC 1.1)"
-          : "mc (Monte Carlo two-layer, white Monte Carlo reweighting, SPEC 1.2)");
+          ? "km (Kubelka-Munk two-layer, docs/science.md §1.1)"
+          : "mc (Monte Carlo two-layer, white Monte Carlo reweighting, docs/science.md §1.2)");
   meta["perfuse:SkinParameters"] = image::MetadataValue::from_string(table.skin.to_string(false));
   meta["perfuse:MelaninAxis"] =
       image::MetadataValue::from_string(table.melanin.to_string() + " (x, volume fraction)");

@@ -65,7 +65,7 @@ SkinParameters skin_preset(std::string_view name) {
 }
 
 std::string skin_preset_provenance(std::string_view name) {
-  if (name == "thesis") return "the thesis' values as ../shared/SPEC.md section 1 states them";
+  if (name == "thesis") return "the thesis' values as docs/science.md §1 states them";
   if (name == "default") return kDefaultProvenance;
   return skin_preset(name).to_string();  // throws for unknown names
 }

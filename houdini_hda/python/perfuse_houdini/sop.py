@@ -2,7 +2,7 @@
 
 Reads the points and polygons of input 1 (the geometry the SOP modifies, hou.pwd().geometry()) and of
 the rest geometry on input 2, computes the core's per-vertex surface divergence (perfuse.Divergence,
-SPEC §8) and writes it to a float point attribute. Every problem (no rest input, a topology mismatch,
+thesis §8) and writes it to a float point attribute. Every problem (no rest input, a topology mismatch,
 non-polygon primitives, a rig folder or β map that does not load, a bad attribute name) raises
 hou.NodeError naming it, before anything is written, so the node shows the error and no partial
 attribute exists.

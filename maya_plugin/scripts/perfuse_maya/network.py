@@ -1,6 +1,6 @@
 """Import Perfuse Rig: the rig's host graph as a network of standard Maya shading nodes.
 
-The graph is perfuse.host.host_graph(rig) (raw weight inputs, the normalisation of SPEC Eq 5.1 inside
+The graph is perfuse.host.host_graph(rig) (raw weight inputs, the normalisation of docs/science.md Eq 5.1 inside
 the graph, named outputs; older rigs' graphs are rewritten to it) and perfuse.host.walk_graph calls
 MayaGraphHost once per op, in order. One node per op (DESIGN "Hosts"):
   texture_fetch     file (colorSpace Raw, ignoreColorSpaceFileRules on, no pre-filter) fed by one shared

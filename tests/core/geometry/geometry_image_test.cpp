@@ -207,7 +207,7 @@ TEST(GeometryImage, MeshAndGeometryImageMethodsAgreeOnASmoothSurface) {
 
 TEST(GeometryImageScaleSpace, ASmoothingLevelDampsASinusoidAsAGaussianDoes) {
   // z = A sin(kx) over a plane: a Gaussian of σ multiplies the amplitude by exp(−k²σ²/2); two levels by
-  // exp(−k²σ²), as one of √2 σ would (SPEC §8.3.1). Texel i sits at x = i / 128, so peaks fall on texels.
+  // exp(−k²σ²), as one of √2 σ would (thesis §8.3.1). Texel i sits at x = i / 128, so peaks fall on texels.
   const int size = 128;
   const double a = 0.002, k = 4 * kPi, sigma = 0.03;
   Map g(size, size, {"X", "Y", "Z"});

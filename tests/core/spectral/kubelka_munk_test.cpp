@@ -14,7 +14,7 @@ using perfuse::testing::error_message;
 namespace {
 
 // Kubelka's hyperbolic solution (Kubelka 1948) with K_KM = 2μa, S_KM = 2μs: an independent form of
-// SPEC §1.1's exponential one. a = 1 + K/S, b = sqrt(a² − 1).
+// docs/science.md §1.1's exponential one. a = 1 + K/S, b = sqrt(a² − 1).
 LayerReflectance hyperbolic_kubelka_munk(double mua, double mus, double d) {
   const double K = 2 * mua, S = 2 * mus;
   const double a = 1 + K / S, b = std::sqrt(a * a - 1);
@@ -75,7 +75,7 @@ TEST(KubelkaMunk, TwoLayersSumTheInterReflections) {
 }
 
 TEST(KubelkaMunk, SkinIsTheSpecTwoLayerModel) {
-  // K(m, h, λ) built by hand from the SPEC formulas at 550 nm.
+  // K(m, h, λ) built by hand from the formulas of docs/science.md §1 at 550 nm.
   SkinParameters skin;
   skin.melanin_fraction = 0.1;
   skin.blood_fraction = 0.03;

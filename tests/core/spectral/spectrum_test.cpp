@@ -97,7 +97,7 @@ TEST(Absorption, HaemoglobinFollowsPrahlTable) {
   const WavelengthGrid grid(420, 420, 1);
   EXPECT_NEAR(oxyhaemoglobin_absorption_mm_inv(grid)[0], std::log(10.0) * 480360 * 150 / 64500 / 10, 1e-6);
   EXPECT_NEAR(deoxyhaemoglobin_absorption_mm_inv(grid)[0], std::log(10.0) * 407560 * 150 / 64500 / 10, 1e-6);
-  // Melanin, baseline: the SPEC's closed forms at 500 nm.
+  // Melanin, baseline: the closed forms of docs/science.md §1 at 500 nm.
   EXPECT_NEAR(eumelanin_absorption_mm_inv(500), 6.6e10 * std::pow(500.0, -3.33), 1e-9);
   EXPECT_NEAR(baseline_absorption_mm_inv(500), 0.0244 + 8.53 * std::exp(-(500.0 - 154) / 66.2), 1e-12);
 }

@@ -1,4 +1,4 @@
-// Colour charts: layout and per-patch reference spectra (SPEC §2.1).
+// Colour charts: layout and per-patch reference spectra (docs/science.md §2.1).
 #include "perfuse/capture/chart.h"
 #include "perfuse/base/text.h"
 

@@ -1,4 +1,4 @@
-// Patch sampling from four user points (SPEC §2.1, patch localisation).
+// Patch sampling from four user points (docs/science.md §2.1, patch localisation).
 #include "perfuse/capture/chart_sampling.h"
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// Dark current: per-pixel straight-line fit against temperature (SPEC §2.3).
+// Dark current: per-pixel straight-line fit against temperature (docs/science.md §2.3).
 #include "perfuse/capture/dark_current.h"
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-# Spectral calibration from a colour chart (SPEC §2.1): charts, patch sampling, spring interpolation of
+# Spectral calibration from a colour chart (docs/science.md §2.1): charts, patch sampling, spring interpolation of
 # uneven illumination, the Finlayson–Hubel solver, chart photo simulation (docs/calibration.md). The
 # ColorChecker 24 reflectances (core/data/charts/, with their citation) are compiled into the library.
 set(PERFUSE_CHARTS_DIR ${CMAKE_CURRENT_LIST_DIR}/../../../data/charts)

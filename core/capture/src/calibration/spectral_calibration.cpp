@@ -1,4 +1,4 @@
-// The Finlayson–Hubel solver (SPEC §2.1, Eq 3.7 and 3.10) with uneven-illumination correction.
+// The Finlayson–Hubel solver (docs/science.md §2.1, Eq 3.7 and 3.10) with uneven-illumination correction.
 #include "perfuse/capture/spectral_calibration.h"
 
 #include <algorithm>

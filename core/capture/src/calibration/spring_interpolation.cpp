@@ -1,4 +1,4 @@
-// Spring interpolation over a grid (SPEC §2.1): Laplacian system on the unknowns, sparse Cholesky.
+// Spring interpolation over a grid (docs/science.md §2.1): Laplacian system on the unknowns, sparse Cholesky.
 #include "perfuse/capture/spring_interpolation.h"
 
 #include <fmt/format.h>

@@ -1,5 +1,5 @@
 // inversion_evaluation.cpp — supersampled skin images, camera effects and error statistics for the
-// inversion evaluation (SPEC §3, §2.2); the contract is in perfuse/capture/inversion_evaluation.h.
+// inversion evaluation (docs/science.md §3, §2.2); the contract is in perfuse/capture/inversion_evaluation.h.
 #include "perfuse/capture/inversion_evaluation.h"
 
 #include <fmt/format.h>

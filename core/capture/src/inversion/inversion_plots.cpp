@@ -1,5 +1,5 @@
-// inversion_plots.cpp — previews, error heatmaps and the metamerism picture (SPEC §3); the contract is
-// in perfuse/capture/inversion_plots.h.
+// inversion_plots.cpp — previews, error heatmaps and the metamerism picture (docs/science.md §3); the
+// contract is in perfuse/capture/inversion_plots.h.
 #include "perfuse/capture/inversion_plots.h"
 
 #include <fmt/format.h>

@@ -1,5 +1,5 @@
-// invert_photo.cpp — per-pixel melanin, haemoglobin, shading and confidence (SPEC §3); the contract is
-// in perfuse/capture/skin_inversion.h.
+// invert_photo.cpp — per-pixel melanin, haemoglobin, shading and confidence (docs/science.md §3); the
+// contract is in perfuse/capture/skin_inversion.h.
 #include <fmt/format.h>
 
 #if defined(__x86_64__) && defined(__GNUC__)

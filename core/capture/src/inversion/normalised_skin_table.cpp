@@ -1,5 +1,5 @@
-// normalised_skin_table.cpp — the skin LUT in normalised colour coordinates (SPEC §3); the contract is in
-// perfuse/capture/skin_inversion.h.
+// normalised_skin_table.cpp — the skin LUT in normalised colour coordinates (docs/science.md §3); the
+// contract is in perfuse/capture/skin_inversion.h.
 #include <fmt/format.h>
 
 #include <algorithm>

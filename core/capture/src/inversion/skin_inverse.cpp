@@ -1,5 +1,5 @@
 // skin_inverse.cpp — the table-mesh inverse with fold detection, nearest (nanoflann), natural neighbour
-// (Sibson), bilinear, and the dense inverse grid (SPEC §3); the contract is in
+// (Sibson), bilinear, and the dense inverse grid (docs/science.md §3); the contract is in
 // perfuse/capture/skin_inversion.h.
 #include <fmt/format.h>
 #include <nanoflann.hpp>
@@ -239,8 +239,8 @@ SkinInverse::SkinInverse(NormalisedSkinTable table, const InverseOptions& option
       impl_(std::make_unique<Impl>()) {
   if (method_ == InversionMethod::kBilinear && table_.normalisation() != Normalisation::kCotton) {
     throw Error(ErrorCode::kInvalidArgument,
-                "--method bilinear needs --normalise cotton: the spherical table is not monotonic (thesis "
-                "§3.4.2)");
+                "--method bilinear needs --normalise cotton: the spherical table is not monotonic "
+                "(thesis §3.4.2)");
   }
   if (grid_resolution_ != 0 && grid_resolution_ < 2) {
     throw Error(ErrorCode::kInvalidArgument,

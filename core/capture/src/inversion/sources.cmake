@@ -1,4 +1,4 @@
-# Chromophore inversion (SPEC §3): normalised skin table, table-mesh inverse with fold detection, nearest
+# Chromophore inversion (docs/science.md §3): normalised skin table, table-mesh inverse with fold detection, nearest
 # (nanoflann, header-only), natural neighbour over our own Delaunay triangulation, bilinear, the dense
 # inverse grid, per-pixel maps, and the thesis' §3.4.2 / §3.5 evaluation (docs/inversion.md).
 find_path(PERFUSE_NANOFLANN_INCLUDE nanoflann.hpp)

@@ -1,4 +1,5 @@
-// Raw frame development: dark subtraction, data-number scaling, bilinear demosaicing (SPEC §2.2, §2.3).
+// Raw frame development: dark subtraction, data-number scaling, bilinear demosaicing (docs/science.md §2.2,
+// §2.3).
 #include "perfuse/capture/raw_development.h"
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// Geometric cameras: projection, Brown–Conrady distortion, COLMAP and OpenCV imports (SPEC §2.4).
+// Geometric cameras: projection, Brown–Conrady distortion, COLMAP and OpenCV imports (docs/science.md §2.4).
 #include "perfuse/capture/camera_rig.h"
 
 #include <cmath>
@@ -183,9 +183,10 @@ std::vector<Camera> read_colmap_cameras(const std::filesystem::path& cameras_txt
           {"SIMPLE_PINHOLE", 3}, {"PINHOLE", 4}, {"SIMPLE_RADIAL", 4}, {"RADIAL", 5}, {"OPENCV", 8}};
       const auto count = counts.find(model);
       if (count == counts.end()) {
-        bad(where, fmt::format("camera model {} is not supported (expected SIMPLE_PINHOLE, PINHOLE, "
-                               "SIMPLE_RADIAL, RADIAL or OPENCV: the radial K1, K2 model of SPEC §2.4)",
-                               model));
+        bad(where,
+            fmt::format("camera model {} is not supported (expected SIMPLE_PINHOLE, PINHOLE, "
+                        "SIMPLE_RADIAL, RADIAL or OPENCV: the radial K1, K2 model of docs/science.md §2.4)",
+                        model));
       }
       if (p.size() != count->second)
         bad(where, fmt::format("model {} has {} parameters, found {}", model, count->second, p.size()));
@@ -199,7 +200,8 @@ std::vector<Camera> read_colmap_cameras(const std::filesystem::path& cameras_txt
       if (model == "OPENCV") {
         camera.k1 = p[4], camera.k2 = p[5];
         if (p[6] != 0.0 || p[7] != 0.0)
-          bad(where, "OPENCV tangential terms p1, p2 are not zero (SPEC §2.4 has radial terms only)");
+          bad(where,
+              "OPENCV tangential terms p1, p2 are not zero (docs/science.md §2.4 has radial terms only)");
       }
       camera.cx -= 0.5, camera.cy -= 0.5;  // COLMAP: pixel centres at +0.5
       if (!intrinsics.emplace(id, camera).second) bad(where, fmt::format("CAMERA_ID {} repeats", id));
@@ -316,7 +318,7 @@ Camera opencv_camera(const cv::FileNode& node, const std::string& where, const s
   const cv::Mat k = required_matrix(node, "camera_matrix", 3, 3, where).reshape(1, 3);
   if (std::abs(k.at<double>(0, 1)) > 1e-9 || k.at<double>(1, 0) != 0 || k.at<double>(2, 0) != 0 ||
       k.at<double>(2, 1) != 0 || k.at<double>(2, 2) != 1) {
-    bad(where, "camera_matrix must be [fx 0 cx; 0 fy cy; 0 0 1] (zero skew, SPEC §2.4)");
+    bad(where, "camera_matrix must be [fx 0 cx; 0 fy cy; 0 0 1] (zero skew, docs/science.md §2.4)");
   }
   camera.fx = k.at<double>(0, 0), camera.fy = k.at<double>(1, 1);
   camera.cx = k.at<double>(0, 2), camera.cy = k.at<double>(1, 2);
@@ -325,8 +327,9 @@ Camera opencv_camera(const cv::FileNode& node, const std::string& where, const s
   camera.k1 = d.at<double>(0, 0), camera.k2 = d.at<double>(0, 1);
   for (int i = 2; i < d.cols; ++i) {
     if (d.at<double>(0, i) != 0.0)
-      bad(where, fmt::format("distortion_coefficients[{}] is {}, expected 0 (SPEC §2.4: K1, K2 only)", i,
-                             d.at<double>(0, i)));
+      bad(where,
+          fmt::format("distortion_coefficients[{}] is {}, expected 0 (docs/science.md §2.4: K1, K2 only)", i,
+                      d.at<double>(0, i)));
   }
   cv::Mat r;
   if (!node["rotation_matrix"].empty()) {

@@ -1,4 +1,4 @@
-// The axis-aligned head and its cylindrical UV map (SPEC §5, §8.2.1).
+// The axis-aligned head and its cylindrical UV map (docs/science.md §5, thesis §8.2.1).
 #include "perfuse/capture/cylindrical_uv.h"
 
 #include <Eigen/Dense>

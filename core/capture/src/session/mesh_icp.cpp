@@ -1,4 +1,5 @@
-// Point-to-plane ICP of a frame's mesh to the neutral frame, closest points by Embree (SPEC §5, §8.2.1).
+// Point-to-plane ICP of a frame's mesh to the neutral frame, closest points by Embree (docs/science.md §5,
+// thesis §8.2.1).
 #include "perfuse/capture/mesh_icp.h"
 
 #include <Eigen/Dense>

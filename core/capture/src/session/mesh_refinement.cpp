@@ -1,5 +1,5 @@
-// Photometric mesh refinement: NCC along normals, parabola step, mean-curvature-flow blend (SPEC §5,
-// Eq 7.2–7.5).
+// Photometric mesh refinement: NCC along normals, parabola step, mean-curvature-flow blend (docs/science.md
+// §5, Eq 7.2–7.5).
 #include "perfuse/capture/mesh_refinement.h"
 
 #include <algorithm>

@@ -1,5 +1,5 @@
 // Camera images into UV space: surface points from the UV raster, Embree visibility, Unstructured
-// Lumigraph blending (SPEC §5, §8.2.2).
+// Lumigraph blending (docs/science.md §5, thesis §8.2.2).
 #include "perfuse/capture/session_projection.h"
 
 #include <sys/stat.h>

@@ -1,4 +1,4 @@
-// A synthetic capture session rendered with Embree from calibrated, distorting cameras (SPEC §5).
+// A synthetic capture session rendered with Embree from calibrated, distorting cameras (docs/science.md §5).
 #include "perfuse/capture/session_simulation.h"
 
 #include <cmath>

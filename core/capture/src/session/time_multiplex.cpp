@@ -1,4 +1,4 @@
-// Time multiplexing: captures reordered by their phase in the expression's period (SPEC §7).
+// Time multiplexing: captures reordered by their phase in the expression's period (docs/science.md §7).
 #include "perfuse/capture/time_multiplex.h"
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// Tracking by OpenCV's DIS optical flow, composed to frame 0 (SPEC §5, §8.2.3).
+// Tracking by OpenCV's DIS optical flow, composed to frame 0 (docs/science.md §5, thesis §8.2.3).
 #include "perfuse/capture/uv_flow.h"
 
 #include <algorithm>

@@ -1,4 +1,5 @@
-// perfuse/blend/disc_statistics.h — local mean and standard deviation over a disc (SPEC §4, Eq 4.9–4.10).
+// perfuse/blend/disc_statistics.h — local mean and standard deviation over a disc (docs/science.md §4,
+// Eq 4.9–4.10).
 //
 // The disc of radius r is the discrete set of offsets (dx, dy) with dx² + dy² ≤ r² (r = 0: the pixel
 // alone); every offset weighs the same, so the statistics are exact for that footprint, not an

@@ -1,6 +1,6 @@
-// perfuse/blend/gaussian_match.h — local histogram matching under the Gaussian approximation (SPEC §4,
-// Eq 4.12, with several targets as Eq 4.2 makes of Gaussians: F⁻¹ = Σ wj Fj⁻¹ is the Gaussian of mean
-// Σ wj μj and standard deviation Σ wj σj).
+// perfuse/blend/gaussian_match.h — local histogram matching under the Gaussian approximation (docs/science.md
+// §4, Eq 4.12, with several targets as Eq 4.2 makes of Gaussians: F⁻¹ = Σ wj Fj⁻¹ is the Gaussian of mean Σ
+// wj μj and standard deviation Σ wj σj).
 //
 //   H(p) = Σ wj μj(p) + (Σ wj σj(p)) / σn(p) · (Hn(p) − μn(p))
 //

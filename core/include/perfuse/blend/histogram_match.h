@@ -1,4 +1,4 @@
-// perfuse/blend/histogram_match.h — exact local histogram matching, the reference method (SPEC §4,
+// perfuse/blend/histogram_match.h — exact local histogram matching, the reference method (docs/science.md §4,
 // Eq 4.1–4.2).
 //
 // For each pixel p, with S the source's and Dj the targets' valid values in the disc of radius r

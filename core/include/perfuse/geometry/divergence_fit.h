@@ -1,4 +1,4 @@
-// perfuse/geometry/divergence_fit.h — the geometric haemoglobin model's fit (SPEC §6).
+// perfuse/geometry/divergence_fit.h — the geometric haemoglobin model's fit (docs/science.md §6).
 //
 // Per texel, with x_f the predictor change (surface divergence, or Gaussian curvature as the
 // alternative) and y_f the haemoglobin change of frame f, both relative to the first frame given:

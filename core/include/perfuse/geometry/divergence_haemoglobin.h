@@ -1,4 +1,4 @@
-// perfuse/geometry/divergence_haemoglobin.h — the geometric model at run time (SPEC §6):
+// perfuse/geometry/divergence_haemoglobin.h — the geometric model at run time (docs/science.md §6):
 // H = H_neutral + β · div(mesh relative to the neutral).
 #pragma once
 

@@ -1,4 +1,5 @@
-// perfuse/geometry/gaussian_curvature.h — Gaussian curvature of a mesh by the angle defect (SPEC §5).
+// perfuse/geometry/gaussian_curvature.h — Gaussian curvature of a mesh by the angle defect (docs/science.md
+// §5).
 #pragma once
 
 #include <vector>

@@ -1,4 +1,4 @@
-// perfuse/geometry/geometry_image.h — the geometry image G of SPEC §8.2.2: XYZ positions per texel.
+// perfuse/geometry/geometry_image.h — the geometry image G of thesis §8.2.2: XYZ positions per texel.
 #pragma once
 
 #include <vector>

@@ -1,4 +1,5 @@
-// perfuse/geometry/geometry_image_curvature.h — curvature of a geometry image (SPEC §5, Eq 8.6–8.15).
+// perfuse/geometry/geometry_image_curvature.h — curvature of a geometry image (docs/science.md §5,
+// Eq 8.6–8.15).
 #pragma once
 
 #include "perfuse/geometry/geometry_image_divergence.h"

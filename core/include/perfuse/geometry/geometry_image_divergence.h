@@ -1,4 +1,5 @@
-// perfuse/geometry/geometry_image_divergence.h — the thesis' geometry-image method (SPEC §5, §8.3.2).
+// perfuse/geometry/geometry_image_divergence.h — the thesis' geometry-image method (docs/science.md §5,
+// thesis §8.3.2).
 //
 // Derivatives of a geometry image G are central differences in x (u) and y (v), each smoothed by a
 // 1-D Gaussian of `sigma` texels in the orthogonal direction (sigma 0: no smoothing); first derivatives

@@ -1,4 +1,4 @@
-// perfuse/geometry/geometry_image_scale_space.h — scale space of a geometry image (SPEC §8.3.1).
+// perfuse/geometry/geometry_image_scale_space.h — scale space of a geometry image (thesis §8.3.1).
 //
 // One level smooths G with a Gaussian of `sigma` in the geometry's own units (cm for the ICT face),
 // measured on the tangent plane: texel q contributes to texel p with weight exp(−|P_p (G(q) − G(p))|² /

@@ -1,4 +1,5 @@
-// perfuse/geometry/mean_curvature.h — mean curvature of a mesh by the cotangent Laplacian (SPEC §5).
+// perfuse/geometry/mean_curvature.h — mean curvature of a mesh by the cotangent Laplacian (docs/science.md
+// §5).
 #pragma once
 
 #include <vector>

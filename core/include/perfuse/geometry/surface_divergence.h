@@ -1,5 +1,5 @@
 // perfuse/geometry/surface_divergence.h — surface divergence of a mesh deformation relative to a rest
-// (neutral) mesh, per triangle, per face and per vertex (SPEC §5 Eq 8.16–8.24, §6).
+// (neutral) mesh, per triangle, per face and per vertex (docs/science.md §5.9, §6; Eq 8.16–8.24).
 //
 // Per triangle, from the deformation gradient F (3 × 2, rest tangent plane → deformed edges): the
 // tangential strain is the stretch U = sqrt(FᵀF), and the divergence is its trace minus the identity's,

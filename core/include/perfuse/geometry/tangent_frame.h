@@ -1,4 +1,4 @@
-// perfuse/geometry/tangent_frame.h — the local frame M = [t, b, n] of SPEC §5 (Eq 2.54–2.57).
+// perfuse/geometry/tangent_frame.h — the local frame M = [t, b, n] of docs/science.md §5 (Eq 2.54–2.57).
 #pragma once
 
 #include <vector>

@@ -1,4 +1,4 @@
-// perfuse/rig/blend_weights.h — normalised rig weights from blend-shape weights (SPEC §4, Eq 5.1).
+// perfuse/rig/blend_weights.h — normalised rig weights from blend-shape weights (docs/science.md §4, Eq 5.1).
 #pragma once
 
 #include <map>

@@ -1,4 +1,4 @@
-// perfuse/rig/build_rig.h — an appearance rig from captured maps (SPEC §4; the model is in rig.h).
+// perfuse/rig/build_rig.h — an appearance rig from captured maps (docs/science.md §4; the model is in rig.h).
 #pragma once
 
 #include <map>
@@ -50,7 +50,7 @@ Rig build_rig(const image::Map& neutral_haemoglobin, const image::Map& neutral_m
               const std::vector<NamedMap>& expressions, const RigBuildOptions& options,
               RigBuildReport* report = nullptr);
 
-// The thesis' global gains (§4): anger 1.27, fear 0.81; 1 for any other name.
+// The thesis' global gains (docs/science.md §4.1): anger 1.27, fear 0.81; 1 for any other name.
 double default_gain(const std::string& name);
 
 }  // namespace perfuse::rig

@@ -1,4 +1,5 @@
-// perfuse/rig/rig.h — the appearance rig (SPEC §4, Eq 4.15 = Eq 5.2; DESIGN "The appearance rig on disk").
+// perfuse/rig/rig.h — the appearance rig (docs/science.md §4, Eq 4.15 = Eq 5.2; DESIGN "The appearance rig on
+// disk").
 //
 // From a neutral haemoglobin map Hn and per-expression maps Hi (aligned to the neutral's UV), with μ, σ
 // the disc statistics of radius r (perfuse/blend/disc_statistics.h):
@@ -8,9 +9,9 @@
 //   H  = up(Σ wi gi biasi) + H0 · up(Σ wi gi scalei)         (Σ wi = 1, g0 = 1; up = bilinear)
 //
 // H0 is taken against the *upsampled* stored bias0, so that the neutral's weight alone gives back Hn
-// exactly (to float rounding) at any f; with f = 1 it is the mean-free neutral Hn − μn of the SPEC.
-// gi is the expression's global gain (anger 1.27, fear 0.81 by default, §4): it multiplies that
-// expression's whole contribution, bias and scale, and is applied at evaluation, so it can be changed
+// exactly (to float rounding) at any f; with f = 1 it is the mean-free neutral Hn − μn of Eq 4.13.
+// gi is the expression's global gain (anger 1.27, fear 0.81 by default, docs/science.md §4.1): it multiplies
+// that expression's whole contribution, bias and scale, and is applied at evaluation, so it can be changed
 // without rebuilding (set it to 1 to get the captured map back).
 #pragma once
 
@@ -79,7 +80,7 @@ struct Rig {
   image::Map h0;                   // W × H × 1 ("h0")
   image::Map neutral_bias;         // w × h × 1 ("bias"): μn, downsampled
   std::vector<RigExpression> expressions;
-  // Optional: the albedo LUT, and the geometric model's per-texel coefficient β (SPEC §6,
+  // Optional: the albedo LUT, and the geometric model's per-texel coefficient β (docs/science.md §6,
   // H = H_neutral + β · div; W × H × 1 "beta", finite: the build writes 0 where β was not fitted).
   std::optional<RigAlbedoLut> albedo_lut;
   std::optional<image::Map> beta;

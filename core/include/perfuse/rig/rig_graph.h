@@ -10,7 +10,7 @@
 //   melanin                 the neutral melanin map;
 //   albedo                  the albedo LUT (x = melanin, y = haemoglobin) at the LUT coordinates of
 //                           (melanin, haemoglobin), when the rig has a LUT;
-//   geometric_haemoglobin   H_neutral + β · div (SPEC §6), div a per-vertex attribute
+//   geometric_haemoglobin   H_neutral + β · div (docs/science.md §6), div a per-vertex attribute
 //                           ("perfuse_divergence"), when the rig has β; geometric_albedo likewise.
 //
 // Texture fetches are bilinear, pixel centres aligned, edges clamped (a host's linear filter with

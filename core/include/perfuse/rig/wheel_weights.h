@@ -1,4 +1,5 @@
-// perfuse/rig/wheel_weights.h — a position on the expression wheel → barycentric rig weights (SPEC §4).
+// perfuse/rig/wheel_weights.h — a position on the expression wheel → barycentric rig weights (docs/science.md
+// §4).
 #pragma once
 
 #include <string>

@@ -1,8 +1,9 @@
-// perfuse/spectral/absorption.h — absorption coefficients of skin's chromophores (SPEC §1), in mm^-1.
+// perfuse/spectral/absorption.h — absorption coefficients of skin's chromophores (docs/science.md §1), in
+// mm^-1.
 //
-// Melanin and the baseline follow the SPEC's closed forms (λ in nm); haemoglobin comes from Prahl's molar
-// extinction table (carried in the library) as whole blood: μa [cm^-1] = ln(10) · ε · 150 / 64500,
-// divided by 10 for mm^-1. Wavelengths outside the haemoglobin table (380–800 nm) throw
+// Melanin and the baseline follow the closed forms of docs/science.md §1 (λ in nm); haemoglobin comes from
+// Prahl's molar extinction table (carried in the library) as whole blood: μa [cm^-1] = ln(10) · ε · 150 /
+// 64500, divided by 10 for mm^-1. Wavelengths outside the haemoglobin table (380–800 nm) throw
 // Error(kInvalidArgument) naming the range.
 #pragma once
 

@@ -1,5 +1,5 @@
 // perfuse/spectral/albedo.h — forward albedo for lookdev: melanin and haemoglobin → diffuse albedo in a
-// render working space (SPEC §3 run forwards; DESIGN "(M, H) → albedo via LUT").
+// render working space (docs/science.md §3 run forwards; DESIGN "(M, H) → albedo via LUT").
 //
 // Each cell's reflectance × D65 → CIE XYZ through the 2° observer (tristimulus.h), scaled per X, Y, Z so
 // that a perfect white reflector lands exactly on the D65 white of "CIE XYZ D65" (the grid's truncation

@@ -1,5 +1,5 @@
 // perfuse/spectral/camera_response.h — the three channel curves of a camera on a wavelength grid, and
-// the pixel values they give (SPEC §2, Eq 3.6).
+// the pixel values they give (docs/science.md §2, Eq 3.6).
 #pragma once
 
 #include <array>

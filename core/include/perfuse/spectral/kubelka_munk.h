@@ -1,11 +1,12 @@
-// perfuse/spectral/kubelka_munk.h — the Kubelka–Munk two-flux skin model, exactly as SPEC §1.1.
+// perfuse/spectral/kubelka_munk.h — the Kubelka–Munk two-flux skin model, exactly as docs/science.md §1.1.
 //
 // One layer of thickness d (mm) with absorption μa and two-flux scattering μs (mm^-1):
 //   K = sqrt(2μa (2μa + 4μs)),  β = sqrt(2μa / (2μa + 4μs)),
 //   D = (1 + β)² e^{Kd} − (1 − β)² e^{−Kd},  R = (1 − β²)(e^{Kd} − e^{−Kd}) / D,  T = 4β / D,
 //   semi-infinite: R∞ = (1 − β) / (1 + β).
 // Two layers (top 1, bottom 2): R12 = R1 + T1² R2 / (1 − R1 R2), T12 = T1 T2 / (1 − R1 R2).
-// Skin: epidermis over a semi-infinite dermis, μs = km_scattering_factor · μs' (SPEC Choice 3/8).
+// Skin: epidermis over a semi-infinite dermis, μs = km_scattering_factor · μs' (docs/science.md §1.1, Choice:
+// 3/8).
 #pragma once
 
 #include "perfuse/spectral/skin_parameters.h"

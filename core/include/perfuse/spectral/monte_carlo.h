@@ -1,5 +1,5 @@
-// perfuse/spectral/monte_carlo.h — photon-packet transport in a layered slab (SPEC §1.2), equivalent
-// to MCML (Wang, Jacques & Zheng 1995).
+// perfuse/spectral/monte_carlo.h — photon-packet transport in a layered slab (docs/science.md §1.2),
+// equivalent to MCML (Wang, Jacques & Zheng 1995).
 //
 // Packets launch normal to the surface with weight 1 − Rsp; step lengths follow μt = μa + μs; each
 // interaction deposits the fraction μa/μt of the weight; directions follow Henyey–Greenstein; every

@@ -1,6 +1,6 @@
-// perfuse/spectral/monte_carlo_reflectance.h — the skin model of SPEC §1 run through monte_carlo():
-// epidermis (thickness from the parameters) over a semi-infinite dermis, both of index n, air above;
-// μs = μs' / (1 − g) in each layer.
+// perfuse/spectral/monte_carlo_reflectance.h — the skin model of docs/science.md §1 run through
+// monte_carlo(): epidermis (thickness from the parameters) over a semi-infinite dermis, both of index n, air
+// above; μs = μs' / (1 − g) in each layer.
 #pragma once
 
 #include <vector>

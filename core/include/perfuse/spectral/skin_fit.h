@@ -1,6 +1,6 @@
-// perfuse/spectral/skin_fit.h — the skin model against measured skin spectra (SPEC §1.3): per spectrum
-// the best (melanin, haemoglobin) with a free gain and the surface reflection added, and optionally the
-// structural parameters shared by the whole set.
+// perfuse/spectral/skin_fit.h — the skin model against measured skin spectra (docs/science.md §1.3): per
+// spectrum the best (melanin, haemoglobin) with a free gain and the surface reflection added, and optionally
+// the structural parameters shared by the whole set.
 //
 // Model of a measurement m(λ) (directional-hemispherical, surface reflection included):
 //   f(λ) = Rsp + (1 − Rsp) · Rd_KM(λ)     (Kubelka–Munk; Rsp = ((n − 1) / (n + 1))², 0.0278 at n = 1.4)
@@ -53,7 +53,7 @@ const char* free_parameter_name(FreeParameter parameter);
 
 struct SkinFitOptions {
   SkinModel model = SkinModel::kKubelkaMunk;
-  WavelengthGrid grid{450, 680, 5};  // the fit range (SPEC §1.3: 450–680 nm)
+  WavelengthGrid grid{450, 680, 5};  // the fit range (docs/science.md §1.3: 450–680 nm)
   std::vector<FreeParameter> free;   // shared structural parameters to fit (none: per spectrum only)
   // Bounds of the per-spectrum search (and, for Monte Carlo, the table's axes).
   LutAxis melanin{0.001, 0.6, 48, AxisSpacing::kLog};

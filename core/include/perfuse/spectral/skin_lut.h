@@ -1,10 +1,11 @@
-// perfuse/spectral/skin_lut.h — the RGB skin lookup table of SPEC §3: for a grid of melanin Cm and
+// perfuse/spectral/skin_lut.h — the RGB skin lookup table of docs/science.md §3: for a grid of melanin Cm and
 // haemoglobin Ch, the skin model's reflectance pushed through Eq 3.6 with camera × light curves.
 //
 // The table is a Map of melanin-count × haemoglobin-count pixels (x = melanin index, y = haemoglobin
 // index) with channels R, G, B, colour space "Raw" (camera RGB) and metadata (perfuse:*) naming the
 // model, skin parameters, axes, wavelength grid, camera, light, units and tool version. Values are
-// scaled so that a perfect white diffuser gives G = 1 (the scale cancels in SPEC §3's normalisation).
+// scaled so that a perfect white diffuser gives G = 1 (the scale cancels in docs/science.md §3's
+// normalisation).
 //
 // Kubelka–Munk evaluates every cell; Monte Carlo runs one white Monte Carlo per wavelength
 // (path_length_histogram.h) and reweights it for every cell.
@@ -61,8 +62,8 @@ SkinLutAxes skin_lut_axes(const image::Map& lut, std::string_view source);
 
 struct SkinLutOptions {
   SkinModel model = SkinModel::kKubelkaMunk;
-  LutAxis melanin{0.001, 0.5, 256, AxisSpacing::kLog};      // SPEC §3 default range
-  LutAxis haemoglobin{0.001, 0.1, 256, AxisSpacing::kLog};  // SPEC §3 default range
+  LutAxis melanin{0.001, 0.5, 256, AxisSpacing::kLog};      // docs/science.md §3 default range
+  LutAxis haemoglobin{0.001, 0.1, 256, AxisSpacing::kLog};  // docs/science.md §3 default range
   WavelengthGrid grid;
   MonteCarloOptions monte_carlo{1000000, 1, 0, nullptr};  // photons per wavelength (Monte Carlo only)
 };

@@ -1,9 +1,9 @@
-// perfuse/spectral/skin_presets.h — named sets of the skin model's structural parameters (SPEC §1.3) and
-// the parameter file a studio writes for its own fit.
+// perfuse/spectral/skin_presets.h — named sets of the skin model's structural parameters (docs/science.md
+// §1.3) and the parameter file a studio writes for its own fit.
 //
-// Presets: "thesis" (the thesis' values as SPEC §1 states them: SkinParameters::thesis()) and "default"
-// (the values fitted to the 50 measured NIST skin spectra of ../shared/data/skin with the Kubelka–Munk
-// model, docs/skin_fit.md; compiled in, with that provenance).
+// Presets: "thesis" (the thesis' values as docs/science.md §1 states them: SkinParameters::thesis()) and
+// "default" (the values fitted to the 50 measured NIST skin spectra of ../shared/data/skin with the
+// Kubelka–Munk model, docs/skin_fit.md; compiled in, with that provenance).
 //
 // Parameter file: a JSON object whose keys are SkinParameters' names (SkinParameters::to_string()):
 //   {"epidermis_thickness_mm": 0.1, "km_scattering_factor": 0.375, ...}

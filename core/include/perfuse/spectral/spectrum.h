@@ -12,8 +12,8 @@
 
 namespace perfuse::spectral {
 
-// A regular grid of wavelengths: first_nm, first_nm + step_nm, ..., last_nm (SPEC §1: 400–700 nm at
-// 10 nm by default; 5, 2 and 1 nm steps are allowed, as is any other range).
+// A regular grid of wavelengths: first_nm, first_nm + step_nm, ..., last_nm (docs/science.md §1: 400–700 nm
+// at 10 nm by default; 5, 2 and 1 nm steps are allowed, as is any other range).
 class WavelengthGrid {
  public:
   // 400:700:10.
@@ -72,8 +72,8 @@ class Spectrum {
 Spectrum operator*(Spectrum a, const Spectrum& b);
 Spectrum operator*(Spectrum a, double scale);
 
-// The camera integral of SPEC Eq 3.6: P = Σ_λ R(λ) · F(λ) · Δλ over the common grid (throws when the
-// grids differ). `reflectance` is dimensionless; `filter` is a combined camera × light curve.
+// The camera integral of docs/science.md Eq 3.6: P = Σ_λ R(λ) · F(λ) · Δλ over the common grid (throws when
+// the grids differ). `reflectance` is dimensionless; `filter` is a combined camera × light curve.
 double camera_integral(const Spectrum& reflectance, const Spectrum& filter);
 
 }  // namespace perfuse::spectral

@@ -131,7 +131,7 @@ class Divergence(DivergenceBase):
 
 
 def geometric_haemoglobin(neutral, beta, divergence):
-    """The geometric model per texel (SPEC §6): H = neutral + β · divergence where β and the divergence are
+    """The geometric model per texel (docs/science.md §6): H = neutral + β · divergence where β and the divergence are
     finite, the neutral elsewhere (divergence_haemoglobin.h, in float as the core computes it). Three Maps
     of one size, one channel each; the result is "haemoglobin" with the neutral's tags."""
     if neutral.channels != 1:

@@ -1,4 +1,5 @@
-// Time multiplexing recovers a known periodic signal on the fine Δ grid (SPEC §7: 22 captures, Δ = 0.5 s).
+// Time multiplexing recovers a known periodic signal on the fine Δ grid (docs/science.md §7: 22 captures, Δ =
+// 0.5 s).
 #include "perfuse/capture/time_multiplex.h"
 
 #include <gtest/gtest.h>

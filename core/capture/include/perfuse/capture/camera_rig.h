@@ -1,4 +1,5 @@
-// perfuse/capture/camera_rig.h — the geometric cameras of a capture rig (SPEC §2.4, App. B).
+// perfuse/capture/camera_rig.h — the geometric cameras of a capture rig (docs/science.md §2.4, thesis App.
+// B).
 //
 // Pinhole intrinsics fx, fy, principal point (cx, cy), zero skew; radial Brown–Conrady distortion with two
 // coefficients, x_d = x_u (1 + K1 r² + K2 r⁴) (same for y, r² = x_u² + y_u², no tangential terms);
@@ -34,7 +35,7 @@ struct Camera {
   Vec3d centre() const;
   // World → camera coordinates.
   Vec3d to_camera(const Vec3d& world) const;
-  // Normalised undistorted (x_u, y_u) → distorted (x_d, y_d), SPEC §2.4.
+  // Normalised undistorted (x_u, y_u) → distorted (x_d, y_d), docs/science.md §2.4.
   std::array<double, 2> distort(double x_u, double y_u) const;
   // The inverse, by fixed-point iteration (converges for the moderate K1, K2 of real lenses; the result
   // is refined until distort() reproduces the input to 1e-12).

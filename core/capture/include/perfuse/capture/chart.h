@@ -1,5 +1,5 @@
 // perfuse/capture/chart.h — a colour chart: its layout (rows × columns, which patches are neutral) and
-// the reference reflectance spectrum of every patch on a wavelength grid (SPEC §2.1).
+// the reference reflectance spectrum of every patch on a wavelength grid (docs/science.md §2.1).
 //
 // Sources of a chart: "colorchecker24" (built in: Ohta 1997 / ISO 17321-1, core/data/charts/), a CSV
 // file (`wavelength_nm` then one column per patch, '#' comment lines; optional header lines
@@ -31,8 +31,8 @@ struct Chart {
 
   int patch_count() const { return rows * columns; }
   const spectral::WavelengthGrid& grid() const { return reflectances.front().grid(); }
-  // The mean reflectance of a patch over the grid: the neutral reflectance that SPEC §2.1 divides a
-  // neutral patch's RGB length by.
+  // The mean reflectance of a patch over the grid: the neutral reflectance that docs/science.md §2.1 divides
+  // a neutral patch's RGB length by.
   double mean_reflectance(int patch) const;
 };
 

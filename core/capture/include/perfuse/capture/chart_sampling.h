@@ -1,9 +1,9 @@
-// perfuse/capture/chart_sampling.h — patch observations from a chart photo (SPEC §2.1, patch
+// perfuse/capture/chart_sampling.h — patch observations from a chart photo (docs/science.md §2.1, patch
 // localisation): four user points → homography → every patch centre → a square mask a fixed fraction of
 // the patch pitch → robust mean RGB and its spread, with saturated pixels counted.
 //
 // The four points are the centres of the outer corner patches, in the order top-left, top-right,
-// bottom-right, bottom-left (clockwise on the photo; SPEC's **Choice**). Bad input throws
+// bottom-right, bottom-left (clockwise on the photo; a Choice of docs/science.md §2.1). Bad input throws
 // perfuse::Error(kInvalidArgument) naming the point and what was expected.
 #pragma once
 

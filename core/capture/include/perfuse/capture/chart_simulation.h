@@ -1,5 +1,6 @@
 // perfuse/capture/chart_simulation.h — a synthetic photo of a colour chart, for evaluation and tests:
-// known layout, a perspective, uneven illumination, n-bit quantisation and the noise of SPEC Eq 3.12.
+// known layout, a perspective, uneven illumination, n-bit quantisation and the noise of docs/science.md
+// Eq 3.12.
 #pragma once
 
 #include <array>
@@ -25,7 +26,7 @@ struct ChartPhotoOptions {
   int bits = 16;                       // quantisation, 1…16
   double noise_photon = 0;             // σp of Eq 3.12 (relative to full scale)
   double noise_thermal = 0;            // σt of Eq 3.12
-  bool bayer = false;                  // noise on an RGGB mosaic, then bilinear demosaicing (SPEC §2.2)
+  bool bayer = false;  // noise on an RGGB mosaic, then bilinear demosaicing (docs/science.md §2.2)
   std::uint64_t seed = 1;
 };
 

@@ -29,9 +29,9 @@ image::Map plot_curves(const std::vector<PlotSeries>& series, const std::string&
 // top-left at (x, y); returns its width in pixels. For figure labels elsewhere (inversion heatmaps).
 int draw_text(image::Map& rgb, int x, int y, const std::string& text, const std::array<float, 3>& colour);
 
-// A false-colour map of a field over a chart's patch grid (the irradiance of SPEC §2.1) with a scale bar:
-// field(x, y) in patches (x = column + ½ at a patch centre), each patch outlined and labelled with its
-// value from patch_values (row by row), the `marked` patches (the neutral ones) outlined thick in white.
+// A false-colour map of a field over a chart's patch grid (the irradiance of docs/science.md §2.1) with a
+// scale bar: field(x, y) in patches (x = column + ½ at a patch centre), each patch outlined and labelled with
+// its value from patch_values (row by row), the `marked` patches (the neutral ones) outlined thick in white.
 // Throws Error(kInvalidArgument) when patch_values (or a non-empty marked) is not rows × columns long.
 image::Map plot_chart_field(int rows, int columns, const std::function<double(double, double)>& field,
                             const std::vector<double>& patch_values, const std::vector<bool>& marked,

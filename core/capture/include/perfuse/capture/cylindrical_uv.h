@@ -1,11 +1,12 @@
-// perfuse/capture/cylindrical_uv.h — the axis-aligned head and its cylindrical UV map (SPEC §5, §8.2.1).
+// perfuse/capture/cylindrical_uv.h — the axis-aligned head and its cylindrical UV map (docs/science.md §5,
+// thesis §8.2.1).
 //
 // The neutral frame is put on the axes with the head's long axis as +y and its face towards +z: the
 // centroid goes to the origin, +y is the principal axis of largest variance (signed to agree with the
 // cameras' mean up direction), +z the mean direction from the centroid to the given cameras' centres
 // with its +y part removed (the cameras that look at the face: for a rig all around the head, name the
 // frontal one). The cylindrical map of the axis-aligned head is
-// u = (y − y_min) / (y_max − y_min), v = atan2(x, z) / 2π + 1/2 (SPEC: u = y, v = atan2(x, z) / 2π,
+// u = (y − y_min) / (y_max − y_min), v = atan2(x, z) / 2π + 1/2 (Eq 8.2–8.3: u = y, v = atan2(x, z) / 2π,
 // shifted into [0, 1]; the seam v = 0 | 1 is at the back of the head, −z). A face crossing the seam is
 // written twice, once on each side, so both borders of the map are filled.
 #pragma once

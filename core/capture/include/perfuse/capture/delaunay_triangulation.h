@@ -1,6 +1,7 @@
 // perfuse/capture/delaunay_triangulation.h — the Delaunay triangulation of 2-D points and Sibson's
-// natural neighbour coordinates over it (SPEC §3: natural neighbour interpolation of the normalised skin
-// table; thesis §3.4.1, [Sib81]). Implemented here: CGAL's is GPL and serves only as a bench peer.
+// natural neighbour coordinates over it (docs/science.md §3: natural neighbour interpolation of the
+// normalised skin table; thesis §3.4.1, [Sib81]). Implemented here: CGAL's is GPL and serves only as a bench
+// peer.
 //
 // Robustness: the points are snapped to an integer lattice of 2^22 steps over their bounding box and every
 // predicate (orientation, in-circle) is evaluated exactly in 64/128-bit integers, so the Bowyer–Watson

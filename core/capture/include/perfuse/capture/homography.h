@@ -1,5 +1,5 @@
 // perfuse/capture/homography.h — the projective transform between two planes, from four point pairs
-// (SPEC §2.1, patch localisation: chart grid coordinates → image pixels).
+// (docs/science.md §2.1, patch localisation: chart grid coordinates → image pixels).
 #pragma once
 
 #include <array>

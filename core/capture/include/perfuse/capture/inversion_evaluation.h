@@ -1,7 +1,7 @@
-// perfuse/capture/inversion_evaluation.h — the thesis' evaluation of chromophore inversion (SPEC §3,
-// thesis §3.4.2 and §3.5): a synthetic photo that samples (melanin, haemoglobin) between the LUT's cells,
-// camera effects applied to it (SPEC §2.2), and relative errors against the truth, over (m, h) and as
-// median / 95th percentile outside flagged pixels.
+// perfuse/capture/inversion_evaluation.h — the thesis' evaluation of chromophore inversion (docs/science.md
+// §3, thesis §3.4.2 and §3.5): a synthetic photo that samples (melanin, haemoglobin) between the LUT's cells,
+// camera effects applied to it (docs/science.md §2.2), and relative errors against the truth, over (m, h) and
+// as median / 95th percentile outside flagged pixels.
 #pragma once
 
 #include <cstdint>
@@ -26,8 +26,8 @@ SupersampledSkinImage supersampled_skin_image(const spectral::SkinLutAxes& axes,
                                               const spectral::SkinParameters& skin,
                                               const spectral::CameraResponse& filters, int factor);
 
-// Camera effects on a linear photo (SPEC §2.2): first × `exposure` (so the brightest channel sits below
-// full scale), then the effect, then ÷ `exposure` again.
+// Camera effects on a linear photo (docs/science.md §2.2): first × `exposure` (so the brightest channel sits
+// below full scale), then the effect, then ÷ `exposure` again.
 struct CameraEffect {
   std::string name = "ideal";
   int bits = 0;            // 0: float (no quantisation); else n-bit quantisation with clamping

@@ -1,6 +1,6 @@
-// perfuse/capture/inversion_plots.h — pictures of chromophore inversion (SPEC §3): false-colour previews
-// of melanin / haemoglobin maps, relative-error heatmaps over (melanin, haemoglobin) with a colour bar
-// (thesis Fig 3.12, 3.14–3.17), and the skin manifold in RGB and normalised space with its folds (Fig
+// perfuse/capture/inversion_plots.h — pictures of chromophore inversion (docs/science.md §3): false-colour
+// previews of melanin / haemoglobin maps, relative-error heatmaps over (melanin, haemoglobin) with a colour
+// bar (thesis Fig 3.12, 3.14–3.17), and the skin manifold in RGB and normalised space with its folds (Fig
 // 3.13). Every picture is a linear RGB Map for an 8-bit PNG.
 #pragma once
 

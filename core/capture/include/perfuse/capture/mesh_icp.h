@@ -1,4 +1,5 @@
-// perfuse/capture/mesh_icp.h — rigid alignment of a frame's mesh to the neutral frame (SPEC §5, §8.2.1).
+// perfuse/capture/mesh_icp.h — rigid alignment of a frame's mesh to the neutral frame (docs/science.md §5,
+// thesis §8.2.1).
 //
 // Point-to-plane ICP (Chen & Medioni): each source point is paired with its closest point on the target
 // mesh (an Embree point query over the target's triangles) and that triangle's normal; pairs farther

@@ -1,4 +1,5 @@
-// perfuse/capture/mesh_refinement.h — photometric refinement of a frame's mesh (SPEC §5, thesis §7.3.1).
+// perfuse/capture/mesh_refinement.h — photometric refinement of a frame's mesh (docs/science.md §5, thesis
+// §7.3.1).
 //
 // Per vertex X with unit normal n, the most face-on camera that sees it (Embree visibility, n · v >
 // min_cosine) is the primary. A square patch of patch_size × patch_size pixels around X's projection in

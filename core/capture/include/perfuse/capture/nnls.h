@@ -1,8 +1,8 @@
 // perfuse/capture/nnls.h — non-negative least squares: x = argmin ‖A x − b‖² subject to x ≥ 0.
 //
 // Lawson & Hanson's active-set algorithm (Solving Least Squares Problems, 1974, ch. 23), with each
-// passive-set subproblem solved by a column-pivoting QR. Used by the Finlayson–Hubel solver (SPEC §2.1,
-// Eq 3.10) for each channel's curve. Header uses Eigen: link Eigen3::Eigen to include it.
+// passive-set subproblem solved by a column-pivoting QR. Used by the Finlayson–Hubel solver (docs/science.md
+// §2.1, Eq 3.10) for each channel's curve. Header uses Eigen: link Eigen3::Eigen to include it.
 #pragma once
 
 #include <Eigen/Dense>

@@ -1,4 +1,4 @@
-// perfuse/capture/raw_development.h — a recorded raw frame to a linear image (SPEC §2.2, §2.3).
+// perfuse/capture/raw_development.h — a recorded raw frame to a linear image (docs/science.md §2.2, §2.3).
 //
 // The recorder stores the sensor's data numbers unscaled in 16-bit TIFFs (raw_tiff.h); image::read_map
 // normalises them by 65535. Developing a frame: subtract the dark model of `perfuse dark fit`

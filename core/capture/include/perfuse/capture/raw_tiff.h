@@ -5,8 +5,8 @@
 // sensor's data numbers as the camera delivered them — not rescaled: a 12-bit camera's white is 4095
 // (read_map, which divides by 65535, gives 4095 / 65535). 8-bit formats are widened to 16 bits, values
 // unchanged. Bayer mosaics stay mosaics (the pattern is in the manifest and in the description), so dark
-// frames can be subtracted before demosaicing (SPEC §2.3). The ImageDescription tag holds one line of
-// JSON with the frame's metadata (camera, frame id, timestamps, exposure, gain, temperature).
+// frames can be subtracted before demosaicing (docs/science.md §2.3). The ImageDescription tag holds one line
+// of JSON with the frame's metadata (camera, frame id, timestamps, exposure, gain, temperature).
 //
 // This writer, rather than image::write_map, because a Map is float: converting 5 Mpixel frames to float
 // and back costs more CPU per frame than a two-core recorder can spare at 60 frames a second.

@@ -1,4 +1,5 @@
-// perfuse/capture/session_manifest.h — a capture session to process: cameras, frames, meshes (SPEC §5).
+// perfuse/capture/session_manifest.h — a capture session to process: cameras, frames, meshes (docs/science.md
+// §5).
 //
 // A session is a folder holding `perfuse_session.json` (schema "perfuse.session", schema_version 1) and
 // the files it names, every path relative to the folder and inside it:
@@ -10,7 +11,7 @@
 //     "camera_rig": {"format": "colmap", "path": "rig"},   (folder with cameras.txt, images.txt)
 //                or {"format": "opencv", "path": "rig.yml"}
 //     "calibration": "camera.json",                  (optional: `perfuse calibrate`'s camera × light)
-//     "lookup_table": "skin_lut.exr",                (optional: the RGB skin LUT of SPEC §3)
+//     "lookup_table": "skin_lut.exr",                (optional: the RGB skin LUT of docs/science.md §3)
 //     "frames": [ {"id": 1, "mesh": "meshes/0001.obj",
 //                  "images": {"cam0": "images/cam0/0001.exr", ...}}, ... ]
 //   }

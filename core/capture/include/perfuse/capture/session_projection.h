@@ -1,4 +1,5 @@
-// perfuse/capture/session_projection.h — camera images of one frame into UV space (SPEC §5, §8.2.2).
+// perfuse/capture/session_projection.h — camera images of one frame into UV space (docs/science.md §5, thesis
+// §8.2.2).
 //
 // Per texel (texel (x, y) centred at u = (x + 0.5) / W, v = 1 − (y + 0.5) / H, see rasterize_uv.h) the
 // surface point P and interpolated normal n come from the frame's mesh and its UVs. A camera sees P when
@@ -32,7 +33,7 @@ namespace perfuse::capture {
 
 struct ProjectionOptions {
   int width = 2048, height = 2048;  // UV map size
-  int max_views = 3;                // k of the Unstructured Lumigraph blend (SPEC §8.2.2: 3)
+  int max_views = 3;                // k of the Unstructured Lumigraph blend (thesis §8.2.2: 3)
   double weight_power = 4.0;        // p in r = (n · v)^p
   double min_cosine =
       0.3;          // views more grazing than this (72.5°) are not used: their samples straddle silhouettes
@@ -55,7 +56,7 @@ struct ProjectionStats {
 // (geometry).
 struct ProjectedFrame {
   image::Map colour;    // the images' channels, blended
-  image::Map geometry;  // X, Y, Z: the geometry image G of SPEC §8.2.2 (the mesh's units)
+  image::Map geometry;  // X, Y, Z: the geometry image G of thesis §8.2.2 (the mesh's units)
   image::Map normal;    // NX, NY, NZ: interpolated unit normals
   image::Map views;     // "views" (cameras blended, 0 … max_views), "best_camera" (index, −1 none)
   ProjectionStats stats;
@@ -74,14 +75,14 @@ ProjectedFrame project_frame(const geometry::Mesh& mesh, const geometry::UvRaste
 geometry::UvRaster projection_raster(const geometry::Mesh& mesh, const ProjectionOptions& options);
 bool same_uv_layout(const geometry::Mesh& a, const geometry::Mesh& b);
 
-// The seam for per-texel work on the projected colour (for example the chromophore inversion of SPEC §3,
-// which adds haemoglobin, melanin and replaces irradiance): given the frame, it returns extra maps whose
-// channels are written beside the frame's own. A map it returns with a channel named like one of the
-// frame's own (e.g. "irradiance") replaces that channel.
+// The seam for per-texel work on the projected colour (for example the chromophore inversion of
+// docs/science.md §3, which adds haemoglobin, melanin and replaces irradiance): given the frame, it returns
+// extra maps whose channels are written beside the frame's own. A map it returns with a channel named like
+// one of the frame's own (e.g. "irradiance") replaces that channel.
 using ProjectedFrameStep = std::function<std::vector<image::Map>(const ProjectedFrame& frame)>;
 
-// The irradiance without an inversion step: SPEC §3's shading d = |o| / |k(m, h)| with |k| taken as 1,
-// i.e. the length of the projected colour vector (one channel "irradiance"; NaN where unseen).
+// The irradiance without an inversion step: docs/science.md §3's shading d = |o| / |k(m, h)| with |k| taken
+// as 1, i.e. the length of the projected colour vector (one channel "irradiance"; NaN where unseen).
 image::Map colour_magnitude_irradiance(const ProjectedFrame& frame);
 
 // Writes the frame as one EXR (atomically): the colour channels, "irradiance", geometry "X", "Y", "Z",
@@ -97,7 +98,7 @@ struct SessionProjectionOptions {
   // "mesh": the meshes' own UVs, G in the rig's coordinates. "cylindrical": each frame's mesh is aligned
   // to the session's first frame by ICP and the first frame to the axes (cylindrical_uv.h, facing the
   // camera `facing_camera`, or the mean of all cameras when empty); the UVs are the cylindrical map of
-  // the aligned mesh and G is written in the aligned coordinates (SPEC §5, §8.2.1).
+  // the aligned mesh and G is written in the aligned coordinates (docs/science.md §5, thesis §8.2.1).
   std::string uv = "mesh";
   std::string facing_camera;
 };

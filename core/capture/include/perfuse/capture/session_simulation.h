@@ -1,4 +1,5 @@
-// perfuse/capture/session_simulation.h — a synthetic capture session with known ground truth (SPEC §5).
+// perfuse/capture/session_simulation.h — a synthetic capture session with known ground truth (docs/science.md
+// §5).
 //
 // A known textured mesh (a bumpy head-sized ellipsoid, 10 cm radius, latitude–longitude UVs with a seam
 // at u = 0 | 1) moves rigidly from frame to frame by a known transform and is rendered with Embree ray

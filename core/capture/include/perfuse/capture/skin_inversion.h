@@ -1,4 +1,4 @@
-// perfuse/capture/skin_inversion.h — chromophore inversion (SPEC §3, thesis §3.4): a calibrated,
+// perfuse/capture/skin_inversion.h — chromophore inversion (docs/science.md §3, thesis §3.4): a calibrated,
 // cross-polarised photo → per-pixel melanin, haemoglobin, shading d and a confidence map.
 //
 // Both the skin LUT (perfuse/spectral/skin_lut.h) and each pixel o = d · k are normalised to remove d:

@@ -1,4 +1,4 @@
-// perfuse/capture/skin_photo_simulation.h — a synthetic cross-polarised photo of skin (SPEC §3 run
+// perfuse/capture/skin_photo_simulation.h — a synthetic cross-polarised photo of skin (docs/science.md §3 run
 // forwards): per pixel, the Kubelka–Munk reflectance of its melanin and haemoglobin fractions exactly
 // (no lookup table), through camera × light (Eq 3.6), times a shading factor, then the noise of Eq 3.12
 // and n-bit quantisation. The ground truth for the inversion's evaluation and for the bundled sample.

@@ -1,11 +1,12 @@
 // perfuse/capture/spectral_calibration.h — the combined camera × light curves from chart observations:
-// the Finlayson–Hubel solver (SPEC §2.1, Eq 3.7 and 3.10) with uneven-illumination correction (§3.2.5).
+// the Finlayson–Hubel solver (docs/science.md §2.1, Eq 3.7 and 3.10) with uneven-illumination correction
+// (thesis §3.2.5).
 //
 // Per channel c: minimise ‖D f − P_c‖² + ‖σ' S f‖² + ‖α' M f‖² subject to f ≥ 0 (NNLS), where
 // D = Rᵀ Δλ (n patches × l wavelengths), S the second-difference operator, M the rows of the clamped
 // ends. The weights are made dimensionless: σ' = σ · d / √6 and α' = α · d, d the RMS row norm of D, so
 // σ = 1 weighs a unit second difference as much as an average patch. The result is proportional to the
-// true curves (the scale cancels in §3's normalisation).
+// true curves (the scale cancels in the normalisation of docs/science.md §3.2).
 #pragma once
 
 #include <array>
@@ -24,7 +25,8 @@ enum class IlluminationModel {
   // kSpring where the neutral patches surround the grid (in its first and last rows and columns), else
   // kSurface.
   kAuto,
-  // SPEC §2.1: |RGB| / neutral reflectance at the neutral patches, spring-interpolated over the grid (then
+  // docs/science.md §2.1: |RGB| / neutral reflectance at the neutral patches, spring-interpolated over the
+  // grid (then
   // refined at the neutral patches with the curves found). Extrapolates badly from neutral patches in one
   // row (the ColorChecker 24).
   kSpring,
@@ -47,8 +49,8 @@ struct CalibrationOptions {
   // from the neutral patches (estimate_gamma; `perfuse calibrate`'s default).
   std::optional<double> gamma = 1.0;
   IlluminationModel illumination_model = IlluminationModel::kAuto;
-  // Refinements of the neutral patches' irradiance with the curves found (0: the SPEC's |RGB| / mean
-  // neutral reflectance only). Each costs one solve (the last one with cross-validation).
+  // Refinements of the neutral patches' irradiance with the curves found (0: docs/science.md §2.1's |RGB| /
+  // mean neutral reflectance only). Each costs one solve (the last one with cross-validation).
   int illumination_iterations = 3;
   std::vector<double> sigma_candidates;  // empty: 1e-4 … 10 in steps of ×√10
   int folds = 8;

@@ -1,6 +1,6 @@
 // perfuse/capture/spring_interpolation.h — fill unknown values on a grid by springs between grid
-// neighbours (SPEC §2.1, uneven illumination): minimise Σ over 4-neighbour pairs (V_a − V_b)² with the
-// known values held fixed, a sparse linear least-squares problem (the graph Laplacian on the unknowns).
+// neighbours (docs/science.md §2.1, uneven illumination): minimise Σ over 4-neighbour pairs (V_a − V_b)² with
+// the known values held fixed, a sparse linear least-squares problem (the graph Laplacian on the unknowns).
 #pragma once
 
 #include <vector>

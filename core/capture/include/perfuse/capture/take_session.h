@@ -1,4 +1,4 @@
-// perfuse/capture/take_session.h — a recorder take handed to the session tools (SPEC §5, §7).
+// perfuse/capture/take_session.h — a recorder take handed to the session tools (docs/science.md §5, §7).
 //
 // `perfuse capture record` writes a take: session.json (schema "perfuse.capture.session",
 // docs/capture_recorder.md), one folder of raw 16-bit TIFF frames per camera and their index.csv. The

@@ -1,4 +1,5 @@
-// perfuse/capture/time_multiplex.h — reordering out-of-phase captures into one period (SPEC §7, §3.7).
+// perfuse/capture/time_multiplex.h — reordering out-of-phase captures into one period (docs/science.md §7,
+// thesis §3.7).
 //
 // A subject repeats an expression with period T while the rig captures every P seconds, P slightly off a
 // multiple of T. Capture i, taken at t_i = i P, shows the expression at phase φ_i = t_i mod T; sorted by

@@ -1,4 +1,5 @@
-// perfuse/capture/uv_flow.h — tracking UV frames to the first one by dense optical flow (SPEC §5, §8.2.3).
+// perfuse/capture/uv_flow.h — tracking UV frames to the first one by dense optical flow (docs/science.md §5,
+// thesis §8.2.3).
 //
 // The flow between consecutive UV frames is OpenCV's DIS optical flow (Kroeger et al. 2016, Debian's
 // libopencv-video); the per-frame flows are composed so every frame is aligned to frame 0. Flow maps
