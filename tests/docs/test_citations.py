@@ -2,6 +2,7 @@
 resolves to docs/science.md (scripts/check_citations.py does the reading; these tests run it, and first
 check that it catches what it must on text made here)."""
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -91,8 +92,12 @@ def test_every_citation_in_the_repository_resolves():
 
 
 def test_every_citation_in_the_help_resolves():
+    # docs/cli.md is every verb's --help, generated (the test cli_reference fails when the two differ, and
+    # walking the ~50 verbs again here would cost most of a minute); the top-level help is read live.
+    found = cc.check_text((ROOT / "docs" / "cli.md").read_text(encoding="utf-8"), "docs/cli.md", SCIENCE)
     perfuse = os.environ.get("PERFUSE_CLI")
-    if not perfuse or not Path(perfuse).exists():
-        pytest.skip("PERFUSE_CLI (the built `perfuse`) is not set; ctest sets it")
-    found = cc.check_help(SCIENCE, perfuse)
+    if perfuse and Path(perfuse).exists():
+        top = subprocess.run([perfuse, "--help"], capture_output=True, text=True, check=True).stdout
+        assert "docs/science.md §" in top  # the verbs' one-line summaries cite it
+        found += cc.check_text(top, "perfuse --help", SCIENCE)
     assert found == [], "\n" + "\n".join(found)
