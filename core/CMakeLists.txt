@@ -10,26 +10,93 @@ configure_file(src/color/builtin_config.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/gener
 configure_file(src/base/version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/version.cpp @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/ocio/perfuse.ocio)
 
-add_library(perfuse_core STATIC
-  ${CMAKE_CURRENT_BINARY_DIR}/generated/version.cpp
-  ${CMAKE_CURRENT_BINARY_DIR}/generated/builtin_config.cpp)
+# The modules, each its own target (an OBJECT library perfuse_<module>) with its declared dependencies:
+# base <- image <- color <- spectral; image <- geometry; image <- blend <- rig (docs/architecture.md,
+# "Layers"; the test module_layers checks the picture against these targets). A module's include path
+# holds only its own and its dependencies' public headers (a folder of links per module,
+# <build>/core/module_include/<module>/perfuse/<dependency>), so an upward include fails to compile;
+# its private headers stay in src/<module>/. perfuse_core, the static library everything links, is the
+# modules' objects together; libperfuse.so and the host runtime are built from it and from the same
+# sources as before.
+set(PERFUSE_MODULES base image color spectral geometry blend rig)
+set(PERFUSE_MODULE_DEPENDS_base "")
+set(PERFUSE_MODULE_DEPENDS_image base)
+set(PERFUSE_MODULE_DEPENDS_color image)
+set(PERFUSE_MODULE_DEPENDS_spectral color)
+set(PERFUSE_MODULE_DEPENDS_geometry image)
+set(PERFUSE_MODULE_DEPENDS_blend image)
+set(PERFUSE_MODULE_DEPENDS_rig blend)
+# Third-party libraries each module compiles against (what perfuse_core linked before, split by user).
+set(PERFUSE_MODULE_LIBRARIES_base fmt::fmt Threads::Threads)
+set(PERFUSE_MODULE_LIBRARIES_image OpenImageIO::OpenImageIO fmt::fmt)
+set(PERFUSE_MODULE_LIBRARIES_color OpenColorIO::OpenColorIO fmt::fmt)
+set(PERFUSE_MODULE_LIBRARIES_spectral fmt::fmt)
+set(PERFUSE_MODULE_LIBRARIES_geometry fmt::fmt)
+set(PERFUSE_MODULE_LIBRARIES_blend fmt::fmt)
+set(PERFUSE_MODULE_LIBRARIES_rig fmt::fmt)
+
+# perfuse_module_closure(module out): the module and every module below it.
+function(perfuse_module_closure module out)
+  set(closure ${module})
+  foreach(dependency IN LISTS PERFUSE_MODULE_DEPENDS_${module})
+    perfuse_module_closure(${dependency} below)
+    list(APPEND closure ${below})
+  endforeach()
+  list(REMOVE_DUPLICATES closure)
+  set(${out} ${closure} PARENT_SCOPE)
+endfunction()
+
+add_library(perfuse_core STATIC)
 # Each module lists its own sources in src/<module>/sources.cmake, so adding a module touches only its
 # own folder. perfuse_module_sources(RUNTIME ... CORE_ONLY ... RUNTIME_ONLY ...): RUNTIME sources go into
-# perfuse_core and the host runtime, CORE_ONLY into perfuse_core, RUNTIME_ONLY into the host runtime (the
-# std::thread and compiled-in OpenEXR implementations of what perfuse_core does with oneTBB and
-# OpenImageIO). A module with no host-runtime part calls target_sources(perfuse_core ...) directly.
-# Layers: base <- image <- color <- ...
+# the module (so perfuse_core) and the host runtime, CORE_ONLY into the module, RUNTIME_ONLY into the host
+# runtime (the std::thread and compiled-in OpenEXR implementations of what perfuse_core does with oneTBB
+# and OpenImageIO). A module with no host-runtime part calls target_sources(${PERFUSE_MODULE_TARGET} ...)
+# directly; its third-party libraries go on ${PERFUSE_MODULE_TARGET} too.
 set(PERFUSE_RUNTIME_SOURCES "")
 macro(perfuse_module_sources)
   cmake_parse_arguments(PERFUSE_MODULE "" "" "RUNTIME;CORE_ONLY;RUNTIME_ONLY" ${ARGN})
-  target_sources(perfuse_core PRIVATE ${PERFUSE_MODULE_RUNTIME} ${PERFUSE_MODULE_CORE_ONLY})
+  target_sources(${PERFUSE_MODULE_TARGET} PRIVATE ${PERFUSE_MODULE_RUNTIME} ${PERFUSE_MODULE_CORE_ONLY})
   list(APPEND PERFUSE_RUNTIME_SOURCES ${PERFUSE_MODULE_RUNTIME} ${PERFUSE_MODULE_RUNTIME_ONLY})
 endmacro()
-foreach(module base image color spectral geometry blend rig)
+foreach(module IN LISTS PERFUSE_MODULES)
+  set(PERFUSE_MODULE_TARGET perfuse_${module})
+  add_library(${PERFUSE_MODULE_TARGET} OBJECT)
+  set(root ${CMAKE_CURRENT_BINARY_DIR}/module_include/${module})
+  file(REMOVE_RECURSE ${root})
+  file(MAKE_DIRECTORY ${root}/perfuse)
+  perfuse_module_closure(${module} visible)
+  foreach(header_module IN LISTS visible)
+    file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/include/perfuse/${header_module} ${root}/perfuse/${header_module}
+         SYMBOLIC)
+  endforeach()
+  target_include_directories(${PERFUSE_MODULE_TARGET} PUBLIC ${root})
+  foreach(dependency IN LISTS PERFUSE_MODULE_DEPENDS_${module})
+    target_link_libraries(${PERFUSE_MODULE_TARGET} PUBLIC perfuse_${dependency})
+  endforeach()
+  target_link_libraries(${PERFUSE_MODULE_TARGET} PRIVATE ${PERFUSE_MODULE_LIBRARIES_${module}})
+  target_compile_options(${PERFUSE_MODULE_TARGET} PRIVATE -Wall -Wextra)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${module}/sources.cmake)
     include(src/${module}/sources.cmake)
   endif()
+  target_sources(perfuse_core PRIVATE $<TARGET_OBJECTS:${PERFUSE_MODULE_TARGET}>)
 endforeach()
+target_sources(perfuse_base PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated/version.cpp)
+# oneTBB is in base's interface (parallel.h's oneTBB backend), as it is in perfuse_core's.
+target_link_libraries(perfuse_base PUBLIC TBB::tbb)
+target_sources(perfuse_color PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated/builtin_config.cpp)
+# The modules' declared dependencies as built, for the test that checks docs/architecture.md against them.
+set(PERFUSE_MODULE_GRAPH "")
+foreach(module IN LISTS PERFUSE_MODULES)
+  get_target_property(linked perfuse_${module} LINK_LIBRARIES)
+  list(FILTER linked INCLUDE REGEX "^perfuse_")
+  list(TRANSFORM linked REPLACE "^perfuse_" "")
+  list(JOIN linked " " linked)
+  string(APPEND PERFUSE_MODULE_GRAPH "${module}: ${linked}\n")
+endforeach()
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/module_graph.txt "${PERFUSE_MODULE_GRAPH}")
+set(PERFUSE_MODULE_GRAPH_FILE ${CMAKE_CURRENT_BINARY_DIR}/module_graph.txt CACHE INTERNAL "")
+
 add_library(perfuse::core ALIAS perfuse_core)
 set_target_properties(perfuse_core PROPERTIES EXPORT_NAME core)
 target_include_directories(perfuse_core PUBLIC
@@ -37,7 +104,8 @@ target_include_directories(perfuse_core PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(perfuse_core
   PUBLIC TBB::tbb
-  PRIVATE OpenImageIO::OpenImageIO OpenColorIO::OpenColorIO fmt::fmt Threads::Threads)
+  PRIVATE OpenImageIO::OpenImageIO OpenColorIO::OpenColorIO fmt::fmt Threads::Threads Eigen3::Eigen
+          nlohmann_json::nlohmann_json ${OPENSUBDIV_OSDCPU_LIBRARY})
 target_compile_options(perfuse_core PRIVATE -Wall -Wextra)
 
 add_library(perfuse SHARED c_api/perfuse_c.cpp c_api/perfuse_c_color.cpp)

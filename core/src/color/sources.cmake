@@ -1,1 +1,1 @@
-target_sources(perfuse_core PRIVATE ${CMAKE_CURRENT_LIST_DIR}/color_config.cpp)
+target_sources(${PERFUSE_MODULE_TARGET} PRIVATE ${CMAKE_CURRENT_LIST_DIR}/color_config.cpp)

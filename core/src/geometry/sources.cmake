@@ -19,5 +19,5 @@ perfuse_module_sources(
 # OpenSubdiv (Far) stays private: its headers never appear in Perfuse's. perfuse_opensubdiv is not in
 # the export set, so the library and include folder it names are linked by path (a static perfuse_core
 # hands the path on to whoever links it, installed or not).
-target_include_directories(perfuse_core PRIVATE ${OPENSUBDIV_INCLUDE_DIR})
-target_link_libraries(perfuse_core PRIVATE ${OPENSUBDIV_OSDCPU_LIBRARY})
+target_include_directories(${PERFUSE_MODULE_TARGET} PRIVATE ${OPENSUBDIV_INCLUDE_DIR})
+target_link_libraries(${PERFUSE_MODULE_TARGET} PRIVATE ${OPENSUBDIV_OSDCPU_LIBRARY})

@@ -11,7 +11,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
              ${PERFUSE_SPECTRA_DIR}/cie1931_2deg_observer.csv
              ${PERFUSE_SPECTRA_DIR}/cie_illuminants.csv)
 
-target_sources(perfuse_core PRIVATE
+target_sources(${PERFUSE_MODULE_TARGET} PRIVATE
   ${CMAKE_CURRENT_BINARY_DIR}/generated/builtin_spectra.cpp
   ${CMAKE_CURRENT_LIST_DIR}/spectrum.cpp
   ${CMAKE_CURRENT_LIST_DIR}/spectral_table.cpp
@@ -29,4 +29,4 @@ target_sources(perfuse_core PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/albedo.cpp
   ${CMAKE_CURRENT_LIST_DIR}/skin_presets.cpp
   ${CMAKE_CURRENT_LIST_DIR}/skin_fit.cpp)
-target_link_libraries(perfuse_core PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_link_libraries(${PERFUSE_MODULE_TARGET} PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
