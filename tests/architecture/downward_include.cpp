@@ -5,4 +5,6 @@
 #include "perfuse/image/map.h"
 #include "perfuse/rig/rig.h"
 
-int perfuse_layer_probe_downward() { return 0; }
+int perfuse_layer_probe_downward() {
+  return 0;
+}
