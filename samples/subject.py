@@ -46,7 +46,7 @@ HAEMOGLOBIN_REGIONS = [
     ("neck and scalp", [(0.0, -13.0, 2.0), (0.0, 13.0, 0.0)], (8.0, 3.5, 8.0), -0.25),
 ]
 # β (haemoglobin per unit surface divergence): positive over most of the face (stretched skin fills,
-# compressed skin drains), negative where muscles bunch the skin into bulges that fill (SPEC §7, §6).
+# compressed skin drains), negative where muscles bunch the skin into bulges that fill (docs/science.md §7, §6).
 # (name, centres, half-axes (cm), strength: the share of BETA_BUNCH at the centre)
 BUNCHING_REGIONS = [
     ("cheeks (malar fat pads, zygomatic bulge)", [(4.0, -1.2, 9.3), (-4.0, -1.2, 9.3)], (1.9, 2.1, 2.4), 1.0),
@@ -56,7 +56,7 @@ BUNCHING_REGIONS = [
 ]
 
 # Physiological states (docs/rig.md "States"): a per-texel gain on the haemoglobin, G = 1 + base +
-# Σ amount · bump over facial regions (bumps as above, ≈ 1 at a region's centre). The thesis (§3.5,
+# Σ amount · bump over facial regions (bumps as above, ≈ 1 at a region's centre). The thesis (thesis §3.7,
 # Fig 3.22; Fig 5.3) measured exercise (nine flights of stairs) and alcohol (500 ml of beer over an hour)
 # at five points and found the rise "distinctly different" from point to point, "not a scalar rise across
 # the face"; it gives no per-region numbers we can use. Every number below is the project's illustrative

@@ -1,7 +1,7 @@
 // perfuse dark fit (FRAMES... --temperatures T,... | --series DARK/dark_series.csv [--camera NAME]) --out
 // dark.exr; perfuse dark subtract RAW --dark dark.exr --temperature T --out OUT — the sensor's dark signal
-// against temperature (SPEC §2.3), subtracted from raw frames before demosaicing. --series reads the
-// frame list and temperatures `capture dark` writes.
+// against temperature (docs/science.md §2.3), subtracted from raw frames before demosaicing. --series reads
+// the frame list and temperatures `capture dark` writes.
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -16,6 +16,7 @@
 #include "checked_inputs.h"
 #include "output_flags.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/file_kind.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/capture/dark_current.h"
 #include "perfuse/image/io.h"
@@ -56,6 +57,11 @@ void read_dark_series(const std::string& path, const std::string& camera, std::v
   std::string line;
   std::getline(in, line);
   if (line.rfind("camera,image,temperature_c", 0) != 0) {
+    std::vector<std::string> header;
+    std::stringstream cells(line);
+    for (std::string cell; std::getline(cells, cell, ',');)
+      header.push_back(cell);
+    check_file_kind(path, csv_kind_of(header), {"dark_series"}, "dark fit --series");
     throw Error(ErrorCode::kFileRead,
                 fmt::format("--series {}: expected the header camera,image,temperature_c,... of the "
                             "dark_series.csv `capture dark` writes, got \"{}\"",
@@ -147,7 +153,8 @@ void run_dark_subtract(const DarkOptions& options) {
 }
 
 Run add_dark(CLI::App& app) {
-  CLI::App* verb = app.add_subcommand("dark", "Dark current against sensor temperature (SPEC 2.3)");
+  CLI::App* verb =
+      app.add_subcommand("dark", "Dark current against sensor temperature (docs/science.md §2.3)");
   verb->require_subcommand(1);
   auto options = std::make_shared<DarkOptions>();
   CLI::App* fit = verb->add_subcommand("fit", "Per-pixel N = S T + B from lens-cap frames");

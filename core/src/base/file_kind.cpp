@@ -29,6 +29,10 @@ const std::vector<FileKind>& file_kinds() {
       {"rig", "an appearance rig", "", "`rig build`"},
       {"session", "a capture session", "(perfuse_session.json)", "`session from-take` or `session simulate`"},
       {"take", "a recorder take", "(session.json)", "`capture record`"},
+      {"weights_curve", "a weights curve", "(CSV frame,<expression>,...)", ""},
+      {"camera_curves", "a camera sensitivity table", "(CSV wavelength_nm,R,G,B)", ""},
+      {"spectra", "a spectral table", "(CSV wavelength_nm,<name>,...)", ""},
+      {"dark_series", "a dark-frame series", "(CSV camera,image,temperature_c,...)", "`capture dark`"},
   };
   return kinds;
 }
@@ -49,16 +53,36 @@ std::string file_kind_of(std::string_view kind_attribute, const std::vector<std:
     if (find_file_kind(kind_attribute)) return std::string(kind_attribute);
     // The prose of Perfuse before kinds were names.
     static const std::pair<std::string_view, std::string_view> legacy[] = {
-        {"skin RGB lookup table (SPEC 3)", "skin_table"},
+        {"skin RGB lookup table (SPEC 3)", "skin_table"},  // old prose: not a citation
         {"albedo lookup table (x = melanin, y = haemoglobin)", "albedo_lut"},
         {"albedo from melanin and haemoglobin maps", "albedo"},
-        {"simulated cross-polarised skin photo (Kubelka-Munk, SPEC 3)", "skin_photo"},
+        {"simulated cross-polarised skin photo (Kubelka-Munk, SPEC 3)", "skin_photo"},  // not a citation
     };
     for (const auto& [prose, name] : legacy)
       if (kind_attribute == prose) return std::string(name);
-    // "chromophore inversion (SPEC 3)" and unknown prose: the channel says which map it is.
+    // "chromophore inversion (SPEC 3)" (old prose, not a citation) and unknown prose: the channel says
+    // which map it is.
   }
   if (channel_names.size() == 1) return map_kind(channel_names.front());
+  return {};
+}
+
+std::string csv_kind_of(const std::vector<std::string>& header) {
+  if (header.size() < 2) return {};
+  std::vector<std::string> names;
+  for (const std::string& cell : header)
+    names.push_back(lowercase(trim(cell)));
+  if (names[0] == "frame") return "weights_curve";
+  if (names[0] == "camera" && names[1] == "image") return "dark_series";
+  if (names[0].rfind("wavelength", 0) == 0) {
+    bool r = false, g = false, b = false;
+    for (std::size_t i = 1; i < names.size(); ++i) {
+      r |= names[i] == "r";
+      g |= names[i] == "g";
+      b |= names[i] == "b";
+    }
+    return r && g && b ? "camera_curves" : "spectra";
+  }
   return {};
 }
 

@@ -1,4 +1,4 @@
-# core/rig — the appearance rig: build, wheel, evaluation, folder on disk, host graph (SPEC §4, §5).
+# core/rig — the appearance rig: build, wheel, evaluation, folder on disk, host graph (docs/science.md §4; thesis §4, §5).
 # Layers: uses base, image and blend.
 perfuse_module_sources(
   RUNTIME ${CMAKE_CURRENT_LIST_DIR}/weights.cpp
@@ -7,4 +7,4 @@ perfuse_module_sources(
           ${CMAKE_CURRENT_LIST_DIR}/rig_graph.cpp
           ${CMAKE_CURRENT_LIST_DIR}/weights_curve.cpp
   CORE_ONLY ${CMAKE_CURRENT_LIST_DIR}/build_rig.cpp)
-target_link_libraries(perfuse_core PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(${PERFUSE_MODULE_TARGET} PRIVATE nlohmann_json::nlohmann_json)

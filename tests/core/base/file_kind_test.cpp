@@ -40,11 +40,11 @@ TEST(FileKind, WhatAFileSaysItIs) {
   EXPECT_EQ(file_kind_of("skin_table", {"R", "G", "B"}), "skin_table");
   EXPECT_EQ(file_kind_of("albedo_lut", {"R", "G", "B"}), "albedo_lut");
   // The prose an older Perfuse wrote is read as the kind it describes.
-  EXPECT_EQ(file_kind_of("skin RGB lookup table (SPEC 3)", {"R", "G", "B"}), "skin_table");
+  EXPECT_EQ(file_kind_of("skin RGB lookup table (SPEC 3)", {"R", "G", "B"}), "skin_table");  // not a citation
   EXPECT_EQ(file_kind_of("albedo lookup table (x = melanin, y = haemoglobin)", {"R", "G", "B"}),
             "albedo_lut");
   EXPECT_EQ(file_kind_of("albedo from melanin and haemoglobin maps", {"R", "G", "B"}), "albedo");
-  EXPECT_EQ(file_kind_of("chromophore inversion (SPEC 3)", {"melanin"}), "melanin_map");
+  EXPECT_EQ(file_kind_of("chromophore inversion (SPEC 3)", {"melanin"}), "melanin_map");  // not a citation
   // A map by its one channel, in any case; several channels or an unnamed quantity say nothing.
   EXPECT_EQ(file_kind_of("", {"haemoglobin"}), "haemoglobin_map");
   EXPECT_EQ(file_kind_of("", {"MELANIN"}), "melanin_map");
@@ -63,6 +63,18 @@ TEST(FileKind, JsonDocumentsByTheirFormat) {
   EXPECT_EQ(kind_of_format("perfuse.sessions"), "");
   EXPECT_EQ(kind_of_format("perfuse camera"), "");
   EXPECT_EQ(kind_of_format(""), "");
+}
+
+TEST(FileKind, CsvFilesByTheirHeader) {
+  EXPECT_EQ(csv_kind_of({"frame", "joy", "anger"}), "weights_curve");
+  EXPECT_EQ(csv_kind_of({"camera", "image", "temperature_c", "exposure_us", "gain"}), "dark_series");
+  EXPECT_EQ(csv_kind_of({"wavelength_nm", "R", "G", "B"}), "camera_curves");
+  EXPECT_EQ(csv_kind_of({" Wavelength ", "b", "g", "r", "ir"}), "camera_curves");  // any order, any case
+  EXPECT_EQ(csv_kind_of({"wavelength_nm", "R", "G"}), "spectra");
+  EXPECT_EQ(csv_kind_of({"wavelength_nm", "subject_01"}), "spectra");
+  EXPECT_EQ(csv_kind_of({"wavelength_nm"}), "");  // one column says nothing
+  EXPECT_EQ(csv_kind_of({"time", "joy"}), "");
+  EXPECT_EQ(csv_kind_of({}), "");
 }
 
 TEST(FileKind, TheRefusalNamesBothKinds) {

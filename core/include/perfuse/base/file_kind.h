@@ -8,8 +8,8 @@
 //
 // Files that say nothing (no kind attribute, a map whose one channel is "Y" or "R") are accepted
 // everywhere: that is every file from other tools and from Perfuse before kinds were recorded. The
-// descriptive kinds Perfuse wrote before they were names ("skin RGB lookup table (SPEC 3)", …) are read
-// as the kinds they describe.
+// descriptive kinds Perfuse wrote before they were names (prose such as "skin RGB lookup table (…)") are
+// read as the kinds they describe.
 #pragma once
 
 #include <string>
@@ -39,6 +39,11 @@ std::string map_kind(std::string_view quantity);
 // What a file says it is: its kind attribute (a kind's name, or the prose an older Perfuse wrote) or,
 // without one, a one-channel map's channel name (case-insensitive). "" when it says nothing.
 std::string file_kind_of(std::string_view kind_attribute, const std::vector<std::string>& channel_names);
+
+// What a CSV says it is by its header row (the cells, unquoted): "weights_curve" (frame,<expression>,…),
+// "dark_series" (camera,image,…), "camera_curves" (wavelength…,R,G,B in any order, case-insensitive),
+// "spectra" (wavelength… and other columns); "" for anything else.
+std::string csv_kind_of(const std::vector<std::string>& header);
 
 // The kind a JSON document says it is by its "format" ("perfuse camera 1", "perfuse chart samples 1",
 // "perfuse skin parameters 1") or "schema" ("perfuse.rig", "perfuse.session", "perfuse.capture.session");

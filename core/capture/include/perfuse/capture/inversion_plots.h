@@ -1,6 +1,6 @@
-// perfuse/capture/inversion_plots.h — pictures of chromophore inversion (SPEC §3): false-colour previews
-// of melanin / haemoglobin maps, relative-error heatmaps over (melanin, haemoglobin) with a colour bar
-// (thesis Fig 3.12, 3.14–3.17), and the skin manifold in RGB and normalised space with its folds (Fig
+// perfuse/capture/inversion_plots.h — pictures of chromophore inversion (docs/science.md §3): false-colour
+// previews of melanin / haemoglobin maps, relative-error heatmaps over (melanin, haemoglobin) with a colour
+// bar (thesis Fig 3.12, 3.14–3.17), and the skin manifold in RGB and normalised space with its folds (Fig
 // 3.13). Every picture is a linear RGB Map for an 8-bit PNG.
 #pragma once
 
@@ -35,7 +35,7 @@ image::Map metamerism_picture(const SkinInverse& inverse, int panel_size = 320);
 struct ColourKey {
   std::function<std::array<float, 3>(double t)> ramp;  // t in [0, 1], left to right along the bar
   std::vector<std::pair<double, std::string>> ticks;   // (t, text) under the bar
-  std::string label;  // the quantity and its unit (the font's alphabet: letters, digits, " .,:+-=()/")
+  std::string label;  // the quantity and its unit (the font's alphabet: letters, digits, " .,:+-=()/_")
   std::vector<std::pair<std::array<float, 3>, std::string>> swatches;  // other colours and what they mean
 };
 
