@@ -263,12 +263,17 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
   spec.attribute(kColorSpaceAttribute, map.color_space());
   spec.attribute("oiio:ColorSpace", map.color_space());
   if (!map.unit().empty()) spec.attribute(kUnitAttribute, map.unit());
-  if (!options.compression.empty()) {
+  if (format == "jpeg") {
+    // "jpeg:Q" names the quality whatever "compression" the map's metadata carries from the file it was
+    // read from: OpenImageIO's JPEG writer takes CompressionQuality only when the compression is "jpeg"
+    // and otherwise writes at its default, 98 (a TIFF's "zip" made every quality the same).
+    spec.attribute("compression", fmt::format("jpeg:{}", options.jpeg_quality));
+    spec.attribute("CompressionQuality", options.jpeg_quality);
+  } else if (!options.compression.empty()) {
     spec.attribute("compression", options.compression);
   } else if (format == "openexr") {
     spec.attribute("compression", "zip");
   }
-  if (format == "jpeg") spec.attribute("CompressionQuality", options.jpeg_quality);
 
   // Interleave the planes for OpenImageIO.
   const std::size_t pixel_count = map.pixel_count();

@@ -16,6 +16,17 @@ namespace {
 
 const char* const kPointNames[4] = {"top-left", "top-right", "bottom-right", "bottom-left"};
 
+// The smallest gap between two distinct values (one quantisation step of an n-bit photo); 0 when all equal.
+double value_resolution(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  double step = 0;
+  for (std::size_t i = 1; i < values.size(); ++i) {
+    const double gap = values[i] - values[i - 1];
+    if (gap > 0 && (step == 0 || gap < step)) step = gap;
+  }
+  return step;
+}
+
 double median(std::vector<double> values) {
   const std::size_t middle = values.size() / 2;
   std::nth_element(values.begin(), values.begin() + middle, values.end());
@@ -110,14 +121,19 @@ ChartSamples sample_chart(const image::Map& photo, const Chart& chart, const std
         }
         sample.saturated_pixels += saturated;
       }
-      // Robust mean: drop pixels further than outlier_mads scaled MADs from the median in any channel.
+      // Robust mean: drop pixels further than outlier_mads scaled MADs from the median in any channel. The
+      // MAD is taken as at least the values' resolution (one quantisation step): in an 8-bit or JPEG photo
+      // of a clean patch most pixels share one value, the MAD is 0, and without the floor every pixel a
+      // step away would be dropped, leaving the mode — the JPEG's artefacts and any dither averaged away
+      // (issue 23: JPEG q80, q90 and q100 gave identical patch values).
       std::array<double, 3> centre{}, limit{};
       for (int k = 0; k < 3; ++k) {
         centre[k] = median(values[k]);
         std::vector<double> deviations;
         for (double v : values[k])
           deviations.push_back(std::abs(v - centre[k]));
-        limit[k] = std::max(options.outlier_mads * 1.4826 * median(deviations), 1e-4);
+        const double mad = std::max(1.4826 * median(deviations), value_resolution(values[k]));
+        limit[k] = std::max(options.outlier_mads * mad, 1e-4);
       }
       std::array<double, 3> sum{}, squares{};
       int kept = 0;

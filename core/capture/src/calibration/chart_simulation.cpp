@@ -10,6 +10,7 @@
 
 #include "perfuse/base/error.h"
 #include "perfuse/capture/raw_development.h"
+#include "perfuse/image/io.h"
 
 namespace perfuse::capture {
 
@@ -140,6 +141,42 @@ ChartPhoto simulate_chart_photo(const Chart& chart, const spectral::CameraRespon
       photo.irradiance.push_back(irradiance(centre.x, centre.y));
     }
   return photo;
+}
+
+image::Map degrade_chart_photo(const image::Map& photo, const ChartDegradation& degradation,
+                               const std::filesystem::path& jpeg) {
+  const int bits = degradation.jpeg_quality > 0 ? 8 : degradation.bits;
+  if (bits < 1 || bits > 16)
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("chart degradation: bits must be 1..16, got {}", degradation.bits));
+  if (degradation.jpeg_quality < 0 || degradation.jpeg_quality > 100)
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("chart degradation: JPEG quality must be 1..100 (0: none), got {}",
+                            degradation.jpeg_quality));
+  if (degradation.jpeg_quality > 0 && jpeg.empty())
+    throw Error(ErrorCode::kInvalidArgument, "chart degradation: a JPEG round trip needs a file path");
+  image::Map result = photo;
+  float* v = result.data();
+  const std::size_t n = result.pixel_count() * result.channels();
+  if (degradation.gamma) {
+    for (std::size_t i = 0; i < n; ++i)
+      v[i] = static_cast<float>(
+          std::pow(std::pow(std::max(v[i], 0.0f), 1 / 2.2), 2.2 + degradation.gamma_delta));
+  }
+  if (bits < 16) {
+    const double levels = std::pow(2.0, bits) - 1;
+    for (std::size_t i = 0; i < n; ++i)
+      v[i] = static_cast<float>(std::round(std::clamp<double>(v[i], 0, 1) * levels) / levels);
+  }
+  if (degradation.jpeg_quality > 0) {
+    image::WriteOptions options;
+    options.jpeg_quality = degradation.jpeg_quality;
+    options.pixel_type = image::PixelType::kUInt8;
+    result.metadata().clear();
+    image::write_map(result, jpeg, options);
+    result = image::read_map(jpeg);
+  }
+  return result;
 }
 
 }  // namespace perfuse::capture

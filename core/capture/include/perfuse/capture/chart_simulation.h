@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <filesystem>
 
 #include "perfuse/capture/chart.h"
 #include "perfuse/capture/homography.h"
@@ -41,5 +42,20 @@ struct ChartPhoto {
 // Error(kInvalidArgument) for out-of-range options or filters on another grid than the chart's.
 ChartPhoto simulate_chart_photo(const Chart& chart, const spectral::CameraResponse& filters,
                                 const ChartPhotoOptions& options = {});
+
+// The capture degradations of the thesis' §3.3 experiments, applied to a simulated chart photo
+// (`perfuse evaluate calibration`): a gamma mismatch (encoded with 1 / 2.2, decoded with 2.2 + δ, Eq 3.11),
+// then n-bit quantisation (values clamped to [0, 1], rounded to (2^n − 1) levels), then a JPEG round trip
+// through OpenImageIO at `jpeg_quality` (8 bit first). 16 bits and no JPEG leave the values as they are.
+struct ChartDegradation {
+  int bits = 16;         // 1…16
+  int jpeg_quality = 0;  // 0: none; else 1…100, and the photo is quantised to 8 bits first
+  bool gamma = false;
+  double gamma_delta = 0;
+};
+// `jpeg` is where the JPEG is written (atomically; left in place), needed when jpeg_quality > 0. Throws
+// Error(kInvalidArgument) naming the parameter for bits or a quality out of range.
+image::Map degrade_chart_photo(const image::Map& photo, const ChartDegradation& degradation,
+                               const std::filesystem::path& jpeg = {});
 
 }  // namespace perfuse::capture
