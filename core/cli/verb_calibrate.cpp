@@ -114,6 +114,7 @@ void run_calibrate(const CalibrateOptions& options) {
         {"out", options.out},
         {"sigma", result.sigma},
         {"sigma_cross_validated", result.sigma_cross_validated},
+        {"sigma_rule", result.sigma_cross_validated ? result.cross_validation_rule : "given (--sigma)"},
         {"residual_rms_relative", result.residual_rms},
         {"used_patches", result.used_patches.size()},
         {"chart_rank", result.chart_rank},
@@ -129,7 +130,8 @@ void run_calibrate(const CalibrateOptions& options) {
         "{:.2f}%\n",
         options.out, result.used_patches.size(), result.gamma, result.gamma_estimated ? " (estimated)" : "",
         result.sigma[0], result.sigma[1], result.sigma[2],
-        result.sigma_cross_validated ? " (cross-validated)" : "", 100 * result.residual_rms[0],
+        result.sigma_cross_validated ? " (" + result.cross_validation_rule + ")" : " (given)",
+        100 * result.residual_rms[0],
         100 * result.residual_rms[1], 100 * result.residual_rms[2]);
   }
 }
@@ -143,7 +145,7 @@ Run add_calibrate(CLI::App& app) {
       ->capture_default_str();
   verb->add_option("--out", options->out, "camera.json (or .csv: wavelength_nm,R,G,B)")->required();
   verb->add_option("--wavelengths", options->wavelengths, "FIRST:LAST:STEP in nm")->capture_default_str();
-  verb->add_option("--sigma", options->sigma, "Smoothness (default: leave-patches-out cross-validation)");
+  verb->add_option("--sigma", options->sigma, "Smoothness (default: per channel, the larger of the choices of 8-fold cross-validation over the patches and GCV)");
   verb->add_option("--alpha", options->alpha, "End clamping weight")->capture_default_str();
   verb->add_option("--free-ends", options->free_ends, "Unclamped ends, e.g. R:long,B:short ('' for none)")
       ->capture_default_str();

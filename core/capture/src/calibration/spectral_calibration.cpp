@@ -54,10 +54,34 @@ ChannelSystem channel_system(const Eigen::MatrixXd& D, const Eigen::VectorXd& P,
   return system;
 }
 
+// The index of the last (largest σ, candidates ascending) score within (1 + slack) of the smallest.
+int smoothest_within(const std::vector<double>& scores, double slack) {
+  const double minimum = *std::min_element(scores.begin(), scores.end());
+  int chosen = 0;
+  for (int k = 0; k < static_cast<int>(scores.size()); ++k)
+    if (scores[k] <= minimum * (1 + slack)) chosen = k;
+  return chosen;
+}
+
+// Generalised cross-validation of Eq 3.10 without f ≥ 0: with X the data rows and A the whole system,
+// f = (AᵀA)⁻¹ Xᵀ P, the influence matrix H = X (AᵀA)⁻¹ Xᵀ, GCV = (‖X f − P‖² / n) / (1 − tr H / n)².
+double gcv_score(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const std::vector<int>& rows, double sigma,
+                 double alpha, const std::array<bool, 2>& free_end, double row_norm) {
+  const ChannelSystem system = channel_system(D, P, rows, sigma, alpha, free_end, row_norm);
+  const int n = static_cast<int>(rows.size());
+  const Eigen::MatrixXd X = system.A.topRows(n);
+  const Eigen::VectorXd b = system.b.head(n);
+  const Eigen::LDLT<Eigen::MatrixXd> normal(system.A.transpose() * system.A);
+  const Eigen::VectorXd f = normal.solve(X.transpose() * b);
+  const double trace = (X * normal.solve(X.transpose())).trace();
+  const double denominator = std::pow(std::max(1 - trace / n, 1e-12), 2);
+  return (X * f - b).squaredNorm() / n / denominator;
+}
+
 std::vector<double> default_sigma_candidates() {
   std::vector<double> candidates;
-  for (int k = -8; k <= 2; ++k)
-    candidates.push_back(std::pow(10.0, k / 2.0));
+  for (int k = -16; k <= 4; ++k)
+    candidates.push_back(std::pow(10.0, k / 4.0));
   return candidates;
 }
 
@@ -200,7 +224,20 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
           ? std::vector<double>{*options.sigma}
           : (options.sigma_candidates.empty() ? default_sigma_candidates() : options.sigma_candidates);
   result.sigma_cross_validated = !options.sigma;
-  const int folds = std::max(2, std::min(options.folds, n));
+  if (options.folds < 0 || options.folds == 1)
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("calibration: folds must be 0 (leave-one-out) or >= 2, got {}", options.folds));
+  if (!(options.cross_validation_slack >= 0))
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("calibration: cross_validation_slack must be >= 0, got {}",
+                            options.cross_validation_slack));
+  const int folds = options.folds == 0 ? n : std::min(options.folds, n);
+  result.cross_validation_rule =
+      fmt::format("the larger of the sigmas chosen by {} cross-validation over the patches{}, each the "
+                  "largest within {:g} % of its smallest score",
+                  folds == n ? std::string("leave-one-out") : fmt::format("{}-fold", folds),
+                  options.generalised_cross_validation ? " and by GCV" : "",
+                  100 * options.cross_validation_slack);
   // Solves every channel for the current irradiance; σ cross-validated when `cross_validate`.
   auto solve = [&](bool cross_validate) {
     for (int c = 0; c < 3; ++c) {
@@ -212,8 +249,9 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
         mean_observation += std::abs(P[c][p]);
       mean_observation = std::max(mean_observation / n, 1e-300);
       if (cross_validate) {
-        // Leave-patches-out cross-validation of σ.
-        std::vector<double> errors;
+        // Cross-validation over the patches (each held-out patch's squared prediction error) and GCV.
+        SigmaChoice choice;
+        choice.candidates = candidates;
         for (double sigma : candidates) {
           double squared = 0;
           for (int fold = 0; fold < folds; ++fold) {
@@ -226,17 +264,25 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
             for (int p : held_out)
               squared += std::pow(D.row(p).dot(f) - P[c][p], 2);
           }
-          errors.push_back(std::sqrt(squared / n) / mean_observation);
+          choice.held_out_rms.push_back(std::sqrt(squared / n) / mean_observation);
+          if (options.generalised_cross_validation)
+            choice.gcv_rms.push_back(
+                std::sqrt(gcv_score(D, P[c], result.used_patches, sigma, options.alpha, options.free_ends[c],
+                                    row_norm)) /
+                mean_observation);
         }
-        // The smoothest σ whose held-out error is within `cross_validation_slack` of the best: with 24
-        // patches the error is flat over decades of σ, and the smallest σ there over-fits the curve.
-        const double minimum = *std::min_element(errors.begin(), errors.end());
-        double best_sigma = candidates.front(), best_error = errors.front();
-        for (std::size_t k = 0; k < candidates.size(); ++k)
-          if (errors[k] <= minimum * (1 + options.cross_validation_slack) && candidates[k] >= best_sigma)
-            best_sigma = candidates[k], best_error = errors[k];
-        result.cross_validation_rms[c] = best_error;
-        result.sigma[c] = best_sigma;
+        // Each criterion: the smoothest σ whose score is within `cross_validation_slack` of its best (with
+        // 24 patches the scores are flat over decades of σ, and the smallest σ there over-fits); σ: the
+        // larger of the two choices, since each alone now and then takes a flat stretch's small-σ end.
+        choice.by_cross_validation = smoothest_within(choice.held_out_rms, options.cross_validation_slack);
+        choice.chosen = choice.by_cross_validation;
+        if (options.generalised_cross_validation) {
+          choice.by_gcv = smoothest_within(choice.gcv_rms, options.cross_validation_slack);
+          choice.chosen = std::max(choice.chosen, choice.by_gcv);
+        }
+        result.cross_validation_rms[c] = choice.held_out_rms[choice.chosen];
+        result.sigma[c] = candidates[choice.chosen];
+        result.sigma_choice[c] = std::move(choice);
       } else if (candidates.size() == 1) {
         result.sigma[c] = candidates.front();
       }
@@ -568,7 +614,23 @@ std::string calibration_json(const CalibrationResult& result, const Chart& chart
   out["alpha"] = options.alpha;
   out["end_flags"] = ends;
   out["residual_rms_relative"] = residual;
-  if (result.sigma_cross_validated) out["cross_validation_rms_relative"] = cv;
+  if (result.sigma_cross_validated) {
+    out["cross_validation_rms_relative"] = cv;
+    nlohmann::json choice;
+    for (int c = 0; c < 3; ++c) {
+      const SigmaChoice& s = result.sigma_choice[c];
+      if (s.candidates.empty()) continue;
+      choice[kChannelNames[c]] = {{"candidates", s.candidates},
+                                  {"held_out_rms_relative", s.held_out_rms},
+                                  {"sigma_by_cross_validation", s.candidates[s.by_cross_validation]},
+                                  {"sigma_chosen", s.candidates[s.chosen]}};
+      if (!s.gcv_rms.empty()) {
+        choice[kChannelNames[c]]["gcv_rms_relative"] = s.gcv_rms;
+        choice[kChannelNames[c]]["sigma_by_gcv"] = s.candidates[s.by_gcv];
+      }
+    }
+    out["sigma_choice"] = {{"rule", result.cross_validation_rule}, {"channels", choice}};
+  }
   nlohmann::json patches = nlohmann::json::array();
   for (std::size_t i = 0; i < result.used_patches.size(); ++i) {
     const int p = result.used_patches[i];

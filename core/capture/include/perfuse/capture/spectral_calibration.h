@@ -50,10 +50,23 @@ struct CalibrationOptions {
   // Refinements of the neutral patches' irradiance with the curves found (0: the SPEC's |RGB| / mean
   // neutral reflectance only). Each costs one solve (the last one with cross-validation).
   int illumination_iterations = 3;
-  std::vector<double> sigma_candidates;  // empty: 1e-4 … 10 in steps of ×√10
+  std::vector<double> sigma_candidates;  // empty: 1e-4 … 10 in steps of ×10^(1/4)
+  // σ per channel (docs/calibration.md, "Choosing σ"): two criteria, each taking the largest candidate
+  // whose score is within (1 + slack) of its smallest, and σ the larger of their two choices:
+  // cross-validation over the patches (`folds` ≥ 2: patch i of the used ones held out in fold i mod folds;
+  // 0: leave-one-out) and generalised cross-validation (GCV) of the same system without the sign constraint.
   int folds = 8;
-  // σ chosen: the largest candidate whose held-out RMS is within (1 + slack) of the smallest.
-  double cross_validation_slack = 0.05;  // cross-validation folds (patches i with i mod folds == k)
+  double cross_validation_slack = 0.05;
+  bool generalised_cross_validation = true;  // false: cross-validation alone
+};
+
+// How σ was chosen for one channel: per candidate the held-out patch RMS and the GCV score (both relative
+// to the mean observation), and the indices each criterion chose.
+struct SigmaChoice {
+  std::vector<double> candidates;
+  std::vector<double> held_out_rms;  // sqrt(mean over patches of the held-out e²) / mean observation
+  std::vector<double> gcv_rms;       // sqrt(GCV) / mean observation; empty without GCV
+  int by_cross_validation = -1, by_gcv = -1, chosen = -1;  // indices into candidates
 };
 
 struct CalibrationResult {
@@ -61,6 +74,8 @@ struct CalibrationResult {
   std::array<double, 3> sigma{};      // per channel, given or chosen
   bool sigma_cross_validated = false;
   std::array<double, 3> cross_validation_rms{};  // held-out patch RMS / mean observation, at the chosen σ
+  std::array<SigmaChoice, 3> sigma_choice;       // when cross-validated: the whole scan per channel
+  std::string cross_validation_rule;             // e.g. "8-fold cross-validation and GCV, ..."
   std::array<double, 3> residual_rms{};          // fit RMS / mean observation, all used patches
   std::vector<int> used_patches;                 // 0-based
   std::vector<std::array<double, 3>> observed;   // per used patch, after illumination correction
