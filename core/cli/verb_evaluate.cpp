@@ -45,6 +45,7 @@ namespace {
 struct EvaluateOptions {
   std::string camera, light = "A", chart = "colorchecker24", out_dir, wavelengths = "400:700:10",
                       free_ends = "R:long,B:short";
+  int draws = 1;
   bool json = false;
   OutputFlags output;
 };
@@ -59,7 +60,9 @@ struct Condition {
 };
 
 std::vector<Condition> thesis_conditions() {
-  std::vector<Condition> conditions = {{"ideal"}, {"bits8", 8}};
+  std::vector<Condition> conditions = {{"ideal"}};
+  for (int bits : {6, 7, 8, 10, 12})
+    conditions.push_back({fmt::format("bits{}", bits), bits});
   for (int q = 50; q <= 100; q += 10)
     conditions.push_back({fmt::format("jpeg{}", q), 8, q});
   for (int d = -10; d <= 10; d += 5)
@@ -94,27 +97,13 @@ std::array<double, 3> curve_errors(const spectral::CameraResponse& truth,
 
 image::Map degraded(const image::Map& photo, const Condition& condition,
                     const std::filesystem::path& out_dir) {
-  image::Map result = photo;
-  if (condition.gamma) {
-    // Eq 3.11: encoded with γ = 2.2, decoded with 2.2 + δ.
-    for (std::size_t i = 0; i < result.pixel_count() * result.channels(); ++i)
-      result.data()[i] =
-          static_cast<float>(std::pow(std::pow(result.data()[i], 1 / 2.2), 2.2 + condition.gamma_delta));
-  }
-  if (condition.bits < 16 || condition.jpeg_quality > 0) {
-    const double levels = std::pow(2.0, condition.bits) - 1;
-    for (std::size_t i = 0; i < result.pixel_count() * result.channels(); ++i)
-      result.data()[i] =
-          static_cast<float>(std::round(std::clamp<double>(result.data()[i], 0, 1) * levels) / levels);
-  }
-  if (condition.jpeg_quality > 0) {
-    const std::filesystem::path jpeg = out_dir / fmt::format("chart_{}.jpg", condition.name);
-    image::WriteOptions options;
-    options.jpeg_quality = condition.jpeg_quality;
-    image::write_map(result, jpeg, options);
-    result = image::read_map(jpeg);
-  }
-  return result;
+  capture::ChartDegradation degradation;
+  degradation.bits = condition.bits;
+  degradation.jpeg_quality = condition.jpeg_quality;
+  degradation.gamma = condition.gamma;
+  degradation.gamma_delta = condition.gamma_delta;
+  return capture::degrade_chart_photo(photo, degradation,
+                                      out_dir / fmt::format("chart_{}.jpg", condition.name));
 }
 
 // True (solid) and recovered (dashed, green peaks matched) curves, like thesis Fig 3.7b–3.11.
@@ -168,25 +157,44 @@ void run_evaluate(const EvaluateOptions& options) {
       spectral::combined_with_light(capture::read_camera(options.camera, calibration.grid),
                                     spectral::light_spectrum(options.light, calibration.grid));
   Progress progress("evaluating " + options.camera, static_cast<std::int64_t>(conditions.size()));
+  if (options.draws < 1)
+    throw Error(ErrorCode::kInvalidArgument, fmt::format("--draws: expected >= 1, got {}", options.draws));
   nlohmann::json summary = nlohmann::json::object();
+  std::string sigma_rule;
   std::string csv = "condition,channel,rms_relative,sigma,snr_db\n";
   for (const Condition& condition : conditions) {
-    capture::ChartPhotoOptions photo_options;
-    photo_options.illumination_falloff = 0;  // the thesis' §3.3 experiments isolate the camera effects
-    if (condition.noise_thermal > 0)
-      photo_options.noise_photon = 0.01, photo_options.noise_thermal = condition.noise_thermal;
-    const capture::ChartPhoto photo = capture::simulate_chart_photo(chart, truth, photo_options);
-    const image::Map seen = degraded(photo.image, condition, out_dir);
-    const capture::ChartSamples samples = capture::sample_chart(seen, chart, photo.corner_centres);
-    const capture::CalibrationResult result = capture::calibrate_camera(chart, samples, calibration);
-    const auto errors = curve_errors(truth, result.response);
-    write_plot(truth, result.response, condition.name,
-               out_dir / fmt::format("curves_{}.png", condition.name));
+    // A noisy condition is drawn `draws` times (seeds 1…draws) and its figure is the RMS over the draws;
+    // the σ and SNR reported are the first draw's.
+    const int draws = condition.noise_thermal > 0 ? options.draws : 1;
+    std::array<double, 3> squared{};
+    capture::CalibrationResult first;
+    double snr_db = 0;
+    for (int draw = 0; draw < draws; ++draw) {
+      capture::ChartPhotoOptions photo_options;
+      photo_options.illumination_falloff = 0;  // the thesis' §3.3 experiments isolate the camera effects
+      photo_options.seed = static_cast<std::uint64_t>(draw + 1);
+      if (condition.noise_thermal > 0)
+        photo_options.noise_photon = 0.01, photo_options.noise_thermal = condition.noise_thermal;
+      const capture::ChartPhoto photo = capture::simulate_chart_photo(chart, truth, photo_options);
+      const image::Map seen = degraded(photo.image, condition, out_dir);
+      const capture::ChartSamples samples = capture::sample_chart(seen, chart, photo.corner_centres);
+      const capture::CalibrationResult result = capture::calibrate_camera(chart, samples, calibration);
+      const auto errors = curve_errors(truth, result.response);
+      for (int c = 0; c < 3; ++c)
+        squared[c] += errors[c] * errors[c] / draws;
+      if (draw == 0) {
+        write_plot(truth, result.response, condition.name,
+                   out_dir / fmt::format("curves_{}.png", condition.name));
+        first = result, snr_db = photo.snr_db;
+        sigma_rule = result.cross_validation_rule;
+      }
+    }
     const char* names[3] = {"R", "G", "B"};
     for (int c = 0; c < 3; ++c) {
-      summary[condition.name][names[c]] = errors[c];
-      csv += fmt::format("{},{},{:.6f},{:.6g},{}\n", condition.name, names[c], errors[c], result.sigma[c],
-                         std::isfinite(photo.snr_db) ? fmt::format("{:.2f}", photo.snr_db) : "");
+      const double error = std::sqrt(squared[c]);
+      summary[condition.name][names[c]] = error;
+      csv += fmt::format("{},{},{:.6f},{:.6g},{}\n", condition.name, names[c], error, first.sigma[c],
+                         std::isfinite(snr_db) ? fmt::format("{:.2f}", snr_db) : "");
     }
     progress.advance();
   }
@@ -199,7 +207,7 @@ void run_evaluate(const EvaluateOptions& options) {
   if (options.json)
     std::cout << summary.dump(2) << "\n";
   else
-    std::cout << csv << "\n" << verdict.text << "\n";
+    std::cout << csv << "\nsigma per channel: " << sigma_rule << "\n\n" << verdict.text << "\n";
 }
 
 struct EvaluateInversionOptions {
@@ -484,6 +492,9 @@ Run add_evaluate(CLI::App& app) {
   calibration->add_option("--wavelengths", options->wavelengths, "FIRST:LAST:STEP in nm")
       ->capture_default_str();
   calibration->add_option("--free-ends", options->free_ends, "Unclamped ends")->capture_default_str();
+  calibration->add_option("--draws", options->draws,
+                           "Noise conditions: photos drawn (seeds 1..N), figure = RMS over the draws")
+      ->capture_default_str();
   calibration->add_flag("--json", options->json, "Summary: RMS per condition and channel");
   add_output_flags(calibration, options->output);
 
