@@ -13,6 +13,7 @@ packages=(
   libaravis-dev aravis-tools libusb-1.0-0-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   python3 python3-numpy python3-pytest python3-dask python3-distributed python3-venv
+  python3-matplotlib  # scripts/calibration_degradation.py (the plots of docs/calibration.md)
   clang-format clang libclang-rt-14-dev
   blender xvfb xauth
 )
