@@ -131,8 +131,7 @@ void run_calibrate(const CalibrateOptions& options) {
         options.out, result.used_patches.size(), result.gamma, result.gamma_estimated ? " (estimated)" : "",
         result.sigma[0], result.sigma[1], result.sigma[2],
         result.sigma_cross_validated ? " (" + result.cross_validation_rule + ")" : " (given)",
-        100 * result.residual_rms[0],
-        100 * result.residual_rms[1], 100 * result.residual_rms[2]);
+        100 * result.residual_rms[0], 100 * result.residual_rms[1], 100 * result.residual_rms[2]);
   }
 }
 
@@ -145,7 +144,9 @@ Run add_calibrate(CLI::App& app) {
       ->capture_default_str();
   verb->add_option("--out", options->out, "camera.json (or .csv: wavelength_nm,R,G,B)")->required();
   verb->add_option("--wavelengths", options->wavelengths, "FIRST:LAST:STEP in nm")->capture_default_str();
-  verb->add_option("--sigma", options->sigma, "Smoothness (default: per channel, the larger of the choices of 8-fold cross-validation over the patches and GCV)");
+  verb->add_option("--sigma", options->sigma,
+                   "Smoothness (default: per channel, the larger of the choices of 8-fold cross-validation "
+                   "over the patches and GCV)");
   verb->add_option("--alpha", options->alpha, "End clamping weight")->capture_default_str();
   verb->add_option("--free-ends", options->free_ends, "Unclamped ends, e.g. R:long,B:short ('' for none)")
       ->capture_default_str();

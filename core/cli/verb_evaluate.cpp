@@ -492,8 +492,9 @@ Run add_evaluate(CLI::App& app) {
   calibration->add_option("--wavelengths", options->wavelengths, "FIRST:LAST:STEP in nm")
       ->capture_default_str();
   calibration->add_option("--free-ends", options->free_ends, "Unclamped ends")->capture_default_str();
-  calibration->add_option("--draws", options->draws,
-                           "Noise conditions: photos drawn (seeds 1..N), figure = RMS over the draws")
+  calibration
+      ->add_option("--draws", options->draws,
+                   "Noise conditions: photos drawn (seeds 1..N), figure = RMS over the draws")
       ->capture_default_str();
   calibration->add_flag("--json", options->json, "Summary: RMS per condition and channel");
   add_output_flags(calibration, options->output);

@@ -65,8 +65,8 @@ int smoothest_within(const std::vector<double>& scores, double slack) {
 
 // Generalised cross-validation of Eq 3.10 without f ≥ 0: with X the data rows and A the whole system,
 // f = (AᵀA)⁻¹ Xᵀ P, the influence matrix H = X (AᵀA)⁻¹ Xᵀ, GCV = (‖X f − P‖² / n) / (1 − tr H / n)².
-double gcv_score(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const std::vector<int>& rows, double sigma,
-                 double alpha, const std::array<bool, 2>& free_end, double row_norm) {
+double gcv_score(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const std::vector<int>& rows,
+                 double sigma, double alpha, const std::array<bool, 2>& free_end, double row_norm) {
   const ChannelSystem system = channel_system(D, P, rows, sigma, alpha, free_end, row_norm);
   const int n = static_cast<int>(rows.size());
   const Eigen::MatrixXd X = system.A.topRows(n);
@@ -232,12 +232,11 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
                 fmt::format("calibration: cross_validation_slack must be >= 0, got {}",
                             options.cross_validation_slack));
   const int folds = options.folds == 0 ? n : std::min(options.folds, n);
-  result.cross_validation_rule =
-      fmt::format("the larger of the sigmas chosen by {} cross-validation over the patches{}, each the "
-                  "largest within {:g} % of its smallest score",
-                  folds == n ? std::string("leave-one-out") : fmt::format("{}-fold", folds),
-                  options.generalised_cross_validation ? " and by GCV" : "",
-                  100 * options.cross_validation_slack);
+  result.cross_validation_rule = fmt::format(
+      "the larger of the sigmas chosen by {} cross-validation over the patches{}, each the "
+      "largest within {:g} % of its smallest score",
+      folds == n ? std::string("leave-one-out") : fmt::format("{}-fold", folds),
+      options.generalised_cross_validation ? " and by GCV" : "", 100 * options.cross_validation_slack);
   // Solves every channel for the current irradiance; σ cross-validated when `cross_validate`.
   auto solve = [&](bool cross_validate) {
     for (int c = 0; c < 3; ++c) {
@@ -266,10 +265,9 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
           }
           choice.held_out_rms.push_back(std::sqrt(squared / n) / mean_observation);
           if (options.generalised_cross_validation)
-            choice.gcv_rms.push_back(
-                std::sqrt(gcv_score(D, P[c], result.used_patches, sigma, options.alpha, options.free_ends[c],
-                                    row_norm)) /
-                mean_observation);
+            choice.gcv_rms.push_back(std::sqrt(gcv_score(D, P[c], result.used_patches, sigma, options.alpha,
+                                                         options.free_ends[c], row_norm)) /
+                                     mean_observation);
         }
         // Each criterion: the smoothest σ whose score is within `cross_validation_slack` of its best (with
         // 24 patches the scores are flat over decades of σ, and the smallest σ there over-fits); σ: the

@@ -61,7 +61,8 @@ TEST(AnalyticCamera, FileHoldsItsFormula) {
 }
 
 // 8-bit map → JPEG through OpenImageIO's own API (not perfuse::image) → float map.
-image::Map independent_jpeg_round_trip(const image::Map& map, int quality, const std::filesystem::path& path) {
+image::Map independent_jpeg_round_trip(const image::Map& map, int quality,
+                                       const std::filesystem::path& path) {
   const int width = map.width(), height = map.height();
   std::vector<unsigned char> pixels(static_cast<std::size_t>(width) * height * 3);
   for (int y = 0; y < height; ++y)
@@ -98,8 +99,8 @@ TEST(ChartDegradation, JpegHonoursItsQuality) {
   const testing::ScratchFolder folder;
   const WavelengthGrid grid;
   const Chart chart = read_chart("colorchecker24", grid);
-  const CameraResponse filters = spectral::combined_with_light(read_camera(kAnalyticCamera.string(), grid),
-                                                               spectral::light_spectrum("blackbody:3150", grid));
+  const CameraResponse filters = spectral::combined_with_light(
+      read_camera(kAnalyticCamera.string(), grid), spectral::light_spectrum("blackbody:3150", grid));
   ChartPhotoOptions photo_options;
   photo_options.illumination_falloff = 0;
   const ChartPhoto photo = simulate_chart_photo(chart, filters, photo_options);
@@ -253,8 +254,8 @@ TEST(SigmaCrossValidation, ChoiceEqualsABruteForceScan) {
     for (std::size_t k = 0; k < loo.size(); ++k) {
       EXPECT_NEAR(choice.held_out_rms[k], loo[k], 1e-6 * loo[k] + 1e-12)
           << "channel " << c << " sigma " << options.sigma_candidates[k];
-      EXPECT_NEAR(choice.gcv_rms[k], gcv[k], 1e-6 * gcv[k]) << "channel " << c << " sigma "
-                                                             << options.sigma_candidates[k];
+      EXPECT_NEAR(choice.gcv_rms[k], gcv[k], 1e-6 * gcv[k])
+          << "channel " << c << " sigma " << options.sigma_candidates[k];
     }
     // The rule, applied to the brute-force scores: each criterion's smoothest σ within 5 % of its best, σ the
     // larger of the two.
@@ -306,8 +307,8 @@ TEST_P(AnalyticCameraDegraded, DISABLED_WithinTheTargets) {
   const auto errors = curve_errors(truth, result.response);
   const double target = quality > 0 ? 0.08 : 0.07;
   for (int c = 0; c < 3; ++c)
-    EXPECT_LT(errors[c], target) << (quality > 0 ? "JPEG q" + std::to_string(quality) : "8 bit") << ", channel "
-                                 << c << ", sigma " << result.sigma[c];
+    EXPECT_LT(errors[c], target) << (quality > 0 ? "JPEG q" + std::to_string(quality) : "8 bit")
+                                 << ", channel " << c << ", sigma " << result.sigma[c];
 }
 
 INSTANTIATE_TEST_SUITE_P(EightBitAndJpeg, AnalyticCameraDegraded, ::testing::Values(0, 80));
