@@ -18,8 +18,9 @@ packages=(
   blender xvfb xauth
 )
 
-# Peers that benchmarks compare against (make bench): never dependencies of the product.
-bench_packages=(python3-scipy python3-opencv python3-vtk9 python3-skimage hyperfine libcgal-dev)
+# Peers that benchmarks compare against (make bench), and matplotlib for the docs' degradation plots
+# (scripts/calibration_degradation.py): never dependencies of the product.
+bench_packages=(python3-matplotlib python3-scipy python3-opencv python3-vtk9 python3-skimage hyperfine libcgal-dev)
 blender_wheels=1
 for option in "$@"; do
   case "$option" in
