@@ -14,6 +14,7 @@
 
 #include "perfuse/base/error.h"
 #include "perfuse/base/file_kind.h"
+#include "perfuse/base/input_limits.h"
 #include "perfuse/image/io.h"
 
 namespace perfuse::cli {
@@ -65,6 +66,7 @@ inline void check_json_kind(const std::string& path, const std::vector<std::stri
   for (char& c : extension)
     c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   if (extension != ".json") return;
+  check_json_file_size(p);
   std::ifstream in(p);
   if (!in) return;
   std::stringstream text;

@@ -15,6 +15,7 @@
 #include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/input_limits.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/capture/curve_plot.h"
 #include "perfuse/capture/spectral_calibration.h"
@@ -36,6 +37,7 @@ struct CalibrateOptions {
 std::string read_text(const std::string& path) {
   std::ifstream file(path, std::ios::binary);
   if (!file) throw Error(ErrorCode::kFileNotFound, fmt::format("--samples '{}': no such file", path));
+  check_json_file_size(path);
   std::stringstream text;
   text << file.rdbuf();
   return text.str();

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 
 #include "perfuse/base/error.h"
+#include "perfuse/base/input_limits.h"
 
 namespace perfuse::geometry::detail {
 
@@ -25,6 +26,7 @@ inline std::string read_whole_file(const fs::path& path) {
   if (fs::is_directory(path, ec)) {
     throw Error(ErrorCode::kFileRead, fmt::format("{}: is a directory, expected a mesh file", path.string()));
   }
+  check_text_file_size(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot open for reading", path.string()));
   std::string text;

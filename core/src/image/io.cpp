@@ -16,6 +16,7 @@
 #include "io_common.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/input_limits.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/base/text.h"
 #include "perfuse/base/threads.h"
@@ -153,6 +154,7 @@ Map read_map(const fs::path& path, const ReadOptions& options) {
   auto input = open_input(path);
   const FileInfo info = info_of(path, *input);
   const std::vector<int> indices = channel_indices(path, info, options.channels);
+  check_image_size(path.string(), info.width, info.height, std::int64_t(info.channel_names.size()));
 
   // Read every channel interleaved in one pass (a compressed EXR decodes once), then split into planes.
   const int nchannels = static_cast<int>(info.channel_names.size());

@@ -37,6 +37,7 @@
 #include "io_common.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/input_limits.h"
 #include "perfuse/image/io.h"
 
 namespace fs = std::filesystem;
@@ -118,11 +119,15 @@ std::vector<std::string> rgba_first(const std::vector<std::string>& names) {
 FileInfo info_of(const fs::path& path, const EXRHeader& header) {
   FileInfo info;
   info.format = "openexr";
-  info.width = header.data_window.max_x - header.data_window.min_x + 1;
-  info.height = header.data_window.max_y - header.data_window.min_y + 1;
-  if (info.width <= 0 || info.height <= 0 || header.num_channels <= 0) {
+  // In 64 bits: a crafted data window (INT_MIN … INT_MAX) overflows int.
+  const std::int64_t width = std::int64_t(header.data_window.max_x) - header.data_window.min_x + 1;
+  const std::int64_t height = std::int64_t(header.data_window.max_y) - header.data_window.min_y + 1;
+  if (width <= 0 || height <= 0 || header.num_channels <= 0) {
     throw Error(ErrorCode::kFileRead, fmt::format("{}: image has no pixels", path.string()));
   }
+  check_image_size(path.string(), width, height, header.num_channels);
+  info.width = static_cast<int>(width);
+  info.height = static_cast<int>(height);
   for (int c = 0; c < header.num_channels; ++c) {
     info.channel_names.emplace_back(header.channels[c].name);
     if (info.channel_names.back().empty()) info.channel_names.back() = fmt::format("C{}", c);

@@ -13,6 +13,7 @@
 
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/input_limits.h"
 #include "perfuse/image/io.h"
 #include "perfuse/rig/rig_graph.h"
 
@@ -349,6 +350,7 @@ Rig read_rig(const fs::path& folder) {
   if (!fs::exists(manifest, ec)) {
     throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such file", manifest.string()));
   }
+  check_json_file_size(manifest);
   std::ifstream in(manifest, std::ios::binary);
   std::stringstream text;
   text << in.rdbuf();

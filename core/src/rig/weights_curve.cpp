@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "perfuse/base/error.h"
+#include "perfuse/base/input_limits.h"
 #include "perfuse/base/text.h"
 
 namespace perfuse::rig {
@@ -61,6 +62,7 @@ WeightsCurve read_weights_curve(const std::filesystem::path& path) {
                 fmt::format("{}: {}", path.string(),
                             std::filesystem::exists(path, ec) ? "cannot be read" : "no such file"));
   }
+  check_text_file_size(path);
   std::stringstream buffer;
   buffer << in.rdbuf();
   const std::string text = buffer.str(), name = path.string();
@@ -75,6 +77,7 @@ WeightsCurve read_weights_curve(const std::filesystem::path& path) {
   };
   const auto first = text.find_first_not_of(" \t\r\n");
   if (first != std::string::npos && (text[first] == '[' || text[first] == '{')) {
+    check_json_file_size(path);
     nlohmann::json doc;
     try {
       doc = nlohmann::json::parse(text);
@@ -94,6 +97,8 @@ WeightsCurve read_weights_curve(const std::filesystem::path& path) {
       for (const auto& [key, value] : row.items())
         if (key != "frame") names.insert(key);
     }
+    check_column_count(name, names.size());
+    check_table_size(name, doc.size(), names.size());
     curve.names.assign(names.begin(), names.end());
     for (std::size_t k = 0; k < doc.size(); ++k) {
       const std::string where = fmt::format("{}: entry {}", name, k);
@@ -130,6 +135,7 @@ WeightsCurve read_weights_curve(const std::filesystem::path& path) {
         throw Error(ErrorCode::kFileRead,
                     fmt::format("{}: expected the header \"frame,<expression>,…\"", where));
       }
+      check_column_count(name, cells.size() - 1);
       curve.names.assign(cells.begin() + 1, cells.end());
       continue;
     }

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "perfuse/base/error.h"
+#include "perfuse/base/input_limits.h"
 #include "perfuse/spectral/spectral_table.h"
 
 namespace perfuse::spectral {
@@ -103,6 +104,7 @@ CameraResponse read_camera_response(const std::filesystem::path& path, const Wav
       throw Error(ErrorCode::kFileRead,
                   fmt::format("{}: is a folder, expected a camera.json file", path.string()));
     }
+    check_json_file_size(path);
     std::ifstream file(path, std::ios::binary);
     std::ostringstream text;
     text << file.rdbuf();

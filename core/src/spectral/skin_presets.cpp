@@ -10,6 +10,7 @@
 #include <system_error>
 
 #include "perfuse/base/error.h"
+#include "perfuse/base/input_limits.h"
 
 namespace perfuse::spectral {
 
@@ -77,6 +78,7 @@ SkinParameters read_skin_parameters(const std::filesystem::path& path) {
         ErrorCode::kFileNotFound,
         fmt::format("{}: no such parameter file (expected thesis, default or a JSON file)", path.string()));
   }
+  check_json_file_size(path);
   std::ifstream file(path, std::ios::binary);
   std::ostringstream text;
   text << file.rdbuf();

@@ -1,6 +1,7 @@
 // spectral_table.cpp — tabulated curves and their resampling; the contract is in
 // perfuse/spectral/spectral_table.h.
 #include "perfuse/spectral/spectral_table.h"
+#include "perfuse/base/input_limits.h"
 #include "perfuse/base/text.h"
 
 #include <fmt/format.h>
@@ -122,6 +123,7 @@ SpectralTable parse_spectral_table(std::string_view text, const std::string& ori
                     fmt::format("{}:{}: expected a header row \"wavelength_nm,NAME,...\", got \"{}\"", origin,
                                 line_number, trimmed));
       }
+      check_column_count(origin, fields.size() - 1);
       table.column_names.assign(fields.begin() + 1, fields.end());
       table.columns.resize(table.column_names.size());
       have_header = true;
@@ -173,6 +175,7 @@ SpectralTable read_spectral_table(const std::filesystem::path& path) {
   if (std::filesystem::is_directory(path, ec)) {
     throw Error(ErrorCode::kFileRead, fmt::format("{}: is a folder, expected a CSV file", path.string()));
   }
+  check_text_file_size(path);
   std::ifstream file(path, std::ios::binary);
   std::ostringstream text;
   text << file.rdbuf();

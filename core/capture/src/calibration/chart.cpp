@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 
 #include "perfuse/base/error.h"
+#include "perfuse/base/input_limits.h"
 #include "perfuse/spectral/spectral_table.h"
 
 namespace perfuse::capture {
@@ -260,6 +261,7 @@ Chart read_chart(std::string_view chart, const spectral::WavelengthGrid& grid) {
     throw Error(ErrorCode::kFileNotFound,
                 fmt::format("chart '{}': no such file (expected colorchecker24, a CSV or a CGATS / IT8 file)",
                             path.string()));
+  check_text_file_size(path);
   std::ifstream file(path, std::ios::binary);
   std::stringstream contents;
   contents << file.rdbuf();

@@ -13,6 +13,7 @@
 #include <Eigen/Dense>
 
 #include "perfuse/base/error.h"
+#include "perfuse/base/input_limits.h"
 #include "perfuse/base/version.h"
 #include "perfuse/capture/nnls.h"
 #include "perfuse/capture/spring_interpolation.h"
@@ -600,6 +601,7 @@ std::string calibration_json(const CalibrationResult& result, const Chart& chart
 spectral::CameraResponse read_camera(const std::string& path, const spectral::WavelengthGrid& grid) {
   const std::filesystem::path file(path);
   if (file.extension() != ".json") return spectral::read_camera_response(file, grid);
+  check_json_file_size(file);
   std::ifstream stream(file);
   if (!stream) throw Error(ErrorCode::kFileNotFound, fmt::format("camera '{}': no such file", path));
   nlohmann::json in;

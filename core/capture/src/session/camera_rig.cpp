@@ -13,6 +13,7 @@
 
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/input_limits.h"
 #include "perfuse/base/parallel.h"
 #include "perfuse/base/text.h"
 #include "sampling.h"
@@ -65,6 +66,7 @@ std::ifstream open_text(const std::filesystem::path& path) {
   if (!std::filesystem::exists(path)) {
     throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such file", path.string()));
   }
+  check_text_file_size(path);
   std::ifstream in(path);
   if (!in) throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot be read", path.string()));
   return in;
@@ -351,6 +353,7 @@ std::vector<Camera> read_opencv_cameras(const std::filesystem::path& path) {
   if (!std::filesystem::exists(path)) {
     throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such file", path.string()));
   }
+  check_text_file_size(path);
   cv::FileStorage storage;
   try {
     storage.open(path.string(), cv::FileStorage::READ);

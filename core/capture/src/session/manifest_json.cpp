@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "perfuse/base/error.h"
+#include "perfuse/base/input_limits.h"
 
 namespace perfuse::capture::detail {
 
@@ -18,6 +19,7 @@ void bad(const fs::path& manifest, const std::string& message) {
 }
 
 json read_manifest_json(const fs::path& manifest) {
+  check_json_file_size(manifest);
   std::ifstream in(manifest);
   std::stringstream text;
   text << in.rdbuf();
