@@ -1,13 +1,19 @@
 // perfuse — the command line of the Perfuse core. Exit codes: 0 ok, 1 failed, 2 bad usage.
+#include <signal.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
 #include <map>
+#include <new>
 #include <string>
 #include <vector>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/base/threads.h"
@@ -29,6 +35,31 @@ VerbRegistration::VerbRegistration(const char* name, int order, AddVerb add) {
 
 namespace {
 constexpr int kExitOk = 0, kExitFailed = 1, kExitUsage = 2;
+
+// SIGINT / SIGTERM end a run with exit 1 and a message, after removing the temporary of every write in
+// progress: outputs already renamed into place are complete, the rest are absent (a rerun with
+// --skip-existing finishes a sequence). Only async-signal-safe calls. (`perfuse capture record` puts its
+// own handler in place while it records, to write what is in RAM first.)
+extern "C" void on_interrupt(int signal_number) {
+  perfuse::remove_pending_temporaries();
+  const char* message =
+      signal_number == SIGINT
+          ? "\nperfuse: error: interrupted (SIGINT): outputs already written are complete, the one being "
+            "written was removed\n"
+          : "\nperfuse: error: terminated (SIGTERM): outputs already written are complete, the one being "
+            "written was removed\n";
+  const ssize_t ignored = ::write(STDERR_FILENO, message, std::strlen(message));
+  (void)ignored;
+  ::_exit(kExitFailed);
+}
+
+void install_interrupt_handlers() {
+  struct sigaction action {};
+  action.sa_handler = on_interrupt;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
 
 // Levenshtein distance: how many single-character edits make `a` into `b`.
 std::size_t edit_distance(const std::string& a, const std::string& b) {
@@ -153,11 +184,19 @@ int main(int argc, char** argv) {
   try {
     perfuse::Progress::set_quiet(quiet);
     perfuse::set_default_threads(threads);
+    install_interrupt_handlers();
     for (auto& [subcommand, run] : verbs) {
       if (subcommand->parsed()) run();
     }
   } catch (const perfuse::Error& error) {
     std::fprintf(stderr, "perfuse: error: %s\n", error.what());
+    return kExitFailed;
+  } catch (const std::bad_alloc&) {
+    // Every reader bounds what its file declares (perfuse/base/input_limits.h); what is left is a run whose
+    // options ask for more memory than the machine has.
+    std::fprintf(stderr,
+                 "perfuse: error: out of memory: the run needs more memory than is free (the input "
+                 "limits are in docs/input_formats.md; smaller options or inputs need less)\n");
     return kExitFailed;
   } catch (const std::exception& error) {
     std::fprintf(stderr, "perfuse: error: internal error: %s\n", error.what());

@@ -29,4 +29,10 @@ void write_atomically(const std::filesystem::path& target,
 // cannot all be written.
 void write_text_atomically(const std::filesystem::path& target, std::string_view text);
 
+// Removes the temporaries of every write_atomically still in progress (up to 64 at once are tracked).
+// Async-signal-safe: the CLI's SIGINT / SIGTERM handler calls it before exiting, so an interrupted run
+// leaves neither a partial output under its final name nor a temporary beside it. (SIGKILL cannot be
+// caught: it leaves the hidden temporary, never a partial target.)
+void remove_pending_temporaries() noexcept;
+
 }  // namespace perfuse
