@@ -25,10 +25,13 @@ option(PERFUSE_BUILD_CLI "Build the perfuse command" ON)
 option(PERFUSE_BUILD_BLENDER_ADDON "Package and test the Blender add-on" ON)
 option(PERFUSE_BUILD_MAYA_PLUGIN "Install the Maya plugin" ON)
 option(PERFUSE_BUILD_HOUDINI_HDA "Install the Houdini digital asset" ON)
+option(PERFUSE_SANITIZE "Build with ASan + UBSan + LSan (clang; cmake/PerfuseSanitizers.cmake)" OFF)
+option(PERFUSE_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; implies PERFUSE_SANITIZE)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
 include(PerfuseDependencies)
+include(PerfuseSanitizers)
 
 add_subdirectory(core)
 if(PERFUSE_BUILD_CLI)

@@ -1,11 +1,21 @@
 # A thin layer over scripts/install_deps.sh and CMake. The README's two commands:
 #   make demo   installs what is missing, builds, and runs the main job on the bundled sample
 #   make test   installs what is missing, builds, and runs every test (ends with ctest's summary)
+# The hardening configurations (docs/hardening.md), a second build folder built with clang:
+#   make sanitize  the C++ tests under ASan + UBSan + LSan, then every fuzz target briefly (ctest -L fuzz)
+#   make fuzz      every fuzz target for FUZZ_SECONDS each (default 600), its corpus kept between runs
 BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: all deps configure build demo test bench format clean
+SANITIZE_BUILD ?= build-sanitize
+FUZZ_SECONDS ?= 600
+# Reports abort with a stack; leaks are checked at exit; only third-party leaks are suppressed.
+SANITIZER_ENV = ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1 \
+                UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+                LSAN_OPTIONS=suppressions=$(CURDIR)/tests/sanitizers/lsan.supp:print_suppressions=0
+
+.PHONY: all deps configure build demo test bench format clean sanitize-build sanitize fuzz
 
 all: build
 
@@ -30,6 +40,19 @@ test: build
 bench: build
 	@bash scripts/install_deps.sh --bench
 	@/usr/bin/python3 bench/run_peers.py --build $(BUILD)
+
+# clang, ASan + UBSan, libFuzzer coverage; no benchmarks or host packages (they test nothing C++ adds).
+sanitize-build: deps
+	@CC=clang CXX=clang++ cmake -S . -B $(SANITIZE_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo --log-level=WARNING \
+	  -DPERFUSE_FUZZ=ON -DPERFUSE_BUILD_BENCH=OFF -DPERFUSE_BUILD_BLENDER_ADDON=OFF \
+	  -DPERFUSE_BUILD_MAYA_PLUGIN=OFF -DPERFUSE_BUILD_HOUDINI_HDA=OFF $(CMAKE_FLAGS)
+	@$(SANITIZER_ENV) cmake --build $(SANITIZE_BUILD) -j $(JOBS)
+
+sanitize: sanitize-build
+	@cd $(SANITIZE_BUILD) && $(SANITIZER_ENV) ctest --output-on-failure -j $(JOBS) --timeout 1800 -L 'cpp|fuzz'
+
+fuzz: sanitize-build
+	@$(SANITIZER_ENV) bash scripts/run_fuzzers.sh --seconds $(FUZZ_SECONDS) --bin $(SANITIZE_BUILD)/fuzz
 
 format:
 	@git ls-files -- '*.h' '*.cpp' | xargs clang-format -i --style=file
