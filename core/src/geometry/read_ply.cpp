@@ -1,6 +1,7 @@
 #include "perfuse/geometry/read_mesh.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <string>
@@ -274,7 +275,10 @@ Mesh read_ply(const fs::path& path) {
       for (const PlyProperty& property : element.properties) {
         if (property.is_list) {
           const double n = reader.read(property.count_type, what + " " + property.name + " count");
-          if (n < 0 || n > 1e6) reader.fail(fmt::format("{}: list {} has {} items", what, property.name, n));
+          // !(n >= 0): a float count may be NaN, which the cast below cannot take (UBSan, tests/fuzz/ply).
+          if (!(n >= 0) || n > 1e6 || n != std::floor(n))
+            reader.fail(fmt::format("{}: list {} has {} items, expected a whole number 0 … 1e6", what,
+                                    property.name, n));
           const int count = static_cast<int>(n);
           const bool indices =
               is_face && (property.name == "vertex_indices" || property.name == "vertex_index");

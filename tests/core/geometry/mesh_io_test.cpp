@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <string>
 
@@ -196,6 +198,33 @@ TEST(MeshReport, ListsNonFiniteVertices) {
   EXPECT_EQ(report.non_finite_vertices, (std::vector<int>{5}));
   EXPECT_FALSE(report.valid());
   EXPECT_EQ(report.boundary_edge_count, 12);
+}
+
+// Regression from tests/fuzz/ply_fuzz (issue 26): a list count stored as a float NaN reached a cast to int
+// (undefined; UBSan), and 2.5 was read as 2. Both are refused, naming the face and the list.
+TEST(ReadPly, FloatListCountsMustBeWholeNumbers) {
+  ScratchFolder scratch;
+  const std::string header =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list float int vertex_indices\nend_header\n";
+  auto body = [](float count) {
+    std::string bytes;
+    const float xyz[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    const std::int32_t corners[3] = {0, 1, 2};
+    bytes.append(reinterpret_cast<const char*>(xyz), sizeof xyz);
+    bytes.append(reinterpret_cast<const char*>(&count), sizeof count);
+    bytes.append(reinterpret_cast<const char*>(corners), sizeof corners);
+    return bytes;
+  };
+  write_file(scratch / "three.ply", header + body(3.0f));
+  EXPECT_EQ(perfuse::geometry::read_ply(scratch / "three.ply").face_size(0), 3);
+  for (const float count : {std::nanf(""), 2.5f}) {
+    write_file(scratch / "bad.ply", header + body(count));
+    const std::string message =
+        error_message([&] { perfuse::geometry::read_ply(scratch / "bad.ply"); }, ErrorCode::kFileRead);
+    EXPECT_NE(message.find("face 0: list vertex_indices has"), std::string::npos) << message;
+    EXPECT_NE(message.find("expected a whole number 0 … 1e6"), std::string::npos) << message;
+  }
 }
 
 }  // namespace

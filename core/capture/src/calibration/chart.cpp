@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <climits>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -26,7 +27,8 @@ namespace {
 int parse_positive_int(const std::string& text, const std::string& origin, const std::string& key) {
   char* end = nullptr;
   const long value = std::strtol(text.c_str(), &end, 10);
-  if (text.empty() || end != text.c_str() + text.size() || value <= 0)
+  // Above INT_MAX the value would wrap in the cast below (4294967297 rows would read as 1).
+  if (text.empty() || end != text.c_str() + text.size() || value <= 0 || value > INT_MAX)
     throw Error(ErrorCode::kInvalidArgument,
                 fmt::format("{}: '{}' must be a positive whole number, got '{}'", origin, key, text));
   return static_cast<int>(value);
@@ -56,11 +58,13 @@ Chart make_chart(const spectral::SpectralTable& table, int rows, int columns, st
     const int known = rows ? rows : columns;
     (rows ? columns : rows) = count / known;
   }
-  if (rows * columns != count)
+  // In 64 bits: two declared sides of 65536 overflow int (UBSan in tests/fuzz/chart_csv_fuzz).
+  const long long layout = static_cast<long long>(rows) * columns;
+  if (layout != count)
     throw Error(ErrorCode::kInvalidArgument,
                 fmt::format("{}: the layout is {} rows x {} columns = {} patches, but the file has {} patch "
                             "columns (a patch is missing or extra)",
-                            table.origin, rows, columns, rows * columns, count));
+                            table.origin, rows, columns, layout, count));
   chart.rows = rows;
   chart.columns = columns;
   chart.patch_names = table.column_names;

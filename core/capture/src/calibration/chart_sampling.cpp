@@ -2,6 +2,7 @@
 #include "perfuse/capture/chart_sampling.h"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <sstream>
 
@@ -208,6 +209,14 @@ std::string samples_json(const ChartSamples& samples) {
 }
 
 ChartSamples parse_samples_json(const std::string& text, const std::string& origin) {
+  // A whole-number field in [0, INT_MAX - 1]: nlohmann's get<int> of 1e300 or of 2^40 does not survive the
+  // cast, and patch - 1 of INT_MIN overflows (UBSan, tests/fuzz/chart_samples_fuzz).
+  const auto count = [&](const nlohmann::json& value, const char* key) {
+    if (!value.is_number_integer() || value.get<long long>() < 0 || value.get<long long>() >= INT_MAX)
+      throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: \"{}\" must be a whole number 0 … {}, got {}",
+                                                           origin, key, INT_MAX - 1, value.dump()));
+    return static_cast<int>(value.get<long long>());
+  };
   try {
     const nlohmann::json in = nlohmann::json::parse(text);
     if (in.value("format", "") != "perfuse chart samples 1")
@@ -218,21 +227,21 @@ ChartSamples parse_samples_json(const std::string& text, const std::string& orig
     ChartSamples samples;
     samples.photo = in.value("photo", "");
     samples.chart = in.value("chart", "");
-    samples.width = in.at("width");
-    samples.height = in.at("height");
+    samples.width = count(in.at("width"), "width");
+    samples.height = count(in.at("height"), "height");
     for (int i = 0; i < 4; ++i)
       samples.points[i] = {in.at("points").at(i).at(0), in.at("points").at(i).at(1)};
     samples.mask_fraction = in.at("mask_fraction");
     samples.saturation_level = in.at("saturation_level");
     for (const auto& patch : in.at("patches")) {
       PatchSample s;
-      s.patch = patch.at("patch").get<int>() - 1;
+      s.patch = count(patch.at("patch"), "patch") - 1;
       s.name = patch.value("name", "");
       s.centre = {patch.at("centre").at(0), patch.at("centre").at(1)};
       s.rgb = patch.at("rgb").get<std::array<double, 3>>();
       s.spread = patch.at("spread").get<std::array<double, 3>>();
-      s.pixels = patch.at("pixels");
-      s.saturated_pixels = patch.at("saturated_pixels");
+      s.pixels = count(patch.at("pixels"), "pixels");
+      s.saturated_pixels = count(patch.at("saturated_pixels"), "saturated_pixels");
       if (s.patch != static_cast<int>(samples.patches.size()))
         throw Error(ErrorCode::kInvalidArgument,
                     fmt::format("{}: patch {} is out of order (expected patch {})", origin, s.patch + 1,

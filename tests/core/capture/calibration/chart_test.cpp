@@ -93,5 +93,29 @@ TEST(Chart, MissingFileAndDefaultLayout) {
   EXPECT_EQ(columns, 19);
 }
 
+// Regressions from tests/fuzz/chart_csv_fuzz (issue 26): 65536 x 65536 overflowed int (UBSan) and
+// 4294967297 rows wrapped to 1, so that a 2-patch file passed as a 1 x 2 chart.
+TEST(Chart, HugeDeclaredLayoutIsRefused) {
+  const std::string table = "wavelength_nm,a,b\n400,0.1,0.2\n700,0.1,0.2\n";
+  try {
+    parse_chart_csv("# rows: 65536\n# columns: 65536\n" + table, "big.csv", WavelengthGrid());
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(
+        std::string(e.what()).find("65536 rows x 65536 columns = 4294967296 patches, but the file has 2"),
+        std::string::npos)
+        << e.what();
+  }
+  try {
+    parse_chart_csv("# rows: 4294967297\n# columns: 2\n" + table, "wrap.csv", WavelengthGrid());
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'rows' must be a positive whole number, got '4294967297'"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(parse_chart_csv("# rows: 1\n# columns: 2\n" + table, "ok.csv", WavelengthGrid()).columns, 2);
+}
+
 }  // namespace
 }  // namespace perfuse::capture
