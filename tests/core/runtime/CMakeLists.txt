@@ -20,6 +20,9 @@ if(PERFUSE_BUILD_BLENDER_ADDON)
   list(APPEND runtime_checked ${PERFUSE_ADDON_ZIP}
        ${PROJECT_BINARY_DIR}/blender_addon/perfuse-${PROJECT_VERSION}-extension.zip)
 endif()
-add_test(NAME runtime_library
-         COMMAND ${PERFUSE_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_runtime_library.py ${runtime_checked})
-set_tests_properties(runtime_library PROPERTIES LABELS cpp)
+# (Not in the sanitizer configuration: a sanitized library needs the sanitizer's runtime, and is not shipped.)
+if(NOT PERFUSE_SANITIZE)
+  add_test(NAME runtime_library
+           COMMAND ${PERFUSE_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_runtime_library.py ${runtime_checked})
+  set_tests_properties(runtime_library PROPERTIES LABELS cpp)
+endif()
