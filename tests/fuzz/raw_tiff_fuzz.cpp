@@ -6,6 +6,13 @@
 #include "perfuse/capture/raw_development.h"
 #include "perfuse/image/io.h"
 
+// A lower image limit than the other targets': a 2 x 2490370 frame (20 MB as float) from a 200-byte file
+// took over libFuzzer's 10 s an input to demosaic under ASan on a loaded machine (slow, not a hang).
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  ::setenv("PERFUSE_MAX_IMAGE_BYTES", "4M", 1);
+  return 0;
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const auto path = perfuse::fuzz::write_input(perfuse::fuzz::as_text(data, size), "frame.tif");
   return perfuse::fuzz::expect_parse_or_error([&] {

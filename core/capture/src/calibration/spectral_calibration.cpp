@@ -618,14 +618,25 @@ spectral::CameraResponse read_camera(const std::string& path, const spectral::Wa
                     path));
   spectral::SpectralTable table;
   table.origin = path;
-  table.wavelengths_nm = in["wavelengths_nm"].get<std::vector<double>>();
-  for (const char* name : kChannelNames) {
+  // nlohmann's own errors (a missing curve, a string for a number) named as this file's
+  // (tests/fuzz/camera_json).
+  try {
+    table.wavelengths_nm = in["wavelengths_nm"].get<std::vector<double>>();
+    for (const char* name : kChannelNames)
+      table.columns.push_back(in["curves"].at(name).get<std::vector<double>>());
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        fmt::format("{}: expected \"wavelengths_nm\" and \"curves\" {{R, G, B}} as arrays of numbers ({})",
+                    path, e.what()));
+  }
+  for (std::size_t c = 0; c < 3; ++c) {
+    const char* name = kChannelNames[c];
     table.column_names.push_back(name);
-    table.columns.push_back(in["curves"].at(name).get<std::vector<double>>());
-    if (table.columns.back().size() != table.wavelengths_nm.size())
+    if (table.columns[c].size() != table.wavelengths_nm.size())
       throw Error(ErrorCode::kInvalidArgument,
                   fmt::format("{}: curve {} has {} values for {} wavelengths", path, name,
-                              table.columns.back().size(), table.wavelengths_nm.size()));
+                              table.columns[c].size(), table.wavelengths_nm.size()));
   }
   spectral::CameraResponse response;
   for (int c = 0; c < 3; ++c)

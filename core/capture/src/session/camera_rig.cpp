@@ -360,6 +360,10 @@ std::vector<Camera> read_opencv_cameras(const std::filesystem::path& path) {
   } catch (const cv::Exception& e) {
     throw Error(ErrorCode::kFileRead,
                 fmt::format("{}: not an OpenCV YAML/XML file ({})", path.string(), e.msg));
+  } catch (
+      const std::exception& e) {  // cv::FileStorage also lets std::length_error out (tests/fuzz/opencv_rig)
+    throw Error(ErrorCode::kFileRead,
+                fmt::format("{}: not an OpenCV YAML/XML file ({})", path.string(), e.what()));
   }
   if (!storage.isOpened()) {
     throw Error(ErrorCode::kFileRead, fmt::format("{}: not an OpenCV YAML/XML file", path.string()));

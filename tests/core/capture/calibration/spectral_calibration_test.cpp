@@ -4,10 +4,13 @@
 #include "perfuse/capture/spectral_calibration.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <string>
 
 #include "perfuse/base/error.h"
 #include "perfuse/capture/chart_simulation.h"
@@ -442,6 +445,32 @@ TEST(CurvePlot, DrawsEveryCurveInItsColour) {
   }
   series[1].curve = Spectrum(WavelengthGrid(400, 700, 5));
   EXPECT_THROW(plot_curves(series, "TEST"), Error);
+}
+
+// Regression from tests/fuzz/camera_json_fuzz (issue 26): a camera.json whose curves are named r, g, b let
+// nlohmann::json's out_of_range escape read_camera uncaught. Now an Error naming the file and what it needs.
+TEST(ReadCamera, MalformedCurvesNameTheFile) {
+  const auto path =
+      std::filesystem::temp_directory_path() / ("perfuse_camera_" + std::to_string(::getpid()) + ".json");
+  for (const std::string& curves : {std::string(R"({"r": [1, 1], "g": [1, 1], "b": [1, 1]})"),
+                                    std::string(R"({"R": [1, 1], "G": "x", "B": [1, 1]})")}) {
+    std::ofstream(path) << R"({"format": "perfuse camera 1", "wavelengths_nm": [400, 700], "curves": )"
+                        << curves << "}";
+    try {
+      read_camera(path.string(), WavelengthGrid());
+      ADD_FAILURE() << curves << ": no error";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
+      EXPECT_NE(
+          std::string(e.what()).find(path.string() + R"(: expected "wavelengths_nm" and "curves" {R, G, B})"),
+          std::string::npos)
+          << e.what();
+    }
+  }
+  std::ofstream(path) << R"({"format": "perfuse camera 1", "wavelengths_nm": [400, 700], "curves": )"
+                      << R"({"R": [1, 1], "G": [0.5, 0.5], "B": [0.25, 0.25]}})";
+  EXPECT_NEAR(read_camera(path.string(), WavelengthGrid()).curves[1].values()[3], 0.5, 1e-12);
+  std::filesystem::remove(path);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include "perfuse/capture/camera_rig.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 #include <opencv2/calib3d.hpp>
 
 #include <cmath>
@@ -213,6 +214,33 @@ TEST(CameraRig, UndistortImageStraightensAnalyticImage) {
   }
   EXPECT_GT(filled, camera.width * camera.height * 9 / 10);
   EXPECT_LT(worst, 1e-4);  // bilinear interpolation of a smooth field, pixel spacing 1 / fx ≈ 1.2e-3
+}
+
+// Regression from tests/fuzz/opencv_rig_fuzz (issue 26): cv::FileStorage lets std::length_error out of
+// open() for this mangled matrix (":daat[" for "data:"); it escaped as an uncaught exception. Now an
+// Error naming the file.
+TEST(CameraRig, OpenCvParserErrorsNameTheFile) {
+  const auto folder =
+      std::filesystem::temp_directory_path() / ("perfuse_rig_fuzz_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(folder);
+  std::ofstream(folder / "mangled.yaml")
+      << "%YAML:1.0\n---\nname: cam0\nimage_width: 64\nimage_height: 48\n"
+         "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+         "   data: [ 50., 0., 32., 0., 50., 24., 0., 0., 1. ]\n"
+         "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n"
+         "   data: [ 0.01, 0.001, 0., 0., 0. ]\n"
+         "rvec: !!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n   data: [ 0., 0.1, 0. ]\n"
+         "tvec: !!opencv-matrix\n   vows: 3\n   cols: 1\n   dt: d\n   :daat[  0., 0., 1. ]\n";
+  try {
+    read_opencv_cameras(folder / "mangled.yaml");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(
+        std::string(e.what()).find((folder / "mangled.yaml").string() + ": not an OpenCV YAML/XML file"),
+        std::string::npos)
+        << e.what();
+  }
+  std::filesystem::remove_all(folder);
 }
 
 }  // namespace
