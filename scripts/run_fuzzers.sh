@@ -55,6 +55,10 @@ for name in "${targets[@]}"; do
   log="$dir/log.txt"
   extra=()
   [ "$jobs" -gt 1 ] && extra=(-fork="$jobs")
+  # tests/fuzz/TARGET.options: libFuzzer flags of that target alone, one a line (# comments).
+  if [ -f "$here/tests/fuzz/$name.options" ]; then
+    while read -r flag; do [ -n "$flag" ] && [ "${flag#\#}" = "$flag" ] && extra+=("$flag"); done <"$here/tests/fuzz/$name.options"
+  fi
   "$binary" "${limit[@]}" "${extra[@]}" -max_len=16384 -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
     -artifact_prefix="$dir/" "$dir/corpus" "$seeds" >"$log" 2>&1
   rc=$?

@@ -369,19 +369,25 @@ std::vector<Camera> read_opencv_cameras(const std::filesystem::path& path) {
     throw Error(ErrorCode::kFileRead, fmt::format("{}: not an OpenCV YAML/XML file", path.string()));
   }
   std::vector<Camera> cameras;
-  const cv::FileNode list = storage["cameras"];
-  if (list.empty()) {
-    cameras.push_back(opencv_camera(storage.root(), path.string(), path.stem().string()));
-  } else {
-    if (!list.isSeq()) bad(path.string(), "key \"cameras\" must be a sequence");
-    for (std::size_t i = 0; i < list.size(); ++i) {
-      cameras.push_back(
-          opencv_camera(list[static_cast<int>(i)], fmt::format("{}: cameras[{}]", path.string(), i), ""));
-      for (std::size_t j = 0; j < i; ++j) {
-        if (cameras[j].name == cameras[i].name)
-          bad(path.string(), fmt::format("camera name \"{}\" repeats", cameras[i].name));
+  // cv::FileNode asserts (cv::Exception) on a document that is not a map: an error naming the file.
+  try {
+    const cv::FileNode list = storage["cameras"];
+    if (list.empty()) {
+      cameras.push_back(opencv_camera(storage.root(), path.string(), path.stem().string()));
+    } else {
+      if (!list.isSeq()) bad(path.string(), "key \"cameras\" must be a sequence");
+      for (std::size_t i = 0; i < list.size(); ++i) {
+        cameras.push_back(
+            opencv_camera(list[static_cast<int>(i)], fmt::format("{}: cameras[{}]", path.string(), i), ""));
+        for (std::size_t j = 0; j < i; ++j) {
+          if (cameras[j].name == cameras[i].name)
+            bad(path.string(), fmt::format("camera name \"{}\" repeats", cameras[i].name));
+        }
       }
     }
+  } catch (const cv::Exception& e) {
+    throw Error(ErrorCode::kFileRead,
+                fmt::format("{}: not an OpenCV YAML/XML camera rig ({})", path.string(), e.msg));
   }
   return cameras;
 }

@@ -240,6 +240,17 @@ TEST(CameraRig, OpenCvParserErrorsNameTheFile) {
         std::string::npos)
         << e.what();
   }
+  // And a document that is not a map ("%YAML:1.0%" then a scalar): cv::FileNode's assertion escaped as
+  // cv::Exception (tests/fuzz/opencv_rig_fuzz).
+  std::ofstream(folder / "scalar.yaml") << "%YAML:1.0%\n--Y";
+  try {
+    read_opencv_cameras(folder / "scalar.yaml");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find((folder / "scalar.yaml").string() + ": not an OpenCV YAML/XML"),
+              std::string::npos)
+        << e.what();
+  }
   std::filesystem::remove_all(folder);
 }
 
