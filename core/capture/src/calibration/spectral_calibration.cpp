@@ -610,7 +610,8 @@ spectral::CameraResponse read_camera(const std::string& path, const spectral::Wa
   } catch (const std::exception& e) {
     throw Error(ErrorCode::kFileRead, fmt::format("{}: not valid JSON ({})", path, e.what()));
   }
-  if (in.value("format", "") != "perfuse camera 1" || !in.contains("curves") ||
+  // is_object first: value() of a number or an array throws nlohmann's type_error (tests/fuzz/camera_json).
+  if (!in.is_object() || in.value("format", "") != "perfuse camera 1" || !in.contains("curves") ||
       !in.contains("wavelengths_nm"))
     throw Error(
         ErrorCode::kInvalidArgument,

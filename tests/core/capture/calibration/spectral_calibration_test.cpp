@@ -467,6 +467,16 @@ TEST(ReadCamera, MalformedCurvesNameTheFile) {
           << e.what();
     }
   }
+  // A document that is not an object (a number) let nlohmann's type_error escape too.
+  std::ofstream(path) << "7";
+  try {
+    read_camera(path.string(), WavelengthGrid());
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("expected a camera.json written by 'perfuse calibrate'"),
+              std::string::npos)
+        << e.what();
+  }
   std::ofstream(path) << R"({"format": "perfuse camera 1", "wavelengths_nm": [400, 700], "curves": )"
                       << R"({"R": [1, 1], "G": [0.5, 0.5], "B": [0.25, 0.25]}})";
   EXPECT_NEAR(read_camera(path.string(), WavelengthGrid()).curves[1].values()[3], 0.5, 1e-12);
