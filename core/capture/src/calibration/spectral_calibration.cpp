@@ -13,6 +13,7 @@
 #include <Eigen/Dense>
 
 #include "perfuse/base/error.h"
+#include "perfuse/base/input_limits.h"
 #include "perfuse/base/version.h"
 #include "perfuse/capture/nnls.h"
 #include "perfuse/capture/spring_interpolation.h"
@@ -660,6 +661,7 @@ std::string calibration_json(const CalibrationResult& result, const Chart& chart
 spectral::CameraResponse read_camera(const std::string& path, const spectral::WavelengthGrid& grid) {
   const std::filesystem::path file(path);
   if (file.extension() != ".json") return spectral::read_camera_response(file, grid);
+  check_json_file_size(file);
   std::ifstream stream(file);
   if (!stream) throw Error(ErrorCode::kFileNotFound, fmt::format("camera '{}': no such file", path));
   nlohmann::json in;
@@ -668,7 +670,8 @@ spectral::CameraResponse read_camera(const std::string& path, const spectral::Wa
   } catch (const std::exception& e) {
     throw Error(ErrorCode::kFileRead, fmt::format("{}: not valid JSON ({})", path, e.what()));
   }
-  if (in.value("format", "") != "perfuse camera 1" || !in.contains("curves") ||
+  // is_object first: value() of a number or an array throws nlohmann's type_error (tests/fuzz/camera_json).
+  if (!in.is_object() || in.value("format", "") != "perfuse camera 1" || !in.contains("curves") ||
       !in.contains("wavelengths_nm"))
     throw Error(
         ErrorCode::kInvalidArgument,
@@ -676,14 +679,25 @@ spectral::CameraResponse read_camera(const std::string& path, const spectral::Wa
                     path));
   spectral::SpectralTable table;
   table.origin = path;
-  table.wavelengths_nm = in["wavelengths_nm"].get<std::vector<double>>();
-  for (const char* name : kChannelNames) {
+  // nlohmann's own errors (a missing curve, a string for a number) named as this file's
+  // (tests/fuzz/camera_json).
+  try {
+    table.wavelengths_nm = in["wavelengths_nm"].get<std::vector<double>>();
+    for (const char* name : kChannelNames)
+      table.columns.push_back(in["curves"].at(name).get<std::vector<double>>());
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        fmt::format("{}: expected \"wavelengths_nm\" and \"curves\" {{R, G, B}} as arrays of numbers ({})",
+                    path, e.what()));
+  }
+  for (std::size_t c = 0; c < 3; ++c) {
+    const char* name = kChannelNames[c];
     table.column_names.push_back(name);
-    table.columns.push_back(in["curves"].at(name).get<std::vector<double>>());
-    if (table.columns.back().size() != table.wavelengths_nm.size())
+    if (table.columns[c].size() != table.wavelengths_nm.size())
       throw Error(ErrorCode::kInvalidArgument,
                   fmt::format("{}: curve {} has {} values for {} wavelengths", path, name,
-                              table.columns.back().size(), table.wavelengths_nm.size()));
+                              table.columns[c].size(), table.wavelengths_nm.size()));
   }
   spectral::CameraResponse response;
   for (int c = 0; c < 3; ++c)

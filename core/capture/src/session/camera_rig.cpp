@@ -13,6 +13,7 @@
 
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/input_limits.h"
 #include "perfuse/base/parallel.h"
 #include "perfuse/base/text.h"
 #include "sampling.h"
@@ -65,6 +66,7 @@ std::ifstream open_text(const std::filesystem::path& path) {
   if (!std::filesystem::exists(path)) {
     throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such file", path.string()));
   }
+  check_text_file_size(path);
   std::ifstream in(path);
   if (!in) throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot be read", path.string()));
   return in;
@@ -354,30 +356,41 @@ std::vector<Camera> read_opencv_cameras(const std::filesystem::path& path) {
   if (!std::filesystem::exists(path)) {
     throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such file", path.string()));
   }
+  check_text_file_size(path);
   cv::FileStorage storage;
   try {
     storage.open(path.string(), cv::FileStorage::READ);
   } catch (const cv::Exception& e) {
     throw Error(ErrorCode::kFileRead,
                 fmt::format("{}: not an OpenCV YAML/XML file ({})", path.string(), e.msg));
+  } catch (
+      const std::exception& e) {  // cv::FileStorage also lets std::length_error out (tests/fuzz/opencv_rig)
+    throw Error(ErrorCode::kFileRead,
+                fmt::format("{}: not an OpenCV YAML/XML file ({})", path.string(), e.what()));
   }
   if (!storage.isOpened()) {
     throw Error(ErrorCode::kFileRead, fmt::format("{}: not an OpenCV YAML/XML file", path.string()));
   }
   std::vector<Camera> cameras;
-  const cv::FileNode list = storage["cameras"];
-  if (list.empty()) {
-    cameras.push_back(opencv_camera(storage.root(), path.string(), path.stem().string()));
-  } else {
-    if (!list.isSeq()) bad(path.string(), "key \"cameras\" must be a sequence");
-    for (std::size_t i = 0; i < list.size(); ++i) {
-      cameras.push_back(
-          opencv_camera(list[static_cast<int>(i)], fmt::format("{}: cameras[{}]", path.string(), i), ""));
-      for (std::size_t j = 0; j < i; ++j) {
-        if (cameras[j].name == cameras[i].name)
-          bad(path.string(), fmt::format("camera name \"{}\" repeats", cameras[i].name));
+  // cv::FileNode asserts (cv::Exception) on a document that is not a map: an error naming the file.
+  try {
+    const cv::FileNode list = storage["cameras"];
+    if (list.empty()) {
+      cameras.push_back(opencv_camera(storage.root(), path.string(), path.stem().string()));
+    } else {
+      if (!list.isSeq()) bad(path.string(), "key \"cameras\" must be a sequence");
+      for (std::size_t i = 0; i < list.size(); ++i) {
+        cameras.push_back(
+            opencv_camera(list[static_cast<int>(i)], fmt::format("{}: cameras[{}]", path.string(), i), ""));
+        for (std::size_t j = 0; j < i; ++j) {
+          if (cameras[j].name == cameras[i].name)
+            bad(path.string(), fmt::format("camera name \"{}\" repeats", cameras[i].name));
+        }
       }
     }
+  } catch (const cv::Exception& e) {
+    throw Error(ErrorCode::kFileRead,
+                fmt::format("{}: not an OpenCV YAML/XML camera rig ({})", path.string(), e.msg));
   }
   return cameras;
 }
