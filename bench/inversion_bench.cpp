@@ -123,6 +123,48 @@ void BM_invert_lookup(benchmark::State& state, capture::InversionMethod method, 
   state.counters["megapixels"] = f.photo.pixel_count() / 1e6;
 }
 
+// Fold-heavy input: 6 MP whose melanin sweeps indices 100–250 of 255 (0.03–0.4, through the fold) and
+// haemoglobin 30–220, smooth; the fold choice off (each fold pixel keeps the dominant sheet) and on
+// (continuity), side by side.
+const image::Map& fold_photo() {
+  static const image::Map photo = [] {
+    const int W = 3000, H = 2000;
+    image::Map out(W, H, {"R", "G", "B"});
+    const capture::NormalisedSkinTable& t = fixture().table;
+    tbb::parallel_for(0, H, [&](int y) {
+      for (int x = 0; x < W; ++x) {
+        const double u = double(x) / W, v = double(y) / H;
+        const double m = 100 + 150 * u + 3 * std::sin(7.0 * v), h = 125 + 95 * std::sin(3.7 * v - 2.2 * u + 0.4);
+        const double d = 0.7 + 0.3 * std::cos(4.3 * u * v + 2 * u);
+        const auto k = t.rgb(m, h);
+        for (int c = 0; c < 3; ++c)
+          out.at(x, y, c) = static_cast<float>(d * k[c]);
+      }
+    });
+    return out;
+  }();
+  return photo;
+}
+
+void BM_invert_folds(benchmark::State& state, bool continuity) {
+  const image::Map& photo = fold_photo();
+  const int threads = static_cast<int>(state.range(0));
+  const capture::SkinInverse inverse(capture::NormalisedSkinTable(fixture().table),
+                                     capture::InverseOptions{capture::InversionMethod::kMesh, 1024, threads});
+  capture::InversionOptions invert;
+  invert.nthreads = threads;
+  invert.resolve_folds = continuity;
+  capture::InversionMaps maps;
+  capture::invert_photo(maps, photo, inverse, nullptr, invert);
+  for (auto _ : state) {
+    capture::invert_photo(maps, photo, inverse, nullptr, invert);
+    benchmark::DoNotOptimize(maps.melanin.data());
+  }
+  state.counters["fold_fraction"] = double(maps.counts.fold) / photo.pixel_count();
+  state.counters["unresolved_fraction"] = double(maps.counts.fold_unresolved) / photo.pixel_count();
+  state.counters["megapixels"] = photo.pixel_count() / 1e6;
+}
+
 void BM_invert_grid_build(benchmark::State& state, capture::InversionMethod method) {
   Fixture& f = fixture();
   for (auto _ : state) {
@@ -355,6 +397,16 @@ BENCHMARK_CAPTURE(BM_invert_lookup, mesh_grid1024 / perfuse, perfuse::capture::I
 // The grid's resolution: docs/inversion.md's grid table gives the same accuracy from 512 up for mesh.
 BENCHMARK_CAPTURE(BM_invert_lookup, mesh_grid512 / perfuse, perfuse::capture::InversionMethod::kMesh, 512)
     ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(3);
+BENCHMARK_CAPTURE(BM_invert_folds, dominant_sheet / perfuse, false)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(3);
+BENCHMARK_CAPTURE(BM_invert_folds, continuity / perfuse, true)
     ->Arg(2)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()

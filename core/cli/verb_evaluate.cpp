@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "checked_inputs.h"
+#include "evaluate_folds.h"
 #include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
@@ -519,9 +520,11 @@ Run add_evaluate(CLI::App& app) {
       ->capture_default_str();
   inversion->add_flag("--json", inversion_options->json, "Summary as JSON");
   add_output_flags(inversion, inversion_options->output);
-  return [options, calibration, inversion_options, inversion] {
+  const Run folds = add_evaluate_folds(*verb);  // verb_evaluate_folds.cpp
+  return [options, calibration, inversion_options, inversion, folds] {
     if (calibration->parsed()) run_evaluate(*options);
     if (inversion->parsed()) run_evaluate_inversion(*inversion_options);
+    folds();
   };
 }
 

@@ -49,7 +49,8 @@ namespace fs = std::filesystem;
 
 struct InvertOptions {
   std::string photo, lut, method = "mesh", normalise = "spherical", mask, out_dir, frames, camera, light;
-  bool assume_linear = false, no_previews = false, json = false;
+  std::string shading;
+  bool assume_linear = false, no_previews = false, json = false, no_fold_continuity = false;
   OutputFlags output;
   int grid = 1024;
   double dark = 0.002;
@@ -190,12 +191,16 @@ std::vector<std::function<void()>> preview_jobs(const capture::InversionMaps& ma
         const int flags = static_cast<int>(maps.confidence.at(x, y, 1));
         for (int k = 0; k < 3; ++k)
           confidence.at(x, y, k) = c;
-        if (flags & capture::kFlagFold) confidence.at(x, y, 1) = 0;  // folds magenta-tinted
+        // Folds tinted: magenta where unresolved, yellow where a solution was chosen (neighbours or
+        // shading). The tint keeps the grey level in the channels it leaves.
+        const bool chosen = flags & (capture::kFlagFoldByContinuity | capture::kFlagFoldByShading);
+        if (flags & capture::kFlagFold) confidence.at(x, y, chosen ? 2 : 1) = 0;
       }
     const capture::ColourKey key{grey,
                                  {{0.0, "0"}, {0.5, "0.5"}, {1.0, "1"}},
-                                 "confidence (0: not to be trusted)",
-                                 {{{1, 0, 1}, "fold: two skins look alike"}}};
+                                 "confidence (0: not to be trusted; from the table's conditioning)",
+                                 {{{1, 0, 1}, "fold: two skins look alike, unresolved"},
+                                  {{1, 1, 0}, "fold: chosen by its neighbours or the shading"}}};
     write_png(capture::with_key(confidence, key), out_dir / ("confidence" + suffix + ".png"));
   });
   return jobs;
@@ -249,6 +254,12 @@ void run_invert(const InvertOptions& options) {
   check_calibration("light", options.light, "--light", table.light(), options.lut);
   std::optional<image::Map> mask;
   if (!options.mask.empty()) mask = image::read_map(options.mask);
+  std::optional<image::Map> known_shading;
+  if (!options.shading.empty()) {
+    if (!fs::exists(options.shading))
+      throw Error(ErrorCode::kFileNotFound, fmt::format("--shading {}: no such file", options.shading));
+    known_shading = image::read_map(options.shading);
+  }
 
   nlohmann::json report = nlohmann::json::array();
   if (nothing_to_do) {
@@ -302,6 +313,8 @@ void run_invert(const InvertOptions& options) {
     step = std::chrono::steady_clock::now();
     capture::InversionOptions invert_options;
     invert_options.dark_level = options.dark;
+    invert_options.resolve_folds = !options.no_fold_continuity;
+    if (known_shading) invert_options.shading = &*known_shading, invert_options.shading_source = options.shading;
     if (options.saturation_option && options.saturation_option->count())
       invert_options.saturation_level = options.saturation;
     Progress progress("inverting " + job.photo, photo.height());
@@ -320,6 +333,9 @@ void run_invert(const InvertOptions& options) {
       meta["perfuse:Method"] = image::MetadataValue::from_string(options.method);
       meta["perfuse:Normalisation"] = image::MetadataValue::from_string(options.normalise);
       meta["perfuse:GridResolution"] = image::MetadataValue::from_int(options.grid);
+      meta["perfuse:FoldChoice"] = image::MetadataValue::from_string(
+          std::string(options.no_fold_continuity ? "dominant sheet" : "continuity") +
+          (options.shading.empty() ? "" : ", shading " + options.shading));
       if (!options.mask.empty()) meta["perfuse:Mask"] = image::MetadataValue::from_string(options.mask);
     }
     image::WriteOptions exr;
@@ -357,6 +373,9 @@ void run_invert(const InvertOptions& options) {
                       {"fold", n.fold},
                       {"out_of_gamut", n.out_of_gamut},
                       {"solved_exactly", n.exact},
+                      {"fold_by_continuity", n.fold_by_continuity},
+                      {"fold_by_shading", n.fold_by_shading},
+                      {"fold_unresolved", n.fold_unresolved},
                       // Wall time of each step; `inverse` is built once for the whole sequence; `write` is
                       // the EXRs and the previews, written side by side.
                       {"seconds",
@@ -366,10 +385,11 @@ void run_invert(const InvertOptions& options) {
                         {"write", write_seconds}}}});
     if (!options.json) {
       std::cout << fmt::format(
-          "{} -> {}: {} x {}; of {} skin pixels: fold {:.2f} %, out of gamut {:.2f} %, dark {:.2f} %, "
-          "saturated {:.2f} %, invalid {}\n",
+          "{} -> {}: {} x {}; of {} skin pixels: fold {:.2f} % (unresolved {:.2f} %), out of gamut {:.2f} %, "
+          "dark {:.2f} %, saturated {:.2f} %, invalid {}\n",
           job.photo, out_dir.string(), photo.width(), photo.height(), n.pixels - n.masked,
-          100.0 * n.fold / considered, 100.0 * n.out_of_gamut / considered, 100.0 * n.dark / considered,
+          100.0 * n.fold / considered, 100.0 * n.fold_unresolved / considered,
+          100.0 * n.out_of_gamut / considered, 100.0 * n.dark / considered,
           100.0 * n.saturated / considered, n.invalid);
     }
   };
@@ -418,6 +438,12 @@ Run add_invert(CLI::App& app) {
   options->saturation_option =
       verb->add_option("--saturation", options->saturation,
                        "A channel at or above this is flagged saturated (default 0.998 for integer photos)");
+  verb->add_option("--shading", options->shading,
+                   "Known shading map (one channel, the photo's size, any scale): picks among a fold's "
+                   "solutions where it can");
+  verb->add_flag("--no-fold-continuity", options->no_fold_continuity,
+                 "At a fold, keep the dominant sheet's answer instead of choosing by continuity with the "
+                 "pixels around it");
   verb->add_flag("--no-previews", options->no_previews, "No PNG previews");
   verb->add_flag("--json", options->json, "Per-frame counts and the time of each step as JSON");
   return [options] { run_invert(*options); };

@@ -11,12 +11,14 @@
 #include <string>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "checked_inputs.h"
 #include "output_flags.h"
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
+#include "perfuse/capture/inversion_evaluation.h"
 #include "perfuse/image/io.h"
 #include "perfuse/spectral/light_spectrum.h"
 #include "perfuse/spectral/skin_lut.h"
@@ -133,6 +135,81 @@ void run_lut_build(const LutBuildOptions& options) {
   progress.finish();
 }
 
+struct LutFoldsOptions {
+  std::string model = "km", camera, light, lut, params = spectral::kVerbDefaultSkinParameters;
+  std::string wavelengths = "400:700:10";
+  std::string melanin_range = fmt::format("{:.4g}:{:.4g}", capture::kRealSkinMelanin[0],
+                                          capture::kRealSkinMelanin[1]);
+  std::string haemoglobin_range = fmt::format("{:.4g}:{:.4g}", capture::kRealSkinHaemoglobin[0],
+                                              capture::kRealSkinHaemoglobin[1]);
+  int grid = 128, supersample = 2;
+  bool json = false;
+};
+
+// Where the skin table of a camera x light folds over the real-skin domain (docs/inversion.md).
+void run_lut_folds(const LutFoldsOptions& options) {
+  image::Map map;
+  std::string camera_name = options.camera, light_name = options.light;
+  if (!options.lut.empty()) {
+    if (!options.camera.empty() || !options.light.empty())
+      throw Error(ErrorCode::kInvalidArgument, "lut folds: give --lut, or --camera and --light, not both");
+    check_image_kind(options.lut, {"skin_table"}, "lut folds --lut");
+    map = image::read_map(options.lut);
+    const auto text = [&](const char* key) {
+      const auto it = map.metadata().find(key);
+      return it == map.metadata().end() ? std::string() : it->second.to_string();
+    };
+    camera_name = text("perfuse:Camera"), light_name = text("perfuse:Light");
+  } else {
+    if (options.camera.empty() || options.light.empty())
+      throw Error(ErrorCode::kInvalidArgument,
+                  "lut folds: give --camera (CSV or camera.json) and --light (A, D65, blackbody:T, FILE:COLUMN), "
+                  "or --lut");
+    if (options.grid < 8)
+      throw Error(ErrorCode::kInvalidArgument, fmt::format("--grid must be >= 8, got {}", options.grid));
+    spectral::SkinLutOptions lut;
+    lut.model = spectral::parse_skin_model(options.model);
+    lut.grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
+    lut.melanin = spectral::LutAxis::parse_range(options.melanin_range, "--melanin-range", options.grid,
+                                                 spectral::AxisSpacing::kLog);
+    lut.haemoglobin = spectral::LutAxis::parse_range(options.haemoglobin_range, "--haemoglobin-range",
+                                                     options.grid, spectral::AxisSpacing::kLog);
+    check_json_kind(options.camera, {"camera_calibration"}, "lut folds --camera");
+    const spectral::CameraResponse camera = spectral::read_camera_response(options.camera, lut.grid);
+    const spectral::Spectrum light = options.light == "none" ? spectral::Spectrum(lut.grid, 1.0)
+                                                             : spectral::light_spectrum(options.light, lut.grid);
+    const spectral::SkinParameters skin = spectral::skin_parameters_from(options.params, "--params");
+    map = spectral::skin_lut(spectral::skin_reflectance_table(skin, lut), spectral::combined_with_light(camera, light),
+                             options.camera, options.light);
+  }
+  const std::string source = options.lut.empty() ? fmt::format("{} x {}", options.camera, options.light) : options.lut;
+  const capture::FoldSurvey survey = capture::survey_folds(map, source, options.supersample);
+  const spectral::SkinLutAxes axes = spectral::skin_lut_axes(map, source);
+  const auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  if (options.json) {
+    nlohmann::ordered_json out = {
+        {"camera", camera_name},
+        {"light", light_name},
+        {"melanin_range", {axes.melanin.first, axes.melanin.last}},
+        {"haemoglobin_range", {axes.haemoglobin.first, axes.haemoglobin.last}},
+        {"fold_fraction", survey.fold_fraction},
+        {"folded_fraction", survey.folded_fraction},
+        {"melanin_onset", number(survey.melanin_onset)},
+        {"folded_onset", number(survey.folded_onset)},
+        {"points", survey.points},
+        {"column_melanin", survey.column_melanin},
+        {"column_fold_fraction", survey.column_fraction}};
+    std::cout << out.dump(2) << "\n";
+    return;
+  }
+  std::cout << fmt::format(
+      "{}: over melanin {:.4g}-{:.4g} x haemoglobin {:.4g}-{:.4g} (log area), {:.1f} % folds "
+      "(two skins give one normalised colour), {:.1f} % on a folded sheet; folds from melanin {}\n",
+      source, axes.melanin.first, axes.melanin.last, axes.haemoglobin.first, axes.haemoglobin.last,
+      100 * survey.fold_fraction, 100 * survey.folded_fraction,
+      std::isfinite(survey.melanin_onset) ? fmt::format("{:.3g}", survey.melanin_onset) : std::string("(none)"));
+}
+
 Run add_lut(CLI::App& app) {
   auto options = std::make_shared<LutBuildOptions>();
   CLI::App* verb = app.add_subcommand("lut", "Skin lookup tables (SPEC 3)");
@@ -171,8 +248,33 @@ Run add_lut(CLI::App& app) {
   options->oxygen_saturation = build->add_option("--oxygen-saturation", options->oxygen_saturation_value,
                                                  "Blood oxygen saturation (overrides --params)");
   add_output_flags(build, options->output);
-  return [options, build] {
+
+  auto folds_options = std::make_shared<LutFoldsOptions>();
+  CLI::App* folds = verb->add_subcommand(
+      "folds", "Where a camera x light's skin table folds over the real-skin domain (metamers)");
+  folds->add_option("--camera", folds_options->camera, "Camera curves: CSV wavelength_nm,R,G,B or camera.json");
+  folds->add_option("--light", folds_options->light,
+                    "A, D65, blackbody:T (K), a CSV file (FILE or FILE:COLUMN) or none");
+  folds->add_option("--lut", folds_options->lut, "Survey this skin LUT instead (its own axes)");
+  folds->add_option("--model", folds_options->model, "km or mc")->capture_default_str();
+  folds->add_option("--params", folds_options->params, "Skin structural parameters: thesis, default or a JSON file")
+      ->capture_default_str();
+  folds
+      ->add_option("--melanin-range", folds_options->melanin_range,
+                   "Melanin FIRST:LAST (default: the fitted NIST population's range widened 1.5x)")
+      ->capture_default_str();
+  folds
+      ->add_option("--haemoglobin-range", folds_options->haemoglobin_range,
+                   "Blood fraction FIRST:LAST (default: as melanin)")
+      ->capture_default_str();
+  folds->add_option("--grid", folds_options->grid, "Table values per axis (log spacing)")->capture_default_str();
+  folds->add_option("--supersample", folds_options->supersample, "Test points per cell and axis")
+      ->capture_default_str();
+  folds->add_option("--wavelengths", folds_options->wavelengths, "FIRST:LAST:STEP in nm")->capture_default_str();
+  folds->add_flag("--json", folds_options->json, "Fractions, onsets and the per-melanin profile as JSON");
+  return [options, build, folds_options, folds] {
     if (build->parsed()) run_lut_build(*options);
+    if (folds->parsed()) run_lut_folds(*folds_options);
   };
 }
 

@@ -105,6 +105,7 @@ struct SessionOptions {
   // project: the chromophore inversion of the projected colour (the manifest's lookup_table, or --lut)
   std::string lut;
   bool no_inversion = false;
+  bool no_fold_continuity = false;
   // from-take
   std::string rig_path, meshes, calibration;
   std::vector<std::string> camera_names, darks;
@@ -264,6 +265,7 @@ void run_project(const SessionOptions& options) {
     inverse.emplace(std::move(table), InverseOptions{});
     invert = [&](const ProjectedFrame& projected) {
       InversionOptions inversion;
+      inversion.resolve_folds = !options.no_fold_continuity;
       InversionMaps maps =
           invert_photo(projected.colour, *inverse, nullptr, inversion, "the projected frame");
       maps.shading.set_channel_name(0, "irradiance");
@@ -703,6 +705,9 @@ Run add_session(CLI::App& app) {
                       "With --uv cylindrical: the camera facing the face (default: the mean of all)");
   project->add_option("--lut", project_options->lut,
                       "Skin LUT for the per-texel inversion (default: the manifest's lookup_table)");
+  project->add_flag("--no-fold-continuity", project_options->no_fold_continuity,
+                    "At a fold, keep the dominant sheet's answer instead of choosing by continuity with "
+                    "the texels around it");
   project->add_flag("--no-inversion", project_options->no_inversion,
                     "Project colour only, even when the session names a lookup table");
   project->add_flag("--json", project_options->json, "Machine-readable summary on stdout");

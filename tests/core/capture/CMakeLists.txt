@@ -2,7 +2,7 @@ perfuse_add_gtest(recorder_test recorder_test.cpp LIBS perfuse::capture nlohmann
 perfuse_add_gtest(raw_development_test raw_development_test.cpp LIBS perfuse::capture)
 perfuse_add_gtest(calibration_test calibration/chart_test.cpp calibration/nnls_test.cpp calibration/homography_test.cpp calibration/spring_interpolation_test.cpp calibration/spectral_calibration_test.cpp calibration/dark_current_test.cpp calibration/skin_photo_simulation_test.cpp LIBS perfuse::capture Eigen3::Eigen)
 add_subdirectory(session)
-perfuse_add_gtest(inversion_test inversion/delaunay_triangulation_test.cpp inversion/skin_inversion_test.cpp LIBS perfuse::capture)
+perfuse_add_gtest(inversion_test inversion/delaunay_triangulation_test.cpp inversion/skin_inversion_test.cpp inversion/fold_resolution_test.cpp LIBS perfuse::capture)
 # The per-pixel pass again with the baseline (SSE2) kernels, which the AVX2 machines otherwise skip.
 add_test(NAME inversion_test_baseline_kernels
          COMMAND inversion_test --gtest_filter=SkinInversionAccuracy.PhotoPassEqualsThePerPixelPath)

@@ -19,6 +19,7 @@
 #include "perfuse/base/progress.h"
 #include "perfuse/base/simd.h"
 #include "perfuse/capture/skin_inversion.h"
+#include "fold_resolution.h"
 
 namespace perfuse::capture {
 
@@ -140,6 +141,7 @@ __attribute__((target("avx2,fma"))) std::size_t invert_clean_avx2(const GridPass
     const __m256i n01 = _mm256_add_epi32(n00, _mm256_slli_epi32(row_stride, 2));
     const __m256 m = bilinear_avx2(nodes, n00, n01, s, t), h = bilinear_avx2(nodes + 1, n00, n01, s, t);
     const __m256 k = bilinear_avx2(nodes + 2, n00, n01, s, t);
+    const __m256 graded = bilinear_avx2(nodes + 3, n00, n01, s, t);
     const __m256 brightest = _mm256_max_ps(_mm256_max_ps(R, Gr), B);
     const __m256 is_dark = _mm256_cmp_ps(brightest, dark, _CMP_LT_OQ);
     const __m256 is_saturated = _mm256_cmp_ps(brightest, saturated, _CMP_GE_OQ);
@@ -150,7 +152,7 @@ __attribute__((target("avx2,fma"))) std::size_t invert_clean_avx2(const GridPass
     _mm256_storeu_ps(p.shading + i, _mm256_div_ps(length, k));
     _mm256_storeu_ps(p.flags + i, flags);
     _mm256_storeu_ps(p.solutions + i, one);
-    _mm256_storeu_ps(p.confidence + i, _mm256_andnot_ps(_mm256_or_ps(is_dark, is_saturated), one));
+    _mm256_storeu_ps(p.confidence + i, _mm256_andnot_ps(_mm256_or_ps(is_dark, is_saturated), graded));
     darks += __builtin_popcount(_mm256_movemask_ps(is_dark) & clean_bits);
     saturateds += __builtin_popcount(_mm256_movemask_ps(is_saturated) & clean_bits);
   }
@@ -196,6 +198,15 @@ void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse
     if (mask->channels() < 1)
       throw Error(ErrorCode::kChannelNotFound, fmt::format("{}: no channel", mask_source));
   }
+  if (options.shading) {
+    const image::Map& d = *options.shading;
+    if (d.width() != W || d.height() != H || d.channels() < 1) {
+      throw Error(ErrorCode::kInvalidArgument,
+                  fmt::format("{}: {} x {} pixels, {} channel(s), but the photo {} is {} x {}: the shading "
+                              "must be one channel of the photo's size",
+                              options.shading_source, d.width(), d.height(), d.channels(), photo_source, W, H));
+    }
+  }
   if (!(options.dark_level >= 0)) {
     throw Error(ErrorCode::kInvalidArgument, fmt::format("--dark must be >= 0, got {}", options.dark_level));
   }
@@ -221,7 +232,7 @@ void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse
   out.shading.set_unit("d = |o| / |k(m, h)| (photo units over the LUT's)");
   out.confidence.set_unit(
       "confidence 0..1; flags: 1 fold, 2 out of gamut, 4 dark, 8 saturated, 16 masked, "
-      "32 invalid");
+      "32 invalid, 64 fold chosen by continuity, 128 fold chosen by shading");
 
   const float* r = photo.plane(channel[0]);
   const float* g = photo.plane(channel[1]);
@@ -279,13 +290,19 @@ void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse
       }
       if (std::max({R, G, B}) < dark) flags |= kFlagDark;
       if (R >= saturated || G >= saturated || B >= saturated) flags |= kFlagSaturated;
-      float m, h, k;
+      float m, h, k, graded = 1;
       int solutions = 1;
-      if (!inverse.grid_values(x, yy, &m, &h, &k) && !inverse.clean_cell_nearest(x, yy, &m, &h, &k)) {
+      if (inverse.grid_values(x, yy, &m, &h, &k, &graded)) {
+        // the grid's blend, graded confidence included
+      } else if (inverse.clean_cell_nearest(x, yy, &m, &h, &k)) {
+        graded = static_cast<float>(
+            inverse.conditioning_confidence(axes.melanin.position(m), axes.haemoglobin.position(h)));
+      } else {
         const InverseSample s = inverse.solve(x, yy, *workspace);
         m = static_cast<float>(axes.melanin.value_at(s.melanin_index));
         h = static_cast<float>(axes.haemoglobin.value_at(s.haemoglobin_index));
         k = static_cast<float>(table.rgb_length(s.melanin_index, s.haemoglobin_index));
+        graded = static_cast<float>(inverse.conditioning_confidence(s.melanin_index, s.haemoglobin_index));
         flags |= s.flags;
         solutions = s.solutions;
         ++local.exact;
@@ -294,8 +311,8 @@ void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse
       shading_p[p] = std::sqrt(R * R + G * G + B * B) / k;
       flags_p[p] = flags, solutions_p[p] = static_cast<float>(solutions);
       confidence_p[p] = (flags & (kFlagOutOfGamut | kFlagDark | kFlagSaturated)) ? 0.0f
-                        : (flags & kFlagFold) ? 1.0f / std::max(2, solutions)
-                                              : 1.0f;
+                        : (flags & kFlagFold) ? graded / std::max(2, solutions)
+                                              : graded;
       local.dark += (flags & kFlagDark) != 0;
       local.saturated += (flags & kFlagSaturated) != 0;
       local.fold += (flags & kFlagFold) != 0;
@@ -328,6 +345,10 @@ void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse
   out.counts.masked = masked, out.counts.invalid = invalid, out.counts.dark = dark_count;
   out.counts.saturated = saturated_count, out.counts.fold = fold, out.counts.out_of_gamut = gamut;
   out.counts.exact = exact;
+  if (out.counts.fold > 0 && (options.resolve_folds || options.shading))
+    resolve_folds(out, photo, channel, inverse, options);
+  else
+    out.counts.fold_unresolved = out.counts.fold;
 }
 
 }  // namespace perfuse::capture

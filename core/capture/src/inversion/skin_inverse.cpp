@@ -168,7 +168,8 @@ struct SkinInverse::Impl {
   }
 
   // Distinct solutions among the hits; the first is the chosen one (dominant orientation preferred).
-  void distinct(const std::vector<Workspace::Hit>& hits, std::vector<Workspace::Hit>* solutions) const {
+  void distinct(const std::vector<Workspace::Hit>& hits, std::vector<Workspace::Hit>* solutions,
+                double cells = kDistinctCells) const {
     solutions->clear();
     for (int pass = 0; pass < 2; ++pass)
       for (const auto& hit : hits) {
@@ -176,7 +177,7 @@ struct SkinInverse::Impl {
         bool known = false;
         for (const auto& s : *solutions)
           if (std::hypot(s.melanin_index - hit.melanin_index, s.haemoglobin_index - hit.haemoglobin_index) <
-              kDistinctCells)
+              cells)
             known = true;
         if (!known) solutions->push_back(hit);
       }
@@ -259,6 +260,7 @@ SkinInverse::SkinInverse(NormalisedSkinTable table, const InverseOptions& option
   impl_->cloud.points = &table_.points();
   impl_->kdtree = std::make_unique<KdTree>(2, impl_->cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10));
   impl_->kdtree->buildIndex();
+  build_conditioning();
   if (method_ == InversionMethod::kNatural)
     impl_->delaunay = std::make_unique<DelaunayTriangulation>(table_.points());
   if (grid_resolution_ >= 2) build_grid(options);
@@ -271,6 +273,8 @@ SkinInverse::SkinInverse(SkinInverse&& other) noexcept
       grid_resolution_(other.grid_resolution_),
       impl_(std::move(other.impl_)),
       grid_(std::move(other.grid_)),
+      grid_key_(std::move(other.grid_key_)),
+      node_conditioning_(std::move(other.node_conditioning_)),
       grid_exact_cell_(std::move(other.grid_exact_cell_)),
       grid_blend_cell_(std::move(other.grid_blend_cell_)),
       grid_x0_(other.grid_x0_),
@@ -299,12 +303,74 @@ const std::vector<bool>& SkinInverse::folded_triangles() const {
 
 std::vector<std::array<double, 2>> SkinInverse::mesh_solutions(double x, double y) const {
   Workspace w;
-  impl_->locate(x, y, &w.hits);
-  impl_->distinct(w.hits, &w.solutions);
   std::vector<std::array<double, 2>> out;
-  for (const auto& s : w.solutions)
-    out.push_back({s.melanin_index, s.haemoglobin_index});
+  mesh_solutions(x, y, w, &out);
   return out;
+}
+
+void SkinInverse::mesh_solutions(double x, double y, Workspace& w, std::vector<std::array<double, 2>>* out,
+                                 double distinct_cells) const {
+  out->clear();
+  if (!std::isfinite(x) || !std::isfinite(y)) return;
+  impl_->locate(x, y, &w.hits);
+  impl_->distinct(w.hits, &w.solutions, distinct_cells);
+  for (const auto& s : w.solutions)
+    out->push_back({s.melanin_index, s.haemoglobin_index});
+}
+
+void SkinInverse::build_conditioning() {
+  const int M = table_.melanin_count(), H = table_.haemoglobin_count();
+  const auto& axes = table_.axes();
+  // Unit colour directions at the nodes.
+  std::vector<std::array<double, 3>> direction(std::size_t(M) * H);
+  for (int h = 0; h < H; ++h)
+    for (int m = 0; m < M; ++m) {
+      const auto k = table_.rgb(m, h);
+      const double length = std::sqrt(k[0] * k[0] + k[1] * k[1] + k[2] * k[2]);
+      for (int c = 0; c < 3; ++c)
+        direction[std::size_t(h) * M + m][c] = length > 0 ? k[c] / length : 0.0;
+    }
+  // d(index) / d(ln value) of an axis at index i: the value over its derivative (a floor of one step for a
+  // linear axis that starts at 0).
+  const auto per_log = [](const spectral::LutAxis& axis, int i) {
+    const double step = (axis.value_at(std::min(i + 0.5, axis.count - 1.0)) -
+                         axis.value_at(std::max(i - 0.5, 0.0))) /
+                        (std::min(i + 0.5, axis.count - 1.0) - std::max(i - 0.5, 0.0));
+    const double value = std::max(axis.value(i), std::abs(step));
+    return step != 0 ? value / step : 0.0;
+  };
+  node_conditioning_.assign(std::size_t(M) * H, 0.0f);
+  for (int h = 0; h < H; ++h)
+    for (int m = 0; m < M; ++m) {
+      const int m0 = std::max(m - 1, 0), m1 = std::min(m + 1, M - 1);
+      const int h0 = std::max(h - 1, 0), h1 = std::min(h + 1, H - 1);
+      double a[3], b[3];  // ∂n/∂ln m, ∂n/∂ln h
+      const double sm = per_log(axes.melanin, m) / (m1 - m0), sh = per_log(axes.haemoglobin, h) / (h1 - h0);
+      for (int c = 0; c < 3; ++c) {
+        a[c] = (direction[std::size_t(h) * M + m1][c] - direction[std::size_t(h) * M + m0][c]) * sm;
+        b[c] = (direction[std::size_t(h1) * M + m][c] - direction[std::size_t(h0) * M + m][c]) * sh;
+      }
+      // The smaller singular value of [a b]: the smaller eigenvalue of its 2 × 2 Gram matrix.
+      const double p = a[0] * a[0] + a[1] * a[1] + a[2] * a[2], r = b[0] * b[0] + b[1] * b[1] + b[2] * b[2];
+      const double q = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+      const double det = std::max(p * r - q * q, 0.0), half = 0.5 * (p + r);
+      const double lambda = det / (half + std::sqrt(std::max(half * half - det, 0.0)) + 1e-300);
+      node_conditioning_[std::size_t(h) * M + m] = static_cast<float>(std::sqrt(lambda));
+    }
+}
+
+double SkinInverse::conditioning(double melanin_index, double haemoglobin_index) const {
+  const int M = table_.melanin_count(), H = table_.haemoglobin_count();
+  if (!std::isfinite(melanin_index) || !std::isfinite(haemoglobin_index)) return 0;
+  const double fm = std::clamp(melanin_index, 0.0, M - 1.0), fh = std::clamp(haemoglobin_index, 0.0, H - 1.0);
+  const int i = std::min(static_cast<int>(fm), M - 2), j = std::min(static_cast<int>(fh), H - 2);
+  const double s = fm - i, t = fh - j;
+  const float* n = &node_conditioning_[std::size_t(j) * M + i];
+  return (1 - s) * (1 - t) * n[0] + s * (1 - t) * n[1] + (1 - s) * t * n[M] + s * t * n[M + 1];
+}
+
+double SkinInverse::conditioning_confidence(double melanin_index, double haemoglobin_index) const {
+  return std::min(1.0, conditioning(melanin_index, haemoglobin_index) / kReferenceConditioning);
 }
 
 InverseSample SkinInverse::solve(double x, double y, Workspace& w) const {
@@ -368,8 +434,8 @@ bool SkinInverse::clean_cell_nearest(double x, double y, float* melanin, float* 
   if (!(fx >= 0 && fy >= 0 && fx < grid_resolution_ - 1 && fy < grid_resolution_ - 1)) return false;
   const int i = static_cast<int>(fx), j = static_cast<int>(fy);
   if (grid_exact_cell_[std::size_t(j) * (grid_resolution_ - 1) + i]) return false;
-  const GridNode* n00 = &grid_[std::size_t(j) * grid_resolution_ + i];
-  if ((n00->key | n00[1].key | n00[grid_resolution_].key | n00[grid_resolution_ + 1].key) < 0) return false;
+  const std::int32_t* k00 = &grid_key_[std::size_t(j) * grid_resolution_ + i];
+  if ((k00[0] | k00[1] | k00[grid_resolution_] | k00[grid_resolution_ + 1]) < 0) return false;
   const int point = impl_->nearest(x, y);
   *melanin = impl_->point_melanin[point % impl_->M];
   *haemoglobin = impl_->point_haemoglobin[point / impl_->M];
@@ -400,7 +466,8 @@ void SkinInverse::build_grid(const InverseOptions& options) {
   grid_step_x_ = (im.max_x - im.min_x + 2 * margin_x) / (G - 1);
   grid_step_y_ = (im.max_y - im.min_y + 2 * margin_y) / (G - 1);
   grid_scale_x_ = 1 / grid_step_x_, grid_scale_y_ = 1 / grid_step_y_;
-  grid_.assign(std::size_t(G) * G, GridNode{0, 0, 0, -1});
+  grid_.assign(std::size_t(G) * G, GridNode{0, 0, 0, 0});
+  grid_key_.assign(std::size_t(G) * G, -1);
   const auto& axes = table_.axes();
   parallel_chunks(G, 4, options.nthreads, [&](int begin, int end) {
     Workspace w;
@@ -411,13 +478,14 @@ void SkinInverse::build_grid(const InverseOptions& options) {
         node.melanin = static_cast<float>(axes.melanin.value_at(s.melanin_index));
         node.haemoglobin = static_cast<float>(axes.haemoglobin.value_at(s.haemoglobin_index));
         node.rgb_length = static_cast<float>(table_.rgb_length(s.melanin_index, s.haemoglobin_index));
+        node.confidence = static_cast<float>(conditioning_confidence(s.melanin_index, s.haemoglobin_index));
+        std::int32_t& key = grid_key_[std::size_t(j) * G + i];
         if (s.flags != 0 || s.solutions != 1 || !std::isfinite(s.melanin_index)) {
-          node.key = -1;
+          key = -1;
         } else if (method_ == InversionMethod::kNearest) {
-          node.key = static_cast<std::int32_t>(std::lround(s.haemoglobin_index) * im.M +
-                                               std::lround(s.melanin_index));
+          key = static_cast<std::int32_t>(std::lround(s.haemoglobin_index) * im.M + std::lround(s.melanin_index));
         } else {
-          node.key = 0;
+          key = 0;
         }
       }
       if (options.progress) options.progress->advance();
@@ -461,10 +529,9 @@ void SkinInverse::build_grid(const InverseOptions& options) {
   if (method_ != InversionMethod::kNearest) {
     for (int j = 0; j + 1 < G; ++j)
       for (int i = 0; i + 1 < G; ++i) {
-        const GridNode* n00 = &grid_[std::size_t(j) * G + i];
+        const std::int32_t* k00 = &grid_key_[std::size_t(j) * G + i];
         grid_blend_cell_[std::size_t(j) * (G - 1) + i] =
-            !grid_exact_cell_[std::size_t(j) * (G - 1) + i] &&
-            (n00->key | n00[1].key | n00[G].key | n00[G + 1].key) >= 0;
+            !grid_exact_cell_[std::size_t(j) * (G - 1) + i] && (k00[0] | k00[1] | k00[G] | k00[G + 1]) >= 0;
       }
   }
 }

@@ -175,7 +175,8 @@ TEST_F(SkinInversionAccuracy, DenseGridAgreesWithTheExactInverse) {
   std::vector<double> difference;
   for (std::size_t p = 0; p < a.haemoglobin.pixel_count(); ++p) {
     if (a.confidence.data()[p] < 1) continue;
-    EXPECT_EQ(a.confidence.data()[p], b.confidence.data()[p]) << "pixel " << p;
+    EXPECT_EQ(a.confidence.plane(1)[p], b.confidence.plane(1)[p]) << "pixel " << p;
+    EXPECT_NEAR(a.confidence.data()[p], b.confidence.data()[p], 1e-3) << "pixel " << p;
     difference.push_back(std::abs(a.haemoglobin.data()[p] - b.haemoglobin.data()[p]) /
                          a.haemoglobin.data()[p]);
   }
@@ -203,6 +204,7 @@ TEST_F(SkinInversionAccuracy, PhotoPassEqualsThePerPixelPath) {
   InversionOptions options;
   options.dark_level = 1e-3;
   options.saturation_level = 0.998;
+  options.resolve_folds = false;  // the per-pixel pass alone (the fold choice has its own tests)
   struct Case {
     Normalisation normalisation;
     InversionMethod method;
@@ -239,12 +241,13 @@ TEST_F(SkinInversionAccuracy, PhotoPassEqualsThePerPixelPath) {
         }
         if (std::max({R, G, B}) < 1e-3) flags |= kFlagDark;
         if (std::max({R, G, B}) >= 0.998) flags |= kFlagSaturated;
-        float m, h, k;
-        if (!inverse.grid_values(x, y, &m, &h, &k)) {
+        float m, h, k, graded;
+        if (!inverse.grid_values(x, y, &m, &h, &k, &graded)) {
           const InverseSample s = inverse.solve(x, y, *workspace);
           m = static_cast<float>(axes.melanin.value_at(s.melanin_index));
           h = static_cast<float>(axes.haemoglobin.value_at(s.haemoglobin_index));
           k = static_cast<float>(inverse.table().rgb_length(s.melanin_index, s.haemoglobin_index));
+          graded = static_cast<float>(inverse.conditioning_confidence(s.melanin_index, s.haemoglobin_index));
           flags |= s.flags;
         }
         ASSERT_EQ(flags_out, flags) << name << " pixel " << p;
@@ -256,10 +259,9 @@ TEST_F(SkinInversionAccuracy, PhotoPassEqualsThePerPixelPath) {
         ++compared;
         close += worst <= 1e-4;
         ASSERT_LE(worst, 2e-2) << name << " pixel " << p;
-        const double confidence = (flags & (kFlagDark | kFlagSaturated | kFlagOutOfGamut)) ? 0.0
-                                  : (flags & kFlagFold)                                    ? 0.5
-                                                                                           : 1.0;
-        if (!(flags & kFlagFold)) ASSERT_EQ(maps.confidence.data()[p], confidence) << name << " pixel " << p;
+        const double confidence = (flags & (kFlagDark | kFlagSaturated | kFlagOutOfGamut)) ? 0.0 : graded;
+        if (!(flags & kFlagFold))
+          ASSERT_NEAR(maps.confidence.data()[p], confidence, 1e-4) << name << " pixel " << p;
       }
       EXPECT_GT(compared, std::int64_t(photo.pixel_count()) / 2) << name;
       EXPECT_GT(flagged, 100) << name << ": the dark and saturated pixels";

@@ -58,6 +58,10 @@ enum InversionFlag : std::uint8_t {
   kFlagSaturated = 8,   // a channel at or above the saturation level
   kFlagMasked = 16,     // outside the skin mask
   kFlagInvalid = 32,    // a NaN or negative channel, or no normalised colour (R = 0 for Cotton)
+  // With kFlagFold: which of the fold's solutions was chosen, and how (InversionOptions::resolve_folds,
+  // InversionOptions::shading). A fold pixel with neither is unresolved (the dominant-orientation sheet).
+  kFlagFoldByContinuity = 64,  // the solution closest to its decided neighbours (region growing)
+  kFlagFoldByShading = 128,    // the solution whose |k| matches the known shading
 };
 
 // The skin LUT in normalised coordinates.
@@ -159,6 +163,24 @@ class SkinInverse {
   bool clean_cell_nearest(double x, double y, float* melanin, float* haemoglobin, float* rgb_length) const;
   // Every distinct table-mesh solution at (x, y), as continuous indices (for tests and figures).
   std::vector<std::array<double, 2>> mesh_solutions(double x, double y) const;
+  // The same into `out` (cleared first) through `workspace`: the candidates a fold resolution picks from,
+  // dominant-orientation sheet first; solutions closer than `distinct_cells` are one (the fold flag's rule
+  // is 1 cell; the fold choice keeps both sheets near a crease, where they differ in slope, not value).
+  void mesh_solutions(double x, double y, Workspace& workspace, std::vector<std::array<double, 2>>* out,
+                      double distinct_cells = 1.0) const;
+
+  // Local conditioning of the table map at continuous indices: the smallest singular value of the
+  // Jacobian of the colour's direction k / |k| (unit sphere, radians) with respect to the relative
+  // chromophore changes (d ln m, d ln h), bilinear between the table's nodes (central differences there).
+  // A colour-direction error ε gives a relative chromophore error of at most ε / conditioning. Zero on a
+  // fold's crease and where every haemoglobin gives one colour.
+  double conditioning(double melanin_index, double haemoglobin_index) const;
+  // The graded confidence of a clean solution: min(1, conditioning / kReferenceConditioning), i.e. 1 where
+  // a colour-direction error of kReferenceColourError costs at most kReferenceRelativeError (docs/
+  // inversion.md), falling to 0 at a crease.
+  double conditioning_confidence(double melanin_index, double haemoglobin_index) const;
+  static constexpr double kReferenceColourError = 1e-3, kReferenceRelativeError = 0.01;
+  static constexpr double kReferenceConditioning = kReferenceColourError / kReferenceRelativeError;
   // Triangles of the table mesh (index triples into table().points()) and whether each is folded over
   // (orientation opposite to the table's dominant one).
   const std::vector<std::array<int, 3>>& mesh_triangles() const;
@@ -168,7 +190,7 @@ class SkinInverse {
   // with one nearest table point): melanin, haemoglobin and |k| blended bilinearly. False otherwise (then
   // solve()). The per-pixel hot path.
   // The dense grid as the vectorised per-pixel pass reads it (invert_photo): nodes of four floats
-  // (melanin, haemoglobin, |k|, key) row by row, and per cell 1 where grid_values() blends the four nodes
+  // (melanin, haemoglobin, |k|, conditioning confidence) row by row, and per cell 1 where grid_values() blends the four nodes
   // (stored with three bytes of padding, so a 32-bit gather may read any cell). Empty (nodes = nullptr)
   // without a grid and for nearest, whose grid answers are not blends.
   struct GridView {
@@ -179,7 +201,8 @@ class SkinInverse {
   };
   GridView grid_view() const;
 
-  bool grid_values(double x, double y, float* melanin, float* haemoglobin, float* rgb_length) const {
+  bool grid_values(double x, double y, float* melanin, float* haemoglobin, float* rgb_length,
+                   float* confidence = nullptr) const {
     if (grid_resolution_ < 2) return false;
     const double fx = (x - grid_x0_) * grid_scale_x_, fy = (y - grid_y0_) * grid_scale_y_;
     if (!(fx >= 0 && fy >= 0 && fx < grid_resolution_ - 1 && fy < grid_resolution_ - 1)) return false;
@@ -188,10 +211,12 @@ class SkinInverse {
     const GridNode* n00 = &grid_[std::size_t(j) * grid_resolution_ + i];
     const GridNode *n10 = n00 + 1, *n01 = n00 + grid_resolution_, *n11 = n01 + 1;
     if (method_ == InversionMethod::kNearest) {
-      if (grid_exact_cell_[cell] || n00->key < 0 || n00->key != n10->key || n00->key != n01->key ||
-          n00->key != n11->key)
+      const std::int32_t* k00 = &grid_key_[std::size_t(j) * grid_resolution_ + i];
+      const std::int32_t *k01 = k00 + grid_resolution_;
+      if (grid_exact_cell_[cell] || k00[0] < 0 || k00[0] != k00[1] || k00[0] != k01[0] || k00[0] != k01[1])
         return false;
       *melanin = n00->melanin, *haemoglobin = n00->haemoglobin, *rgb_length = n00->rgb_length;
+      if (confidence) *confidence = n00->confidence;
       return true;
     }
     if (!grid_blend_cell_[cell]) return false;  // the one definition of a cell the grid blends
@@ -202,6 +227,11 @@ class SkinInverse {
         w00 * n00->haemoglobin + w10 * n10->haemoglobin + w01 * n01->haemoglobin + w11 * n11->haemoglobin;
     *rgb_length =
         w00 * n00->rgb_length + w10 * n10->rgb_length + w01 * n01->rgb_length + w11 * n11->rgb_length;
+    if (confidence) {  // as nested lerps, so four nodes of confidence 1 blend to 1 exactly
+      const float bottom = n00->confidence + s * (n10->confidence - n00->confidence);
+      const float top = n01->confidence + s * (n11->confidence - n01->confidence);
+      *confidence = bottom + t * (top - bottom);
+    }
     return true;
   }
 
@@ -209,21 +239,34 @@ class SkinInverse {
   struct Impl;
   struct GridNode {
     float melanin, haemoglobin, rgb_length;
-    std::int32_t key;  // < 0: flagged (fold, out of gamut); nearest: the table point; else 0
+    float confidence;  // conditioning_confidence() at the node's solution
   };
   void build_grid(const InverseOptions& options);
+  void build_conditioning();
 
   NormalisedSkinTable table_;
   InversionMethod method_;
   int grid_resolution_;
   std::unique_ptr<Impl> impl_;
   std::vector<GridNode> grid_;
+  std::vector<std::int32_t> grid_key_;  // per node: < 0 flagged (fold, out of gamut); nearest: the table point
+  std::vector<float> node_conditioning_;  // conditioning() at the table's nodes
   std::vector<std::uint8_t> grid_exact_cell_;  // (resolution − 1)² cells: 1 = solve every pixel
   std::vector<std::uint8_t> grid_blend_cell_;  // (resolution − 1)² + 3: 1 = four clean nodes (not nearest)
   double grid_x0_ = 0, grid_y0_ = 0, grid_scale_x_ = 1, grid_scale_y_ = 1, grid_step_x_ = 1, grid_step_y_ = 1;
 };
 
 struct InversionOptions {
+  // Folds: choose each fold pixel's solution among the table mesh's candidates so the maps stay continuous
+  // with their decided neighbours (region growing from the unambiguous pixels, clearest choice first;
+  // neighbours across a colour edge count little, so marks keep their own solutions). Off: every fold
+  // pixel keeps the dominant-orientation sheet's answer, as before.
+  bool resolve_folds = true;
+  // Optional known shading d (one channel, the photo's size; any global scale: it is matched to the
+  // clean pixels' shading first). At a fold, the candidate whose |k| · d matches |o| best is taken where
+  // that choice is clear (kFlagFoldByShading); the rest go to the continuity pass.
+  const image::Map* shading = nullptr;
+  std::string shading_source = "shading";  // names it in messages
   double dark_level = 0.002;  // brightest channel below this (full scale = 1): kFlagDark
   // A channel at or above this: kFlagSaturated. Unset: 0.998 for integer photos, none for float ones.
   std::optional<double> saturation_level;
@@ -234,11 +277,15 @@ struct InversionOptions {
 struct InversionCounts {
   std::int64_t pixels = 0, masked = 0, invalid = 0, dark = 0, saturated = 0, fold = 0, out_of_gamut = 0,
                exact = 0;  // exact: pixels solved exactly rather than through the dense grid
+  // Of the fold pixels: chosen by continuity, by the known shading, and left unresolved.
+  std::int64_t fold_by_continuity = 0, fold_by_shading = 0, fold_unresolved = 0;
 };
 
 // melanin, haemoglobin (volume fractions), shading (d, in the photo's units over the table's) and
 // confidence (channels "confidence" in [0, 1], "flags" (InversionFlag bits), "solutions"). Confidence:
-// 0 where masked, invalid, dark, saturated or out of gamut; 1 / max(2, solutions) at a fold; 1 elsewhere.
+// 0 where masked, invalid, dark, saturated or out of gamut; else c = conditioning_confidence() at the
+// solution, times 0.9 (1 − r) at a fold resolved by continuity or shading (r: the chosen candidate's cost
+// over the runner-up's, 0 for a clear choice, 1 for a tie), and c / max(2, solutions) at an unresolved fold.
 // Masked and invalid pixels are NaN in the three value maps.
 struct InversionMaps {
   image::Map melanin, haemoglobin, shading, confidence;
