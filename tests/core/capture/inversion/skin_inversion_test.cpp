@@ -176,7 +176,8 @@ TEST_F(SkinInversionAccuracy, DenseGridAgreesWithTheExactInverse) {
   for (std::size_t p = 0; p < a.haemoglobin.pixel_count(); ++p) {
     if (a.confidence.data()[p] < 1) continue;
     EXPECT_EQ(a.confidence.plane(1)[p], b.confidence.plane(1)[p]) << "pixel " << p;
-    EXPECT_NEAR(a.confidence.data()[p], b.confidence.data()[p], 1e-3) << "pixel " << p;
+    // The grid blends its nodes' graded confidence: within 2 % of the exact one.
+    EXPECT_NEAR(a.confidence.data()[p], b.confidence.data()[p], 0.02) << "pixel " << p;
     difference.push_back(std::abs(a.haemoglobin.data()[p] - b.haemoglobin.data()[p]) /
                          a.haemoglobin.data()[p]);
   }

@@ -179,7 +179,7 @@ class SkinInverse {
   // a colour-direction error of kReferenceColourError costs at most kReferenceRelativeError (docs/
   // inversion.md), falling to 0 at a crease.
   double conditioning_confidence(double melanin_index, double haemoglobin_index) const;
-  static constexpr double kReferenceColourError = 1e-3, kReferenceRelativeError = 0.01;
+  static constexpr double kReferenceColourError = 2e-5, kReferenceRelativeError = 0.01;
   static constexpr double kReferenceConditioning = kReferenceColourError / kReferenceRelativeError;
   // Triangles of the table mesh (index triples into table().points()) and whether each is folded over
   // (orientation opposite to the table's dominant one).
