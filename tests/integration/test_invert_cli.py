@@ -194,3 +194,36 @@ def test_simulated_skin_photo_through_the_skin_model(lut, tmp_path):
     for method in ("mesh", "natural"):
         assert medians[method][0] < 0.01 and medians[method][1] < 0.01, medians
         assert medians[method][1] < 0.5 * medians["nearest"][1], medians
+
+
+def test_fold_choice_flags_shading_and_the_fold_survey(lut, tmp_path):
+    """Issue 23 through the CLI: on the LUT's own photo (every (m, h) of the table, folds included) the fold
+    choice is on by default and marks what it chose (flag 64), `--no-fold-continuity` leaves every fold
+    unresolved (the old answer), `--shading` of the wrong size is refused naming the file, and `lut folds
+    --lut` on the same table counts as many fold cells as the inversion flags (a second path to the same
+    mesh-solution count, within the table cells' sampling)."""
+    photo = tmp_path / "photo.exr"
+    write_photo(lut, photo, 0.6, "float")
+    runs = {}
+    for name, extra in (("chosen", []), ("dominant", ["--no-fold-continuity"])):
+        out = tmp_path / name
+        report = json.loads(perfuse("-q", "invert", photo, "--lut", lut["path"], "--out-dir", out, "--json",
+                                    "--grid", 256, "--no-previews", *extra, check_rc=0).stdout)[0]
+        runs[name] = (report, read(out / "confidence.exr"))
+    chosen, dominant = runs["chosen"][0], runs["dominant"][0]
+    assert chosen["fold"] == dominant["fold"] > 0
+    assert dominant["fold_unresolved"] == dominant["fold"] and dominant["fold_by_continuity"] == 0
+    assert chosen["fold_by_continuity"] + chosen["fold_unresolved"] == chosen["fold"]
+    assert chosen["fold_unresolved"] <= 0.02 * chosen["pixels"]
+    flags = runs["chosen"][1][1].astype(int)
+    assert ((flags & 64) != 0).sum() == chosen["fold_by_continuity"]
+    assert ((flags & 64) == 0)[(flags & 1) == 0].all()
+    wrong = tmp_path / "shading.exr"
+    pf.Map.from_array(numpy.ones((3, 5), numpy.float32), ["shading"]).save(str(wrong))
+    result = perfuse("-q", "invert", photo, "--lut", lut["path"], "--out-dir", tmp_path / "bad", "--grid", 64,
+                     "--shading", wrong, check_rc=1)
+    assert "shading.exr" in result.stderr and "photo's size" in result.stderr
+    survey = json.loads(perfuse("-q", "lut", "folds", "--lut", lut["path"], "--json", check_rc=0).stdout)
+    # The photo's pixels sit on the table's nodes, the survey's points inside its cells: close, not equal.
+    assert abs(survey["fold_fraction"] - chosen["fold"] / chosen["pixels"]) < 0.08
+    assert 0 <= survey["folded_fraction"] <= survey["fold_fraction"] <= 1
