@@ -134,7 +134,8 @@ const image::Map& fold_photo() {
     tbb::parallel_for(0, H, [&](int y) {
       for (int x = 0; x < W; ++x) {
         const double u = double(x) / W, v = double(y) / H;
-        const double m = 100 + 150 * u + 3 * std::sin(7.0 * v), h = 125 + 95 * std::sin(3.7 * v - 2.2 * u + 0.4);
+        const double m = 100 + 150 * u + 3 * std::sin(7.0 * v),
+                     h = 125 + 95 * std::sin(3.7 * v - 2.2 * u + 0.4);
         const double d = 0.7 + 0.3 * std::cos(4.3 * u * v + 2 * u);
         const auto k = t.rgb(m, h);
         for (int c = 0; c < 3; ++c)

@@ -66,10 +66,11 @@ void write_png(const image::Map& rgb, const fs::path& path) {
 
 // A relative-error map in false colour (0 → `top`, linear) with its key.
 image::Map error_picture(const image::Map& error, double top, const std::string& label) {
-  const capture::ColourKey key{capture::viridis,
-                               {{0.0, "0"}, {0.5, fmt::format("{:.3g}", top / 2)}, {1.0, fmt::format("{:.3g}", top)}},
-                               label,
-                               {}};
+  const capture::ColourKey key{
+      capture::viridis,
+      {{0.0, "0"}, {0.5, fmt::format("{:.3g}", top / 2)}, {1.0, fmt::format("{:.3g}", top)}},
+      label,
+      {}};
   return capture::with_key(capture::false_colour(error, 0, 0.0, top, false), key);
 }
 
@@ -89,13 +90,15 @@ void run_evaluate_folds(const EvaluateFoldsOptions& options) {
   std::error_code ec;
   if (!fs::exists(out_dir, ec)) fs::create_directories(out_dir, ec);
   if (!fs::is_directory(out_dir, ec))
-    throw Error(ErrorCode::kFileWrite, fmt::format("--out-dir '{}': not a folder and cannot be made", options.out_dir));
+    throw Error(ErrorCode::kFileWrite,
+                fmt::format("--out-dir '{}': not a folder and cannot be made", options.out_dir));
   check_outputs(fold_outputs(out_dir), options.output.policy());
   const auto [width, height] = [&] {
     const auto at = options.size.find('x');
     try {
       if (at != std::string::npos)
-        return std::pair<int, int>{std::stoi(options.size.substr(0, at)), std::stoi(options.size.substr(at + 1))};
+        return std::pair<int, int>{std::stoi(options.size.substr(0, at)),
+                                   std::stoi(options.size.substr(at + 1))};
     } catch (const std::exception&) {
     }
     throw Error(ErrorCode::kInvalidArgument, fmt::format("--size must be WxH, got '{}'", options.size));
@@ -107,7 +110,8 @@ void run_evaluate_folds(const EvaluateFoldsOptions& options) {
   capture::SkinPhotoOptions photo_options;
   photo_options.bits = options.bits;
   if (!options.noise.empty())
-    std::tie(photo_options.noise_photon, photo_options.noise_thermal) = parse_pair(options.noise, ',', "--noise");
+    std::tie(photo_options.noise_photon, photo_options.noise_thermal) =
+        parse_pair(options.noise, ',', "--noise");
 
   const spectral::WavelengthGrid grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
   check_json_kind(options.camera, {"camera_calibration"}, "evaluate folds --camera");
@@ -126,8 +130,9 @@ void run_evaluate_folds(const EvaluateFoldsOptions& options) {
                              options.light);
   }
   const std::string lut_name = options.lut.empty() ? "the 256² table of `lut build`'s defaults" : options.lut;
-  const capture::SkinInverse inverse(capture::NormalisedSkinTable(lut, capture::Normalisation::kSpherical, lut_name),
-                                     capture::InverseOptions{});
+  const capture::SkinInverse inverse(
+      capture::NormalisedSkinTable(lut, capture::Normalisation::kSpherical, lut_name),
+      capture::InverseOptions{});
   progress.advance();
 
   std::string csv =
@@ -144,8 +149,8 @@ void run_evaluate_folds(const EvaluateFoldsOptions& options) {
     const bool marks = t == 1;
     const capture::FoldTruth truth =
         capture::fold_truth_maps(width, height, melanin_range, haemoglobin_range, marks);
-    const image::Map photo =
-        capture::simulate_skin_photo(truth.melanin, truth.haemoglobin, &truth.shading, skin, filters, photo_options);
+    const image::Map photo = capture::simulate_skin_photo(truth.melanin, truth.haemoglobin, &truth.shading,
+                                                          skin, filters, photo_options);
     progress.advance();
     std::vector<image::Map> pictures[2];
     for (int c = 0; c < 3; ++c) {
@@ -162,7 +167,9 @@ void run_evaluate_folds(const EvaluateFoldsOptions& options) {
       csv += fmt::format("{},{},{:.5f},{:.5f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.3f}\n", kTruths[t],
                          kChoices[c], fold, unresolved, e.melanin_median, e.melanin_p95, e.haemoglobin_median,
                          e.haemoglobin_p95, e.region_melanin_median, e.region_melanin_p95, seconds);
-      const auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+      const auto number = [](double v) {
+        return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+      };
       summary["runs"].push_back({{"truth", kTruths[t]},
                                  {"choice", kChoices[c]},
                                  {"fold_fraction", fold},
@@ -176,14 +183,15 @@ void run_evaluate_folds(const EvaluateFoldsOptions& options) {
                                  {"invert_seconds", seconds}});
       if (c <= 1) {
         const char* when = c == 0 ? "before: dominant sheet" : "after: continuity";
-        pictures[0].push_back(error_picture(e.melanin, options.heatmap_top,
-                                            fmt::format("melanin relative error, {}", when)));
+        pictures[0].push_back(
+            error_picture(e.melanin, options.heatmap_top, fmt::format("melanin relative error, {}", when)));
         pictures[1].push_back(error_picture(e.haemoglobin, options.heatmap_top,
                                             fmt::format("haemoglobin relative error, {}", when)));
       }
       progress.advance();
     }
-    write_png(capture::side_by_side(pictures[0]), out_dir / fmt::format("fold_errors_{}_melanin.png", kTruths[t]));
+    write_png(capture::side_by_side(pictures[0]),
+              out_dir / fmt::format("fold_errors_{}_melanin.png", kTruths[t]));
     write_png(capture::side_by_side(pictures[1]),
               out_dir / fmt::format("fold_errors_{}_haemoglobin.png", kTruths[t]));
   }
@@ -200,15 +208,21 @@ void run_evaluate_folds(const EvaluateFoldsOptions& options) {
 Run add_evaluate_folds(CLI::App& evaluate) {
   auto options = std::make_shared<EvaluateFoldsOptions>();
   CLI::App* folds = evaluate.add_subcommand(
-      "folds", "Fold choice on simulated photos over a melanin range: smooth and marked truth, all-pixel errors");
+      "folds",
+      "Fold choice on simulated photos over a melanin range: smooth and marked truth, all-pixel errors");
   folds->add_option("--camera", options->camera, "Camera curves: CSV wavelength_nm,R,G,B or camera.json")
       ->required();
-  folds->add_option("--light", options->light, "A, D65, blackbody:T (K) or a CSV file (FILE:COLUMN)")->required();
-  folds->add_option("--out-dir", options->out_dir, "Folder for folds_summary.csv and the heatmaps (made if missing)")
+  folds->add_option("--light", options->light, "A, D65, blackbody:T (K) or a CSV file (FILE:COLUMN)")
       ->required();
-  folds->add_option("--lut", options->lut, "Skin LUT to invert through (default: built like `lut build`'s default)");
+  folds
+      ->add_option("--out-dir", options->out_dir,
+                   "Folder for folds_summary.csv and the heatmaps (made if missing)")
+      ->required();
+  folds->add_option("--lut", options->lut,
+                    "Skin LUT to invert through (default: built like `lut build`'s default)");
   folds->add_option("--size", options->size, "Truth maps' size WxH")->capture_default_str();
-  folds->add_option("--melanin-range", options->melanin_range, "Truth melanin FIRST:LAST")->capture_default_str();
+  folds->add_option("--melanin-range", options->melanin_range, "Truth melanin FIRST:LAST")
+      ->capture_default_str();
   folds->add_option("--haemoglobin-range", options->haemoglobin_range, "Truth blood fraction FIRST:LAST")
       ->capture_default_str();
   folds->add_option("--params", options->params, "Skin structural parameters: thesis, default or a JSON file")

@@ -314,7 +314,8 @@ void run_invert(const InvertOptions& options) {
     capture::InversionOptions invert_options;
     invert_options.dark_level = options.dark;
     invert_options.resolve_folds = !options.no_fold_continuity;
-    if (known_shading) invert_options.shading = &*known_shading, invert_options.shading_source = options.shading;
+    if (known_shading)
+      invert_options.shading = &*known_shading, invert_options.shading_source = options.shading;
     if (options.saturation_option && options.saturation_option->count())
       invert_options.saturation_level = options.saturation;
     Progress progress("inverting " + job.photo, photo.height());
@@ -389,8 +390,8 @@ void run_invert(const InvertOptions& options) {
           "dark {:.2f} %, saturated {:.2f} %, invalid {}\n",
           job.photo, out_dir.string(), photo.width(), photo.height(), n.pixels - n.masked,
           100.0 * n.fold / considered, 100.0 * n.fold_unresolved / considered,
-          100.0 * n.out_of_gamut / considered, 100.0 * n.dark / considered,
-          100.0 * n.saturated / considered, n.invalid);
+          100.0 * n.out_of_gamut / considered, 100.0 * n.dark / considered, 100.0 * n.saturated / considered,
+          n.invalid);
     }
   };
   const SequenceReport sequence =

@@ -138,10 +138,10 @@ void run_lut_build(const LutBuildOptions& options) {
 struct LutFoldsOptions {
   std::string model = "km", camera, light, lut, params = spectral::kVerbDefaultSkinParameters;
   std::string wavelengths = "400:700:10";
-  std::string melanin_range = fmt::format("{:.4g}:{:.4g}", capture::kRealSkinMelanin[0],
-                                          capture::kRealSkinMelanin[1]);
-  std::string haemoglobin_range = fmt::format("{:.4g}:{:.4g}", capture::kRealSkinHaemoglobin[0],
-                                              capture::kRealSkinHaemoglobin[1]);
+  std::string melanin_range =
+      fmt::format("{:.4g}:{:.4g}", capture::kRealSkinMelanin[0], capture::kRealSkinMelanin[1]);
+  std::string haemoglobin_range =
+      fmt::format("{:.4g}:{:.4g}", capture::kRealSkinHaemoglobin[0], capture::kRealSkinHaemoglobin[1]);
   int grid = 128, supersample = 2;
   bool json = false;
 };
@@ -162,9 +162,10 @@ void run_lut_folds(const LutFoldsOptions& options) {
     camera_name = text("perfuse:Camera"), light_name = text("perfuse:Light");
   } else {
     if (options.camera.empty() || options.light.empty())
-      throw Error(ErrorCode::kInvalidArgument,
-                  "lut folds: give --camera (CSV or camera.json) and --light (A, D65, blackbody:T, FILE:COLUMN), "
-                  "or --lut");
+      throw Error(
+          ErrorCode::kInvalidArgument,
+          "lut folds: give --camera (CSV or camera.json) and --light (A, D65, blackbody:T, FILE:COLUMN), "
+          "or --lut");
     if (options.grid < 8)
       throw Error(ErrorCode::kInvalidArgument, fmt::format("--grid must be >= 8, got {}", options.grid));
     spectral::SkinLutOptions lut;
@@ -176,29 +177,30 @@ void run_lut_folds(const LutFoldsOptions& options) {
                                                      options.grid, spectral::AxisSpacing::kLog);
     check_json_kind(options.camera, {"camera_calibration"}, "lut folds --camera");
     const spectral::CameraResponse camera = spectral::read_camera_response(options.camera, lut.grid);
-    const spectral::Spectrum light = options.light == "none" ? spectral::Spectrum(lut.grid, 1.0)
-                                                             : spectral::light_spectrum(options.light, lut.grid);
+    const spectral::Spectrum light = options.light == "none"
+                                         ? spectral::Spectrum(lut.grid, 1.0)
+                                         : spectral::light_spectrum(options.light, lut.grid);
     const spectral::SkinParameters skin = spectral::skin_parameters_from(options.params, "--params");
-    map = spectral::skin_lut(spectral::skin_reflectance_table(skin, lut), spectral::combined_with_light(camera, light),
-                             options.camera, options.light);
+    map = spectral::skin_lut(spectral::skin_reflectance_table(skin, lut),
+                             spectral::combined_with_light(camera, light), options.camera, options.light);
   }
-  const std::string source = options.lut.empty() ? fmt::format("{} x {}", options.camera, options.light) : options.lut;
+  const std::string source =
+      options.lut.empty() ? fmt::format("{} x {}", options.camera, options.light) : options.lut;
   const capture::FoldSurvey survey = capture::survey_folds(map, source, options.supersample);
   const spectral::SkinLutAxes axes = spectral::skin_lut_axes(map, source);
   const auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   if (options.json) {
-    nlohmann::ordered_json out = {
-        {"camera", camera_name},
-        {"light", light_name},
-        {"melanin_range", {axes.melanin.first, axes.melanin.last}},
-        {"haemoglobin_range", {axes.haemoglobin.first, axes.haemoglobin.last}},
-        {"fold_fraction", survey.fold_fraction},
-        {"folded_fraction", survey.folded_fraction},
-        {"melanin_onset", number(survey.melanin_onset)},
-        {"folded_onset", number(survey.folded_onset)},
-        {"points", survey.points},
-        {"column_melanin", survey.column_melanin},
-        {"column_fold_fraction", survey.column_fraction}};
+    nlohmann::ordered_json out = {{"camera", camera_name},
+                                  {"light", light_name},
+                                  {"melanin_range", {axes.melanin.first, axes.melanin.last}},
+                                  {"haemoglobin_range", {axes.haemoglobin.first, axes.haemoglobin.last}},
+                                  {"fold_fraction", survey.fold_fraction},
+                                  {"folded_fraction", survey.folded_fraction},
+                                  {"melanin_onset", number(survey.melanin_onset)},
+                                  {"folded_onset", number(survey.folded_onset)},
+                                  {"points", survey.points},
+                                  {"column_melanin", survey.column_melanin},
+                                  {"column_fold_fraction", survey.column_fraction}};
     std::cout << out.dump(2) << "\n";
     return;
   }
@@ -207,7 +209,8 @@ void run_lut_folds(const LutFoldsOptions& options) {
       "(two skins give one normalised colour), {:.1f} % on a folded sheet; folds from melanin {}\n",
       source, axes.melanin.first, axes.melanin.last, axes.haemoglobin.first, axes.haemoglobin.last,
       100 * survey.fold_fraction, 100 * survey.folded_fraction,
-      std::isfinite(survey.melanin_onset) ? fmt::format("{:.3g}", survey.melanin_onset) : std::string("(none)"));
+      std::isfinite(survey.melanin_onset) ? fmt::format("{:.3g}", survey.melanin_onset)
+                                          : std::string("(none)"));
 }
 
 Run add_lut(CLI::App& app) {
@@ -252,12 +255,15 @@ Run add_lut(CLI::App& app) {
   auto folds_options = std::make_shared<LutFoldsOptions>();
   CLI::App* folds = verb->add_subcommand(
       "folds", "Where a camera x light's skin table folds over the real-skin domain (metamers)");
-  folds->add_option("--camera", folds_options->camera, "Camera curves: CSV wavelength_nm,R,G,B or camera.json");
+  folds->add_option("--camera", folds_options->camera,
+                    "Camera curves: CSV wavelength_nm,R,G,B or camera.json");
   folds->add_option("--light", folds_options->light,
                     "A, D65, blackbody:T (K), a CSV file (FILE or FILE:COLUMN) or none");
   folds->add_option("--lut", folds_options->lut, "Survey this skin LUT instead (its own axes)");
   folds->add_option("--model", folds_options->model, "km or mc")->capture_default_str();
-  folds->add_option("--params", folds_options->params, "Skin structural parameters: thesis, default or a JSON file")
+  folds
+      ->add_option("--params", folds_options->params,
+                   "Skin structural parameters: thesis, default or a JSON file")
       ->capture_default_str();
   folds
       ->add_option("--melanin-range", folds_options->melanin_range,
@@ -267,10 +273,12 @@ Run add_lut(CLI::App& app) {
       ->add_option("--haemoglobin-range", folds_options->haemoglobin_range,
                    "Blood fraction FIRST:LAST (default: as melanin)")
       ->capture_default_str();
-  folds->add_option("--grid", folds_options->grid, "Table values per axis (log spacing)")->capture_default_str();
+  folds->add_option("--grid", folds_options->grid, "Table values per axis (log spacing)")
+      ->capture_default_str();
   folds->add_option("--supersample", folds_options->supersample, "Test points per cell and axis")
       ->capture_default_str();
-  folds->add_option("--wavelengths", folds_options->wavelengths, "FIRST:LAST:STEP in nm")->capture_default_str();
+  folds->add_option("--wavelengths", folds_options->wavelengths, "FIRST:LAST:STEP in nm")
+      ->capture_default_str();
   folds->add_flag("--json", folds_options->json, "Fractions, onsets and the per-melanin profile as JSON");
   return [options, build, folds_options, folds] {
     if (build->parsed()) run_lut_build(*options);

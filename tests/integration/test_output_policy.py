@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 # Verbs that write nothing (they print): their --help must name no output option.
 READS = {("info",), ("mc", "run"), ("rig", "info"), ("rig", "validate"), ("session", "validate"),
-         ("capture", "list")}
+         ("capture", "list"), ("lut", "folds")}
 # Verbs that never replace what they wrote, --overwrite or not: a recorded take cannot be made again.
 NEVER_REPLACE = {("capture", "record"), ("capture", "dark")}
 OUTPUT_OPTION = re.compile(r"^\s+(--out|--out-dir|--lut-out|--plot|--plot-dir|--overlay|--preview|--pcc|"
@@ -162,6 +162,10 @@ def recipe(verb, i, o):
         report = o / "report"
         return (["evaluate", "inversion", "--lut", i["lut"], "--out-dir", report, "--supersample", 1, "--grid", 64],
                 [report / "inversion_summary.csv", report / "haemoglobin_errors.png"])
+    if v == "evaluate folds":
+        report = o / "report"
+        return (["evaluate", "folds", "--camera", i["camera_csv"], "--light", "A", "--lut", i["lut"], "--out-dir",
+                 report, "--size", "24x18"], [report / "folds_summary.csv", report / "fold_errors_marks_melanin.png"])
     if v == "geo divergence":
         return (["geo", "divergence", "--rest", i["rest"], "--mesh", i["mesh"], "--size", 32, "--out",
                  o / "div.exr", "--preview", o / "div.png"], [o / "div.exr", o / "div.png"])
@@ -234,7 +238,7 @@ def recipe(verb, i, o):
 
 
 WRITES = {("albedo",), ("calibrate",), ("chart", "sample"), ("convert",), ("dark", "fit"), ("dark", "subtract"),
-          ("evaluate", "calibration"), ("evaluate", "inversion"), ("geo", "divergence"), ("geo", "curvature"),
+          ("evaluate", "calibration"), ("evaluate", "inversion"), ("evaluate", "folds"), ("geo", "divergence"), ("geo", "curvature"),
           ("geo", "fit"), ("geo", "eval"), ("invert",), ("lut", "build"), ("rig", "build"), ("rig", "eval"),
           ("session", "align"), ("session", "from-take"), ("session", "multiplex"), ("session", "project"),
           ("session", "refine"), ("session", "simulate"), ("session", "track"), ("simulate", "chart"),

@@ -87,10 +87,10 @@ void resolve_folds(InversionMaps& out, const image::Map& photo, const std::array
     shading[p] = static_cast<float>(length / table.rgb_length(mi, hi));
     const int old = static_cast<int>(flags[p]);
     flags[p] = static_cast<float>(old | how);
-    confidence[p] = (old & kUnusable) ? 0.0f
-                                      : static_cast<float>(kChosenConfidence *
-                                                           inverse.conditioning_confidence(mi, hi) *
-                                                           std::clamp(1 - ratio, 0.0, 1.0));
+    confidence[p] = (old & kUnusable)
+                        ? 0.0f
+                        : static_cast<float>(kChosenConfidence * inverse.conditioning_confidence(mi, hi) *
+                                             std::clamp(1 - ratio, 0.0, 1.0));
   };
   std::int64_t by_shading = 0, by_continuity = 0;
 
@@ -100,7 +100,8 @@ void resolve_folds(InversionMaps& out, const image::Map& photo, const std::array
     // Its scale against the inversion's d, from the clean pixels.
     std::vector<float> ratios;
     for (std::size_t p = 0; p < N; p += std::max<std::size_t>(1, N / 200000))
-      if (!(static_cast<int>(flags[p]) & (kUnusable | kFlagFold)) && known[p] > 0 && std::isfinite(shading[p]))
+      if (!(static_cast<int>(flags[p]) & (kUnusable | kFlagFold)) && known[p] > 0 &&
+          std::isfinite(shading[p]))
         ratios.push_back(shading[p] / known[p]);
     const double scale = ratios.empty() ? 1.0 : quantile(std::move(ratios), 0.5);
     for (FoldPixel& f : folds) {
@@ -226,7 +227,8 @@ void resolve_folds(InversionMaps& out, const image::Map& photo, const std::array
         for (int dy = -1; dy <= 1 && !borders; ++dy)
           for (int dx = -1; dx <= 1 && !borders; ++dx) {
             const int qx = x + dx, qy = y + dy;
-            if (qx >= 0 && qy >= 0 && qx < W && qy < H && fold_of[std::size_t(qy) * W + qx] >= 0) borders = true;
+            if (qx >= 0 && qy >= 0 && qx < W && qy < H && fold_of[std::size_t(qy) * W + qx] >= 0)
+              borders = true;
           }
         if (borders) push_neighbours_of(p);
       }

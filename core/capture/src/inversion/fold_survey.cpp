@@ -68,10 +68,12 @@ FoldSurvey survey_folds(const image::Map& lut, std::string_view source, int supe
 FoldTruth fold_truth_maps(int width, int height, const double melanin_range[2],
                           const double haemoglobin_range[2], bool structure, std::uint64_t seed) {
   if (width < 8 || height < 8)
-    throw Error(ErrorCode::kInvalidArgument, fmt::format("truth maps of {} x {}: need 8 x 8 or more", width, height));
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("truth maps of {} x {}: need 8 x 8 or more", width, height));
   if (!(melanin_range[0] > 0 && melanin_range[1] > melanin_range[0] && haemoglobin_range[0] > 0 &&
         haemoglobin_range[1] > haemoglobin_range[0]))
-    throw Error(ErrorCode::kInvalidArgument, "truth ranges: need 0 < first < last for melanin and haemoglobin");
+    throw Error(ErrorCode::kInvalidArgument,
+                "truth ranges: need 0 < first < last for melanin and haemoglobin");
   FoldTruth out;
   out.melanin = image::Map(width, height, {"melanin"});
   out.haemoglobin = image::Map(width, height, {"haemoglobin"});
@@ -99,7 +101,8 @@ FoldTruth fold_truth_maps(int width, int height, const double melanin_range[2],
       }
       out.melanin.at(x, y, 0) = static_cast<float>(std::exp(lm));
       out.haemoglobin.at(x, y, 0) = static_cast<float>(std::exp(lh));
-      out.shading.at(x, y, 0) = static_cast<float>(0.55 + 0.4 * std::cos(M_PI * (u - 0.5)) * std::cos(M_PI * (v - 0.5)));
+      out.shading.at(x, y, 0) =
+          static_cast<float>(0.55 + 0.4 * std::cos(M_PI * (u - 0.5)) * std::cos(M_PI * (v - 0.5)));
     }
   if (structure) {
     // Freckles (many, small) and moles (few, larger): melanin raised inside a disc.
@@ -108,7 +111,8 @@ FoldTruth fold_truth_maps(int width, int height, const double melanin_range[2],
       const bool mole = k >= freckles;
       const double radius = mole ? 4 + 2 * uniform(rng) : 1.5 + 1.5 * uniform(rng);
       const double factor = mole ? 3.0 : 1.8;
-      const double cx = radius + uniform(rng) * (width - 2 * radius), cy = radius + uniform(rng) * (height - 2 * radius);
+      const double cx = radius + uniform(rng) * (width - 2 * radius),
+                   cy = radius + uniform(rng) * (height - 2 * radius);
       for (int y = std::max(0, int(cy - radius) - 1); y <= std::min(height - 1, int(cy + radius) + 1); ++y)
         for (int x = std::max(0, int(cx - radius) - 1); x <= std::min(width - 1, int(cx + radius) + 1); ++x) {
           if (std::hypot(x + 0.5 - cx, y + 0.5 - cy) > radius || out.marks.at(x, y, 0) > 0) continue;
@@ -135,7 +139,8 @@ AllPixelErrors all_pixel_errors(const InversionMaps& maps, const image::Map& mel
     const float mt = melanin_truth.data()[p], ht = haemoglobin_truth.data()[p];
     if (!(mt > 0) || !(ht > 0)) continue;
     // A pixel with no value (NaN) counts as a total loss.
-    const float em = std::isfinite(maps.melanin.data()[p]) ? std::abs(maps.melanin.data()[p] - mt) / mt : 1.0f;
+    const float em =
+        std::isfinite(maps.melanin.data()[p]) ? std::abs(maps.melanin.data()[p] - mt) / mt : 1.0f;
     const float eh =
         std::isfinite(maps.haemoglobin.data()[p]) ? std::abs(maps.haemoglobin.data()[p] - ht) / ht : 1.0f;
     out.melanin.data()[p] = em, out.haemoglobin.data()[p] = eh;

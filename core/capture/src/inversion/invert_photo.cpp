@@ -14,12 +14,12 @@
 #include <limits>
 #include <vector>
 
+#include "fold_resolution.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/parallel.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/base/simd.h"
 #include "perfuse/capture/skin_inversion.h"
-#include "fold_resolution.h"
 
 namespace perfuse::capture {
 
@@ -201,10 +201,11 @@ void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse
   if (options.shading) {
     const image::Map& d = *options.shading;
     if (d.width() != W || d.height() != H || d.channels() < 1) {
-      throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("{}: {} x {} pixels, {} channel(s), but the photo {} is {} x {}: the shading "
-                              "must be one channel of the photo's size",
-                              options.shading_source, d.width(), d.height(), d.channels(), photo_source, W, H));
+      throw Error(
+          ErrorCode::kInvalidArgument,
+          fmt::format("{}: {} x {} pixels, {} channel(s), but the photo {} is {} x {}: the shading "
+                      "must be one channel of the photo's size",
+                      options.shading_source, d.width(), d.height(), d.channels(), photo_source, W, H));
     }
   }
   if (!(options.dark_level >= 0)) {

@@ -333,9 +333,9 @@ void SkinInverse::build_conditioning() {
   // d(index) / d(ln value) of an axis at index i: the value over its derivative (a floor of one step for a
   // linear axis that starts at 0).
   const auto per_log = [](const spectral::LutAxis& axis, int i) {
-    const double step = (axis.value_at(std::min(i + 0.5, axis.count - 1.0)) -
-                         axis.value_at(std::max(i - 0.5, 0.0))) /
-                        (std::min(i + 0.5, axis.count - 1.0) - std::max(i - 0.5, 0.0));
+    const double step =
+        (axis.value_at(std::min(i + 0.5, axis.count - 1.0)) - axis.value_at(std::max(i - 0.5, 0.0))) /
+        (std::min(i + 0.5, axis.count - 1.0) - std::max(i - 0.5, 0.0));
     const double value = std::max(axis.value(i), std::abs(step));
     return step != 0 ? value / step : 0.0;
   };
@@ -483,7 +483,8 @@ void SkinInverse::build_grid(const InverseOptions& options) {
         if (s.flags != 0 || s.solutions != 1 || !std::isfinite(s.melanin_index)) {
           key = -1;
         } else if (method_ == InversionMethod::kNearest) {
-          key = static_cast<std::int32_t>(std::lround(s.haemoglobin_index) * im.M + std::lround(s.melanin_index));
+          key = static_cast<std::int32_t>(std::lround(s.haemoglobin_index) * im.M +
+                                          std::lround(s.melanin_index));
         } else {
           key = 0;
         }

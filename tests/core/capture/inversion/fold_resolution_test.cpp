@@ -97,8 +97,8 @@ TEST(FoldSurvey, FoldedFractionMatchesTheModelsJacobianSign) {
     spectral::SkinLutOptions options;  // a 2 × 2 table: (m, h), (m (1 + δ), h), (m, h (1 + δ)), …
     options.melanin = {m, m * 1.01, 2, spectral::AxisSpacing::kLinear};
     options.haemoglobin = {h, h * 1.01, 2, spectral::AxisSpacing::kLinear};
-    const image::Map t = spectral::skin_lut(
-        spectral::skin_reflectance_table(skin(), options), filters, "g", "bb");
+    const image::Map t =
+        spectral::skin_lut(spectral::skin_reflectance_table(skin(), options), filters, "g", "bb");
     double n[3][3];
     const int at[3][2] = {{0, 0}, {1, 0}, {0, 1}};
     for (int q = 0; q < 3; ++q) {
@@ -130,16 +130,17 @@ TEST(FoldSurvey, FoldedFractionMatchesTheModelsJacobianSign) {
 TEST(GradedConfidence, ConditioningMatchesTheModelsFiniteDifferences) {
   const spectral::LutAxis melanin{0.001, 0.5, 64, spectral::AxisSpacing::kLog};
   const spectral::LutAxis haemoglobin{0.001, 0.1, 64, spectral::AxisSpacing::kLog};
-  const SkinInverse inverse(NormalisedSkinTable(km_table(melanin, haemoglobin), Normalisation::kSpherical, "KM"),
-                            InverseOptions{InversionMethod::kMesh, 0});
+  const SkinInverse inverse(
+      NormalisedSkinTable(km_table(melanin, haemoglobin), Normalisation::kSpherical, "KM"),
+      InverseOptions{InversionMethod::kMesh, 0});
   const spectral::CameraResponse filters = gaussian_filters();
   for (const auto& [mi, hi] : std::vector<std::pair<int, int>>{{10, 20}, {25, 40}, {40, 10}}) {
     const double m = melanin.value(mi), h = haemoglobin.value(hi), delta = 0.005;
     spectral::SkinLutOptions options;
     options.melanin = {m / (1 + delta), m * (1 + delta), 3, spectral::AxisSpacing::kLog};
     options.haemoglobin = {h / (1 + delta), h * (1 + delta), 3, spectral::AxisSpacing::kLog};
-    const image::Map t = spectral::skin_lut(
-        spectral::skin_reflectance_table(skin(), options), filters, "g", "bb");
+    const image::Map t =
+        spectral::skin_lut(spectral::skin_reflectance_table(skin(), options), filters, "g", "bb");
     const auto direction = [&](int x, int y, int c) {
       double length = 0;
       for (int k = 0; k < 3; ++k)
@@ -149,7 +150,8 @@ TEST(GradedConfidence, ConditioningMatchesTheModelsFiniteDifferences) {
     const double step = 2 * std::log(1 + delta);
     double a[3], b[3];
     for (int c = 0; c < 3; ++c)
-      a[c] = (direction(2, 1, c) - direction(0, 1, c)) / step, b[c] = (direction(1, 2, c) - direction(1, 0, c)) / step;
+      a[c] = (direction(2, 1, c) - direction(0, 1, c)) / step,
+      b[c] = (direction(1, 2, c) - direction(1, 0, c)) / step;
     const double p = a[0] * a[0] + a[1] * a[1] + a[2] * a[2], r = b[0] * b[0] + b[1] * b[1] + b[2] * b[2];
     const double q = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
     const double smallest = std::sqrt(0.5 * (p + r) - std::sqrt(0.25 * (p - r) * (p - r) + q * q));
@@ -184,19 +186,18 @@ FoldPhoto fold_photo(bool structure) {
   const double melanin[2] = {0.02, 0.4}, haemoglobin[2] = {0.004, 0.09};
   FoldPhoto out;
   out.truth = fold_truth_maps(200, 150, melanin, haemoglobin, structure);
-  out.photo = simulate_skin_photo(out.truth.melanin, out.truth.haemoglobin, &out.truth.shading,
-                                  skin(), gaussian_filters());
+  out.photo = simulate_skin_photo(out.truth.melanin, out.truth.haemoglobin, &out.truth.shading, skin(),
+                                  gaussian_filters());
   return out;
 }
 
 class FoldChoice : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    inverse_ = new SkinInverse(
-        NormalisedSkinTable(km_table({0.001, 0.5, 128, spectral::AxisSpacing::kLog},
-                                     {0.001, 0.1, 128, spectral::AxisSpacing::kLog}),
-                            Normalisation::kSpherical, "KM"),
-        InverseOptions{InversionMethod::kMesh, 512});
+    inverse_ = new SkinInverse(NormalisedSkinTable(km_table({0.001, 0.5, 128, spectral::AxisSpacing::kLog},
+                                                            {0.001, 0.1, 128, spectral::AxisSpacing::kLog}),
+                                                   Normalisation::kSpherical, "KM"),
+                               InverseOptions{InversionMethod::kMesh, 512});
   }
   static void TearDownTestSuite() { delete inverse_; }
   static SkinInverse* inverse_;
@@ -207,7 +208,8 @@ void print(const char* what, const InversionMaps& maps, const AllPixelErrors& e)
   std::printf(
       "%s: fold %.3f, by continuity %.3f, by shading %.3f, unresolved %.4f; melanin median %.4f p95 %.4f, "
       "haemoglobin median %.4f p95 %.4f; marks melanin median %.4f p95 %.4f\n",
-      what, double(maps.counts.fold) / maps.counts.pixels, double(maps.counts.fold_by_continuity) / maps.counts.pixels,
+      what, double(maps.counts.fold) / maps.counts.pixels,
+      double(maps.counts.fold_by_continuity) / maps.counts.pixels,
       double(maps.counts.fold_by_shading) / maps.counts.pixels,
       double(maps.counts.fold_unresolved) / maps.counts.pixels, e.melanin_median, e.melanin_p95,
       e.haemoglobin_median, e.haemoglobin_p95, e.region_melanin_median, e.region_melanin_p95);
@@ -286,18 +288,19 @@ TEST_F(FoldChoice, KnownShadingPicksTheSheet) {
 // over melanin 0.01–0.30 and haemoglobin 0.004–0.09, through `lut build`'s default table (256²): p95 ≤ 5 %
 // over all pixels, unresolved ≤ 2 %, and the dominant-sheet choice measurably worse.
 TEST(FoldChoiceMeasuredCamera, CanonEos5dMarkIIIUnderA) {
-  const std::filesystem::path csv = std::filesystem::path(PERFUSE_SHARED_DATA_DIR) /
-                                    "cameras/ampas/Canon_EOS_5D_Mark_III_380_780_5.csv";
+  const std::filesystem::path csv =
+      std::filesystem::path(PERFUSE_SHARED_DATA_DIR) / "cameras/ampas/Canon_EOS_5D_Mark_III_380_780_5.csv";
   if (!std::filesystem::exists(csv)) GTEST_SKIP() << "no " << csv << " (../shared/data): skipped";
   const spectral::WavelengthGrid grid;
   const spectral::CameraResponse filters = spectral::combined_with_light(
       spectral::read_camera_response(csv, grid), spectral::light_spectrum("A", grid));
-  const image::Map lut =
-      spectral::skin_lut(spectral::skin_reflectance_table(skin(), spectral::SkinLutOptions{}), filters, "canon", "A");
+  const image::Map lut = spectral::skin_lut(
+      spectral::skin_reflectance_table(skin(), spectral::SkinLutOptions{}), filters, "canon", "A");
   const SkinInverse inverse(NormalisedSkinTable(lut, Normalisation::kSpherical, "canon"), InverseOptions{});
   const double melanin[2] = {0.01, 0.30}, haemoglobin[2] = {0.004, 0.09};
   const FoldTruth truth = fold_truth_maps(240, 180, melanin, haemoglobin, false);
-  const image::Map photo = simulate_skin_photo(truth.melanin, truth.haemoglobin, &truth.shading, skin(), filters);
+  const image::Map photo =
+      simulate_skin_photo(truth.melanin, truth.haemoglobin, &truth.shading, skin(), filters);
   InversionOptions old_choice;
   old_choice.resolve_folds = false;
   const InversionMaps before = invert_photo(photo, inverse, nullptr, old_choice);

@@ -66,7 +66,8 @@ struct FoldSurvey {
   std::vector<double> column_fraction, column_melanin;
   std::int64_t points = 0;
 };
-FoldSurvey survey_folds(const image::Map& lut, std::string_view source, int supersample = 2, int nthreads = 0);
+FoldSurvey survey_folds(const image::Map& lut, std::string_view source, int supersample = 2,
+                        int nthreads = 0);
 
 // The real-skin domain the fold survey covers by default: the range of the 50 NIST subjects fitted with
 // the default preset (docs/skin_fit.md: melanin 0.045–0.219, haemoglobin 0.0054–0.0453), widened by a

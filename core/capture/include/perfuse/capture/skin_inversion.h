@@ -190,9 +190,9 @@ class SkinInverse {
   // with one nearest table point): melanin, haemoglobin and |k| blended bilinearly. False otherwise (then
   // solve()). The per-pixel hot path.
   // The dense grid as the vectorised per-pixel pass reads it (invert_photo): nodes of four floats
-  // (melanin, haemoglobin, |k|, conditioning confidence) row by row, and per cell 1 where grid_values() blends the four nodes
-  // (stored with three bytes of padding, so a 32-bit gather may read any cell). Empty (nodes = nullptr)
-  // without a grid and for nearest, whose grid answers are not blends.
+  // (melanin, haemoglobin, |k|, conditioning confidence) row by row, and per cell 1 where grid_values()
+  // blends the four nodes (stored with three bytes of padding, so a 32-bit gather may read any cell). Empty
+  // (nodes = nullptr) without a grid and for nearest, whose grid answers are not blends.
   struct GridView {
     const float* nodes = nullptr;
     const std::uint8_t* blend_cells = nullptr;
@@ -212,7 +212,7 @@ class SkinInverse {
     const GridNode *n10 = n00 + 1, *n01 = n00 + grid_resolution_, *n11 = n01 + 1;
     if (method_ == InversionMethod::kNearest) {
       const std::int32_t* k00 = &grid_key_[std::size_t(j) * grid_resolution_ + i];
-      const std::int32_t *k01 = k00 + grid_resolution_;
+      const std::int32_t* k01 = k00 + grid_resolution_;
       if (grid_exact_cell_[cell] || k00[0] < 0 || k00[0] != k00[1] || k00[0] != k01[0] || k00[0] != k01[1])
         return false;
       *melanin = n00->melanin, *haemoglobin = n00->haemoglobin, *rgb_length = n00->rgb_length;
@@ -249,8 +249,9 @@ class SkinInverse {
   int grid_resolution_;
   std::unique_ptr<Impl> impl_;
   std::vector<GridNode> grid_;
-  std::vector<std::int32_t> grid_key_;  // per node: < 0 flagged (fold, out of gamut); nearest: the table point
-  std::vector<float> node_conditioning_;  // conditioning() at the table's nodes
+  std::vector<std::int32_t>
+      grid_key_;  // per node: < 0 flagged (fold, out of gamut); nearest: the table point
+  std::vector<float> node_conditioning_;       // conditioning() at the table's nodes
   std::vector<std::uint8_t> grid_exact_cell_;  // (resolution − 1)² cells: 1 = solve every pixel
   std::vector<std::uint8_t> grid_blend_cell_;  // (resolution − 1)² + 3: 1 = four clean nodes (not nearest)
   double grid_x0_ = 0, grid_y0_ = 0, grid_scale_x_ = 1, grid_scale_y_ = 1, grid_step_x_ = 1, grid_step_y_ = 1;
@@ -267,7 +268,7 @@ struct InversionOptions {
   // that choice is clear (kFlagFoldByShading); the rest go to the continuity pass.
   const image::Map* shading = nullptr;
   std::string shading_source = "shading";  // names it in messages
-  double dark_level = 0.002;  // brightest channel below this (full scale = 1): kFlagDark
+  double dark_level = 0.002;               // brightest channel below this (full scale = 1): kFlagDark
   // A channel at or above this: kFlagSaturated. Unset: 0.998 for integer photos, none for float ones.
   std::optional<double> saturation_level;
   int nthreads = 0;
