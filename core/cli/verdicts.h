@@ -56,7 +56,8 @@ struct VerdictSentences {
 
 // Grades v.value against v.good and v.usable and writes the paragraph: "Verdict: <sentence>: <figure>,
 // <against the threshold> (<page>, Verdict). Within <good> also: …. Over it: …."
-inline void grade(Verdict& v, const std::string& figure, const VerdictSentences& says, const std::string& page,
+inline void grade(Verdict& v, const std::string& figure, const VerdictSentences& says,
+                  const std::string& page,
                   const std::vector<std::pair<std::string, double>>& other_conditions) {
   if (v.value <= v.good) {
     v.answer = "good";

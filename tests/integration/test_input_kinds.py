@@ -141,8 +141,7 @@ def test_csv_inputs_by_their_header(files, tmp_path):
            "table" in as_camera.stderr, as_camera.stderr
     spectra_as_camera = perfuse("-q", "lut", "build", "--camera", spectra, "--light", "A", "--out",
                                 tmp_path / "l.exr", check_rc=1)
-    assert "skin.csv is a spectral table (CSV wavelength_nm,<name>,...); --camera needs a camera sensitivity " \
-           "table" in spectra_as_camera.stderr, spectra_as_camera.stderr
+    assert 'skin.csv: no column "R" (columns: subject_01)' in spectra_as_camera.stderr, spectra_as_camera.stderr
     series = perfuse("-q", "dark", "fit", "--series", curve, "--out", tmp_path / "d.exr", check_rc=1)
     assert "weights.csv is a weights curve (CSV frame,<expression>,...); dark fit --series needs a dark-frame " \
            "series from `capture dark`" in series.stderr, series.stderr

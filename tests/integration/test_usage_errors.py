@@ -19,7 +19,7 @@ LAYERS = "1.4;1;100;0.9;1"
      "perfuse mc run: unknown option --thread; did you mean --threads?"),
     (["invrt", "photo.tif"], 'perfuse: unknown verb "invrt"; did you mean invert?'),
     (["rig", "evl"], 'perfuse rig: unknown verb "evl"; did you mean eval?'),
-    (["lut", "xyzzy"], 'perfuse lut: unknown verb "xyzzy" (one of: build)'),
+    (["lut", "xyzzy"], 'perfuse lut: unknown verb "xyzzy" (one of: build, folds)'),
     (["info", "x.exr", "--frobnicate-everything"], "perfuse info: unknown option --frobnicate-everything\n"),
     (["convert", "a.exr", "b.exr", "c.exr"], 'perfuse convert: unexpected argument "c.exr"'),
 ])

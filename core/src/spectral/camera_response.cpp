@@ -133,7 +133,9 @@ CameraResponse read_camera_response(const std::filesystem::path& path, const Wav
     if (!file) throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot be read", path.string()));
     table = parse_camera_json(text.str(), path.string());
   } else {
-    check_file_kind(path.string(), csv_kind_of(csv_header(path)), {"camera_curves"}, "--camera");
+    // A spectral table without R, G or B gets the table's own "no column" message, which names the column.
+    if (const std::string kind = csv_kind_of(csv_header(path)); kind != "spectra")
+      check_file_kind(path.string(), kind, {"camera_curves"}, "--camera");
     table = read_spectral_table(path);
   }
   CameraResponse camera;

@@ -129,9 +129,10 @@ TEST(WeightsCurve, CsvAndJsonInterpolateBetweenKeys) {
     perfuse::rig::read_weights_curve(folder / "camera.csv");
     ADD_FAILURE() << "camera curves read as a weights curve";
   } catch (const perfuse::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("camera.csv is a camera sensitivity table (CSV wavelength_nm,R,G,B); "
-                                         "rig eval --curve needs a weights curve"),
-              std::string::npos)
+    EXPECT_NE(
+        std::string(e.what()).find("camera.csv is a camera sensitivity table (CSV wavelength_nm,R,G,B); "
+                                   "rig eval --curve needs a weights curve"),
+        std::string::npos)
         << e.what();
   }
 }

@@ -280,12 +280,14 @@ void write_contact_sheet(const std::vector<Camera>& cameras,
     x0 += kGap;
   }
   for (int c = 0; c < 3; ++c)  // the label band
-    std::fill_n(sheet.plane(c) + std::size_t(kSheetHeight) * width, std::size_t(kLabelBand) * width, kGapGrey);
+    std::fill_n(sheet.plane(c) + std::size_t(kSheetHeight) * width, std::size_t(kLabelBand) * width,
+                kGapGrey);
   constexpr float kLabelGrey = 0.9f;
   x0 = 0;
   for (std::size_t v = 0; v < views.size(); ++v) {
     std::string name = names[v];
-    while (!name.empty() && text_width(name) > views[v]->width()) name.pop_back();
+    while (!name.empty() && text_width(name) > views[v]->width())
+      name.pop_back();
     draw_text(sheet, x0 + (views[v]->width() - text_width(name)) / 2, kSheetHeight + 4, name,
               {kLabelGrey, kLabelGrey, kLabelGrey});
     x0 += views[v]->width() + kGap;

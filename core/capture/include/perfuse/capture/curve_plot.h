@@ -14,7 +14,7 @@ namespace perfuse::capture {
 
 struct PlotSeries {
   spectral::Spectrum curve;
-  std::string label;            // legend text (letters, digits, " .,:+-=()/_")
+  std::string label;            // legend text (letters, digits, " .,:+-=()/_%")
   std::array<float, 3> colour;  // linear RGB in [0, 1]
   bool dashed = false;
 };

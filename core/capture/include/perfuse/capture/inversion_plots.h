@@ -35,7 +35,7 @@ image::Map metamerism_picture(const SkinInverse& inverse, int panel_size = 320);
 struct ColourKey {
   std::function<std::array<float, 3>(double t)> ramp;  // t in [0, 1], left to right along the bar
   std::vector<std::pair<double, std::string>> ticks;   // (t, text) under the bar
-  std::string label;  // the quantity and its unit (the font's alphabet: letters, digits, " .,:+-=()/_")
+  std::string label;  // the quantity and its unit (the font's alphabet: letters, digits, " .,:+-=()/_%")
   std::vector<std::pair<std::array<float, 3>, std::string>> swatches;  // other colours and what they mean
 };
 
