@@ -273,7 +273,12 @@ struct EvalOptions {
 
 void check_eval_usage(EvalOptions& o) {
   const int modes = !o.weights.empty() + !o.wheel.empty() + !o.curve.empty();
-  if (modes != 1) throw CLI::ValidationError("rig eval", "give exactly one of --weights, --wheel, --curve");
+  // --state alone: the neutral face in that state (the weights default to the neutral's).
+  if (modes > 1 || (modes == 0 && o.states.empty()))
+    throw CLI::ValidationError(
+        "rig eval",
+        "give exactly one of --weights, --wheel, --curve (or --state alone: the neutral "
+        "face in that state)");
   if (!o.frames.empty() && o.curve.empty()) throw CLI::ValidationError("--frames", "needs --curve");
   try {
     o.out_pattern = parse_frame_pattern(o.out, "--out");

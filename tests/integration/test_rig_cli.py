@@ -187,6 +187,10 @@ def test_states_build_eval_info_and_their_errors(tmp_path, maps):
     perfuse("rig", "eval", rig, "--weights", "joy=1", "--state", "flush=0.6", "--out", tmp_path / "s.exr", check_rc=0)
     oiiotool(maps["joy"], "--mulc", "1.3", "-o", tmp_path / "s_expected.exr")
     assert max_abs_difference(tmp_path / "s.exr", tmp_path / "s_expected.exr") < 1e-6
+    # --state alone is the neutral face in that state.
+    perfuse("rig", "eval", rig, "--state", "flush=0.6", "--out", tmp_path / "n.exr", check_rc=0)
+    oiiotool(maps["neutral"], "--mulc", "1.3", "-o", tmp_path / "n_expected.exr")
+    assert max_abs_difference(tmp_path / "n.exr", tmp_path / "n_expected.exr") < 1e-6
     perfuse("rig", "eval", rig, "--weights", "joy=1", "--state", "flush=0.6", "--output", "melanin",
             "--out", tmp_path / "m.exr", check_rc=0)  # the graph path: melanin does not change
     assert max_abs_difference(tmp_path / "m.exr", maps["melanin"]) < 1e-7
