@@ -124,21 +124,19 @@ class BlenderGraphHost:
         self.links.new(combine.outputs[0], node.inputs["Vector"])
         return node.outputs["Color"]
 
-    def weight(self, name):
+    def _float_input(self, name, maximum):
         if name not in self.weights:
             socket = _new_socket(self.tree, "INPUT", name, "NodeSocketFloat")
             socket.default_value = 0.0
-            socket.min_value, socket.max_value = 0.0, 10.0
+            socket.min_value, socket.max_value = 0.0, maximum
             self.weights[name] = self.inputs_node.outputs[name]
         return self.weights[name]
 
+    def weight(self, name):
+        return self._float_input(name, 10.0)  # a shape-key value (Eq 5.1 normalises sums above 1)
+
     def state(self, name):
-        if name not in self.weights:
-            socket = _new_socket(self.tree, "INPUT", name, "NodeSocketFloat")
-            socket.default_value = 0.0
-            socket.min_value, socket.max_value = 0.0, 1.0
-            self.weights[name] = self.inputs_node.outputs[name]
-        return self.weights[name]
+        return self._float_input(name, 1.0)  # a state's intensity, 0 … 1
 
     def attribute(self, name):
         node = self._node("ShaderNodeAttribute")
