@@ -252,7 +252,9 @@ def run_job(build, out, final, args):
         names = manifest["expressions"]
         argv = ["rig", "build", "--neutral", out / "maps" / "neutral" / "haemoglobin.exr",
                 "--melanin", out / "maps" / "neutral" / "melanin.exr", "--radius", RIG_RADIUS, "--subject", "perfuse-sample",
-                "--albedo-lut", out / "albedo_lut.exr", "--beta", out / "beta.exr", "--out", out / "sample.perfuse"]
+                "--albedo-lut", out / "albedo_lut.exr", "--beta", out / "beta.exr", "--out", out / "sample.perfuse",
+                # The ARKit targets are parts of one expression (a FACS rig): each key adds its change.
+                "--blending", "additive"]
         for name in names:
             source = out / "maps" / name / "haemoglobin.exr" if name in manifest["photos"] else \
                 out / "arkit" / f"{name}.exr"
@@ -386,6 +388,21 @@ def run_job(build, out, final, args):
                     if changed.sum() > 50:
                         neutral_rig = r.evaluate({}).array[0]
                         arkit_change.append(relative_errors(h - neutral_rig, true - neutral_truth, changed)["median"])
+            # Each emotion driven by its ARKit keys (samples/subject.py, the keys sum past 1) against the
+            # emotion's truth: additive blending, as the rig is built, and Eq 5.1's normalised weights
+            # (the keys divided by their sum) for contrast — the dilution additive blending avoids.
+            # Measured on the change from the neutral, where the emotion changes the truth by over 10 %.
+            additive, normalised = [], []
+            neutral_rig = r.evaluate({}).array[0]
+            for emotion, keys in subject.EMOTIONS.items():
+                true, total = truth(f"haemoglobin_{emotion}.exr"), sum(keys.values())
+                changed = mask & (np.abs(true - neutral_truth) > 0.1 * neutral_truth)
+                for weights, errors in ((keys, additive), ({k: v / total for k, v in keys.items()}, normalised)):
+                    h = r.evaluate(weights).array[0]
+                    valid = changed & np.isfinite(h)
+                    errors.append(relative_errors(h - neutral_rig, true - neutral_truth, valid)["median"])
+        job.errors["rig_arkit_keys_vs_emotion_truth_median_relative"] = {
+            "additive": float(np.median(additive)), "normalised": float(np.median(normalised))}
         job.errors["rig_emotion_vs_truth_median_relative"] = float(np.median(emotion_errors))
         job.errors["rig_arkit_vs_truth_median_relative"] = float(np.median(arkit_errors))
         job.errors["rig_arkit_change_vs_truth_median_relative"] = {

@@ -129,8 +129,10 @@ PERFUSE_API const char* perfuse_rig_state_name(PerfuseRig rig, int index);
  * valid while the rig lives. Hosts build their shading nodes from its graph. */
 PERFUSE_API const char* perfuse_rig_json(PerfuseRig rig);
 /* Haemoglobin for blend-shape weights: names[i] has weight weights[i] (i < count); the neutral takes
- * max(0, 1 - sum), then all are normalised to sum to one. A weight below -1e-6 is an error unless
- * clamp_negative is non-zero (then it counts as 0). The result is width x height x 1 ("haemoglobin"). */
+ * max(0, 1 - sum), then all are normalised to sum to one (a rig whose rig.json says "blending":
+ * "additive", a FACS rig's keys: the weights as given, the neutral 1 - sum, the result clamped at 0). A
+ * weight below -1e-6 is an error unless clamp_negative is non-zero (then it counts as 0). The result is width
+ * x height x 1 ("haemoglobin"). */
 PERFUSE_API PerfuseError perfuse_rig_evaluate(PerfuseRig rig, const char* const* names, const double* weights,
                                               int count, int clamp_negative, PerfuseMap* out_map);
 /* perfuse_rig_evaluate with states: state_names[i] at intensity state_intensities[i] (0 ... 1; i <

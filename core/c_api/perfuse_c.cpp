@@ -323,7 +323,8 @@ PerfuseError perfuse_rig_evaluate_states(PerfuseRig rig, const char* const* name
     const std::vector<std::string> expression_names = names_of(names, count, "names");
     for (int i = 0; i < count; ++i)
       blend_shape_weights[expression_names[i]] = weights[i];
-    perfuse::rig::Weights normalised = perfuse::rig::blend_weights(blend_shape_weights, clamp_negative != 0);
+    perfuse::rig::Weights normalised =
+        perfuse::rig::blend_weights(blend_shape_weights, clamp_negative != 0, rig->rig.blending);
     const std::vector<std::string> states = names_of(state_names, state_count, "state_names");
     for (int i = 0; i < state_count; ++i)
       normalised.states[states[i]] = state_intensities[i];

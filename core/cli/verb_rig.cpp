@@ -95,7 +95,7 @@ rig::RigAlbedoLut read_albedo_lut(const std::string& path) {
 }
 
 struct BuildOptions {
-  std::string neutral, melanin, out, subject, albedo_lut, beta;
+  std::string neutral, melanin, out, subject, albedo_lut, beta, blending = "normalised";
   std::vector<std::string> expressions, gains, angles, states;
   int radius = 32, factor = 4;
   double sigma_floor = -1;
@@ -140,6 +140,7 @@ void run_build(const BuildOptions& o) {
   options.angles = angles;
   options.sigma_floor = o.sigma_floor;
   options.subject = o.subject;
+  options.blending = o.blending == "additive" ? rig::Blending::kAdditive : rig::Blending::kNormalised;
   options.progress = &progress;
   rig::RigBuildReport report;
   rig::Rig rig = rig::build_rig(neutral, melanin, maps, options, &report);
@@ -228,9 +229,9 @@ void run_info(const InfoOptions& o) {
     std::cout << rig::rig_json(rig);
     return;
   }
-  std::cout << fmt::format("{}: {} x {}, radius {}, factor {} (maps {} x {}), subject \"{}\"\n", o.rig,
-                           rig.width, rig.height, rig.radius, rig.downsample_factor, rig.low_width(),
-                           rig.low_height(), rig.subject);
+  std::cout << fmt::format("{}: {} x {}, radius {}, factor {} (maps {} x {}), subject \"{}\", {} blending\n",
+                           o.rig, rig.width, rig.height, rig.radius, rig.downsample_factor, rig.low_width(),
+                           rig.low_height(), rig.subject, rig::blending_name(rig.blending));
   if (rig.albedo_lut) {
     std::cout << fmt::format(
         "  albedo LUT   {} x {} in {} (melanin {}…{}, haemoglobin {}…{})\n", rig.albedo_lut->melanin.count,
@@ -339,7 +340,7 @@ void run_eval(const EvalOptions& o) {
         wanted.push_back(frame);
     for (int frame : wanted) {
       try {
-        weights.push_back(validate(rig::blend_weights(curve.at(frame), o.clamp_negative)));
+        weights.push_back(validate(rig::blend_weights(curve.at(frame), o.clamp_negative, rig.blending)));
         frames.push_back({frame, {o.out_pattern.path(frame)}});
       } catch (const Error& e) {  // name the frame: a shot has hundreds
         throw Error(e.code(), fmt::format("{}: frame {}: {}", o.curve, frame, e.what()));
@@ -352,7 +353,7 @@ void run_eval(const EvalOptions& o) {
     weights.push_back(validate(rig::wheel_weights(wheel, o.wheel_x, o.wheel_y)));
     frames.push_back({0, {o.out}});
   } else {
-    weights.push_back(validate(rig::blend_weights(o.parsed_weights, o.clamp_negative)));
+    weights.push_back(validate(rig::blend_weights(o.parsed_weights, o.clamp_negative, rig.blending)));
     frames.push_back({0, {o.out}});
   }
   // States: the same intensities in every frame; a name the rig lacks fails before anything is written.
@@ -427,6 +428,11 @@ Run add_rig(CLI::App& app) {
   b->add_option("--sigma-floor", build->sigma_floor,
                 "Absolute σn guard (default 1e-3 × the neutral's stddev)");
   b->add_option("--subject", build->subject, "Subject name recorded in rig.json");
+  b->add_option("--blending", build->blending,
+                "How blend-shape weights combine: normalised (Eq 5.1: alternatives such as the wheel's "
+                "emotions; joy=1,anger=1 gives ½ each) or additive (a FACS rig's keys: each adds its change, "
+                "H clamped at 0; docs/rig.md \"Weights\")")
+      ->check(CLI::IsMember({"normalised", "additive"}));
   b->add_option("--albedo-lut", build->albedo_lut,
                 "Albedo LUT (EXR from perfuse albedo --lut-out) stored in the rig for hosts' Albedo output");
   b->add_option("--beta", build->beta, "β map (from perfuse geo fit) stored for the geometric model");

@@ -46,6 +46,12 @@ def test_main_job_runs_and_its_errors_are_the_documented_ones(tmp_path):
     assert errors["rig_arkit_vs_truth_median_relative"] < 0.15
     assert errors["rig_arkit_change_vs_truth_median_relative"]["median"] < 0.25
     assert errors["rig_arkit_change_vs_truth_median_relative"]["targets"] == 41
+    # Each emotion driven by its ARKit keys (they sum to 3.6 … 5.0) against the emotion's truth, on the
+    # change from the neutral: the sample rig blends additively, as a FACS rig's keys do (12 % at 512²);
+    # Eq 5.1's normalised weights would dilute each key by the sum (81 %).
+    keys = errors["rig_arkit_keys_vs_emotion_truth_median_relative"]
+    assert keys["additive"] < 0.25 and keys["normalised"] > 2 * keys["additive"]
+    assert rig_json_blending(out) == "additive"
     assert errors["albedo_lut_params_file_vs_default_max"] < 1e-6
     assert errors["albedo_lut_saturation_interpolation_max"] < 0.002
     assert errors["wheel_walk_weights_vs_core_max"] < 1e-9
@@ -92,3 +98,7 @@ def test_the_job_does_not_replace_a_folder_it_did_not_make(tmp_path):
     result = main_job(build, mine)
     assert result.returncode == 1 and "--overwrite" in result.stderr, result.stderr
     assert (mine / "notes.txt").read_text() == "the user's" and sorted(p.name for p in tmp_path.iterdir()) == ["results"]
+
+
+def rig_json_blending(out):
+    return json.loads((out / "sample.perfuse" / "rig.json").read_text()).get("blending", "normalised")

@@ -47,20 +47,22 @@ def smooth_field(rng, width, height, scale):
         0.002 * rng.standard_normal((height, width))
 
 
-def build_rig(folder, width, height, factor, albedo=False, beta=False, seed=3, states=False):
-    """A rig by the CLI: four spokes and an extra state, gains on two, optionally an albedo LUT, β and two
-    rig states (gain maps: flush about 1.4, chill about 0.7)."""
+def build_rig(folder, width, height, factor, albedo=False, beta=False, seed=3, states=False, blending=None):
+    """A rig by the CLI: four spokes and an extra state, gains on two, optionally an albedo LUT, β, two
+    rig states (gain maps: flush about 1.4, chill about 0.7) and a blending ("additive": a FACS rig's)."""
     rng = np.random.default_rng(seed)
     for name in ["neutral", "melanin"] + EXPRESSIONS:
         scale = 0.05 if name == "melanin" else 0.02 + 0.01 * rng.random()
         perfuse.Map.from_array(smooth_field(rng, width, height, scale).astype(np.float32), ["Y"]) \
             .save(folder / f"{name}.exr")
-    rig = folder / f"rig_{width}x{height}_f{factor}.perfuse"
+    rig = folder / f"rig_{width}x{height}_f{factor}{'_' + blending if blending else ''}.perfuse"
     command = [CLI, "rig", "build", "--neutral", folder / "neutral.exr", "--melanin", folder / "melanin.exr",
                "--radius", "3", "--factor", str(factor), "--gain", "joy=1.3", "--gain", "anger=0.8", "--out", rig,
                "--angle", "joy=0", "--angle", "fear=100", "--angle", "sadness=190", "--angle", "anger=280"]
     for name in EXPRESSIONS:
         command += ["--expression", f"{name}={folder / (name + '.exr')}"]
+    if blending:
+        command += ["--blending", blending]
     if albedo:
         subprocess.run([CLI, "albedo", "--melanin", folder / "melanin.exr", "--haemoglobin", folder / "neutral.exr",
                         "--out", folder / "unused.exr", "--lut-out", folder / "lut.exr", "--grid", "24",
@@ -85,10 +87,13 @@ def rigs(tmp_path_factory):
     if not perfuse.backend().startswith("native"):
         pytest.skip(f"the native library is the expectation; perfuse.backend() is {perfuse.backend()}")
     folder = tmp_path_factory.mktemp("numpy_rigs")
+    (folder / "additive").mkdir()
     return {"full 42x30 f4": build_rig(folder, 42, 30, 4, albedo=True, beta=True, states=True),
             "square 48 f4": build_rig(folder, 48, 48, 4, seed=5),
             "odd 37x23 f3": build_rig(folder, 37, 23, 3, seed=6, states=True),
-            "f1 20x16": build_rig(folder, 20, 16, 1, seed=8)}
+            "f1 20x16": build_rig(folder, 20, 16, 1, seed=8),
+            "additive 42x30 f4": build_rig(folder / "additive", 42, 30, 4, albedo=True, seed=9, states=True,
+                                           blending="additive")}
 
 
 def both(path):

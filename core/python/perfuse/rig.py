@@ -63,6 +63,11 @@ class Rig(RigBase):
         return [text_out(_native.lib.perfuse_rig_state_name(handle, i)) for i in range(count)]
 
     @property
+    def blending(self):
+        """How blend-shape weights combine: "normalised" (Eq 5.1) or "additive" (a FACS rig's keys)."""
+        return self.manifest.get("blending", "normalised")
+
+    @property
     def manifest(self):
         """rig.json as a dict (what the library validated)."""
         return json.loads(text_out(_native.lib.perfuse_rig_json(self._live())))
@@ -83,7 +88,8 @@ class Rig(RigBase):
 
     def evaluate(self, weights, clamp_negative=False, states=None):
         """Haemoglobin for blend-shape weights {expression: weight}: the neutral takes max(0, 1 - sum),
-        then all are normalised to sum to one; states {state: intensity 0..1} then multiply it by
+        then all are normalised to sum to one (an additive rig: as given, the neutral 1 - sum, clamped
+        at 0); states {state: intensity 0..1} then multiply it by
         max(0, 1 + sum w (gain - 1)). Returns a Map (width x height x 1, "haemoglobin")."""
         names = [text_in(name, "expression name") for name in weights]
         values = (ctypes.c_double * max(1, len(names)))(*[float(weights[name]) for name in weights])

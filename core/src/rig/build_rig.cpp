@@ -228,6 +228,7 @@ Rig build_rig(const Map& neutral_haemoglobin, const Map& neutral_melanin,
   const int nthreads = options.nthreads, f = options.downsample_factor;
   Rig rig;
   rig.subject = options.subject;
+  rig.blending = options.blending;
   rig.width = hn.width();
   rig.height = hn.height();
   rig.radius = options.radius;

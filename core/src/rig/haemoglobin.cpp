@@ -512,6 +512,18 @@ void apply_states(Map& dst, const Rig& rig, const std::vector<StateTerm>& terms,
   });
 }
 
+// H ← max(0, H) over `region`: additive blending (rig.h "Blending") gives the neutral a negative weight
+// once the keys sum past 1, and no texel holds negative blood.
+void clamp_at_zero(Map& dst, const image::Roi& region, int width, int nthreads) {
+  parallel_chunks(region.height(), 64, nthreads, [&](int row_begin, int row_end) {
+    for (int r = row_begin; r < row_end; ++r) {
+      float* out = dst.plane(0) + std::size_t(region.y_begin + r) * width + region.x_begin;
+      for (int i = 0; i < region.width(); ++i)
+        out[i] = out[i] > 0.0f ? out[i] : 0.0f;
+    }
+  });
+}
+
 void check_rig(const Rig& rig) {
   if (rig.h0.empty() || rig.h0.width() != rig.width || rig.h0.height() != rig.height ||
       rig.neutral_bias.width() != rig.low_width() || rig.neutral_bias.height() != rig.low_height()) {
@@ -611,6 +623,7 @@ void haemoglobin(Map& dst, const Rig& rig, const Weights& weights, image::Roi ro
 #if defined(PERFUSE_RIG_AVX2)
   if (cpu_has_avx2_fma()) {
     evaluate_avx2(dst, rig, terms, region, x0s, x1s, wxs, nthreads);
+    if (weights.neutral < 0) clamp_at_zero(dst, region, width, nthreads);
     apply_states(dst, rig, state_terms, region, x0s, x1s, wxs, nthreads);
     return;
   }
@@ -642,6 +655,7 @@ void haemoglobin(Map& dst, const Rig& rig, const Weights& weights, image::Roi ro
     _mm_sfence();  // streaming stores visible before the task ends
 #endif
   });
+  if (weights.neutral < 0) clamp_at_zero(dst, region, width, nthreads);
   apply_states(dst, rig, state_terms, region, x0s, x1s, wxs, nthreads);
 }
 

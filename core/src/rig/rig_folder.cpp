@@ -218,6 +218,8 @@ std::string rig_json(const Rig& rig) {
               {"graph", graph_json(rig_graph(rig))}};
   if (rig.beta) doc["maps"]["beta"] = file_json(rig.beta_file);
   if (!rig.states.empty()) doc["states"] = states;  // optional: a rig without states reads as before
+  // Optional: a normalised rig writes no "blending" and reads as before.
+  if (rig.blending != Blending::kNormalised) doc["blending"] = blending_name(rig.blending);
   if (rig.albedo_lut) {
     doc["albedo_lut"] = {{"file", rig.albedo_lut->file},
                          {"channels", {"R", "G", "B"}},
@@ -285,6 +287,14 @@ static Rig parse_rig_document(const json& doc, const std::string& origin) {
   if (maps.contains("beta")) {
     rig.beta_file = file_field(maps, "beta", "rig.maps", origin);
     rig.beta = image::Map();  // read with the maps
+  }
+  if (doc.contains("blending")) {
+    const std::string blending = string_field(doc, "blending", "rig", origin);
+    if (blending == "additive") {
+      rig.blending = Blending::kAdditive;
+    } else if (blending != "normalised") {
+      bad(origin, fmt::format("rig.blending is \"{}\", expected \"normalised\" or \"additive\"", blending));
+    }
   }
   if (doc.contains("albedo_lut")) {
     const json& lut = doc["albedo_lut"];

@@ -149,11 +149,13 @@ RigGraph rig_graph(const Rig& rig) {
     sum = sum < 0 ? c : add(sum, c);
   }
   const int one = constant(1);
-  const int denominator = binary(GraphOpKind::kMaximum, sum, one);
+  const bool additive = rig.blending == Blending::kAdditive;
+  // Additive blending (rig.h "Blending"): d = 1, the neutral's share 1 − s, H clamped at 0.
+  const int denominator = additive ? -1 : binary(GraphOpKind::kMaximum, sum, one);
   const int minus_one = constant(-1);
   const int minus_sum = mul(sum, minus_one);
   const int rest = add(one, minus_sum);
-  const int neutral_share = binary(GraphOpKind::kMaximum, rest, constant(0));
+  const int neutral_share = additive ? rest : binary(GraphOpKind::kMaximum, rest, constant(0));
   const int neutral_bias = fetch("neutral_bias", rig.neutral_bias_file);
   int bias = mul(neutral_share, neutral_bias);
   int scale = neutral_share;
@@ -171,7 +173,8 @@ RigGraph rig_graph(const Rig& rig) {
   const int h0 = fetch("h0", rig.h0_file);
   const int h0_scale = mul(h0, scale);
   const int numerator = add(bias, h0_scale);
-  int haemoglobin = binary(GraphOpKind::kDivide, numerator, denominator);
+  int haemoglobin = additive ? binary(GraphOpKind::kMaximum, numerator, constant(0))
+                             : binary(GraphOpKind::kDivide, numerator, denominator);
   // States: F = max(0, 1 + Σ c_s (G_s − 1)), c_s = min(1, max(0, r_s)); H' = H · F. A rig without
   // states has none of these ops (its graph is the one it always had).
   int state_factor = -1;

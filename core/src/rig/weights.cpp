@@ -30,7 +30,12 @@ bool valid_expression_name(const std::string& name) {
   });
 }
 
-Weights blend_weights(const std::map<std::string, double>& blend_shape_weights, bool clamp_negative) {
+const char* blending_name(Blending blending) {
+  return blending == Blending::kAdditive ? "additive" : "normalised";
+}
+
+Weights blend_weights(const std::map<std::string, double>& blend_shape_weights, bool clamp_negative,
+                      Blending blending) {
   constexpr double kRoundOff = 1e-6;
   Weights weights;
   double sum = 0;
@@ -48,6 +53,10 @@ Weights blend_weights(const std::map<std::string, double>& blend_shape_weights, 
     const double kept = std::max(0.0, w);
     weights.expressions[name] = kept;
     sum += kept;
+  }
+  if (blending == Blending::kAdditive) {  // each key adds its change; the neutral may go negative
+    weights.neutral = 1.0 - sum;
+    return weights;
   }
   weights.neutral = std::max(0.0, 1.0 - sum);  // Eq 5.1: the neutral takes what is left
   const double total = weights.neutral + sum;  // >= 1

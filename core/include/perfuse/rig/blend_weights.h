@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "perfuse/rig/rig.h"
+
 namespace perfuse::rig {
 
 // Weights of the neutral and of named expressions, Σ = 1 (normalised). Expressions not listed weigh 0.
@@ -25,6 +27,11 @@ struct Weights {
 // - the total is then w0 + Σ wi = max(1, Σ wi) >= 1, so a zero sum cannot occur (all zero: the neutral);
 // - NaN or Inf is an error naming the expression.
 // Throws Error(kInvalidArgument).
-Weights blend_weights(const std::map<std::string, double>& blend_shape_weights, bool clamp_negative = false);
+//
+// Blending::kAdditive (rig.h "Blending"): the weights are kept as given and the neutral takes
+// w0 = 1 − Σ wi, negative past Σ wi = 1 (the evaluation then clamps H at 0); the same rules for negative,
+// NaN and Inf weights. For Σ wi ≤ 1 the two modes give the same weights.
+Weights blend_weights(const std::map<std::string, double>& blend_shape_weights, bool clamp_negative = false,
+                      Blending blending = Blending::kNormalised);
 
 }  // namespace perfuse::rig

@@ -33,6 +33,7 @@ struct RigBuildOptions {
   double sigma_floor = -1;
   double sigma_floor_relative = 1e-3;
   std::string subject;
+  Blending blending = Blending::kNormalised;  // how blend-shape weights combine (rig.h "Blending")
   int nthreads = 0;
   Progress* progress = nullptr;  // advanced by 1 + number of expressions
 };

@@ -16,7 +16,8 @@ namespace perfuse::rig {
 // max(0, up(1 + Σ w_s (G_s − 1))) (rig.h "States"; F combined at the stored resolution, upsampled by the
 // same rule). Throws Error(kInvalidArgument) naming an expression or state the rig does not have (and
 // listing those it has; "did you mean" for a slip), weights that are not finite, or an intensity
-// outside 0 … 1.
+// outside 0 … 1. A negative neutral weight (additive blending past Σ wi = 1, rig.h "Blending") clamps
+// the result at 0 before the states' factor.
 void haemoglobin(image::Map& dst, const Rig& rig, const Weights& weights, image::Roi roi = {},
                  int nthreads = 0);
 image::Map haemoglobin(const Rig& rig, const Weights& weights, int nthreads = 0);

@@ -21,6 +21,14 @@
 //
 // so a state at intensity 1 multiplies each texel's haemoglobin by its gain, and at 0 leaves it alone.
 // The factor applies to every haemoglobin output (the captured rig's and the geometric model's).
+//
+// Blending (rig.json "blending"; docs/science.md §4.1): how raw blend-shape weights ri ≥ 0 become the wi
+// above. "normalised" (Eq 5.1, the default): w0 = max(0, 1 − Σ ri), all divided by max(1, Σ ri), so
+// joy = 1, anger = 1 gives ½ each — for emotions, which are alternatives. "additive" (a FACS rig's shape
+// keys, which are parts of one expression: mouthSmileLeft + mouthSmileRight + cheekSquintLeft …):
+// wi = ri, w0 = 1 − Σ ri (negative past Σ ri = 1), and H clamped at 0, so each key adds its own change
+// H = max(0, Hn + Σ ri (Hi − Hn)) instead of being diluted by the others. The two agree whenever
+// Σ ri ≤ 1 (a wheel position, a normalised weights curve).
 #pragma once
 
 #include <map>
@@ -84,12 +92,16 @@ struct RigAlbedoLut {
   std::string source;  // what it was computed from (the LUT's own provenance)
 };
 
+enum class Blending { kNormalised, kAdditive };
+const char* blending_name(Blending blending);  // "normalised", "additive"
+
 struct Rig {
   std::string subject;
-  int width = 0, height = 0;  // UV resolution W × H of the neutral maps and H0
-  int radius = 0;             // disc radius r the statistics used
-  int downsample_factor = 1;  // f: bias and scale maps are ceil(W/f) × ceil(H/f)
-  double sigma_floor = 0;     // the σn guard used (absolute; see perfuse/blend/gaussian_match.h)
+  Blending blending = Blending::kNormalised;  // rig.json "blending" (absent: normalised)
+  int width = 0, height = 0;                  // UV resolution W × H of the neutral maps and H0
+  int radius = 0;                             // disc radius r the statistics used
+  int downsample_factor = 1;                  // f: bias and scale maps are ceil(W/f) × ceil(H/f)
+  double sigma_floor = 0;  // the σn guard used (absolute; see perfuse/blend/gaussian_match.h)
   std::string color_space = "Raw";
   std::string haemoglobin_unit = "volume fraction", melanin_unit = "volume fraction";
   image::Map neutral_haemoglobin;  // W × H × 1 ("haemoglobin")

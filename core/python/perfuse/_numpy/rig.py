@@ -32,9 +32,10 @@ __all__ = ["Rig", "blend_weights"]
 _ROUND_OFF = 1e-6
 
 
-def blend_weights(blend_shape_weights, clamp_negative=False):
+def blend_weights(blend_shape_weights, clamp_negative=False, blending="normalised"):
     """blend_weights.h: {name: raw weight} → (neutral, {name: weight}) normalised to sum to one; the
-    neutral takes max(0, 1 − Σ). Names in sorted order, as the core's std::map holds them."""
+    neutral takes max(0, 1 − Σ). Names in sorted order, as the core's std::map holds them. blending
+    "additive" (rig.h "Blending"): the weights as given, the neutral 1 − Σ (negative past 1)."""
     weights, total = {}, 0.0
     for name in sorted(blend_shape_weights):
         w = float(blend_shape_weights[name])
@@ -45,6 +46,8 @@ def blend_weights(blend_shape_weights, clamp_negative=False):
                         f"to 0 to accept it)")
         weights[name] = max(0.0, w)
         total += weights[name]
+    if blending == "additive":  # each key adds its change; the neutral may go negative
+        return 1.0 - total, weights
     neutral = max(0.0, 1.0 - total)  # Eq 5.1: the neutral takes what is left
     divisor = neutral + total  # >= 1
     return neutral / divisor, {name: w / divisor for name, w in weights.items()}
@@ -153,11 +156,12 @@ class Rig(RigBase):
 
     def evaluate(self, weights, clamp_negative=False, states=None):
         """Haemoglobin for blend-shape weights {expression: weight}: the neutral takes max(0, 1 - sum),
-        then all are normalised to sum to one; states {state: intensity 0..1} then multiply it by
+        then all are normalised to sum to one (an additive rig: as given, the neutral 1 - sum, clamped
+        at 0); states {state: intensity 0..1} then multiply it by
         max(0, 1 + sum w (gain - 1)). Returns a Map (width x height x 1, "haemoglobin")."""
         raw = {text_in(name, "expression name").decode("utf-8"): weights[name] for name in weights}
         rig = self._live()
-        neutral, normalised = blend_weights(raw, clamp_negative)
+        neutral, normalised = blend_weights(raw, clamp_negative, rig.blending)
         terms = self._terms(neutral, normalised)
         state_terms = self._state_terms(states or {})
         bias = numpy.zeros((rig.low_height, rig.low_width))
@@ -168,6 +172,8 @@ class Rig(RigBase):
         pixels = self._upsample(scale.astype(numpy.float32))
         pixels *= rig.maps["h0"].array[0]
         pixels += self._upsample(bias.astype(numpy.float32))
+        if neutral < 0:  # additive blending past Σ = 1: no texel holds negative blood
+            numpy.maximum(pixels, numpy.float32(0), out=pixels)
         if state_terms:
             factor = numpy.ones((rig.low_height, rig.low_width), numpy.float32)
             for weight, gain in state_terms:

@@ -77,6 +77,7 @@ class RigData:
     """perfuse::rig::Rig (perfuse/rig/rig.h): the manifest's fields and, once read, its maps."""
 
     subject: str = ""
+    blending: str = "normalised"  # rig.json "blending" (rig.h "Blending"): or "additive"
     width: int = 0
     height: int = 0
     radius: int = 0
@@ -219,6 +220,10 @@ def parse_rig_json(text, origin):
     if version > SCHEMA_VERSION:
         raise fields.bad(f"schema_version {version} is newer than this Perfuse reads ({SCHEMA_VERSION})")
     rig = RigData(subject=fields.string(doc, "subject", "rig"))
+    if "blending" in doc:
+        rig.blending = fields.string(doc, "blending", "rig")
+        if rig.blending not in ("normalised", "additive"):
+            raise fields.bad(f"rig.blending is \"{rig.blending}\", expected \"normalised\" or \"additive\"")
     resolution = fields.field(doc, "uv_resolution", "rig")
     if not (isinstance(resolution, list) and len(resolution) == 2 and
             all(isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 65536 for v in resolution)):
@@ -429,6 +434,8 @@ def rig_manifest(rig):
     if rig.states:
         manifest["states"] = [{"name": s.name, "gain": _file_json(s.gain_file), "downsample_error": s.gain_error,
                                "source": s.source} for s in rig.states]
+    if rig.blending != "normalised":
+        manifest["blending"] = rig.blending
     if rig.albedo_lut is not None:
         lut = rig.albedo_lut
         manifest["albedo_lut"] = {"file": lut.file, "channels": ["R", "G", "B"], "working_space": lut.working_space,

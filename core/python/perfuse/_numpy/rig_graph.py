@@ -43,8 +43,10 @@ def rig_graph(rig):
         clamped.append(c)
         total = c if total < 0 else add(total, c)
     one = constant(1)
-    denominator = binary("maximum", total, one)
-    neutral_share = binary("maximum", add(one, multiply(total, constant(-1))), constant(0))
+    additive = rig.blending == "additive"  # d = 1, the neutral's share 1 − s, H clamped at 0
+    denominator = None if additive else binary("maximum", total, one)
+    rest = add(one, multiply(total, constant(-1)))
+    neutral_share = rest if additive else binary("maximum", rest, constant(0))
     bias = multiply(neutral_share, fetch("neutral_bias", rig.neutral_bias_file))
     scale = neutral_share
     for c, expression in zip(clamped, rig.expressions):
@@ -52,7 +54,9 @@ def rig_graph(rig):
         bias = add(bias, multiply(weight, fetch(expression.name + ".bias", expression.bias_file)))
         scale = add(scale, multiply(weight, fetch(expression.name + ".scale", expression.scale_file)))
     # H = (B + H0 · S) / d (Eq 4.15).
-    haemoglobin = binary("divide", add(bias, multiply(fetch("h0", rig.h0_file), scale)), denominator)
+    numerator = add(bias, multiply(fetch("h0", rig.h0_file), scale))
+    haemoglobin = (binary("maximum", numerator, constant(0)) if additive
+                   else binary("divide", numerator, denominator))
     # States: F = max(0, 1 + Σ c_s (G_s − 1)), c_s = min(1, max(0, r_s)); H' = H · F.
     state_factor = None
     if rig.states:
