@@ -22,6 +22,12 @@ constexpr double kCandidateCells = 0.05;
 // Neighbours whose colour direction differs by more than about this (radians) count little: a mark's edge.
 // Smooth skin changes its colour direction by ~1e-3 per pixel; a freckle's edge by 1e-2 to 1e-1.
 constexpr double kColourEdge = 0.01;
+// Below this colour-weighted support (about three like-coloured decided neighbours: a pixel at the
+// growth front, or across a mark's edge) the neighbours' first-order extrapolation is not trusted and a
+// candidate costs its nearer chromophore to their plain mean (see `evaluate`). Measured with
+// `perfuse evaluate folds` (docs/inversion.md "Measured: the fold study"): 1, 2, 3, 4, 5 and "always" on
+// the Canon, then 3 confirmed on the Nikon D850 and Sony ILCE-7M3.
+constexpr double kFrontSupport = 3.0;
 // Below this total neighbour weight a pixel waits until every better-supported one is decided.
 constexpr double kWeakSupport = 0.05;
 // The known shading decides where its best candidate explains |o| this much better than the runner-up.
@@ -150,12 +156,16 @@ void resolve_folds(InversionMaps& out, const image::Map& photo, const std::array
       n[0] = r[p] * inv, n[1] = g[p] * inv, n[2] = b[p] * inv;
     };
     // The choice at fold pixel f from its decided neighbours: the candidate nearest their colour-weighted
-    // mean; its priority (lower first) the best cost over the runner-up's, plus 1 for weak support.
+    // mean (the front rule below where that support is thin); its priority (lower first) the best cost over
+    // the runner-up's, plus 1 for weak support.
     const auto evaluate = [&](const FoldPixel& f, int* chosen, double* ratio) -> double {
       const int x = f.pixel % W, y = f.pixel / W;
       double n[3];
       direction(f.pixel, n);
       double weight = 0, pm = 0, ph = 0;
+      // The neighbours decided, whatever their colour: their count and mean indices.
+      int decided = 0;
+      double um = 0, uh = 0;
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
           if ((dx | dy) == 0) continue;
@@ -186,13 +196,23 @@ void resolve_folds(InversionMaps& out, const image::Map& photo, const std::array
             }
           }
           weight += w, pm += w * em, ph += w * eh;
+          ++decided, um += index[q][0], uh += index[q][1];
         }
       if (!(weight > 0)) return INFINITY;
       pm /= weight, ph /= weight;
+      // With little like-coloured support (the growth front, a mark's edge) a mark changes one
+      // chromophore: a freckle or mole its melanin over continuous blood, a vascular mark its haemoglobin
+      // over continuous melanin. The candidate then costs its nearer axis to the decided neighbours'
+      // plain mean, min(|Δm|, |Δh|): the right sheet keeps one of the two (to the skin's fine texture),
+      // the other sheet generally neither.
+      const bool little_support = weight < kFrontSupport;
+      um /= decided, uh /= decided;
       double best = INFINITY, second = INFINITY;
       *chosen = -1;
       for (int c = 0; c < f.count; ++c) {
-        const double cost = std::hypot(f.candidate[c][0] - pm, f.candidate[c][1] - ph);
+        const double cost = little_support
+                                ? std::min(std::abs(f.candidate[c][0] - um), std::abs(f.candidate[c][1] - uh))
+                                : std::hypot(f.candidate[c][0] - pm, f.candidate[c][1] - ph);
         if (cost < best)
           second = best, best = cost, *chosen = c;
         else if (cost < second)

@@ -317,5 +317,37 @@ TEST(FoldChoiceMeasuredCamera, CanonEos5dMarkIIIUnderA) {
   EXPECT_LT(ea.haemoglobin_p95, 0.7 * eb.haemoglobin_p95);
 }
 
+// The fold study's marks truth on the Canon (docs/inversion.md "Measured: the fold study", 480 × 360): the
+// freckles and moles keep their melanin with continuity alone. Before the front rule the 95th percentile
+// inside the marks was 42 % (whole moles on the other sheet); the dominant sheet's is 43 %.
+TEST(FoldChoiceMeasuredCamera, MarksSurviveOnTheCanonUnderA) {
+  const std::filesystem::path csv =
+      std::filesystem::path(PERFUSE_SHARED_DATA_DIR) / "cameras/ampas/Canon_EOS_5D_Mark_III_380_780_5.csv";
+  if (!std::filesystem::exists(csv)) GTEST_SKIP() << "no " << csv << " (../shared/data): skipped";
+  const spectral::WavelengthGrid grid;
+  const spectral::CameraResponse filters = spectral::combined_with_light(
+      spectral::read_camera_response(csv, grid), spectral::light_spectrum("A", grid));
+  const image::Map lut = spectral::skin_lut(
+      spectral::skin_reflectance_table(skin(), spectral::SkinLutOptions{}), filters, "canon", "A");
+  const SkinInverse inverse(NormalisedSkinTable(lut, Normalisation::kSpherical, "canon"), InverseOptions{});
+  const double melanin[2] = {0.01, 0.30}, haemoglobin[2] = {0.004, 0.09};
+  const FoldTruth truth = fold_truth_maps(480, 360, melanin, haemoglobin, true);
+  const image::Map photo =
+      simulate_skin_photo(truth.melanin, truth.haemoglobin, &truth.shading, skin(), filters);
+  InversionOptions old_choice;
+  old_choice.resolve_folds = false;
+  const InversionMaps before = invert_photo(photo, inverse, nullptr, old_choice);
+  const InversionMaps after = invert_photo(photo, inverse, nullptr, {});
+  const AllPixelErrors eb = all_pixel_errors(before, truth.melanin, truth.haemoglobin, &truth.marks);
+  const AllPixelErrors ea = all_pixel_errors(after, truth.melanin, truth.haemoglobin, &truth.marks);
+  print("Canon x A marks, dominant sheet", before, eb);
+  print("Canon x A marks, continuity", after, ea);
+  EXPECT_GT(eb.region_melanin_p95, 0.3);  // the marks are in the folds: the old choice loses them
+  EXPECT_LE(ea.region_melanin_p95, 0.10);
+  EXPECT_LE(ea.region_melanin_median, 0.01);
+  EXPECT_LE(ea.melanin_p95, 0.05);
+  EXPECT_LE(ea.haemoglobin_p95, 0.05);
+}
+
 }  // namespace
 }  // namespace perfuse::capture
