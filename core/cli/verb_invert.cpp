@@ -1,12 +1,14 @@
 // perfuse invert PHOTO --lut lut.exr [--method mesh|natural|nearest|bilinear] [--normalise spherical|cotton]
 // [--mask M] --out-dir D [--frames 1-150] [--skip-existing | --overwrite] [--assume-linear] [--camera FILE]
-// [--light L] [--grid N] [--dark L] [--saturation S] [--no-previews] [--json]
+// [--light L] [--grid N] [--dark L] [--saturation S] [--compression C] [--previews | --no-previews] [--json]
 // — chromophore inversion (docs/science.md §3): a calibrated cross-polarised photo (TIFF, EXR, …) →
 // melanin.exr, haemoglobin.exr, shading.exr, confidence.exr and PNG previews. PHOTO may hold a frame pattern
-// (`####`,
-// `%04d`, `$F4`: perfuse/base/sequence.h) with --frames: one set of outputs per frame, named
+// (`####`, `%04d`, `$F4`: perfuse/base/sequence.h) with --frames: one set of outputs per frame, named
 // melanin.0001.exr and so on; a frame that fails is listed and the others are still written (exit 1).
 // Existing outputs are refused unless --overwrite (or kept, frame by frame, with --skip-existing).
+// Outputs (docs/inversion.md, "Outputs"): each map's pixel type and compression are
+// perfuse/capture/inversion_outputs.h's; previews are written for one photo and, in a sequence, only with
+// --previews. In a sequence the next frame is read and inverted while this frame's files are written.
 #include <algorithm>
 #include <array>
 #include <cctype>
@@ -15,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <future>
 #include <iostream>
 #include <iterator>
 #include <memory>
@@ -36,6 +39,7 @@
 #include "perfuse/base/quantile.h"
 #include "perfuse/base/sequence.h"
 #include "perfuse/base/text.h"
+#include "perfuse/capture/inversion_outputs.h"
 #include "perfuse/capture/inversion_plots.h"
 #include "perfuse/capture/skin_inversion.h"
 #include "perfuse/capture/spectral_calibration.h"
@@ -50,8 +54,8 @@ namespace fs = std::filesystem;
 
 struct InvertOptions {
   std::string photo, lut, method = "mesh", normalise = "spherical", mask, out_dir, frames, camera, light;
-  std::string shading;
-  bool assume_linear = false, no_previews = false, json = false, no_fold_continuity = false;
+  std::string shading, compression;
+  bool assume_linear = false, previews = false, no_previews = false, json = false, no_fold_continuity = false;
   OutputFlags output;
   int grid = 1024;
   double dark = 0.002;
@@ -132,6 +136,7 @@ std::vector<fs::path> outputs(const fs::path& out_dir, const std::string& suffix
 void write_png(const image::Map& rgb, const fs::path& path) {
   image::WriteOptions options;
   options.pixel_type = image::PixelType::kUInt8;
+  options.png_compression_level = capture::kPreviewPngLevel;
   image::write_map(rgb, path, options);
 }
 
@@ -219,10 +224,14 @@ void run_invert(const InvertOptions& options) {
   inverse_options.method = capture::parse_inversion_method(options.method);
   inverse_options.grid_resolution = options.grid;
 
-  // Frames: the photo of each and the files it writes, planned under the output policy.
+  if (!options.compression.empty()) image::check_exr_compression(options.compression, "--compression", true);
+
+  // Frames: the photo of each and the files it writes, planned under the output policy. Previews: for one
+  // photo unless --no-previews; in a sequence only with --previews (a batch's outputs are its maps).
   std::vector<FrameJob> jobs;
   std::vector<FrameOutputs> frames;
   const FramePattern pattern = parse_frame_pattern(options.photo, "PHOTO");
+  const bool previews = pattern.has_frame() ? options.previews : !options.no_previews;
   if (pattern.has_frame()) {
     if (options.frames.empty()) {
       throw Error(
@@ -231,7 +240,7 @@ void run_invert(const InvertOptions& options) {
     }
     for (int frame : parse_frame_list(options.frames)) {
       jobs.push_back({pattern.path(frame), "." + padded_frame(frame, std::max(pattern.digits(), 4))});
-      frames.push_back({frame, outputs(out_dir, jobs.back().suffix, !options.no_previews)});
+      frames.push_back({frame, outputs(out_dir, jobs.back().suffix, previews)});
     }
   } else {
     if (!options.frames.empty()) {
@@ -242,7 +251,7 @@ void run_invert(const InvertOptions& options) {
     if (!fs::exists(options.photo))
       throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such photo", options.photo));
     jobs.push_back({options.photo, ""});
-    frames.push_back({0, outputs(out_dir, "", !options.no_previews)});
+    frames.push_back({0, outputs(out_dir, "", previews)});
   }
   const std::vector<FrameAction> plan = plan_frames(frames, options.output.policy());
   const bool nothing_to_do =
@@ -281,8 +290,16 @@ void run_invert(const InvertOptions& options) {
   build_progress.finish();
   const double inverse_seconds = seconds_since(started);
 
-  capture::InversionMaps maps;  // reused frame to frame
-  const auto invert_frame = [&](std::size_t index) {
+  // Two sets of maps, reused frame to frame: one being written while the next frame is inverted into the
+  // other.
+  capture::InversionMaps buffers[2];
+  struct Inverted {
+    capture::InversionMaps* maps = nullptr;
+    int width = 0, height = 0;
+    double read_seconds = 0, invert_seconds = 0;
+  };
+  // Reads frame `index`'s photo and inverts it into `maps`.
+  const auto invert_frame = [&](std::size_t index, capture::InversionMaps& maps) {
     const FrameJob& job = jobs[index];
     if (!fs::exists(job.photo))
       throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such photo", job.photo));
@@ -310,7 +327,7 @@ void run_invert(const InvertOptions& options) {
             job.photo);
       }
     }
-    const double read_seconds = seconds_since(step);
+    Inverted inverted{&maps, photo.width(), photo.height(), seconds_since(step), 0};
     step = std::chrono::steady_clock::now();
     capture::InversionOptions invert_options;
     invert_options.dark_level = options.dark;
@@ -324,8 +341,14 @@ void run_invert(const InvertOptions& options) {
     capture::invert_photo(maps, photo, inverse, mask ? &*mask : nullptr, invert_options, job.photo,
                           options.mask);
     progress.finish();
-    const double invert_seconds = seconds_since(step);
-    step = std::chrono::steady_clock::now();
+    inverted.invert_seconds = seconds_since(step);
+    return inverted;
+  };
+  // Writes frame `index`'s maps (and previews) and reports it.
+  const auto write_frame = [&](std::size_t index, const Inverted& inverted) {
+    const FrameJob& job = jobs[index];
+    capture::InversionMaps& maps = *inverted.maps;
+    const auto step = std::chrono::steady_clock::now();
     for (image::Map* map : {&maps.melanin, &maps.haemoglobin, &maps.shading, &maps.confidence}) {
       image::Metadata& meta = map->metadata();
       // "melanin_map", … (perfuse/base/file_kind.h): what each file is, by the channel it holds.
@@ -340,10 +363,9 @@ void run_invert(const InvertOptions& options) {
           (options.shading.empty() ? "" : ", shading " + options.shading));
       if (!options.mask.empty()) meta["perfuse:Mask"] = image::MetadataValue::from_string(options.mask);
     }
-    image::WriteOptions exr;
-    exr.pixel_type = image::PixelType::kFloat;
-    // Each file is compressed mostly on one thread (zlib), so the eight files are written side by side;
-    // each is written beside its final name and renamed, so a failure leaves no half-written output.
+    // The files are written side by side (OpenEXR's pool compresses within each; PNG deflate is one thread
+    // a file); each is written beside its final name and renamed, so a failure leaves no half-written
+    // output.
     std::vector<std::function<void()>> writes;
     const std::pair<const image::Map*, const char*> outputs[] = {{&maps.melanin, "melanin"},
                                                                  {&maps.haemoglobin, "haemoglobin"},
@@ -351,9 +373,11 @@ void run_invert(const InvertOptions& options) {
                                                                  {&maps.confidence, "confidence"}};
     for (const auto& [map, name] : outputs) {
       const fs::path path = out_dir / (name + job.suffix + ".exr");
-      writes.push_back([map, path, &exr] { image::write_map(*map, path, exr); });
+      writes.push_back([map = map, name = name, path, &options] {
+        image::write_map(*map, path, capture::inversion_write_options(name, options.compression));
+      });
     }
-    if (!options.no_previews)
+    if (previews)
       for (auto& preview : preview_jobs(maps, inverse.table(), out_dir, job.suffix))
         writes.push_back(std::move(preview));
     parallel_chunks(static_cast<int>(writes.size()), 1, 0, [&](int begin, int end) {
@@ -365,8 +389,8 @@ void run_invert(const InvertOptions& options) {
     const std::int64_t considered = std::max<std::int64_t>(1, n.pixels - n.masked);
     report.push_back({{"photo", job.photo},
                       {"outputs", (out_dir / ("melanin" + job.suffix + ".exr")).string()},
-                      {"width", photo.width()},
-                      {"height", photo.height()},
+                      {"width", inverted.width},
+                      {"height", inverted.height},
                       {"pixels", n.pixels},
                       {"masked", n.masked},
                       {"invalid", n.invalid},
@@ -379,24 +403,54 @@ void run_invert(const InvertOptions& options) {
                       {"fold_by_shading", n.fold_by_shading},
                       {"fold_unresolved", n.fold_unresolved},
                       // Wall time of each step; `inverse` is built once for the whole sequence; `write` is
-                      // the EXRs and the previews, written side by side.
+                      // the EXRs and the previews, written side by side. In a sequence a frame's read and
+                      // invert run while the frame before it is written.
                       {"seconds",
                        {{"inverse", inverse_seconds},
-                        {"read", read_seconds},
-                        {"invert", invert_seconds},
+                        {"read", inverted.read_seconds},
+                        {"invert", inverted.invert_seconds},
                         {"write", write_seconds}}}});
     if (!options.json) {
       std::cout << fmt::format(
           "{} -> {}: {} x {}; of {} skin pixels: fold {:.2f} % (unresolved {:.2f} %), out of gamut {:.2f} %, "
           "dark {:.2f} %, saturated {:.2f} %, invalid {}\n",
-          job.photo, out_dir.string(), photo.width(), photo.height(), n.pixels - n.masked,
+          job.photo, out_dir.string(), inverted.width, inverted.height, n.pixels - n.masked,
           100.0 * n.fold / considered, 100.0 * n.fold_unresolved / considered,
           100.0 * n.out_of_gamut / considered, 100.0 * n.dark / considered, 100.0 * n.saturated / considered,
           n.invalid);
     }
   };
+  // Frame by frame: take this frame's inversion (done ahead, or now), start the next written frame's read
+  // and inversion on another thread, write this one. A frame's read or inversion error surfaces when its
+  // own turn comes, so it fails that frame only; the maps being written are never the ones being filled.
+  std::future<Inverted> ahead;
+  std::size_t ahead_index = 0;
+  int next_buffer = 0;
+  const auto next_written = [&](std::size_t index) {
+    for (std::size_t i = index + 1; i < plan.size(); ++i)
+      if (plan[i] == FrameAction::kWrite) return i;
+    return plan.size();
+  };
+  const auto run_frame = [&](std::size_t index) {
+    Inverted inverted;
+    if (ahead.valid() && ahead_index == index) {
+      inverted = ahead.get();
+    } else {
+      if (ahead.valid()) ahead.wait();  // not this frame's (cannot happen in order): let it finish
+      inverted = invert_frame(index, buffers[next_buffer]);
+      next_buffer ^= 1;
+    }
+    if (const std::size_t next = next_written(index); next < plan.size()) {
+      capture::InversionMaps& into = buffers[next_buffer];
+      next_buffer ^= 1;
+      ahead_index = next;
+      ahead =
+          std::async(std::launch::async, [&invert_frame, next, &into] { return invert_frame(next, into); });
+    }
+    write_frame(index, inverted);
+  };
   const SequenceReport sequence =
-      run_frames(frames, plan, invert_frame, [&](const FrameResult& result, std::size_t done, std::size_t) {
+      run_frames(frames, plan, run_frame, [&](const FrameResult& result, std::size_t done, std::size_t) {
         if (result.status != FrameStatus::kFailed) return;
         if (pattern.has_frame())
           std::cerr << fmt::format("perfuse: error: frame {}: {}\n", result.frame, result.message);
@@ -447,7 +501,13 @@ Run add_invert(CLI::App& app) {
   verb->add_flag("--no-fold-continuity", options->no_fold_continuity,
                  "At a fold, keep the dominant sheet's answer instead of choosing by continuity with the "
                  "pixels around it");
-  verb->add_flag("--no-previews", options->no_previews, "No PNG previews");
+  verb->add_option("--compression", options->compression,
+                   "EXR compression of every map, lossless: none, rle, zips, zip, piz (zip:1..9, zips:1..9); "
+                   "default per map: none for melanin, haemoglobin, shading, zips for confidence");
+  CLI::Option* with_previews =
+      verb->add_flag("--previews", options->previews, "PNG previews for every frame of a sequence too");
+  verb->add_flag("--no-previews", options->no_previews, "No PNG previews (default for one photo: written)")
+      ->excludes(with_previews);
   verb->add_flag("--json", options->json, "Per-frame counts and the time of each step as JSON");
   return [options] { run_invert(*options); };
 }

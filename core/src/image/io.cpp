@@ -70,11 +70,15 @@ bool format_stores(const std::string& format, PixelType type) {
   return true;
 }
 
-// OpenImageIO's own thread pool follows the core's one thread count (perfuse::set_default_threads).
+// OpenImageIO's own thread pool, and OpenEXR's (which compresses an EXR's line blocks side by side), follow
+// the core's one thread count (perfuse::set_default_threads).
 void sync_threads() {
   static std::atomic<int> applied{-1};
   const int wanted = requested_threads();
-  if (applied.exchange(wanted) != wanted) OIIO::attribute("threads", wanted);
+  if (applied.exchange(wanted) != wanted) {
+    OIIO::attribute("threads", wanted);
+    OIIO::attribute("exr_threads", default_threads());
+  }
 }
 
 std::unique_ptr<OIIO::ImageInput> open_input(const fs::path& path) {
@@ -272,20 +276,29 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
     spec.attribute("compression", fmt::format("jpeg:{}", options.jpeg_quality));
     spec.attribute("CompressionQuality", options.jpeg_quality);
   } else if (!options.compression.empty()) {
+    if (format == "openexr") check_exr_compression(options.compression, path.string(), false);
     spec.attribute("compression", options.compression);
   } else if (format == "openexr") {
     spec.attribute("compression", "zip");
   }
+  if (format == "png" && options.png_compression_level >= 0) {
+    if (options.png_compression_level > 9) {
+      throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: PNG compression level {}, expected 0 to 9",
+                                                           path.string(), options.png_compression_level));
+    }
+    spec.attribute("png:compressionLevel", options.png_compression_level);
+  }
 
-  // Interleave the planes for OpenImageIO.
+  // Interleave the planes for OpenImageIO (one plane is already interleaved: written as it is).
   const std::size_t pixel_count = map.pixel_count();
   const int nchannels = map.channels();
-  std::vector<float> interleaved(pixel_count * nchannels);
-  for (int c = 0; c < nchannels; ++c) {
+  std::vector<float> interleaved(nchannels == 1 ? 0 : pixel_count * nchannels);
+  for (int c = 0; c < nchannels && nchannels > 1; ++c) {
     const float* plane = map.plane(c);
     for (std::size_t p = 0; p < pixel_count; ++p)
       interleaved[p * nchannels + c] = plane[p];
   }
+  const float* pixels = nchannels == 1 ? map.plane(0) : interleaved.data();
 
   write_atomically(path, [&](const fs::path& temporary) {
     if (!output->open(temporary.string(), spec)) {
@@ -293,7 +306,7 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
                   fmt::format("{}: cannot write: {}", path.string(), output->geterror()));
     }
     const bool written =
-        output->write_image(OIIO::TypeDesc::FLOAT, interleaved.data(), OIIO::AutoStride, OIIO::AutoStride,
+        output->write_image(OIIO::TypeDesc::FLOAT, pixels, OIIO::AutoStride, OIIO::AutoStride,
                             OIIO::AutoStride, report_progress, const_cast<ProgressStage*>(&options.progress));
     const bool closed = output->close();
     if (!written || !closed) {

@@ -116,4 +116,46 @@ Map read_quantity(const fs::path& path, const std::string& quantity) {
   return map;
 }
 
+namespace {
+
+// An OpenEXR compression name and its level, if any ("zip:4" -> "zip", "4").
+std::pair<std::string, std::string> split_level(const std::string& compression) {
+  const std::size_t colon = compression.find(':');
+  if (colon == std::string::npos) return {lowercase(compression), ""};
+  return {lowercase(compression.substr(0, colon)), compression.substr(colon + 1)};
+}
+
+}  // namespace
+
+bool is_lossless_exr_compression(const std::string& compression) {
+  const auto [name, level] = split_level(compression);
+  if (name == "zip" || name == "zips") return true;
+  return level.empty() && (name == "none" || name == "rle" || name == "piz");
+}
+
+void check_exr_compression(const std::string& compression, const std::string& what, bool lossless_only) {
+  const auto [name, level] = split_level(compression);
+  const bool levelled = name == "zip" || name == "zips" || name == "dwaa" || name == "dwab";
+  const bool known = levelled || name == "none" || name == "rle" || name == "piz" || name == "pxr24" ||
+                     name == "b44" || name == "b44a";
+  const bool level_ok = level.empty() || (levelled && !level.empty() &&
+                                          std::all_of(level.begin(), level.end(),
+                                                      [](char c) { return c >= '0' && c <= '9'; }) &&
+                                          level.size() <= 3);
+  if (!known || !level_ok) {
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        fmt::format("{}: compression \"{}\" is not an OpenEXR one (expected none, rle, zips, zip, piz, "
+                    "pxr24, b44, b44a, dwaa or dwab; zip, zips, dwaa and dwab may take \":LEVEL\")",
+                    what, compression));
+  }
+  if (lossless_only && !is_lossless_exr_compression(compression)) {
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        fmt::format("{}: compression \"{}\" is lossy; data maps take a lossless one (none, rle, zips, "
+                    "zip or piz)",
+                    what, compression));
+  }
+}
+
 }  // namespace perfuse::image

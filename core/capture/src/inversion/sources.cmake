@@ -11,6 +11,7 @@ target_sources(perfuse_capture PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/normalised_skin_table.cpp
   ${CMAKE_CURRENT_LIST_DIR}/skin_inverse.cpp
   ${CMAKE_CURRENT_LIST_DIR}/invert_photo.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/inversion_outputs.cpp
   ${CMAKE_CURRENT_LIST_DIR}/fold_resolution.cpp
   ${CMAKE_CURRENT_LIST_DIR}/inversion_plots.cpp
   ${CMAKE_CURRENT_LIST_DIR}/inversion_evaluation.cpp
