@@ -25,6 +25,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <random>
 #include <string>
@@ -42,6 +43,11 @@ namespace {
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// Process CPU time (every thread), in seconds: steadier than wall time on a loaded machine.
+double cpu_seconds() {
+  return double(std::clock()) / CLOCKS_PER_SEC;
 }
 
 double median(std::vector<double> values) {
@@ -70,8 +76,11 @@ int compression_table(const fs::path& folder, int rounds) {
   const fs::path scratch = fs::temp_directory_path() / "perfuse_outputs_bench";
   fs::create_directories(scratch);
   const char* compressions[] = {"none", "zips", "zip", "zip:1", "piz", "pxr24", "dwaa"};
-  std::printf("| map | pixels | compression | MB | write ms | read ms | largest error read back |\n");
-  std::printf("|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| map | pixels | compression | MB | write ms (wall) | write ms (CPU) | read ms (wall) | read ms (CPU) "
+      "| "
+      "largest error read back |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
   for (const char* name : {"melanin", "haemoglobin", "shading", "confidence"}) {
     const Map map = perfuse::image::read_map(folder / (std::string(name) + ".exr"));
     for (const PixelType type : {PixelType::kFloat, PixelType::kHalf}) {
@@ -80,15 +89,19 @@ int compression_table(const fs::path& folder, int rounds) {
         options.pixel_type = type;
         options.compression = compression;
         const fs::path path = scratch / (std::string(name) + ".exr");
-        std::vector<double> writes, reads;
+        std::vector<double> writes, reads, write_cpu, read_cpu;
         Map back;
         for (int r = 0; r < rounds; ++r) {
           auto start = std::chrono::steady_clock::now();
+          double cpu = cpu_seconds();
           perfuse::image::write_map(map, path, options);
           writes.push_back(seconds_since(start));
+          write_cpu.push_back(cpu_seconds() - cpu);
           start = std::chrono::steady_clock::now();
+          cpu = cpu_seconds();
           back = perfuse::image::read_map(path);
           reads.push_back(seconds_since(start));
+          read_cpu.push_back(cpu_seconds() - cpu);
         }
         // Chromophores and shading relative to the value; confidence (0..1) and its integer flags absolute.
         const bool relative = std::strcmp(name, "confidence") != 0;
@@ -96,9 +109,10 @@ int compression_table(const fs::path& folder, int rounds) {
         char error_text[64] = "0 (every bit)";
         if (error != 0)
           std::snprintf(error_text, sizeof error_text, "%.2g %s", error, relative ? "relative" : "absolute");
-        std::printf("| %s | %s | %s | %.1f | %.0f | %.0f | %s |\n", name,
+        std::printf("| %s | %s | %s | %.1f | %.0f | %.0f | %.0f | %.0f | %s |\n", name,
                     type == PixelType::kFloat ? "float" : "half", compression, fs::file_size(path) / 1e6,
-                    median(writes) * 1e3, median(reads) * 1e3, error_text);
+                    median(writes) * 1e3, median(write_cpu) * 1e3, median(reads) * 1e3,
+                    median(read_cpu) * 1e3, error_text);
         std::fflush(stdout);
       }
     }

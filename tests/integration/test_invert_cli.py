@@ -105,6 +105,37 @@ def test_sequence_frames_skip_existing_and_no_overwrite(lut, tmp_path):
     perfuse("-q", "invert", tmp_path / "take.####.tif", "--lut", lut["path"], "--out-dir", out, check_rc=1)
 
 
+def test_sequence_written_while_the_next_frame_inverts_equals_one_photo_at_a_time(lut, tmp_path):
+    """A sequence reads and inverts frame n + 1 while frame n's maps are written (two sets of maps in turn):
+    every frame's maps must be the single-photo run's, bit for bit, and its previews only come with
+    --previews. Compression and pixel type: float melanin / haemoglobin / shading stored uncompressed,
+    half confidence; --compression zip gives the same pixels and a lossy one is refused."""
+    for frame in (1, 2, 3):
+        write_photo(lut, tmp_path / f"take.{frame:04d}.tif", 0.3 + 0.15 * frame)
+    sequence = tmp_path / "sequence"
+    perfuse("-q", "invert", tmp_path / "take.####.tif", "--lut", lut["path"], "--frames", "1-3", "--out-dir",
+            sequence, "--grid", 128, check_rc=0)
+    assert not list(sequence.glob("*.png"))  # a batch writes its maps only
+    for frame in (1, 2, 3):
+        single = tmp_path / f"single{frame}"
+        perfuse("-q", "invert", tmp_path / f"take.{frame:04d}.tif", "--lut", lut["path"], "--out-dir", single,
+                "--grid", 128, "--compression", "zip", check_rc=0)
+        assert (single / "melanin.png").exists()  # one photo: previews by default
+        for name in ("melanin", "haemoglobin", "shading", "confidence"):
+            ours, theirs = read(sequence / f"{name}.{frame:04d}.exr"), read(single / f"{name}.exr")
+            assert numpy.array_equal(ours, theirs, equal_nan=True), (name, frame)
+    info = pf.load(str(sequence / "melanin.0002.exr"))
+    assert abs(numpy.nanmedian(read(sequence / "shading.0002.exr")[0]) - 0.6) < 0.01  # frame 2, not 1 or 3
+    with_previews = tmp_path / "with_previews"
+    perfuse("-q", "invert", tmp_path / "take.####.tif", "--lut", lut["path"], "--frames", "2-3", "--out-dir",
+            with_previews, "--grid", 128, "--previews", check_rc=0)
+    assert sorted(p.name for p in with_previews.glob("melanin.*.png")) == ["melanin.0002.png", "melanin.0003.png"]
+    lossy = perfuse("-q", "invert", tmp_path / "take.0001.tif", "--lut", lut["path"], "--out-dir", tmp_path / "lossy",
+                    "--compression", "dwaa")
+    assert lossy.returncode != 0 and "--compression" in lossy.stderr and "lossy" in lossy.stderr
+    assert list(info.channel_names) == ["melanin"]
+
+
 def test_mask_keeps_outside_nan_and_size_mismatch_fails(lut, tmp_path):
     photo = tmp_path / "photo.tif"
     write_photo(lut, photo)

@@ -10,6 +10,7 @@
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -123,6 +124,45 @@ TEST_F(IoTest, Tiff16AndPng8QuantiseAsExpected) {
     EXPECT_EQ(tiff.at(x, 0, 1), std::round(clamped * 65535.0f) / 65535.0f) << x;
     EXPECT_EQ(png.at(x, 0, 1), std::round(clamped * 255.0f) / 255.0f) << x;
   }
+}
+
+TEST_F(IoTest, PngCompressionLevelChangesTheBytesNotThePixels) {
+  Map map = random_map(96, 64, {"R", "G", "B"});
+  for (std::size_t i = 0; i < map.pixel_count() * 3; ++i)
+    map.data()[i] = std::clamp(map.data()[i] / 5.0f, 0.0f, 1.0f);
+  perfuse::image::WriteOptions stored, fast;
+  stored.png_compression_level = 0;  // zlib "stored": no deflate at all, so the file holds every byte
+  fast.png_compression_level = 1;
+  perfuse::image::write_map(map, folder_ / "default.png");
+  perfuse::image::write_map(map, folder_ / "stored.png", stored);
+  perfuse::image::write_map(map, folder_ / "fast.png", fast);
+  const Map reference = perfuse::image::read_map(folder_ / "default.png");
+  for (const char* name : {"stored.png", "fast.png"}) {
+    const Map back = perfuse::image::read_map(folder_ / name);
+    for (std::size_t i = 0; i < map.pixel_count() * 3; ++i)
+      ASSERT_EQ(back.data()[i], reference.data()[i]) << name << " value " << i;
+  }
+  // 96 x 64 RGB bytes (plus a filter byte a row) cannot be stored in fewer bytes than that.
+  EXPECT_GE(fs::file_size(folder_ / "stored.png"), 96u * 64 * 3 + 64);
+  EXPECT_LT(fs::file_size(folder_ / "fast.png"), fs::file_size(folder_ / "stored.png"));
+  perfuse::image::WriteOptions bad;
+  bad.png_compression_level = 10;
+  std::string message;
+  EXPECT_EQ(code_of([&] { perfuse::image::write_map(map, folder_ / "bad.png", bad); }, &message),
+            ErrorCode::kInvalidArgument);
+  EXPECT_NE(message.find("bad.png"), std::string::npos) << message;
+}
+
+TEST_F(IoTest, UnknownExrCompressionIsRefusedNamingTheFile) {
+  perfuse::image::WriteOptions options;
+  options.compression = "lzma";
+  std::string message;
+  EXPECT_EQ(code_of([&] { perfuse::image::write_map(random_map(4, 3, {"Y"}), folder_ / "y.exr", options); },
+                    &message),
+            ErrorCode::kInvalidArgument);
+  EXPECT_NE(message.find("y.exr"), std::string::npos) << message;
+  EXPECT_NE(message.find("lzma"), std::string::npos) << message;
+  EXPECT_FALSE(fs::exists(folder_ / "y.exr"));
 }
 
 TEST_F(IoTest, AgreesWithOpenImageIOReadingTheSameFile) {
