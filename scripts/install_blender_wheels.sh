@@ -23,20 +23,8 @@ stamp_name=".perfuse-requirements"
 say() { echo "install_blender_wheels: $*"; }
 fail() { echo "install_blender_wheels: error: $*" >&2; exit 1; }
 
-# The pinned lines of a requirement file (comments and blanks dropped), as pip freeze spells them, sorted.
-pinned() { sed -e 's/#.*//' -e 's/[[:space:]]//g' "$1" | grep -v '^$' | tr 'A-Z_' 'a-z-' | sort; }
-
-# What a venv's python has installed (pip, setuptools, wheel aside), without pip (no network, ~0.1 s).
-installed() {
-  "$1" - <<'EOF' | tr 'A-Z_' 'a-z-' | sort
-import importlib.metadata as metadata
-skip = {"pip", "setuptools", "wheel"}
-for dist in metadata.distributions():
-    name = dist.metadata["Name"]
-    if name and name.lower() not in skip:
-        print(f"{name}=={dist.version}")
-EOF
-}
+# pinned, installed, venv_current
+source "$(dirname "$0")/venv_common.sh"
 
 find_python() {
   local candidate
@@ -64,8 +52,7 @@ for version in "${versions[@]}"; do
   [[ -f "$requirements" ]] || fail "$requirements: no such requirement file (known: $(ls "$requirements_dir"))"
   venv="$venv_root/blender-$version"
   want=$(pinned "$requirements")
-  if [[ -x "$venv/bin/python" && -f "$venv/$stamp_name" ]] && [[ "$(cat "$venv/$stamp_name")" == "$want" ]] &&
-     [[ "$(installed "$venv/bin/python" 2>/dev/null)" == "$want" ]]; then
+  if venv_current "$venv" "$want"; then
     say "$venv: bpy $version and its $(echo "$want" | wc -l) pinned packages present"
     continue
   fi

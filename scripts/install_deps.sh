@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package Perfuse builds, tests and runs with (--bench: and the benchmarks' peers),
 # then the Blender Python modules the add-on is tested in (scripts/install_blender_wheels.sh: one venv per
-# Blender under .venv/, pinned by scripts/requirements/; --no-blender-wheels: not those, for `make demo`,
+# Blender under .venv/, pinned by scripts/requirements/; --no-blender-wheels: not those nor the tests' code tools (scripts/install_test_tools.sh), for `make demo`,
 # whose renders use Debian's Blender — they are only for the tests, and about 1 GB of downloads each). Idempotent: when everything is present it only
 # checks and returns; otherwise it runs apt-get (as root, or through sudo) and pip.
 set -euo pipefail
@@ -53,7 +53,9 @@ else
   "${run_as_root[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
-# Blender 4.5 and 5.0 as Python modules (PyPI's bpy), for tests/blender: fails (exit 1) if PyPI cannot be reached.
+# Blender 4.5 and 5.0 as Python modules (PyPI's bpy), for tests/blender, and the tests' code tools
+# (.venv/tools: lizard): fail (exit 1) if PyPI cannot be reached.
 if [[ $blender_wheels -eq 1 ]]; then
   bash "$(dirname "$0")/install_blender_wheels.sh"
+  bash "$(dirname "$0")/install_test_tools.sh"
 fi

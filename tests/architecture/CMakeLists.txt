@@ -25,3 +25,11 @@ add_test(NAME module_layers
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(module_layers PROPERTIES
                      ENVIRONMENT "PERFUSE_MODULE_GRAPH=${PERFUSE_MODULE_GRAPH_FILE}" LABELS "python;docs")
+
+# function_lengths: no function over 80 lines in core/ and none over 60 in core/cli/ (issue 24), as a
+# ratchet over tests/architecture/long_functions.txt (scripts/check_function_lengths.py; lizard from
+# .venv/tools, which scripts/install_deps.sh makes through scripts/install_test_tools.sh).
+add_test(NAME function_lengths
+         COMMAND ${PROJECT_SOURCE_DIR}/.venv/tools/bin/python scripts/check_function_lengths.py
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(function_lengths PROPERTIES LABELS "python;docs")
