@@ -54,10 +54,8 @@ double ncc(const std::vector<float>& a, const std::vector<float>& b, int channel
   return total / channels;
 }
 
-}  // namespace
-
-RefinementResult refine_mesh(const geometry::Mesh& mesh, const std::vector<Camera>& cameras,
-                             const std::vector<const image::Map*>& images, const RefinementOptions& options) {
+void check_refinement_inputs(const std::vector<Camera>& cameras, const std::vector<const image::Map*>& images,
+                             const RefinementOptions& options) {
   if (images.size() != cameras.size()) {
     throw Error(ErrorCode::kInvalidArgument,
                 fmt::format("refine_mesh: {} images for {} cameras", images.size(), cameras.size()));
@@ -67,7 +65,6 @@ RefinementResult refine_mesh(const geometry::Mesh& mesh, const std::vector<Camer
     throw Error(ErrorCode::kInvalidArgument,
                 "refine_mesh: patch_size must be odd and >= 3, step and smoothing > 0");
   }
-  std::vector<image::Map> planes;
   for (std::size_t c = 0; c < cameras.size(); ++c) {
     if (!images[c])
       throw Error(ErrorCode::kInvalidArgument,
@@ -78,9 +75,11 @@ RefinementResult refine_mesh(const geometry::Mesh& mesh, const std::vector<Camer
                               cameras[c].name, images[c]->width(), images[c]->height(), cameras[c].width,
                               cameras[c].height));
     }
-    planes.push_back(red_green(*images[c], options, cameras[c].name));
   }
-  // One-ring neighbours for the umbrella Laplacian.
+}
+
+// One-ring neighbours for the umbrella Laplacian.
+std::vector<std::set<int>> one_rings(const geometry::Mesh& mesh) {
   std::vector<std::set<int>> neighbours(mesh.vertex_count());
   for (int f = 0; f < mesh.face_count(); ++f) {
     const int size = mesh.face_size(f);
@@ -89,12 +88,161 @@ RefinementResult refine_mesh(const geometry::Mesh& mesh, const std::vector<Camer
       neighbours[a].insert(b), neighbours[b].insert(a);
     }
   }
-  std::vector<Vec3d> centres;
-  for (const Camera& camera : cameras)
-    centres.push_back(camera.centre());
-  const auto triangles = detail::fan_triangles(mesh);
-  const int half = options.patch_size / 2;
+  return neighbours;
+}
 
+// The refinement of one iteration's positions, vertex by vertex.
+class Refiner {
+ public:
+  Refiner(const geometry::Mesh& mesh, const std::vector<Camera>& cameras,
+          const std::vector<const image::Map*>& images, const RefinementOptions& options)
+      : cameras_(cameras), options_(options), neighbours_(one_rings(mesh)), half_(options.patch_size / 2) {
+    for (std::size_t c = 0; c < cameras.size(); ++c)
+      planes_.push_back(red_green(*images[c], options, cameras[c].name));
+    for (const Camera& camera : cameras)
+      centres_.push_back(camera.centre());
+  }
+
+  // Vertex v's next position from `positions` (its normal n): the photometric step blended with the
+  // curvature flow where two cameras or more see it (photometric = true), else where it is.
+  Vec3 refine_vertex(int v, const std::vector<Vec3>& positions, const Vec3& n,
+                     const detail::EmbreeScene& scene, bool& photometric) const {
+    const Vec3& x = positions[v];
+    photometric = false;
+    const std::vector<std::pair<double, int>> seeing = cameras_seeing(x, n, scene);
+    if (seeing.size() < 2) return x;  // no photometric evidence: the vertex stays
+    double error[3];
+    if (!patch_errors(x, n, seeing, error)) return x;
+    // Eq 7.3: the parabola through (−δ, ε−), (0, ε0), (+δ, ε+).
+    const double curvature = error[0] - 2 * error[1] + error[2];
+    double delta;
+    if (error[1] <= error[0] && error[1] <= error[2] && curvature > 0) {
+      delta = 0.5 * options_.step * (error[0] - error[2]) / curvature;
+    } else {
+      delta = error[0] < error[2] ? -options_.step : options_.step;
+    }
+    const Vec3 photometric_point{x[0] + delta * n[0], x[1] + delta * n[1], x[2] + delta * n[2]};
+    const Vec3 smooth = smoothed(v, positions, n);
+    const double wp = std::max(curvature, 0.0), ws = options_.smoothing;  // Eq 7.4–7.5
+    Vec3 refined;
+    for (int i = 0; i < 3; ++i)
+      refined[i] = (wp * photometric_point[i] + ws * smooth[i]) / (wp + ws);
+    photometric = true;
+    return refined;
+  }
+
+ private:
+  // Mean-curvature-flow step: the normal part of the umbrella Laplacian.
+  Vec3 smoothed(int v, const std::vector<Vec3>& positions, const Vec3& n) const {
+    const Vec3& x = positions[v];
+    Vec3 smooth = x;
+    if (neighbours_[v].empty()) return smooth;
+    Vec3 mean{0, 0, 0};
+    for (int u : neighbours_[v])
+      for (int i = 0; i < 3; ++i)
+        mean[i] += positions[u][i] / neighbours_[v].size();
+    const double along = dot({mean[0] - x[0], mean[1] - x[1], mean[2] - x[2]}, n);
+    for (int i = 0; i < 3; ++i)
+      smooth[i] = x[i] + options_.flow_lambda * along * n[i];
+    return smooth;
+  }
+
+  // Cameras that see the vertex (facing it, its patch inside the image, not occluded), most face-on first.
+  std::vector<std::pair<double, int>> cameras_seeing(const Vec3& x, const Vec3& n,
+                                                     const detail::EmbreeScene& scene) const {
+    std::vector<std::pair<double, int>> seeing;
+    for (std::size_t c = 0; c < cameras_.size(); ++c) {
+      Vec3 to{centres_[c][0] - x[0], centres_[c][1] - x[1], centres_[c][2] - x[2]};
+      const double distance = std::sqrt(dot(to, to));
+      for (double& t : to)
+        t /= distance;
+      const double cosine = dot(to, n);
+      if (!(cosine > options_.min_cosine)) continue;
+      double px, py;
+      if (!cameras_[c].project(x, px, py) || px < half_ || py < half_ || px > cameras_[c].width - 1 - half_ ||
+          py > cameras_[c].height - 1 - half_)
+        continue;
+      const float eps = static_cast<float>(1e-4 * distance);
+      if (scene.occluded({float(x[0] + eps * n[0]), float(x[1] + eps * n[1]), float(x[2] + eps * n[2])},
+                         {float(to[0]), float(to[1]), float(to[2])}, 0.0f, float(distance) - 2 * eps))
+        continue;
+      seeing.push_back({cosine, static_cast<int>(c)});
+    }
+    std::sort(seeing.rbegin(), seeing.rend());
+    return seeing;
+  }
+
+  // ε (Eq 7.2) at the offsets −step, 0, +step along the normal: the primary camera's patch, carried
+  // through the plane at that offset into each other camera, compared by NCC. False when no other camera
+  // holds the whole patch at some offset.
+  bool patch_errors(const Vec3& x, const Vec3& n, const std::vector<std::pair<double, int>>& seeing,
+                    double error[3]) const {
+    const Camera& primary = cameras_[seeing[0].second];
+    double px, py;
+    primary.project(x, px, py);
+    const int cx = static_cast<int>(std::lround(px)), cy = static_cast<int>(std::lround(py));
+    std::vector<float> primary_samples, other_samples;
+    std::vector<Vec3d> rays;
+    for (int j = -half_; j <= half_; ++j) {
+      for (int i = -half_; i <= half_; ++i) {
+        float value[2];
+        detail::sample_bilinear(planes_[seeing[0].second], cx + i, cy + j, value);
+        primary_samples.push_back(value[0]), primary_samples.push_back(value[1]);
+        rays.push_back(primary.pixel_ray(cx + i, cy + j));
+      }
+    }
+    const Vec3d& origin = centres_[seeing[0].second];
+    for (int k = 0; k < 3; ++k) {
+      const double d = (k - 1) * options_.step;
+      const Vec3 plane_point{x[0] + d * n[0], x[1] + d * n[1], x[2] + d * n[2]};
+      double sum = 0;
+      int used = 0;
+      for (std::size_t s = 1; s < seeing.size(); ++s) {
+        if (!carried_patch(rays, origin, plane_point, n, seeing[s].second, other_samples)) continue;
+        sum += 0.5 * (1.0 - std::abs(ncc(primary_samples, other_samples, 2)));  // ε, Eq 7.2
+        ++used;
+      }
+      if (used == 0) return false;
+      error[k] = sum / used;
+    }
+    return true;
+  }
+
+  // The primary's patch rays met with the plane through plane_point (normal n), sampled in camera c.
+  bool carried_patch(const std::vector<Vec3d>& rays, const Vec3d& origin, const Vec3& plane_point,
+                     const Vec3& n, int c, std::vector<float>& samples) const {
+    samples.clear();
+    for (const Vec3d& ray : rays) {
+      const double denominator = dot(ray, n);
+      if (std::abs(denominator) < 1e-9) return false;
+      const double t =
+          dot({plane_point[0] - origin[0], plane_point[1] - origin[1], plane_point[2] - origin[2]}, n) /
+          denominator;
+      const Vec3 p{origin[0] + t * ray[0], origin[1] + t * ray[1], origin[2] + t * ray[2]};
+      double qx, qy;
+      float value[2];
+      if (!cameras_[c].project(p, qx, qy) || !detail::sample_bilinear(planes_[c], qx, qy, value))
+        return false;
+      samples.push_back(value[0]), samples.push_back(value[1]);
+    }
+    return true;
+  }
+
+  const std::vector<Camera>& cameras_;
+  const RefinementOptions& options_;
+  const std::vector<std::set<int>> neighbours_;
+  const int half_;
+  std::vector<image::Map> planes_;
+  std::vector<Vec3d> centres_;
+};
+
+}  // namespace
+
+RefinementResult refine_mesh(const geometry::Mesh& mesh, const std::vector<Camera>& cameras,
+                             const std::vector<const image::Map*>& images, const RefinementOptions& options) {
+  check_refinement_inputs(cameras, images, options);
+  const Refiner refiner(mesh, cameras, images, options);
+  const auto triangles = detail::fan_triangles(mesh);
   RefinementResult result;
   result.positions = mesh.positions;
   for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
@@ -104,113 +252,12 @@ RefinementResult refine_mesh(const geometry::Mesh& mesh, const std::vector<Camer
     std::vector<double> movement(result.positions.size(), 0.0);
     std::vector<int> photometric(result.positions.size(), 0);
     parallel_chunks(mesh.vertex_count(), 64, options.nthreads, [&](int begin, int end) {
-      std::vector<float> primary_samples, other_samples;
       for (int v = begin; v < end; ++v) {
+        bool moved_photometrically = false;
+        next[v] = refiner.refine_vertex(v, result.positions, normals[v], scene, moved_photometrically);
+        photometric[v] = moved_photometrically;
         const Vec3& x = result.positions[v];
-        const Vec3& n = normals[v];
-        // Mean-curvature-flow step: the normal part of the umbrella Laplacian.
-        Vec3 smooth = x;
-        if (!neighbours[v].empty()) {
-          Vec3 mean{0, 0, 0};
-          for (int u : neighbours[v])
-            for (int i = 0; i < 3; ++i)
-              mean[i] += result.positions[u][i] / neighbours[v].size();
-          const double along = dot({mean[0] - x[0], mean[1] - x[1], mean[2] - x[2]}, n);
-          for (int i = 0; i < 3; ++i)
-            smooth[i] = x[i] + options.flow_lambda * along * n[i];
-        }
-        // Cameras that see the vertex, most face-on first.
-        std::vector<std::pair<double, int>> seeing;
-        for (std::size_t c = 0; c < cameras.size(); ++c) {
-          Vec3 to{centres[c][0] - x[0], centres[c][1] - x[1], centres[c][2] - x[2]};
-          const double distance = std::sqrt(dot(to, to));
-          for (double& t : to)
-            t /= distance;
-          const double cosine = dot(to, n);
-          if (!(cosine > options.min_cosine)) continue;
-          double px, py;
-          if (!cameras[c].project(x, px, py) || px < half || py < half || px > cameras[c].width - 1 - half ||
-              py > cameras[c].height - 1 - half)
-            continue;
-          const float eps = static_cast<float>(1e-4 * distance);
-          if (scene.occluded({float(x[0] + eps * n[0]), float(x[1] + eps * n[1]), float(x[2] + eps * n[2])},
-                             {float(to[0]), float(to[1]), float(to[2])}, 0.0f, float(distance) - 2 * eps))
-            continue;
-          seeing.push_back({cosine, static_cast<int>(c)});
-        }
-        std::sort(seeing.rbegin(), seeing.rend());
-        Vec3 refined = x;  // no photometric evidence: the vertex stays
-        if (seeing.size() >= 2) {
-          const Camera& primary = cameras[seeing[0].second];
-          double px, py;
-          primary.project(x, px, py);
-          const int cx = static_cast<int>(std::lround(px)), cy = static_cast<int>(std::lround(py));
-          primary_samples.clear();
-          std::vector<Vec3d> rays;
-          for (int j = -half; j <= half; ++j) {
-            for (int i = -half; i <= half; ++i) {
-              float value[2];
-              detail::sample_bilinear(planes[seeing[0].second], cx + i, cy + j, value);
-              primary_samples.push_back(value[0]), primary_samples.push_back(value[1]);
-              rays.push_back(primary.pixel_ray(cx + i, cy + j));
-            }
-          }
-          const Vec3d& origin = centres[seeing[0].second];
-          double error[3];
-          bool complete = true;
-          for (int k = 0; k < 3 && complete; ++k) {
-            const double d = (k - 1) * options.step;
-            const Vec3 plane_point{x[0] + d * n[0], x[1] + d * n[1], x[2] + d * n[2]};
-            double sum = 0;
-            int used = 0;
-            for (std::size_t s = 1; s < seeing.size(); ++s) {
-              other_samples.clear();
-              bool inside = true;
-              for (const Vec3d& ray : rays) {
-                const double denominator = dot(ray, n);
-                if (std::abs(denominator) < 1e-9) {
-                  inside = false;
-                  break;
-                }
-                const double t =
-                    dot({plane_point[0] - origin[0], plane_point[1] - origin[1], plane_point[2] - origin[2]},
-                        n) /
-                    denominator;
-                const Vec3 p{origin[0] + t * ray[0], origin[1] + t * ray[1], origin[2] + t * ray[2]};
-                double qx, qy;
-                float value[2];
-                if (!cameras[seeing[s].second].project(p, qx, qy) ||
-                    !detail::sample_bilinear(planes[seeing[s].second], qx, qy, value)) {
-                  inside = false;
-                  break;
-                }
-                other_samples.push_back(value[0]), other_samples.push_back(value[1]);
-              }
-              if (!inside) continue;
-              sum += 0.5 * (1.0 - std::abs(ncc(primary_samples, other_samples, 2)));  // ε, Eq 7.2
-              ++used;
-            }
-            if (used == 0) complete = false;
-            error[k] = used ? sum / used : 0;
-          }
-          if (complete) {
-            // Eq 7.3: the parabola through (−δ, ε−), (0, ε0), (+δ, ε+).
-            const double curvature = error[0] - 2 * error[1] + error[2];
-            double delta;
-            if (error[1] <= error[0] && error[1] <= error[2] && curvature > 0) {
-              delta = 0.5 * options.step * (error[0] - error[2]) / curvature;
-            } else {
-              delta = error[0] < error[2] ? -options.step : options.step;
-            }
-            const Vec3 photometric_point{x[0] + delta * n[0], x[1] + delta * n[1], x[2] + delta * n[2]};
-            const double wp = std::max(curvature, 0.0), ws = options.smoothing;  // Eq 7.4–7.5
-            for (int i = 0; i < 3; ++i)
-              refined[i] = (wp * photometric_point[i] + ws * smooth[i]) / (wp + ws);
-            photometric[v] = 1;
-          }
-        }
-        next[v] = refined;
-        const Vec3 moved{refined[0] - x[0], refined[1] - x[1], refined[2] - x[2]};
+        const Vec3 moved{next[v][0] - x[0], next[v][1] - x[1], next[v][2] - x[2]};
         movement[v] = std::sqrt(dot(moved, moved));
       }
     });
