@@ -249,7 +249,8 @@ Rig parse_rig_json(const std::string& text, const std::string& origin) {
   }
 }
 
-static Rig parse_rig_document(const json& doc, const std::string& origin) {
+// rig.json's top-level fields: the schema, the size, units, statistics and the neutral's maps.
+static void parse_rig_header(const json& doc, const std::string& origin, Rig& rig) {
   if (!doc.is_object()) bad(origin, "expected a JSON object");
   if (string_field(doc, "schema", "rig", origin) != kSchemaName) {
     bad(origin, fmt::format("schema is not \"{}\"", kSchemaName));
@@ -259,7 +260,6 @@ static Rig parse_rig_document(const json& doc, const std::string& origin) {
     bad(origin,
         fmt::format("schema_version {} is newer than this Perfuse reads ({})", version, kRigSchemaVersion));
   }
-  Rig rig;
   rig.subject = string_field(doc, "subject", "rig", origin);
   const json& resolution = field(doc, "uv_resolution", "rig", origin);
   if (!resolution.is_array() || resolution.size() != 2 || !resolution[0].is_number_integer() ||
@@ -296,76 +296,73 @@ static Rig parse_rig_document(const json& doc, const std::string& origin) {
       bad(origin, fmt::format("rig.blending is \"{}\", expected \"normalised\" or \"additive\"", blending));
     }
   }
-  if (doc.contains("albedo_lut")) {
-    const json& lut = doc["albedo_lut"];
-    RigAlbedoLut albedo;
-    albedo.file = string_field(lut, "file", "rig.albedo_lut", origin);
-    if (!confined_file_name(albedo.file)) {
-      bad(origin, fmt::format("rig.albedo_lut.file \"{}\" leaves the rig folder", albedo.file));
-    }
-    albedo.working_space = string_field(lut, "working_space", "rig.albedo_lut", origin);
-    albedo.melanin = axis_field(lut, "melanin_axis", "rig.albedo_lut", origin);
-    albedo.haemoglobin = axis_field(lut, "haemoglobin_axis", "rig.albedo_lut", origin);
-    if (lut.contains("source") && lut["source"].is_string()) albedo.source = lut["source"].get<std::string>();
-    rig.albedo_lut = std::move(albedo);
+}
+
+static RigAlbedoLut parse_albedo_lut(const json& lut, const std::string& origin) {
+  RigAlbedoLut albedo;
+  albedo.file = string_field(lut, "file", "rig.albedo_lut", origin);
+  if (!confined_file_name(albedo.file)) {
+    bad(origin, fmt::format("rig.albedo_lut.file \"{}\" leaves the rig folder", albedo.file));
   }
-  const json& expressions = field(doc, "expressions", "rig", origin);
-  if (!expressions.is_array() || expressions.empty())
-    bad(origin, "rig.expressions must be a non-empty array");
-  std::set<std::string> names;
-  for (std::size_t i = 0; i < expressions.size(); ++i) {
-    const std::string where = fmt::format("rig.expressions[{}]", i);
-    const json& e = expressions[i];
-    RigExpression expression;
-    expression.name = string_field(e, "name", where, origin);
-    if (!valid_expression_name(expression.name)) {
-      bad(origin, fmt::format("{}.name \"{}\" is not a valid expression name", where, expression.name));
-    }
-    if (!names.insert(expression.name).second) {
-      bad(origin, fmt::format("{}.name \"{}\" is repeated", where, expression.name));
-    }
-    const json& angle = field(e, "wheel_angle_degrees", where, origin);
-    if (!angle.is_null())
-      expression.wheel_angle_degrees = number_field(e, "wheel_angle_degrees", where, origin);
-    expression.gain = number_field(e, "gain", where, origin);
-    if (expression.gain <= 0) bad(origin, fmt::format("{}.gain is {}, expected > 0", where, expression.gain));
-    expression.bias_file = file_field(e, "bias", where, origin);
-    expression.scale_file = file_field(e, "scale", where, origin);
-    if (e.contains("downsample_error") && e["downsample_error"].is_object()) {
-      const json& err = e["downsample_error"];
-      if (err.contains("bias") && err["bias"].is_number()) expression.bias_error = err["bias"].get<double>();
-      if (err.contains("scale") && err["scale"].is_number())
-        expression.scale_error = err["scale"].get<double>();
-    }
-    if (e.contains("source") && e["source"].is_string()) expression.source = e["source"].get<std::string>();
-    rig.expressions.push_back(std::move(expression));
+  albedo.working_space = string_field(lut, "working_space", "rig.albedo_lut", origin);
+  albedo.melanin = axis_field(lut, "melanin_axis", "rig.albedo_lut", origin);
+  albedo.haemoglobin = axis_field(lut, "haemoglobin_axis", "rig.albedo_lut", origin);
+  if (lut.contains("source") && lut["source"].is_string()) albedo.source = lut["source"].get<std::string>();
+  return albedo;
+}
+
+// rig.expressions[i]; `names` collects the names (unique across expressions and states).
+static RigExpression parse_expression(const json& e, const std::string& where, const std::string& origin,
+                                      std::set<std::string>& names) {
+  RigExpression expression;
+  expression.name = string_field(e, "name", where, origin);
+  if (!valid_expression_name(expression.name)) {
+    bad(origin, fmt::format("{}.name \"{}\" is not a valid expression name", where, expression.name));
   }
-  // States (optional): names unique across expressions and states (they share the graph's inputs).
-  if (doc.contains("states")) {
-    const json& states = doc["states"];
-    if (!states.is_array()) bad(origin, "rig.states must be an array");
-    for (std::size_t i = 0; i < states.size(); ++i) {
-      const std::string where = fmt::format("rig.states[{}]", i);
-      const json& entry = states[i];
-      RigState state;
-      state.name = string_field(entry, "name", where, origin);
-      if (!valid_expression_name(state.name)) {
-        bad(origin, fmt::format("{}.name \"{}\" is not a valid state name ([A-Za-z0-9_-], not \"neutral\")",
-                                where, state.name));
-      }
-      if (!names.insert(state.name).second) {
-        bad(origin, fmt::format("{}.name \"{}\" is repeated (expression and state names are unique)", where,
-                                state.name));
-      }
-      state.gain_file = file_field(entry, "gain", where, origin);
-      if (entry.contains("downsample_error") && entry["downsample_error"].is_number())
-        state.gain_error = entry["downsample_error"].get<double>();
-      if (entry.contains("source") && entry["source"].is_string())
-        state.source = entry["source"].get<std::string>();
-      rig.states.push_back(std::move(state));
-    }
+  if (!names.insert(expression.name).second) {
+    bad(origin, fmt::format("{}.name \"{}\" is repeated", where, expression.name));
   }
-  // The graph is derived (rig_graph() rebuilds it), but hosts read it: its file names are checked too.
+  const json& angle = field(e, "wheel_angle_degrees", where, origin);
+  if (!angle.is_null())
+    expression.wheel_angle_degrees = number_field(e, "wheel_angle_degrees", where, origin);
+  expression.gain = number_field(e, "gain", where, origin);
+  if (expression.gain <= 0) bad(origin, fmt::format("{}.gain is {}, expected > 0", where, expression.gain));
+  expression.bias_file = file_field(e, "bias", where, origin);
+  expression.scale_file = file_field(e, "scale", where, origin);
+  if (e.contains("downsample_error") && e["downsample_error"].is_object()) {
+    const json& err = e["downsample_error"];
+    if (err.contains("bias") && err["bias"].is_number()) expression.bias_error = err["bias"].get<double>();
+    if (err.contains("scale") && err["scale"].is_number())
+      expression.scale_error = err["scale"].get<double>();
+  }
+  if (e.contains("source") && e["source"].is_string()) expression.source = e["source"].get<std::string>();
+  return expression;
+}
+
+// rig.states[i] (optional states: names unique across expressions and states, they share the graph's
+// inputs).
+static RigState parse_state(const json& entry, const std::string& where, const std::string& origin,
+                            std::set<std::string>& names) {
+  RigState state;
+  state.name = string_field(entry, "name", where, origin);
+  if (!valid_expression_name(state.name)) {
+    bad(origin, fmt::format("{}.name \"{}\" is not a valid state name ([A-Za-z0-9_-], not \"neutral\")",
+                            where, state.name));
+  }
+  if (!names.insert(state.name).second) {
+    bad(origin,
+        fmt::format("{}.name \"{}\" is repeated (expression and state names are unique)", where, state.name));
+  }
+  state.gain_file = file_field(entry, "gain", where, origin);
+  if (entry.contains("downsample_error") && entry["downsample_error"].is_number())
+    state.gain_error = entry["downsample_error"].get<double>();
+  if (entry.contains("source") && entry["source"].is_string())
+    state.source = entry["source"].get<std::string>();
+  return state;
+}
+
+// The graph is derived (rig_graph() rebuilds it), but hosts read it: its file names are checked too.
+static void check_graph_files(const json& doc, const std::string& origin) {
   if (doc.contains("graph")) {
     const json& graph = doc["graph"];
     if (!graph.is_object() || !graph.contains("ops") || !graph["ops"].is_array())
@@ -378,6 +375,26 @@ static Rig parse_rig_document(const json& doc, const std::string& origin) {
       }
     }
   }
+}
+
+static Rig parse_rig_document(const json& doc, const std::string& origin) {
+  Rig rig;
+  parse_rig_header(doc, origin, rig);
+  if (doc.contains("albedo_lut")) rig.albedo_lut = parse_albedo_lut(doc["albedo_lut"], origin);
+  const json& expressions = field(doc, "expressions", "rig", origin);
+  if (!expressions.is_array() || expressions.empty())
+    bad(origin, "rig.expressions must be a non-empty array");
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < expressions.size(); ++i)
+    rig.expressions.push_back(
+        parse_expression(expressions[i], fmt::format("rig.expressions[{}]", i), origin, names));
+  if (doc.contains("states")) {
+    const json& states = doc["states"];
+    if (!states.is_array()) bad(origin, "rig.states must be an array");
+    for (std::size_t i = 0; i < states.size(); ++i)
+      rig.states.push_back(parse_state(states[i], fmt::format("rig.states[{}]", i), origin, names));
+  }
+  check_graph_files(doc, origin);
   if (doc.contains("provenance") && doc["provenance"].is_object()) {
     for (const auto& [k, v] : doc["provenance"].items())
       rig.provenance[k] = v.is_string() ? v.get<std::string>() : v.dump();
