@@ -511,54 +511,53 @@ void write_projected_frame(const ProjectedFrame& frame, const std::vector<image:
   image::write_map(out, path);
 }
 
-ProjectionStats project_session_frame(const Session& session, const SessionFrame& frame,
-                                      const SessionProjectionOptions& session_options,
-                                      const ProjectedFrameStep& step, const std::filesystem::path& target,
-                                      ProjectionCache* cache) {
-  namespace fs = std::filesystem;
-  const ProjectionOptions& options = session_options.projection;
-  const bool allow_missing_views = session_options.allow_missing_views;
-  ProjectionCache local;
-  if (!cache) cache = &local;
-  geometry::Mesh mesh = geometry::read_mesh(frame.mesh);
+namespace {
+
+// The cylindrical layout of a frame's mesh (docs/sessions.md): the head's axes from the first frame
+// (cached), this frame aligned to it by ICP; returns the transform to the aligned coordinates.
+RigidTransform cylindrical_layout(const Session& session, const SessionFrame& frame,
+                                  const SessionProjectionOptions& session_options, ProjectionCache* cache,
+                                  geometry::Mesh& mesh) {
   RigidTransform to_axes;
-  if (session_options.uv == "cylindrical") {
-    if (!cache->axes_valid) {
-      cache->reference =
-          frame.id == session.frames.front().id ? mesh : geometry::read_mesh(session.frames.front().mesh);
-      std::vector<Camera> facing;
-      for (const Camera& camera : session.cameras) {
-        if (session_options.facing_camera.empty() || camera.name == session_options.facing_camera)
-          facing.push_back(camera);
-      }
-      if (facing.empty()) {
-        throw Error(ErrorCode::kInvalidArgument, fmt::format("facing camera \"{}\" is not in the camera rig",
-                                                             session_options.facing_camera));
-      }
-      cache->axes = head_axes(cache->reference, facing);
-      cache->range = cylindrical_range(cache->reference.positions, cache->axes);
-      cache->axes_valid = true;
+  if (!cache->axes_valid) {
+    cache->reference =
+        frame.id == session.frames.front().id ? mesh : geometry::read_mesh(session.frames.front().mesh);
+    std::vector<Camera> facing;
+    for (const Camera& camera : session.cameras) {
+      if (session_options.facing_camera.empty() || camera.name == session_options.facing_camera)
+        facing.push_back(camera);
     }
-    RigidTransform to_reference;
-    if (frame.id != session.frames.front().id)
-      to_reference = rigid_icp(mesh.positions, cache->reference).transform;
-    // to_axes = axes ∘ to_reference
-    for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 3; ++c) {
-        double sum = 0;
-        for (int k = 0; k < 3; ++k)
-          sum += cache->axes.rotation[r * 3 + k] * to_reference.rotation[k * 3 + c];
-        to_axes.rotation[r * 3 + c] = sum;
-      }
+    if (facing.empty()) {
+      throw Error(ErrorCode::kInvalidArgument, fmt::format("facing camera \"{}\" is not in the camera rig",
+                                                           session_options.facing_camera));
     }
-    to_axes.translation = cache->axes.apply(to_reference.translation);
-    mesh = cylindrical_uv_mesh(mesh, to_axes, cache->range);
-  } else if (session_options.uv != "mesh") {
-    throw Error(ErrorCode::kInvalidArgument,
-                fmt::format("uv \"{}\": expected \"mesh\" or \"cylindrical\"", session_options.uv));
+    cache->axes = head_axes(cache->reference, facing);
+    cache->range = cylindrical_range(cache->reference.positions, cache->axes);
+    cache->axes_valid = true;
   }
+  RigidTransform to_reference;
+  if (frame.id != session.frames.front().id)
+    to_reference = rigid_icp(mesh.positions, cache->reference).transform;
+  // to_axes = axes ∘ to_reference
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      double sum = 0;
+      for (int k = 0; k < 3; ++k)
+        sum += cache->axes.rotation[r * 3 + k] * to_reference.rotation[k * 3 + c];
+      to_axes.rotation[r * 3 + c] = sum;
+    }
+  }
+  to_axes.translation = cache->axes.apply(to_reference.translation);
+  mesh = cylindrical_uv_mesh(mesh, to_axes, cache->range);
+  return to_axes;
+}
+
+// The frame's camera images (null where a camera has none and missing views are allowed).
+std::vector<image::Map> frame_images(const Session& session, const SessionFrame& frame,
+                                     bool allow_missing_views, std::vector<const image::Map*>& pointers) {
+  namespace fs = std::filesystem;
   std::vector<image::Map> images(session.cameras.size());
-  std::vector<const image::Map*> pointers(session.cameras.size(), nullptr);
+  pointers.assign(session.cameras.size(), nullptr);
   for (std::size_t c = 0; c < session.cameras.size(); ++c) {
     const auto path = frame.images.find(session.cameras[c].name);
     const bool present = path != frame.images.end() && fs::exists(path->second);
@@ -573,39 +572,42 @@ ProjectionStats project_session_frame(const Session& session, const SessionFrame
     images[c] = image::read_map(path->second);
     pointers[c] = &images[c];
   }
-  ProjectedFrame projected;
-  {
-    double raster_seconds = 0;
-    if (!cache->valid || !same_uv_layout(cache->layout, mesh) || cache->raster.width != options.width ||
-        cache->raster.height != options.height) {
-      const auto start = std::chrono::steady_clock::now();
-      cache->raster = projection_raster(mesh, options);
-      cache->layout = mesh;
-      cache->valid = true;
-      raster_seconds = seconds_since(start);
-    }
-    projected = project_frame(mesh, cache->raster, session.cameras, pointers, options);
-    projected.stats.raster_seconds = raster_seconds;
+  return images;
+}
+
+// The projection with the cached UV raster (made again when the layout or the size changed).
+ProjectedFrame project_cached(const Session& session, const geometry::Mesh& mesh,
+                              const std::vector<const image::Map*>& pointers,
+                              const ProjectionOptions& options, ProjectionCache* cache) {
+  double raster_seconds = 0;
+  if (!cache->valid || !same_uv_layout(cache->layout, mesh) || cache->raster.width != options.width ||
+      cache->raster.height != options.height) {
+    const auto start = std::chrono::steady_clock::now();
+    cache->raster = projection_raster(mesh, options);
+    cache->layout = mesh;
+    cache->valid = true;
+    raster_seconds = seconds_since(start);
   }
-  if (session_options.uv == "cylindrical") {
-    // G in the aligned coordinates.
-    const std::size_t plane = projected.geometry.pixel_count();
-    float* g = projected.geometry.data();
-    for (std::size_t i = 0; i < plane; ++i) {
-      if (std::isnan(g[i])) continue;
-      const Vec3d p = to_axes.apply({g[i], g[plane + i], g[2 * plane + i]});
-      g[i] = static_cast<float>(p[0]), g[plane + i] = static_cast<float>(p[1]),
-      g[2 * plane + i] = static_cast<float>(p[2]);
-    }
+  ProjectedFrame projected = project_frame(mesh, cache->raster, session.cameras, pointers, options);
+  projected.stats.raster_seconds = raster_seconds;
+  return projected;
+}
+
+// G in the aligned coordinates.
+void align_geometry(ProjectedFrame& projected, const RigidTransform& to_axes) {
+  const std::size_t plane = projected.geometry.pixel_count();
+  float* g = projected.geometry.data();
+  for (std::size_t i = 0; i < plane; ++i) {
+    if (std::isnan(g[i])) continue;
+    const Vec3d p = to_axes.apply({g[i], g[plane + i], g[2 * plane + i]});
+    g[i] = static_cast<float>(p[0]), g[plane + i] = static_cast<float>(p[1]),
+    g[2 * plane + i] = static_cast<float>(p[2]);
   }
-  if (projected.stats.texels_seen == 0) {
-    throw Error(
-        ErrorCode::kInvalidArgument,
-        fmt::format("frame {}: no camera sees any texel of mesh {} (is it outside every view, or not in "
-                    "the camera rig's coordinates?)",
-                    frame.id, frame.mesh.string()));
-  }
-  const std::vector<image::Map> extra = step ? step(projected) : std::vector<image::Map>{};
+}
+
+image::Metadata projection_metadata(const Session& session, const SessionFrame& frame,
+                                    const SessionProjectionOptions& session_options) {
+  const ProjectionOptions& options = session_options.projection;
   image::Metadata metadata;
   metadata["perfuse:Session"] = image::MetadataValue::from_string(session.manifest.string());
   metadata["perfuse:Frame"] = image::MetadataValue::from_int(frame.id);
@@ -620,7 +622,39 @@ ProjectionStats project_session_frame(const Session& session, const SessionFrame
   char date[32];
   std::strftime(date, sizeof date, "%Y:%m:%d %H:%M:%S", &utc);
   metadata["DateTime"] = image::MetadataValue::from_string(date);
-  write_projected_frame(projected, extra, metadata, target);
+  return metadata;
+}
+
+}  // namespace
+
+ProjectionStats project_session_frame(const Session& session, const SessionFrame& frame,
+                                      const SessionProjectionOptions& session_options,
+                                      const ProjectedFrameStep& step, const std::filesystem::path& target,
+                                      ProjectionCache* cache) {
+  ProjectionCache local;
+  if (!cache) cache = &local;
+  geometry::Mesh mesh = geometry::read_mesh(frame.mesh);
+  RigidTransform to_axes;
+  if (session_options.uv == "cylindrical") {
+    to_axes = cylindrical_layout(session, frame, session_options, cache, mesh);
+  } else if (session_options.uv != "mesh") {
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("uv \"{}\": expected \"mesh\" or \"cylindrical\"", session_options.uv));
+  }
+  std::vector<const image::Map*> pointers;
+  const std::vector<image::Map> images =
+      frame_images(session, frame, session_options.allow_missing_views, pointers);
+  ProjectedFrame projected = project_cached(session, mesh, pointers, session_options.projection, cache);
+  if (session_options.uv == "cylindrical") align_geometry(projected, to_axes);
+  if (projected.stats.texels_seen == 0) {
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        fmt::format("frame {}: no camera sees any texel of mesh {} (is it outside every view, or not in "
+                    "the camera rig's coordinates?)",
+                    frame.id, frame.mesh.string()));
+  }
+  const std::vector<image::Map> extra = step ? step(projected) : std::vector<image::Map>{};
+  write_projected_frame(projected, extra, projection_metadata(session, frame, session_options), target);
   return projected.stats;
 }
 
