@@ -370,30 +370,33 @@ image::Map develop_frame(const RecordedTake& take, const TakeCamera& camera, con
 
 }  // namespace
 
-TakeSessionReport session_from_take(
-    const RecordedTake& take, const TakeSessionOptions& options,
-    const std::function<void(const TakeFrameReport&, std::size_t, std::size_t)>& progress) {
-  const fs::path out =
-      fs::absolute(options.out_dir.empty() ? take.folder : options.out_dir).lexically_normal();
-  RigCopy rig = read_rig(options.rig, out);
-  std::vector<std::pair<fs::path, fs::path>> copies = rig.copies;  // source → target
-  const std::map<std::string, std::string> names =
-      match_take_cameras(take.cameras, rig.cameras, options.camera_names);
-  check_sizes(take, rig.cameras, names, options.rig);
-  if (out == take.folder) {
-    for (const TakeCamera& camera : take.cameras)
-      for (const char* folder : {"images", "meshes", "rig", "calibration", "lookup_table"})
-        if (camera.name == folder)
-          throw Error(
-              ErrorCode::kInvalidArgument,
-              fmt::format("camera {}'s raw folder is where the session's {}/ would go: give --out-dir",
-                          camera.name, folder));
-  }
-  const std::map<std::string, image::Map> darks = read_dark_models(take, options.dark);
-  const std::vector<const TakeGroup*> groups = select_groups(take, options.frames);
+namespace {
 
-  // The session, every file it names, and the copies that put them there.
+// A take's camera whose raw folder would be overwritten by a session folder made in place.
+void check_raw_folders(const RecordedTake& take, const fs::path& out) {
+  if (out != take.folder) return;
+  for (const TakeCamera& camera : take.cameras)
+    for (const char* folder : {"images", "meshes", "rig", "calibration", "lookup_table"})
+      if (camera.name == folder)
+        throw Error(ErrorCode::kInvalidArgument,
+                    fmt::format("camera {}'s raw folder is where the session's {}/ would go: give --out-dir",
+                                camera.name, folder));
+}
+
+// The session, every file it names, and the copies (source → target) that put them there; a report
+// entry per frame group (skipped where no camera wrote a frame).
+struct TakePlan {
   Session session;
+  std::vector<std::pair<fs::path, fs::path>> copies;
+  TakeSessionReport report;
+};
+
+TakePlan plan_session(const RecordedTake& take, const TakeSessionOptions& options, const RigCopy& rig,
+                      const std::map<std::string, std::string>& names,
+                      const std::vector<const TakeGroup*>& groups, const fs::path& out) {
+  TakePlan plan;
+  plan.copies = rig.copies;
+  Session& session = plan.session;
   session.folder = out;
   session.manifest = out / kSessionManifestName;
   session.subject = options.subject.empty() ? take.folder.filename().string() : options.subject;
@@ -407,10 +410,9 @@ TakeSessionReport session_from_take(
     if (!fs::is_regular_file(*source))
       throw Error(ErrorCode::kFileNotFound, fmt::format("{} {}: no such file", option, source->string()));
     const fs::path target = out / key / source->filename();
-    copies.emplace_back(*source, target);
+    plan.copies.emplace_back(*source, target);
     (std::string(key) == "calibration" ? session.calibration : session.lookup_table) = target;
   }
-  TakeSessionReport report;
   for (const TakeGroup* group : groups) {
     TakeFrameReport frame_report;
     frame_report.id = group->index;
@@ -426,56 +428,83 @@ TakeSessionReport session_from_take(
       frame.images[rig_name] = out / "images" / rig_name / fmt::format("{:04d}.exr", group->index);
     }
     frame_report.skipped = frame.images.empty();
-    report.frames.push_back(frame_report);
+    plan.report.frames.push_back(frame_report);
     if (frame_report.skipped) continue;
     const fs::path mesh(expand_frame_pattern(options.meshes, group->index));
     if (!fs::is_regular_file(mesh))
       throw Error(ErrorCode::kFileNotFound, fmt::format("--meshes {}: frame {}: {}: no such file",
                                                         options.meshes, group->index, mesh.string()));
     frame.mesh = out / "meshes" / (fmt::format("{:04d}", group->index) + mesh.extension().string());
-    copies.emplace_back(mesh, frame.mesh);
+    plan.copies.emplace_back(mesh, frame.mesh);
     session.frames.push_back(std::move(frame));
   }
   if (session.frames.empty())
     throw Error(ErrorCode::kInvalidArgument,
                 fmt::format("{}: no frame group of the range has a frame written by any camera",
                             take.manifest.string()));
+  return plan;
+}
+
+// Develops every camera's raw frame of a planned frame into its session image; a raw frame that cannot
+// be read or developed is bad input, not the end of the take: the view is left out of the frame, like a
+// lost one, and reported. Failing to write (a full disk) ends it.
+void develop_session_frame(const RecordedTake& take, const TakeSessionOptions& options,
+                           const std::map<std::string, std::string>& names,
+                           const std::map<std::string, image::Map>& darks, SessionFrame& frame,
+                           TakeFrameReport& frame_report, TakeSessionReport& report,
+                           std::map<std::string, image::Map>& thumbnails) {
+  for (const TakeCamera& camera : take.cameras) {
+    const auto member = take.frames[frame.id].cameras.find(camera.name);
+    if (member == take.frames[frame.id].cameras.end() || !member->second.image) continue;
+    const auto dark = darks.find(camera.name);
+    const std::string& rig_name = names.at(camera.name);
+    try {
+      const image::Map developed =
+          develop_frame(take, camera, member->second, frame.id, dark == darks.end() ? nullptr : &dark->second,
+                        dark == darks.end() ? fs::path() : options.dark.at(camera.name), options.nthreads,
+                        frame.images.at(rig_name));
+      ++report.images_written;
+      if (!thumbnails.count(rig_name)) thumbnails.emplace(rig_name, contact_thumbnail(developed));
+    } catch (const Error& error) {
+      if (error.code() == ErrorCode::kFileWrite) throw;
+      frame_report.failed_cameras.emplace_back(camera.name, error.what());
+      frame.images.erase(rig_name);
+    }
+  }
+  if (frame.images.empty()) frame_report.skipped = true;
+}
+
+}  // namespace
+
+TakeSessionReport session_from_take(
+    const RecordedTake& take, const TakeSessionOptions& options,
+    const std::function<void(const TakeFrameReport&, std::size_t, std::size_t)>& progress) {
+  const fs::path out =
+      fs::absolute(options.out_dir.empty() ? take.folder : options.out_dir).lexically_normal();
+  RigCopy rig = read_rig(options.rig, out);
+  const std::map<std::string, std::string> names =
+      match_take_cameras(take.cameras, rig.cameras, options.camera_names);
+  check_sizes(take, rig.cameras, names, options.rig);
+  check_raw_folders(take, out);
+  const std::map<std::string, image::Map> darks = read_dark_models(take, options.dark);
+  const std::vector<const TakeGroup*> groups = select_groups(take, options.frames);
+  TakePlan plan = plan_session(take, options, rig, names, groups, out);
+  Session& session = plan.session;
+  TakeSessionReport& report = plan.report;
   const fs::path contact_sheet = out / "previews" / "contact_sheet.png";
-  if (!options.overwrite) check_nothing_exists(session, copies, contact_sheet);
+  if (!options.overwrite) check_nothing_exists(session, plan.copies, contact_sheet);
 
   // Write: the copies, the developed frames group by group, the manifest last.
   fs::create_directories(out);
-  for (const auto& [source, target] : copies)
+  for (const auto& [source, target] : plan.copies)
     copy_atomically(source, target);
   std::size_t done = 0;
   std::map<std::string, image::Map> thumbnails;  // rig camera → its first developed frame, for the sheet
   auto next_frame = session.frames.begin();
   for (TakeFrameReport& frame_report : report.frames) {
     const auto start = std::chrono::steady_clock::now();
-    if (!frame_report.skipped) {
-      SessionFrame& frame = *next_frame++;
-      for (const TakeCamera& camera : take.cameras) {
-        const auto member = take.frames[frame.id].cameras.find(camera.name);
-        if (member == take.frames[frame.id].cameras.end() || !member->second.image) continue;
-        const auto dark = darks.find(camera.name);
-        const std::string& rig_name = names.at(camera.name);
-        try {
-          const image::Map developed = develop_frame(
-              take, camera, member->second, frame.id, dark == darks.end() ? nullptr : &dark->second,
-              dark == darks.end() ? fs::path() : options.dark.at(camera.name), options.nthreads,
-              frame.images.at(rig_name));
-          ++report.images_written;
-          if (!thumbnails.count(rig_name)) thumbnails.emplace(rig_name, contact_thumbnail(developed));
-        } catch (const Error& error) {
-          // A raw frame that cannot be read or developed is bad input, not the end of the take: the view
-          // is left out of the frame, like a lost one, and reported. Failing to write (a full disk) ends it.
-          if (error.code() == ErrorCode::kFileWrite) throw;
-          frame_report.failed_cameras.emplace_back(camera.name, error.what());
-          frame.images.erase(rig_name);
-        }
-      }
-      if (frame.images.empty()) frame_report.skipped = true;
-    }
+    if (!frame_report.skipped)
+      develop_session_frame(take, options, names, darks, *next_frame++, frame_report, report, thumbnails);
     frame_report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (progress) progress(frame_report, ++done, report.frames.size());
   }
