@@ -100,6 +100,9 @@ ChartSamples sample_chart(const image::Map& photo, const Chart& chart, const std
   samples.points = points;
   samples.mask_fraction = options.mask_fraction;
   samples.saturation_level = options.saturation_level;
+  // Per patch and channel: the kept pixels' count, and every masked value (for the photo's step).
+  std::vector<int> kept_pixels;
+  std::array<std::vector<double>, 3> all_values;
   for (int r = 0; r < chart.rows; ++r)
     for (int c = 0; c < chart.columns; ++c) {
       PatchSample sample;
@@ -111,6 +114,7 @@ ChartSamples sample_chart(const image::Map& photo, const Chart& chart, const std
       sample.pixels = static_cast<int>(pixels.size());
       if (pixels.empty()) {
         samples.patches.push_back(sample);
+        kept_pixels.push_back(0);
         continue;
       }
       std::array<std::vector<double>, 3> values;
@@ -150,9 +154,22 @@ ChartSamples sample_chart(const image::Map& photo, const Chart& chart, const std
       for (int k = 0; k < 3; ++k) {
         sample.rgb[k] = sum[k] / kept;
         sample.spread[k] = std::sqrt(std::max(0.0, squares[k] / kept - sample.rgb[k] * sample.rgb[k]));
+        all_values[k].insert(all_values[k].end(), values[k].begin(), values[k].end());
       }
       samples.patches.push_back(sample);
+      kept_pixels.push_back(kept);
     }
+  // The uncertainty of each mean: the pixels' scatter over their count, and the rounding to the photo's
+  // step (uniform over ±½ step: variance step² / 12), which a clean patch's pixels share and do not average.
+  for (int k = 0; k < 3; ++k) {
+    const double step = value_resolution(all_values[k]);
+    for (std::size_t p = 0; p < samples.patches.size(); ++p) {
+      PatchSample& sample = samples.patches[p];
+      if (kept_pixels[p] <= 0) continue;
+      sample.uncertainty[k] =
+          std::sqrt(sample.spread[k] * sample.spread[k] / kept_pixels[p] + step * step / 12);
+    }
+  }
   return samples;
 }
 
@@ -219,6 +236,7 @@ std::string samples_json(const ChartSamples& samples) {
                               {"centre", {s.centre.x, s.centre.y}},
                               {"rgb", s.rgb},
                               {"spread", s.spread},
+                              {"uncertainty", s.uncertainty},
                               {"pixels", s.pixels},
                               {"saturated_pixels", s.saturated_pixels}});
   return out.dump(2) + "\n";
@@ -258,6 +276,13 @@ ChartSamples parse_samples_json(const std::string& text, const std::string& orig
       s.spread = patch.at("spread").get<std::array<double, 3>>();
       s.pixels = count(patch.at("pixels"), "pixels");
       s.saturated_pixels = count(patch.at("saturated_pixels"), "saturated_pixels");
+      // Absent in samples written before it: the scatter of the mean alone.
+      if (patch.contains("uncertainty")) {
+        s.uncertainty = patch.at("uncertainty").get<std::array<double, 3>>();
+      } else {
+        for (int k = 0; k < 3; ++k)
+          s.uncertainty[k] = s.pixels > 0 ? s.spread[k] / std::sqrt(static_cast<double>(s.pixels)) : 0.0;
+      }
       if (s.patch != static_cast<int>(samples.patches.size()))
         throw Error(ErrorCode::kInvalidArgument,
                     fmt::format("{}: patch {} is out of order (expected patch {})", origin, s.patch + 1,

@@ -79,6 +79,34 @@ double gcv_score(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const std::
   return (X * f - b).squaredNorm() / n / denominator;
 }
 
+// −2 log of the marginal likelihood (the Bayesian evidence, MacKay 1992) of the patch values under the
+// linear model P = X f + e, e ~ N(0, s² I), with the prior of Eq 3.10's penalty: f ~ exp(−fᵀ Q f / 2s²),
+// Q = σ'² SᵀS + α'² MᵀM. Q's null space (a ramp where one end is free) has a flat prior, so the evidence is
+// the restricted one: with H = XᵀX + Q, E = min_f ‖X f − P‖² + fᵀ Q f and m = l − rank Q,
+// −2 log ev = (n − m) log(E / (n − m)) + log det H − log pdet Q + constants, the noise level s² profiled out
+// (ŝ² = E / (n − m)).
+double evidence_score(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const std::vector<int>& rows,
+                      double sigma, double alpha, const std::array<bool, 2>& free_end, double row_norm) {
+  const ChannelSystem system = channel_system(D, P, rows, sigma, alpha, free_end, row_norm);
+  const int n = static_cast<int>(rows.size());
+  const Eigen::MatrixXd X = system.A.topRows(n);
+  const Eigen::MatrixXd penalty = system.A.bottomRows(system.A.rows() - n);
+  const Eigen::MatrixXd Q = penalty.transpose() * penalty;
+  const Eigen::LDLT<Eigen::MatrixXd> H(X.transpose() * X + Q);
+  const Eigen::VectorXd f = H.solve(X.transpose() * system.b.head(n));
+  const double energy = (X * f - system.b.head(n)).squaredNorm() + f.dot(Q * f);
+  const Eigen::VectorXd q = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Q).eigenvalues();
+  double log_pdet = 0;
+  int rank = 0;
+  for (int k = 0; k < q.size(); ++k)
+    if (q[k] > 1e-10 * q.maxCoeff()) log_pdet += std::log(q[k]), ++rank;
+  const int dof = n - (static_cast<int>(q.size()) - rank);
+  double log_det = 0;
+  for (int k = 0; k < H.vectorD().size(); ++k)
+    log_det += std::log(std::max(H.vectorD()[k], 1e-300));
+  return dof * std::log(std::max(energy, 1e-300) / dof) + log_det - log_pdet;
+}
+
 std::vector<double> default_sigma_candidates() {
   std::vector<double> candidates;
   for (int k = -16; k <= 4; ++k)
@@ -233,11 +261,27 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
                 fmt::format("calibration: cross_validation_slack must be >= 0, got {}",
                             options.cross_validation_slack));
   const int folds = options.folds == 0 ? n : std::min(options.folds, n);
-  result.cross_validation_rule = fmt::format(
-      "the larger of the sigmas chosen by {} cross-validation over the patches{}, each the "
-      "largest within {:g} % of its smallest score",
-      folds == n ? std::string("leave-one-out") : fmt::format("{}-fold", folds),
-      options.generalised_cross_validation ? " and by GCV" : "", 100 * options.cross_validation_slack);
+  const std::string folds_name = folds == n ? std::string("leave-one-out") : fmt::format("{}-fold", folds);
+  switch (options.sigma_rule) {
+    case SigmaRule::kCrossValidationAndGcv:
+      result.cross_validation_rule = fmt::format(
+          "the larger of the sigmas chosen by {} cross-validation over the patches{}, each the "
+          "largest within {:g} % of its smallest score",
+          folds_name, options.generalised_cross_validation ? " and by GCV" : "",
+          100 * options.cross_validation_slack);
+      break;
+    case SigmaRule::kDiscrepancy:
+      result.cross_validation_rule = fmt::format(
+          "discrepancy principle: the largest sigma whose fit has chi^2 / n <= {:g} with each patch's "
+          "uncertainty (spread^2 / pixels + step^2 / 12, at least {:g} of the mean observation)",
+          options.discrepancy_target, options.uncertainty_floor);
+      break;
+    case SigmaRule::kEvidence:
+      result.cross_validation_rule =
+          "Bayesian evidence: the sigma of the largest marginal likelihood of the patches under the "
+          "smoothness prior (noise level profiled out)";
+      break;
+  }
   // Solves every channel for the current irradiance; σ cross-validated when `cross_validate`.
   auto solve = [&](bool cross_validate) {
     for (int c = 0; c < 3; ++c) {
@@ -252,7 +296,24 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
         // Cross-validation over the patches (each held-out patch's squared prediction error) and GCV.
         SigmaChoice choice;
         choice.candidates = candidates;
+        std::vector<double> weight(chart.patch_count(), 0.0);
+        for (int p : result.used_patches) {
+          const double u = std::max(samples.patches[p].uncertainty[c] / result.irradiance[p],
+                                    options.uncertainty_floor * mean_observation);
+          weight[p] = 1 / (u * u);
+        }
         for (double sigma : candidates) {
+          {
+            const ChannelSystem system = channel_system(D, P[c], result.used_patches, sigma, options.alpha,
+                                                        options.free_ends[c], row_norm);
+            const Eigen::VectorXd f = nnls(system.A, system.b);
+            double chi = 0;
+            for (int p : result.used_patches)
+              chi += std::pow(D.row(p).dot(f) - P[c][p], 2) * weight[p];
+            choice.chi_squared.push_back(chi / n);
+            choice.evidence.push_back(evidence_score(D, P[c], result.used_patches, sigma, options.alpha,
+                                                     options.free_ends[c], row_norm));
+          }
           double squared = 0;
           for (int fold = 0; fold < folds; ++fold) {
             std::vector<int> train, held_out;
@@ -274,10 +335,28 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
         // 24 patches the scores are flat over decades of σ, and the smallest σ there over-fits); σ: the
         // larger of the two choices, since each alone now and then takes a flat stretch's small-σ end.
         choice.by_cross_validation = smoothest_within(choice.held_out_rms, options.cross_validation_slack);
-        choice.chosen = choice.by_cross_validation;
-        if (options.generalised_cross_validation) {
+        if (options.generalised_cross_validation)
           choice.by_gcv = smoothest_within(choice.gcv_rms, options.cross_validation_slack);
-          choice.chosen = std::max(choice.chosen, choice.by_gcv);
+        const double least_evidence = *std::min_element(choice.evidence.begin(), choice.evidence.end());
+        for (double& e : choice.evidence)
+          e -= least_evidence;
+        choice.by_evidence = static_cast<int>(
+            std::min_element(choice.evidence.begin(), choice.evidence.end()) - choice.evidence.begin());
+        choice.by_discrepancy =
+            static_cast<int>(std::min_element(choice.chi_squared.begin(), choice.chi_squared.end()) -
+                             choice.chi_squared.begin());
+        for (int k = 0; k < static_cast<int>(candidates.size()); ++k)
+          if (choice.chi_squared[k] <= options.discrepancy_target) choice.by_discrepancy = k;
+        switch (options.sigma_rule) {
+          case SigmaRule::kCrossValidationAndGcv:
+            choice.chosen = std::max(choice.by_cross_validation, choice.by_gcv);
+            break;
+          case SigmaRule::kDiscrepancy:
+            choice.chosen = choice.by_discrepancy;
+            break;
+          case SigmaRule::kEvidence:
+            choice.chosen = choice.by_evidence;
+            break;
         }
         result.cross_validation_rms[c] = choice.held_out_rms[choice.chosen];
         result.sigma[c] = candidates[choice.chosen];
@@ -475,8 +554,9 @@ ChartSamples linearised(const ChartSamples& samples, double gamma) {
     for (int c = 0; c < 3; ++c) {
       const double v = std::max(patch.rgb[c], 0.0);
       const double linear = std::pow(v, gamma);
-      // The spread through the derivative of v^γ.
+      // The spread and the uncertainty through the derivative of v^γ.
       patch.spread[c] = v > 0 ? patch.spread[c] * gamma * linear / v : patch.spread[c];
+      patch.uncertainty[c] = v > 0 ? patch.uncertainty[c] * gamma * linear / v : patch.uncertainty[c];
       patch.rgb[c] = linear;
     }
   return out;
@@ -627,6 +707,10 @@ std::string calibration_json(const CalibrationResult& result, const Chart& chart
         choice[kChannelNames[c]]["gcv_rms_relative"] = s.gcv_rms;
         choice[kChannelNames[c]]["sigma_by_gcv"] = s.candidates[s.by_gcv];
       }
+      choice[kChannelNames[c]]["chi_squared_per_patch"] = s.chi_squared;
+      choice[kChannelNames[c]]["sigma_by_discrepancy"] = s.candidates[s.by_discrepancy];
+      choice[kChannelNames[c]]["minus_two_log_evidence"] = s.evidence;
+      choice[kChannelNames[c]]["sigma_by_evidence"] = s.candidates[s.by_evidence];
     }
     out["sigma_choice"] = {{"rule", result.cross_validation_rule}, {"channels", choice}};
   }
