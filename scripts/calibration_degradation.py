@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """The degradation curves of docs/calibration.md (issue 23): calibration error against bit depth, JPEG
-quality and noise, for the analytic camera (core/data/cameras, under a 3150 K blackbody) and five measured
+quality and noise, for the analytic camera (core/data/cameras, under a 3150 K blackbody) and six measured
 cameras (../shared/data/cameras/ampas, under CIE A).
 
     /usr/bin/python3 scripts/calibration_degradation.py --perfuse build/bin/perfuse [--out docs/calibration_degradation.png]
@@ -21,7 +21,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 AMPAS = ROOT.parent / "shared" / "data" / "cameras" / "ampas"
 ANALYTIC = ROOT / "core" / "data" / "cameras" / "analytic_dual_peak_380_780_5.csv"
-MEASURED = ["Nikon_D850", "Canon_EOS_5D_Mark_III", "Sony_ILCE-7M3", "Fujifilm_X-T3", "Panasonic_DC-GX9"]
+MEASURED = ["Nikon_D850", "Canon_EOS_5D_Mark_III", "Sony_ILCE-7M3", "Fujifilm_X-T3", "Panasonic_DC-GX9", "Nikon_D810"]
 BITS = [6, 7, 8, 10, 12, 16]
 QUALITIES = [50, 60, 70, 80, 90, 100]
 NOISE = [0.010, 0.015, 0.020, 0.025, 0.030, 0.035, 0.040, 0.045]

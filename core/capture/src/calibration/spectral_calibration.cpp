@@ -270,12 +270,6 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
           folds_name, options.generalised_cross_validation ? " and by GCV" : "",
           100 * options.cross_validation_slack);
       break;
-    case SigmaRule::kDiscrepancy:
-      result.cross_validation_rule = fmt::format(
-          "discrepancy principle: the largest sigma whose fit has chi^2 / n <= {:g} with each patch's "
-          "uncertainty (spread^2 / pixels + step^2 / 12, at least {:g} of the mean observation)",
-          options.discrepancy_target, options.uncertainty_floor);
-      break;
     case SigmaRule::kEvidence:
       result.cross_validation_rule =
           "Bayesian evidence: the sigma of the largest marginal likelihood of the patches under the "
@@ -331,9 +325,10 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
                                                          options.free_ends[c], row_norm)) /
                                      mean_observation);
         }
-        // Each criterion: the smoothest σ whose score is within `cross_validation_slack` of its best (with
-        // 24 patches the scores are flat over decades of σ, and the smallest σ there over-fits); σ: the
-        // larger of the two choices, since each alone now and then takes a flat stretch's small-σ end.
+        // Cross-validation and GCV: the smoothest σ whose score is within `cross_validation_slack` of its
+        // best (with 24 patches the scores are flat over decades of σ, and the smallest σ there over-fits).
+        // The evidence has no flat stretch: its Occam factor (log det H − log pdet Q) grows with every
+        // direction the data are allowed to fit, so it takes its maximum (docs/calibration.md, "Choosing σ").
         choice.by_cross_validation = smoothest_within(choice.held_out_rms, options.cross_validation_slack);
         if (options.generalised_cross_validation)
           choice.by_gcv = smoothest_within(choice.gcv_rms, options.cross_validation_slack);
@@ -342,17 +337,9 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
           e -= least_evidence;
         choice.by_evidence = static_cast<int>(
             std::min_element(choice.evidence.begin(), choice.evidence.end()) - choice.evidence.begin());
-        choice.by_discrepancy =
-            static_cast<int>(std::min_element(choice.chi_squared.begin(), choice.chi_squared.end()) -
-                             choice.chi_squared.begin());
-        for (int k = 0; k < static_cast<int>(candidates.size()); ++k)
-          if (choice.chi_squared[k] <= options.discrepancy_target) choice.by_discrepancy = k;
         switch (options.sigma_rule) {
           case SigmaRule::kCrossValidationAndGcv:
             choice.chosen = std::max(choice.by_cross_validation, choice.by_gcv);
-            break;
-          case SigmaRule::kDiscrepancy:
-            choice.chosen = choice.by_discrepancy;
             break;
           case SigmaRule::kEvidence:
             choice.chosen = choice.by_evidence;
@@ -708,7 +695,6 @@ std::string calibration_json(const CalibrationResult& result, const Chart& chart
         choice[kChannelNames[c]]["sigma_by_gcv"] = s.candidates[s.by_gcv];
       }
       choice[kChannelNames[c]]["chi_squared_per_patch"] = s.chi_squared;
-      choice[kChannelNames[c]]["sigma_by_discrepancy"] = s.candidates[s.by_discrepancy];
       choice[kChannelNames[c]]["minus_two_log_evidence"] = s.evidence;
       choice[kChannelNames[c]]["sigma_by_evidence"] = s.candidates[s.by_evidence];
     }

@@ -1,7 +1,8 @@
 // Issue 23: the calibration under the degradations a studio meets. The JPEG condition honours its quality
 // (against an independent OpenImageIO round trip), σ's cross-validation equals a brute-force scan (with a
-// brute-force NNLS), and the analytic camera (core/data/cameras, ours) is recovered within the targets
-// under 8 bit and JPEG q80, its figures from its known true curves.
+// brute-force NNLS), σ's evidence equals a marginal likelihood computed in the space of the patch values, and
+// the analytic camera (core/data/cameras, ours) is recovered within the targets under 8 bit and JPEG q80, its
+// figures from its known true curves.
 #include <gtest/gtest.h>
 
 #include <OpenImageIO/imageio.h>
@@ -197,6 +198,7 @@ TEST(SigmaCrossValidation, ChoiceEqualsABruteForceScan) {
   options.sigma_candidates = {1e-3, 1e-2, 0.03, 0.1, 0.3, 1, 3};
   options.free_ends = {{{false, true}, {false, false}, {true, false}}};
   options.folds = 0;  // leave-one-out
+  options.sigma_rule = SigmaRule::kCrossValidationAndGcv;
   const CalibrationResult result = calibrate_camera(chart, samples, options);
   ASSERT_TRUE(result.sigma_cross_validated);
   EXPECT_NE(result.cross_validation_rule.find("leave-one-out"), std::string::npos);
@@ -275,6 +277,147 @@ TEST(SigmaCrossValidation, ChoiceEqualsABruteForceScan) {
   }
   // The case is not degenerate: some channel's choice lies strictly inside the scan.
   EXPECT_GT(distinct_choices, 0);
+}
+
+// The ColorChecker on 400:680:40 with the analytic camera's curves, patch values perturbed by a fixed
+// pseudo-random ±`relative` and given uncertainty `uncertainty` (shared by the σ tests below).
+struct SmallCase {
+  WavelengthGrid grid{400, 680, 40};
+  Chart chart = read_chart("colorchecker24", grid);
+  Eigen::MatrixXd D;
+  ChartSamples samples;
+};
+
+SmallCase small_case(double relative, double uncertainty) {
+  SmallCase small;
+  const int l = small.grid.size(), n = small.chart.patch_count();
+  small.D = Eigen::MatrixXd(n, l);
+  for (int p = 0; p < n; ++p)
+    for (int k = 0; k < l; ++k)
+      small.D(p, k) = small.chart.reflectances[p][k] * small.grid.step_nm();
+  unsigned state = 4242;
+  auto uniform = [&] {
+    state = state * 1103515245u + 12345u;
+    return ((state >> 8) & 0xffff) / 65535.0 * 2 - 1;
+  };
+  for (int p = 0; p < n; ++p) {
+    PatchSample patch;
+    patch.patch = p, patch.name = small.chart.patch_names[p], patch.pixels = 100;
+    for (int c = 0; c < 3; ++c) {
+      double clean = 0;
+      for (int k = 0; k < l; ++k)
+        clean += small.D(p, k) * analytic_camera(small.grid.nm(k))[c];
+      patch.rgb[c] = clean * (1 + relative * uniform());
+      patch.uncertainty[c] = uncertainty;
+    }
+    small.samples.patches.push_back(patch);
+  }
+  return small;
+}
+
+TEST(SigmaEvidence, ChoiceEqualsADataSpaceMarginalLikelihood) {
+  // The evidence computed here in the space of the patch values, as the density of a Gaussian: with the
+  // prior f = N a + V_r b (N the null space of the penalty Q = σ'² SᵀS + α'² MᵀM, a flat; V_r its range,
+  // b ~ N(0, s² diag(1 / q_r))) the patches are P ~ N(Z a, s² K), Z = X N, K = I + X V_r diag(1/q_r) V_rᵀ Xᵀ.
+  // The restricted likelihood (a integrated out) is that of Lᵀ P, L an orthonormal basis of Z's
+  // complement, and s² is profiled: −2 log ev = (n − m) log(Pᵀ L (Lᵀ K L)⁻¹ Lᵀ P / (n − m)) +
+  // log det(Lᵀ K L) + const. The library works in the curve space (log det H − log pdet Q): the two must
+  // differ by a constant over σ. χ² is checked against a brute-force NNLS fit.
+  const SmallCase small = small_case(0.02, 0.004);
+  const int l = small.grid.size(), n = small.chart.patch_count();
+  CalibrationOptions options;
+  options.grid = small.grid;
+  options.correct_illumination = false;
+  options.sigma_candidates = {1e-3, 3e-3, 1e-2, 0.03, 0.1, 0.3, 1, 3, 10};
+  options.free_ends = {{{false, true}, {false, false}, {true, false}}};  // a null space in R and B
+  options.uncertainty_floor = 0;
+  const CalibrationResult result = calibrate_camera(small.chart, small.samples, options);
+  ASSERT_TRUE(result.sigma_cross_validated);
+  EXPECT_NE(result.cross_validation_rule.find("evidence"), std::string::npos);
+  const double row_norm = std::sqrt(small.D.squaredNorm() / n);
+  int interior = 0;
+  for (int c = 0; c < 3; ++c) {
+    Eigen::VectorXd P(n);
+    for (int p = 0; p < n; ++p)
+      P[p] = small.samples.patches[p].rgb[c];
+    std::vector<double> evidence, chi_squared;
+    for (double sigma : options.sigma_candidates) {
+      const double smooth = sigma * row_norm / std::sqrt(6.0), clamp = options.alpha * row_norm;
+      Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(l, l);
+      for (int k = 0; k + 2 < l; ++k) {
+        Eigen::VectorXd row = Eigen::VectorXd::Zero(l);
+        row[k] = smooth, row[k + 1] = -2 * smooth, row[k + 2] = smooth;
+        Q += row * row.transpose();
+      }
+      if (!options.free_ends[c][0]) Q(0, 0) += clamp * clamp;
+      if (!options.free_ends[c][1]) Q(l - 1, l - 1) += clamp * clamp;
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(Q);
+      std::vector<int> range, null;
+      for (int k = 0; k < l; ++k)
+        (eigen.eigenvalues()[k] > 1e-9 * eigen.eigenvalues().maxCoeff() ? range : null).push_back(k);
+      Eigen::MatrixXd prior = Eigen::MatrixXd::Zero(l, l), N(l, null.size());
+      for (int k : range)
+        prior +=
+            eigen.eigenvectors().col(k) * eigen.eigenvectors().col(k).transpose() / eigen.eigenvalues()[k];
+      for (std::size_t j = 0; j < null.size(); ++j)
+        N.col(j) = eigen.eigenvectors().col(null[j]);
+      const Eigen::MatrixXd K = Eigen::MatrixXd::Identity(n, n) + small.D * prior * small.D.transpose();
+      const int m = static_cast<int>(null.size());
+      Eigen::MatrixXd L = Eigen::MatrixXd::Identity(n, n);
+      if (m > 0) {
+        const Eigen::JacobiSVD<Eigen::MatrixXd> svd(small.D * N, Eigen::ComputeFullU);
+        L = svd.matrixU().rightCols(n - m);
+      }
+      const Eigen::MatrixXd reduced = L.transpose() * K * L;
+      const Eigen::LLT<Eigen::MatrixXd> cholesky(reduced);
+      const Eigen::VectorXd y = L.transpose() * P;
+      const double quadratic = y.dot(cholesky.solve(y));
+      const double log_det = 2 * cholesky.matrixL().toDenseMatrix().diagonal().array().log().sum();
+      evidence.push_back((n - m) * std::log(quadratic / (n - m)) + log_det);
+      // χ² of the NNLS fit of Eq 3.10 on all patches (brute force), u = 0.004 each.
+      Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n + l - 2 + 2, l);
+      Eigen::VectorXd b = Eigen::VectorXd::Zero(A.rows());
+      A.topRows(n) = small.D, b.head(n) = P;
+      for (int k = 0; k + 2 < l; ++k)
+        A(n + k, k) = smooth, A(n + k, k + 1) = -2 * smooth, A(n + k, k + 2) = smooth;
+      if (!options.free_ends[c][0]) A(n + l - 2, 0) = clamp;
+      if (!options.free_ends[c][1]) A(n + l - 1, l - 1) = clamp;
+      const Eigen::VectorXd f = brute_force_nnls(A, b);
+      chi_squared.push_back((small.D * f - P).squaredNorm() / (0.004 * 0.004) / n);
+    }
+    const SigmaChoice& choice = result.sigma_choice[c];
+    ASSERT_EQ(choice.evidence.size(), evidence.size());
+    const std::size_t best = std::min_element(evidence.begin(), evidence.end()) - evidence.begin();
+    for (std::size_t k = 0; k < evidence.size(); ++k) {
+      EXPECT_NEAR(choice.evidence[k], evidence[k] - evidence[best], 1e-6 * std::abs(evidence[k]) + 1e-6)
+          << "channel " << c << " sigma " << options.sigma_candidates[k];
+      EXPECT_NEAR(choice.chi_squared[k], chi_squared[k], 1e-6 * chi_squared[k])
+          << "channel " << c << " sigma " << options.sigma_candidates[k];
+    }
+    EXPECT_EQ(choice.by_evidence, static_cast<int>(best)) << "channel " << c;
+    EXPECT_EQ(choice.chosen, static_cast<int>(best)) << "channel " << c;
+    EXPECT_DOUBLE_EQ(result.sigma[c], options.sigma_candidates[best]) << "channel " << c;
+    interior += best != 0 && best + 1 != evidence.size();
+  }
+  EXPECT_GT(interior, 0);  // not degenerate: some channel's maximum lies strictly inside the scan
+}
+
+TEST(SigmaEvidence, SmoothsMoreAsTheNoiseGrows) {
+  // The noise level is the evidence's own estimate (profiled): ten times the perturbation must not give a
+  // smaller σ in any channel, and a larger one in some (cross-validation's flat stretch had no such order).
+  CalibrationOptions options;
+  options.grid = WavelengthGrid(400, 680, 40);
+  options.correct_illumination = false;
+  options.free_ends = {{{false, true}, {false, false}, {true, false}}};
+  const SmallCase quiet = small_case(0.002, 0), loud = small_case(0.02, 0);
+  const CalibrationResult a = calibrate_camera(quiet.chart, quiet.samples, options);
+  const CalibrationResult b = calibrate_camera(loud.chart, loud.samples, options);
+  int larger = 0;
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_GE(b.sigma[c], a.sigma[c]) << "channel " << c;
+    larger += b.sigma[c] > a.sigma[c];
+  }
+  EXPECT_GT(larger, 0);
 }
 
 class AnalyticCameraDegraded : public ::testing::TestWithParam<int> {};

@@ -41,18 +41,14 @@ enum class SigmaRule {
   // The larger of the choices of cross-validation over the patches and of GCV, each the largest σ within
   // `cross_validation_slack` of its smallest score (the rule before issue 23's noise-aware choice).
   kCrossValidationAndGcv,
-  // The discrepancy principle: the largest σ whose fit leaves χ² = Σ_p (D_p f − P_p)² / u_p² ≤
-  // `discrepancy_target` · n, u_p each patch's uncertainty (PatchSample::uncertainty, with a floor of
-  // `uncertainty_floor` of the mean observation); none: the smallest χ².
-  kDiscrepancy,
-  // Bayesian evidence: the σ of the largest marginal likelihood of the patches under a Gaussian smoothness
-  // prior (Eq 3.10 without the sign constraint, noise level profiled out).
+  // Bayesian evidence (default): the σ of the largest marginal likelihood of the patches under the Gaussian
+  // smoothness prior of Eq 3.10's penalty (without the sign constraint; the noise level profiled out).
   kEvidence,
 };
 
 struct CalibrationOptions {
   spectral::WavelengthGrid grid;  // must be the chart's grid
-  std::optional<double> sigma;    // smoothness; unset: leave-patches-out cross-validation per channel
+  std::optional<double> sigma;    // smoothness; unset: chosen per channel by `sigma_rule`
   double alpha = 1.0;             // end clamping weight
   // free_ends[c][0 / 1]: channel c (R, G, B) is not clamped at the first / last wavelength. Default: the
   // thesis' choice, red free at the long end.
@@ -75,8 +71,9 @@ struct CalibrationOptions {
   double cross_validation_slack = 0.05;
   bool generalised_cross_validation = true;  // false: cross-validation alone
   SigmaRule sigma_rule = SigmaRule::kEvidence;
-  double discrepancy_target = 1.0;  // kDiscrepancy: χ² / n at most this
-  double uncertainty_floor = 1e-3;  // u_p at least this fraction of the channel's mean observation
+  // SigmaChoice::chi_squared: each patch's uncertainty at least this fraction of the channel's mean
+  // observation (a float photo's patches have none; the chart's tabulated reflectances are not exact).
+  double uncertainty_floor = 1e-3;
 };
 
 // How σ was chosen for one channel: per candidate the held-out patch RMS and the GCV score (both relative
@@ -85,9 +82,12 @@ struct SigmaChoice {
   std::vector<double> candidates;
   std::vector<double> held_out_rms;  // sqrt(mean over patches of the held-out e²) / mean observation
   std::vector<double> gcv_rms;       // sqrt(GCV) / mean observation; empty without GCV
-  std::vector<double> chi_squared;   // Σ_p (D_p f − P_p)² / u_p² / n of the NNLS fit (the discrepancy)
-  std::vector<double> evidence;      // −2 log marginal likelihood, minus its smallest over the candidates
-  int by_cross_validation = -1, by_gcv = -1, by_discrepancy = -1, by_evidence = -1;
+  // Σ_p (D_p f − P_p)² / u_p² / n of the NNLS fit on every used patch, u_p the patch's uncertainty
+  // (PatchSample::uncertainty over its irradiance, at least `uncertainty_floor` of the mean observation):
+  // about 1 or less where the curves explain the patches to within their noise and rounding.
+  std::vector<double> chi_squared;
+  std::vector<double> evidence;  // −2 log marginal likelihood, minus its smallest over the candidates
+  int by_cross_validation = -1, by_gcv = -1, by_evidence = -1;
   int chosen = -1;  // indices into candidates
 };
 
