@@ -100,9 +100,7 @@ ChartSamples sample_chart(const image::Map& photo, const Chart& chart, const std
   samples.points = points;
   samples.mask_fraction = options.mask_fraction;
   samples.saturation_level = options.saturation_level;
-  // Per patch and channel: the kept pixels' count, and every masked value (for the photo's step).
-  std::vector<int> kept_pixels;
-  std::array<std::vector<double>, 3> all_values;
+  std::vector<int> kept_pixels;  // per patch
   for (int r = 0; r < chart.rows; ++r)
     for (int c = 0; c < chart.columns; ++c) {
       PatchSample sample;
@@ -154,15 +152,22 @@ ChartSamples sample_chart(const image::Map& photo, const Chart& chart, const std
       for (int k = 0; k < 3; ++k) {
         sample.rgb[k] = sum[k] / kept;
         sample.spread[k] = std::sqrt(std::max(0.0, squares[k] / kept - sample.rgb[k] * sample.rgb[k]));
-        all_values[k].insert(all_values[k].end(), values[k].begin(), values[k].end());
       }
       samples.patches.push_back(sample);
       kept_pixels.push_back(kept);
     }
   // The uncertainty of each mean: the pixels' scatter over their count, and the rounding to the photo's
   // step (uniform over ±½ step: variance step² / 12), which a clean patch's pixels share and do not average.
+  // The step: the smallest gap between distinct values over the whole photo and its three channels (a
+  // chart's few patch values alone need not hold two neighbouring levels).
+  std::vector<double> photo_values;
+  photo_values.reserve(static_cast<std::size_t>(photo.width()) * photo.height() * 3);
+  for (int y = 0; y < photo.height(); ++y)
+    for (int x = 0; x < photo.width(); ++x)
+      for (int k = 0; k < 3; ++k)
+        photo_values.push_back(photo.at(x, y, k));
+  const double step = value_resolution(std::move(photo_values));
   for (int k = 0; k < 3; ++k) {
-    const double step = value_resolution(all_values[k]);
     for (std::size_t p = 0; p < samples.patches.size(); ++p) {
       PatchSample& sample = samples.patches[p];
       if (kept_pixels[p] <= 0) continue;

@@ -4,7 +4,11 @@
 
 #include <string>
 
+#include <cmath>
+
 #include "perfuse/base/error.h"
+#include "perfuse/capture/chart_simulation.h"
+#include "perfuse/spectral/light_spectrum.h"
 
 namespace perfuse::capture {
 namespace {
@@ -49,6 +53,36 @@ TEST(ChartSamples, CountsMustBeWholeNumbersInRange) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("\"patch\" must be a whole number"), std::string::npos) << e.what();
   }
+}
+
+// A clean 8-bit patch: every pixel the same value (spread 0), yet rounded by up to half a step, so its
+// uncertainty is the uniform distribution's step / √12 (1/255 here), not 0. Written and read back; samples
+// without the field are read with spread / √pixels.
+TEST(ChartSampling, UncertaintyOfACleanEightBitPatchIsItsRounding) {
+  const spectral::WavelengthGrid grid;
+  const Chart chart = read_chart("colorchecker24", grid);
+  spectral::CameraResponse filters;
+  for (int c = 0; c < 3; ++c) {
+    filters.curves[c] = spectral::Spectrum(grid);
+    for (int k = 0; k < grid.size(); ++k)
+      filters.curves[c][k] = std::exp(-0.5 * std::pow((grid.nm(k) - (600.0 - 70 * c)) / 40, 2));
+  }
+  ChartPhotoOptions options;
+  options.illumination_falloff = 0;
+  const ChartPhoto photo = simulate_chart_photo(chart, filters, options);
+  image::Map eight_bit = degrade_chart_photo(photo.image, {8});
+  eight_bit.at(0, 0, 0) = 0, eight_bit.at(1, 0, 0) = 1.0f / 255;  // two neighbouring levels, off the masks
+  const ChartSamples samples = sample_chart(eight_bit, chart, photo.corner_centres);
+  const double expected = 1.0 / 255 / std::sqrt(12.0);
+  for (const PatchSample& patch : samples.patches)
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_LT(patch.spread[c], 1e-6) << patch.name << " " << c;  // 0 but for the sum of squares
+      EXPECT_NEAR(patch.uncertainty[c], expected, 1e-7 * expected) << patch.name << " " << c;
+    }
+  const ChartSamples read = parse_samples_json(samples_json(samples), "samples.json");
+  EXPECT_DOUBLE_EQ(read.patches[5].uncertainty[1], samples.patches[5].uncertainty[1]);
+  const ChartSamples old = parse_samples_json(samples_text(), "samples.json");
+  EXPECT_NEAR(old.patches[0].uncertainty[0], 0.01 / std::sqrt(100.0), 1e-12);
 }
 
 }  // namespace

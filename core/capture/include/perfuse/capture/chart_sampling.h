@@ -30,8 +30,8 @@ struct PatchSample {
   std::array<double, 3> rgb{};     // robust mean, full scale = 1
   std::array<double, 3> spread{};  // standard deviation of the kept pixels
   // Standard uncertainty of rgb: sqrt(spread² / kept pixels + step² / 12), step the photo's quantisation
-  // step in that channel (the smallest gap between distinct values over every mask): a clean 8-bit patch
-  // has spread 0 but is still rounded by up to half a step (docs/calibration.md, "Choosing σ").
+  // step (the smallest gap between distinct values over the photo's R, G, B): a clean 8-bit patch has
+  // spread 0 but is still rounded by up to half a step (docs/calibration.md, "Choosing σ").
   std::array<double, 3> uncertainty{};
   int pixels = 0;            // pixels in the mask
   int saturated_pixels = 0;  // of those, at or above the saturation level in some channel
