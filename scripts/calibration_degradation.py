@@ -6,8 +6,8 @@ cameras (../shared/data/cameras/ampas, under CIE A).
     /usr/bin/python3 scripts/calibration_degradation.py --perfuse build/bin/perfuse [--out docs/calibration_degradation.png]
 
 Each camera: `perfuse evaluate calibration --draws 5` (ColorChecker 24, even light, 400:700:10, free ends
-R:long,B:short, sigma cross-validated), whose figures are the RMS of the recovered minus the true curve
-relative to the true peak, green peaks matched, per channel. The plot shows the worst channel per camera;
+R:long,B:short, sigma chosen by the default rule, the Bayesian evidence), whose figures are the RMS of the
+recovered minus the true curve relative to the true peak, green peaks matched, per channel. The plot shows the worst channel per camera;
 the script prints the table (markdown) of every condition. A measured camera whose curves are absent is
 skipped with a message (the analytic one is always there). Needs matplotlib (python3-matplotlib: `bash scripts/install_deps.sh --bench`).
 """

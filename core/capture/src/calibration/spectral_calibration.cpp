@@ -637,7 +637,7 @@ CalibrationResult calibrate_camera(const Chart& chart, const ChartSamples& sampl
   CalibrationResult result = calibrate_linear(chart, linearised(samples, estimate.gamma), options);
   // A fixed point, approached slowly (each pass removes about half of the bias): up to 12 passes, until γ
   // moves by less than 1e-4.
-  // The passes cross-validate σ only among the values the first pass chose; the last one fully.
+  // The passes choose σ only among the values the first pass chose; the last one among all candidates.
   CalibrationOptions passes = options;
   if (!options.sigma) {
     passes.sigma_candidates.assign(result.sigma.begin(), result.sigma.end());
