@@ -424,8 +424,9 @@ class AnalyticCameraDegraded : public ::testing::TestWithParam<int> {};
 
 // Issue 23's targets on the analytic camera under a 3150 K blackbody: 8 bit ≤ 7 %, JPEG q80 ≤ 8 % RMS of the
 // peak per channel, the truth its own curves. NOT MET YET, so disabled (run it with
-// --gtest_also_run_disabled_tests): blue measures 8.3 % (8 bit, σ 0.56) and 12.6 % (JPEG q80, σ 0.1), where a
-// σ of 0.056 would give about 4 % and 5 % (docs/calibration.md, "Not done yet").
+// --gtest_also_run_disabled_tests): with the evidence's σ blue measures 8.5 % (8 bit, σ 0.56) and 9.5 % (JPEG
+// q80, σ 1), where a σ of 0.056 would give about 4 % and 5 %: the smoothness prior, not the rule
+// (docs/calibration.md, "Under 8 bit and JPEG" and "Not done yet").
 TEST_P(AnalyticCameraDegraded, DISABLED_WithinTheTargets) {
   const testing::ScratchFolder folder;
   const WavelengthGrid grid;
