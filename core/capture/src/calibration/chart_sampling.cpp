@@ -100,6 +100,7 @@ ChartSamples sample_chart(const image::Map& photo, const Chart& chart, const std
   samples.points = points;
   samples.mask_fraction = options.mask_fraction;
   samples.saturation_level = options.saturation_level;
+  std::vector<int> kept_pixels;  // per patch
   for (int r = 0; r < chart.rows; ++r)
     for (int c = 0; c < chart.columns; ++c) {
       PatchSample sample;
@@ -111,6 +112,7 @@ ChartSamples sample_chart(const image::Map& photo, const Chart& chart, const std
       sample.pixels = static_cast<int>(pixels.size());
       if (pixels.empty()) {
         samples.patches.push_back(sample);
+        kept_pixels.push_back(0);
         continue;
       }
       std::array<std::vector<double>, 3> values;
@@ -152,7 +154,27 @@ ChartSamples sample_chart(const image::Map& photo, const Chart& chart, const std
         sample.spread[k] = std::sqrt(std::max(0.0, squares[k] / kept - sample.rgb[k] * sample.rgb[k]));
       }
       samples.patches.push_back(sample);
+      kept_pixels.push_back(kept);
     }
+  // The uncertainty of each mean: the pixels' scatter over their count, and the rounding to the photo's
+  // step (uniform over ±½ step: variance step² / 12), which a clean patch's pixels share and do not average.
+  // The step: the smallest gap between distinct values over the whole photo and its three channels (a
+  // chart's few patch values alone need not hold two neighbouring levels).
+  std::vector<double> photo_values;
+  photo_values.reserve(static_cast<std::size_t>(photo.width()) * photo.height() * 3);
+  for (int y = 0; y < photo.height(); ++y)
+    for (int x = 0; x < photo.width(); ++x)
+      for (int k = 0; k < 3; ++k)
+        photo_values.push_back(photo.at(x, y, k));
+  const double step = value_resolution(std::move(photo_values));
+  for (int k = 0; k < 3; ++k) {
+    for (std::size_t p = 0; p < samples.patches.size(); ++p) {
+      PatchSample& sample = samples.patches[p];
+      if (kept_pixels[p] <= 0) continue;
+      sample.uncertainty[k] =
+          std::sqrt(sample.spread[k] * sample.spread[k] / kept_pixels[p] + step * step / 12);
+    }
+  }
   return samples;
 }
 
@@ -219,6 +241,7 @@ std::string samples_json(const ChartSamples& samples) {
                               {"centre", {s.centre.x, s.centre.y}},
                               {"rgb", s.rgb},
                               {"spread", s.spread},
+                              {"uncertainty", s.uncertainty},
                               {"pixels", s.pixels},
                               {"saturated_pixels", s.saturated_pixels}});
   return out.dump(2) + "\n";
@@ -258,6 +281,13 @@ ChartSamples parse_samples_json(const std::string& text, const std::string& orig
       s.spread = patch.at("spread").get<std::array<double, 3>>();
       s.pixels = count(patch.at("pixels"), "pixels");
       s.saturated_pixels = count(patch.at("saturated_pixels"), "saturated_pixels");
+      // Absent in samples written before it: the scatter of the mean alone.
+      if (patch.contains("uncertainty")) {
+        s.uncertainty = patch.at("uncertainty").get<std::array<double, 3>>();
+      } else {
+        for (int k = 0; k < 3; ++k)
+          s.uncertainty[k] = s.pixels > 0 ? s.spread[k] / std::sqrt(static_cast<double>(s.pixels)) : 0.0;
+      }
       if (s.patch != static_cast<int>(samples.patches.size()))
         throw Error(ErrorCode::kInvalidArgument,
                     fmt::format("{}: patch {} is out of order (expected patch {})", origin, s.patch + 1,

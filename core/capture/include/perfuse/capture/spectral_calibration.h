@@ -36,9 +36,19 @@ enum class IlluminationModel {
   kSurface,
 };
 
+// How σ is chosen per channel when it is not given (docs/calibration.md, "Choosing σ").
+enum class SigmaRule {
+  // The larger of the choices of cross-validation over the patches and of GCV, each the largest σ within
+  // `cross_validation_slack` of its smallest score (the rule before issue 23's noise-aware choice).
+  kCrossValidationAndGcv,
+  // Bayesian evidence (default): the σ of the largest marginal likelihood of the patches under the Gaussian
+  // smoothness prior of Eq 3.10's penalty (without the sign constraint; the noise level profiled out).
+  kEvidence,
+};
+
 struct CalibrationOptions {
   spectral::WavelengthGrid grid;  // must be the chart's grid
-  std::optional<double> sigma;    // smoothness; unset: leave-patches-out cross-validation per channel
+  std::optional<double> sigma;    // smoothness; unset: chosen per channel by `sigma_rule`
   double alpha = 1.0;             // end clamping weight
   // free_ends[c][0 / 1]: channel c (R, G, B) is not clamped at the first / last wavelength. Default: the
   // thesis' choice, red free at the long end.
@@ -60,6 +70,10 @@ struct CalibrationOptions {
   int folds = 8;
   double cross_validation_slack = 0.05;
   bool generalised_cross_validation = true;  // false: cross-validation alone
+  SigmaRule sigma_rule = SigmaRule::kEvidence;
+  // SigmaChoice::chi_squared: each patch's uncertainty at least this fraction of the channel's mean
+  // observation (a float photo's patches have none; the chart's tabulated reflectances are not exact).
+  double uncertainty_floor = 1e-3;
 };
 
 // How σ was chosen for one channel: per candidate the held-out patch RMS and the GCV score (both relative
@@ -68,7 +82,13 @@ struct SigmaChoice {
   std::vector<double> candidates;
   std::vector<double> held_out_rms;  // sqrt(mean over patches of the held-out e²) / mean observation
   std::vector<double> gcv_rms;       // sqrt(GCV) / mean observation; empty without GCV
-  int by_cross_validation = -1, by_gcv = -1, chosen = -1;  // indices into candidates
+  // Σ_p (D_p f − P_p)² / u_p² / n of the NNLS fit on every used patch, u_p the patch's uncertainty
+  // (PatchSample::uncertainty over its irradiance, at least `uncertainty_floor` of the mean observation):
+  // about 1 or less where the curves explain the patches to within their noise and rounding.
+  std::vector<double> chi_squared;
+  std::vector<double> evidence;  // −2 log marginal likelihood, minus its smallest over the candidates
+  int by_cross_validation = -1, by_gcv = -1, by_evidence = -1;
+  int chosen = -1;  // indices into candidates
 };
 
 struct CalibrationResult {
