@@ -147,8 +147,8 @@ Run add_calibrate(CLI::App& app) {
   verb->add_option("--out", options->out, "camera.json (or .csv: wavelength_nm,R,G,B)")->required();
   verb->add_option("--wavelengths", options->wavelengths, "FIRST:LAST:STEP in nm")->capture_default_str();
   verb->add_option("--sigma", options->sigma,
-                   "Smoothness (default: per channel, the larger of the choices of 8-fold cross-validation "
-                   "over the patches and GCV)");
+                   "Smoothness (default: per channel, the σ of largest Bayesian evidence given the patches, "
+                   "docs/calibration.md \"Choosing σ\"; give one, e.g. 0.01, under a spiky LED light)");
   verb->add_option("--alpha", options->alpha, "End clamping weight")->capture_default_str();
   verb->add_option("--free-ends", options->free_ends, "Unclamped ends, e.g. R:long,B:short ('' for none)")
       ->capture_default_str();

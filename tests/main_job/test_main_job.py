@@ -31,14 +31,14 @@ def test_main_job_runs_and_its_errors_are_the_documented_ones(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     errors = summary["ground_truth_errors"]
     # README, "Ground-truth errors" (the figures of one run; the bounds leave room for the noise seeds).
-    # The worst channel is R: 22 % since the σ choice by cross-validation and GCV (docs/calibration.md,
-    # "Choosing σ"; it was 14 % with cross-validation alone, while G and B went from 9 / 6 % to 3.5 / 2.8 %).
-    assert max(errors["calibration_curve_rms_relative"].values()) < 0.25
+    # The worst channel is R: 2.9 % since σ is chosen by the Bayesian evidence (docs/calibration.md,
+    # "Choosing σ"; it was 22 % with cross-validation and GCV, 14 % with cross-validation alone).
+    assert max(errors["calibration_curve_rms_relative"].values()) < 0.06
     assert errors["inversion_melanin_relative"]["median"] < 0.05
     assert errors["inversion_haemoglobin_relative"]["median"] < 0.15
     noiseless = errors["inversion_without_sensor_noise"]
-    # Noise-free, the calibration's error is what remains: 0.55 % (melanin), 1.2 % (haemoglobin, R's 22 %).
-    assert noiseless["melanin_median"] < 0.01 and noiseless["haemoglobin_median"] < 0.02
+    # Noise-free, the calibration's error is what remains: 0.15 % (melanin), 0.24 % (haemoglobin).
+    assert noiseless["melanin_median"] < 0.005 and noiseless["haemoglobin_median"] < 0.006
     beta = errors["beta_absolute"]
     assert beta["median"] < 0.003 and beta["median"] < 0.2 * beta["truth_median_magnitude"]
     assert beta["share_of_face"] > 0.35
