@@ -108,7 +108,7 @@ target_link_libraries(perfuse_core
           nlohmann_json::nlohmann_json ${OPENSUBDIV_OSDCPU_LIBRARY})
 target_compile_options(perfuse_core PRIVATE -Wall -Wextra)
 
-add_library(perfuse SHARED c_api/perfuse_c.cpp c_api/perfuse_c_color.cpp)
+add_library(perfuse SHARED c_api/perfuse_c.cpp c_api/perfuse_c_sequence.cpp c_api/perfuse_c_color.cpp)
 add_library(perfuse::perfuse ALIAS perfuse)
 set_target_properties(perfuse PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
@@ -131,7 +131,7 @@ if(NOT PERFUSE_TINYEXR_INCLUDE_DIR OR NOT PERFUSE_ZLIB_STATIC)
                       "(libz.a, Debian package zlib1g-dev): ${PERFUSE_INSTALL_HINT}")
 endif()
 add_library(perfuse_runtime SHARED ${PERFUSE_RUNTIME_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/generated/version.cpp
-                                   c_api/perfuse_c.cpp)
+                                   c_api/perfuse_c.cpp c_api/perfuse_c_sequence.cpp)
 add_library(perfuse::runtime ALIAS perfuse_runtime)
 set_target_properties(perfuse_runtime PROPERTIES
   EXPORT_NAME runtime VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}

@@ -1,5 +1,6 @@
 // Internal to core/c_api: the handles and the error plumbing that the C ABI's translation units share
-// (perfuse_c.cpp, in libperfuse and the host runtime; perfuse_c_color.cpp, in libperfuse only).
+// (perfuse_c.cpp and perfuse_c_sequence.cpp, in libperfuse and the host runtime; perfuse_c_color.cpp, in
+// libperfuse only).
 #pragma once
 
 #include <atomic>

@@ -7,7 +7,7 @@
  *   thread-local last error (code and a one-line message naming the file, channel or parameter) that
  *   perfuse_last_error_message() returns, and calls the error callback if one is set.
  * - No C++ exception ever crosses this boundary.
- * - Strings are UTF-8, NUL-terminated. Returned strings are owned by the library: a handle's strings
+ * - Strings are UTF-8, NUL-terminated. Returned strings and arrays are owned by the library: a handle's
  *   live as long as the handle, others until the next call on the same thread.
  * - Maps are planar float32: channel c, row y, column x is data[(c * height + y) * width + x].
  *
@@ -16,7 +16,7 @@
  * host (Blender, Maya, Houdini) loads into its own process: everything here except the colour functions,
  * needing only the C library, libm and the loader (OpenEXR files through a compiled-in reader and writer,
  * std::thread workers, libstdc++ linked in), so it never meets the host's own OpenImageIO, OpenColorIO or
- * oneTBB. docs/hosts_runtime.md says what each holds.
+ * oneTBB. docs/host_runtime.md says what each holds.
  */
 #ifndef PERFUSE_H
 #define PERFUSE_H
@@ -191,6 +191,59 @@ PERFUSE_API PerfuseError perfuse_divergence_per_texel(PerfuseDivergence divergen
  * "haemoglobin" with the neutral's tags (as `perfuse geo eval`). */
 PERFUSE_API PerfuseError perfuse_geometric_haemoglobin(PerfuseMap neutral, PerfuseMap beta,
                                                        PerfuseMap divergence, PerfuseMap* out_map);
+
+/* ---- frame sequences (perfuse/base/frame_list.h, perfuse/base/sequence.h; docs/host_runtime.md) ----
+ * The conventions every per-frame tool shares, one meaning each, so that a host's bake, the farm and the
+ * CLI read a frame list, a frame-path pattern and a rerun alike. `option` is the option or parameter named
+ * in error messages (NULL: "--frames" for a frame list, "path" for a pattern). */
+
+/* The frames of a frame list, in the order written (a frame listed twice is there twice): "7", "1-150",
+ * "1-150x2" (every second frame; also "1-150:2"), "1,3,5-9"; white space allowed around each item.
+ * Negative frames ("-5--1") only where allow_negative is non-zero. *out_frames points at *out_count frames
+ * (valid until the next call on this thread). An item that is not N, A-B or A-BxSTEP, an empty range, a step
+ * below 1, a negative frame where not allowed, an empty list or more than 10,000,000 frames is
+ * INVALID_ARGUMENT naming the option, the whole text and the item at fault. */
+PERFUSE_API PerfuseError perfuse_frame_list(const char* text, const char* option, int allow_negative,
+                                            const int** out_frames, int* out_count);
+/* The frame tokens of a path: %d, %0Nd (zero-padded to N = 1 ... 9 digits), a run of N '#' (zero-padded to N;
+ * a single # as %d), $F and $FN (Houdini; "$F" before a letter is not a token); %% is a literal %.
+ * *out_tokens: how many (0: the path is one file, used as written); *out_digits: the first token's zero
+ * padding (0: none). Either may be NULL. A token Perfuse does not read (%4d, %00d, $F0, $F12) is
+ * INVALID_ARGUMENT naming the option, the path and what to write instead. */
+PERFUSE_API PerfuseError perfuse_frame_pattern(const char* pattern, const char* option, int* out_tokens,
+                                               int* out_digits);
+/* The path of `frame`: every token of `pattern` replaced by the frame with that token's padding, the sign
+ * before the zeros (-7 with %04d: "-007"); a path without a token as written. *out_path is valid until the
+ * next call on this thread. Errors as perfuse_frame_pattern. */
+PERFUSE_API PerfuseError perfuse_frame_path(const char* pattern, int frame, const char* option,
+                                            const char** out_path);
+/* `frame` with at least `digits` (0 ... 9) digits, zero-padded, the sign first (-7, 4: "-007"; 0: as it is),
+ * for names a tool builds itself ("frame_0007.exr"); *out_text valid until the next call on this thread. */
+PERFUSE_API PerfuseError perfuse_padded_frame(int frame, int digits, const char** out_text);
+
+typedef enum PerfuseExistingOutput {
+  PERFUSE_EXISTING_REFUSE = 0,    /* an output that exists is an error (nothing is replaced unasked) */
+  PERFUSE_EXISTING_OVERWRITE = 1, /* replaced (atomically, by the writer) */
+  PERFUSE_EXISTING_SKIP = 2       /* a frame whose outputs all exist is left as it is */
+} PerfuseExistingOutput;
+
+typedef enum PerfuseFrameAction { PERFUSE_FRAME_WRITE = 0, PERFUSE_FRAME_SKIP = 1 } PerfuseFrameAction;
+
+/* What to do with each frame of a batch, decided before anything is written: frame i (frames[i], i <
+ * frame_count) writes output_counts[i] files, whose paths follow one another in `outputs` (the sum of
+ * output_counts entries). Into out_actions (frame_count PerfuseFrameAction values, the caller's array):
+ *   REFUSE     an output of any frame that exists is FILE_WRITE "PATH already exists (and N more outputs of
+ *              this run): pass OVERWRITE to replace it[ or SKIP to keep it]", naming the first;
+ *   OVERWRITE  every frame is WRITE;
+ *   SKIP       a frame whose outputs all exist is SKIP; one with only some (an interrupted run) is WRITE,
+ *              whole; a frame with no outputs is WRITE.
+ * Every output of a frame to write must go into a folder that exists (FILE_WRITE naming both otherwise).
+ * overwrite_hint and skip_hint are how the refusal names the ways out: NULL for the CLI's "--overwrite",
+ * and for no skip offered. */
+PERFUSE_API PerfuseError perfuse_sequence_plan(const int* frames, int frame_count, const int* output_counts,
+                                               const char* const* outputs, PerfuseExistingOutput existing,
+                                               const char* overwrite_hint, const char* skip_hint,
+                                               int* out_actions);
 
 #ifdef __cplusplus
 }

@@ -1,7 +1,7 @@
 """The ctypes declarations of every symbol in core/c_api/perfuse.h: the only module that knows them.
 
-C types: enums (PerfuseError, PerfusePixelType) are c_int; PerfuseMap is c_void_p (a handle, as an int
-or None); strings are c_char_p (bytes in, bytes or None out); `const char* const*` is
+C types: enums (PerfuseError, PerfusePixelType, PerfuseExistingOutput, PerfuseFrameAction) are c_int;
+PerfuseMap is c_void_p (a handle, as an int or None); strings are c_char_p (bytes in, bytes or None out); `const char* const*` is
 POINTER(c_char_p); `float*` pixels are c_void_p so the address can be handed to numpy.
 """
 
@@ -76,6 +76,13 @@ SIGNATURES = {
                                                   c_int, c_int, c_int]),
     "perfuse_divergence_per_texel": (Status, [DivergenceHandle, POINTER(c_float), c_int, POINTER(MapHandle)]),
     "perfuse_geometric_haemoglobin": (Status, [MapHandle, MapHandle, MapHandle, POINTER(MapHandle)]),
+    # frame sequences
+    "perfuse_frame_list": (Status, [c_char_p, c_char_p, c_int, POINTER(POINTER(c_int)), POINTER(c_int)]),
+    "perfuse_frame_pattern": (Status, [c_char_p, c_char_p, POINTER(c_int), POINTER(c_int)]),
+    "perfuse_frame_path": (Status, [c_char_p, c_int, c_char_p, POINTER(c_char_p)]),
+    "perfuse_padded_frame": (Status, [c_int, c_int, POINTER(c_char_p)]),
+    "perfuse_sequence_plan": (Status, [POINTER(c_int), c_int, POINTER(c_int), NameArray, c_int, c_char_p, c_char_p,
+                                       POINTER(c_int)]),
 }
 
 # In libperfuse.so only: the host runtime (libperfuse_runtime.so, docs/host_runtime.md) leaves colour to

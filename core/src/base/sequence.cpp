@@ -184,9 +184,9 @@ void check_folder(const fs::path& output) {
   throw Error(
       ErrorCode::kFileWrite,
       fmt::format(
-          "{} already exists{}: pass --overwrite to replace it{}", first.string(),
+          "{} already exists{}: pass {} to replace it{}", first.string(),
           more == 0 ? "" : fmt::format(" (and {} more output{} of this run)", more, more == 1 ? "" : "s"),
-          policy.offers_skip ? " or --skip-existing to keep it" : ""));
+          policy.overwrite_flag, policy.offers_skip ? " or " + policy.skip_flag + " to keep it" : ""));
 }
 
 // The first existing output is named; the others are counted.

@@ -168,6 +168,12 @@ TEST_F(OutputPolicyTest, RefusesAnExistingOutputNamingItAndOverwrite) {
             existing.string() +
                 " already exists (and 2 more outputs of this run): pass --overwrite to replace it or "
                 "--skip-existing to keep it");
+  // A host names its own ways out (perfuse.host.bake_sequence's existing="overwrite" / "skip").
+  batch.overwrite_flag = "existing=\"overwrite\"";
+  batch.skip_flag = "existing=\"skip\"";
+  EXPECT_EQ(error_of([&] { check_outputs({existing}, batch); }, ErrorCode::kFileWrite),
+            existing.string() +
+                " already exists: pass existing=\"overwrite\" to replace it or existing=\"skip\" to keep it");
   // A folder is an output too (a rig).
   fs::create_directory(folder_ / "face.perfuse");
   EXPECT_TRUE(contains(

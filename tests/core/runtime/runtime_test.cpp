@@ -20,6 +20,8 @@
 #include "../scratch_folder.h"
 #include "perfuse.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/frame_list.h"
+#include "perfuse/base/sequence.h"
 #include "perfuse/geometry/bake_vertex_values.h"
 #include "perfuse/geometry/divergence_haemoglobin.h"
 #include "perfuse/geometry/mesh.h"
@@ -140,12 +142,26 @@ TEST(HostRuntime, LeavesOutOnlyTheColourFunctions) {
   ASSERT_TRUE(rt.loaded());
   EXPECT_EQ(rt.symbol("perfuse_color_transform"), nullptr);
   EXPECT_EQ(rt.symbol("perfuse_color_space_names"), nullptr);
-  for (const char* name :
-       {"perfuse_rig_load", "perfuse_rig_evaluate", "perfuse_rig_evaluate_output", "perfuse_rig_map",
-        "perfuse_rig_evaluate_states", "perfuse_rig_state_count", "perfuse_rig_state_name",
-        "perfuse_geometric_haemoglobin", "perfuse_rig_wheel_weights", "perfuse_divergence_create",
-        "perfuse_divergence_per_vertex", "perfuse_divergence_set_uv_layout", "perfuse_divergence_per_texel",
-        "perfuse_map_load", "perfuse_map_save"}) {
+  for (const char* name : {"perfuse_rig_load",
+                           "perfuse_rig_evaluate",
+                           "perfuse_rig_evaluate_output",
+                           "perfuse_rig_map",
+                           "perfuse_rig_evaluate_states",
+                           "perfuse_rig_state_count",
+                           "perfuse_rig_state_name",
+                           "perfuse_geometric_haemoglobin",
+                           "perfuse_rig_wheel_weights",
+                           "perfuse_divergence_create",
+                           "perfuse_divergence_per_vertex",
+                           "perfuse_divergence_set_uv_layout",
+                           "perfuse_divergence_per_texel",
+                           "perfuse_map_load",
+                           "perfuse_map_save",
+                           "perfuse_frame_list",
+                           "perfuse_frame_pattern",
+                           "perfuse_frame_path",
+                           "perfuse_padded_frame",
+                           "perfuse_sequence_plan"}) {
     EXPECT_NE(rt.symbol(name), nullptr) << name;
   }
   EXPECT_STREQ(RT(rt, perfuse_version_string)(), PERFUSE_VERSION_STRING);
@@ -517,6 +533,57 @@ TEST(HostRuntime, DivergencePerVertexAndPerTexelEqualTheCore) {
             PERFUSE_ERROR_INVALID_ARGUMENT);
   EXPECT_NE(rt.last_error().find("corner"), std::string::npos) << rt.last_error();
   RT(rt, perfuse_divergence_release)(divergence);
+}
+
+// The sequence layer in a host's process: the runtime's frame lists, paths and plans are the core's.
+TEST(HostRuntime, FrameSequencesEqualTheCore) {
+  Runtime rt;
+  ASSERT_TRUE(rt.loaded());
+  for (const char* text : {"1-150x2", "1,3,5-9", "-5--1", "1001-1100:7", "5-2", "1-10x0", "a"}) {
+    const int* frames = nullptr;
+    int count = 0;
+    const PerfuseError status = RT(rt, perfuse_frame_list)(text, nullptr, 1, &frames, &count);
+    perfuse::FrameListOptions options;
+    options.allow_negative = true;
+    try {
+      const std::vector<int> core = perfuse::parse_frame_list(text, options);
+      ASSERT_EQ(status, PERFUSE_OK) << text << ": " << rt.last_error();
+      EXPECT_EQ(std::vector<int>(frames, frames + count), core) << text;
+    } catch (const perfuse::Error& error) {
+      EXPECT_EQ(status, static_cast<PerfuseError>(error.code())) << text;
+      EXPECT_EQ(rt.last_error(), error.what()) << text;
+    }
+  }
+  for (const char* pattern :
+       {"H.%04d.exr", "f####/m_#.ply", "$HIP/d.$F4.exr", "100%%/%d", "plain.exr", "%4d"}) {
+    for (const int frame : {-7, 0, 42, 123456}) {
+      const char* path = nullptr;
+      const PerfuseError status = RT(rt, perfuse_frame_path)(pattern, frame, "--out", &path);
+      try {
+        const std::string core = perfuse::parse_frame_pattern(pattern, "--out").path(frame);
+        ASSERT_EQ(status, PERFUSE_OK) << pattern << ": " << rt.last_error();
+        EXPECT_EQ(std::string(path), core) << pattern;
+      } catch (const perfuse::Error& error) {
+        EXPECT_EQ(status, static_cast<PerfuseError>(error.code())) << pattern;
+        EXPECT_EQ(rt.last_error(), error.what()) << pattern;
+      }
+    }
+  }
+  perfuse::testing::ScratchFolder scratch;
+  std::ofstream(scratch / "H.0001.exr") << "x";
+  const std::string there = (scratch / "H.0001.exr").string(), absent = (scratch / "H.0002.exr").string();
+  const int frames[] = {1, 2}, counts[] = {1, 1};
+  const char* outputs[] = {there.c_str(), absent.c_str()};
+  int actions[2] = {-1, -1};
+  ASSERT_EQ(RT(rt, perfuse_sequence_plan)(frames, 2, counts, outputs, PERFUSE_EXISTING_SKIP, nullptr, nullptr,
+                                          actions),
+            PERFUSE_OK);
+  EXPECT_EQ(actions[0], PERFUSE_FRAME_SKIP);
+  EXPECT_EQ(actions[1], PERFUSE_FRAME_WRITE);
+  EXPECT_EQ(RT(rt, perfuse_sequence_plan)(frames, 2, counts, outputs, PERFUSE_EXISTING_REFUSE, nullptr,
+                                          nullptr, actions),
+            PERFUSE_ERROR_FILE_WRITE);
+  EXPECT_EQ(rt.last_error(), there + " already exists: pass --overwrite to replace it");
 }
 
 }  // namespace

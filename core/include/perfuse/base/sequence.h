@@ -76,6 +76,10 @@ enum class ExistingOutput {
 struct OutputPolicy {
   ExistingOutput existing = ExistingOutput::kRefuse;
   bool offers_skip = false;  // the verb has --skip-existing (named in the refusal)
+  // How the refusal names the ways out: the CLI's flags, or a host's own words (the C API's hints,
+  // e.g. existing="overwrite" in perfuse.host.bake_sequence).
+  std::string overwrite_flag = "--overwrite";
+  std::string skip_flag = "--skip-existing";
 
   // From a verb's flags. Both flags: Error(kInvalidArgument) "--overwrite and --skip-existing exclude
   // each other".
@@ -84,7 +88,8 @@ struct OutputPolicy {
 
 // The outputs of a single run (one call, every file it will write, folders included), checked before
 // the long part: under kRefuse, an output that exists is Error(kFileWrite) "PATH already exists (and N
-// more outputs of this run): pass --overwrite to replace it[, --skip-existing to keep it]". Every output
+// more outputs of this run): pass --overwrite to replace it[ or --skip-existing to keep it]" (the policy's
+// overwrite_flag and skip_flag). Every output
 // must also be writable: its folder exists and is a folder (Error(kFileWrite) naming both otherwise).
 // Under kSkip an existing output is not an error (the caller skips it).
 void check_outputs(const std::vector<std::filesystem::path>& outputs, const OutputPolicy& policy);
