@@ -50,7 +50,7 @@ def same_bytes(folder_a, pattern_a, folder_b, pattern_b, frames):
 def test_frames_and_chunks():
     assert farm.parse_frames("1-5,3,9-10") == [1, 2, 3, 4, 5, 9, 10]
     assert farm.chunks([1, 2, 3, 4, 5, 9, 10], 2) == [(1, 2), (3, 4), (5, 5), (9, 10)]
-    with pytest.raises(farm.FarmError, match="comes after"):
+    with pytest.raises(farm.FarmError, match="empty range"):
         farm.parse_frames("9-3")
     # Refused before any scheduler is reached: a retry must never rewrite a finished frame.
     with pytest.raises(farm.FarmError, match="--overwrite contradicts"):

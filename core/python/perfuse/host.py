@@ -20,7 +20,8 @@ DESIGN "Hosts": the adapters are thin; what they have in common lives in this mo
 - Wheel: the spokes of a rig, its barycentric wheel weights (the core's wheel_weights.h, mirrored), and
   the same function as one side-effect-free arithmetic expression per expression (for host drivers).
 
-- Bake: weights per frame → one EXR per output and frame through the core; skip-existing, atomic
+- Bake: weights per frame → one EXR per output and frame through the core; the frame pattern and the
+  skip / overwrite / error decision are the core's sequence layer's (perfuse.sequence); atomic
   (Map.save writes beside, then renames), progress callback.
 """
 
@@ -575,7 +576,8 @@ def wheel_expression(spokes, name, x="x", y="y", digits=15):
 # ---------------------------------------------------------------------------------------------------------
 # Bake
 
-BAKE_PATTERN = "{output}.{frame:04d}.exr"
+BAKE_PATTERN = "{output}.%04d.exr"  # {output} the output's name; the frame as perfuse.sequence reads it
+EXISTING_POLICIES = {"skip": "skip", "overwrite": "overwrite", "error": "refuse"}  # bake_sequence's words
 
 
 @dataclass
@@ -586,7 +588,11 @@ class BakeReport:
 
 
 def bake_path(folder, output, frame, pattern=BAKE_PATTERN):
-    return Path(folder) / pattern.format(output=output, frame=frame)
+    """folder / pattern with {output} filled in and the frame put in by perfuse.sequence.frame_path (its
+    tokens: %04d, ####, $F4; see perfuse/base/sequence.h)."""
+    from . import sequence
+
+    return Path(folder) / sequence.frame_path(pattern.format(output=output), frame, "pattern")
 
 
 def evaluate_output(rig, output, weights):
@@ -612,33 +618,39 @@ def bake_sequence(rig, frames, weights_at, folder, outputs=("haemoglobin",), exi
     """Writes `outputs` for each frame: weights_at(frame) → {expression: raw weight} → the core's
     evaluation → bake_path(folder, output, frame), each written atomically by the core.
 
-    existing: "skip" leaves a file that is already there (and does not evaluate that frame's output),
-    "overwrite" replaces it, "error" raises FileExistsError before anything is written.
+    existing, decided for the whole range before anything is written (perfuse.sequence.plan, the core's
+    rule): "skip" leaves a frame whose outputs are all there (and does not evaluate it; a frame with only
+    some of them, an interrupted one, is written again, whole), "overwrite" replaces them, "error" raises
+    FileExistsError (perfuse.sequence.OutputExistsError) naming the first that exists.
     progress(done, total, path): called after each file; returning False cancels (report.cancelled).
     Returns a BakeReport."""
-    if existing not in ("skip", "overwrite", "error"):
+    from . import sequence
+
+    if existing not in EXISTING_POLICIES:
         raise ValueError(f"existing must be skip, overwrite or error, not {existing!r}")
     frames = list(frames)
     folder = Path(folder)
-    jobs = [(frame, output, bake_path(folder, output, frame, pattern)) for frame in frames for output in outputs]
-    if existing == "error":
-        present = [str(path) for _, _, path in jobs if path.exists()]
-        if present:
-            raise FileExistsError(f"bake: {len(present)} output file(s) exist already, e.g. {present[0]} "
-                                  f"(choose skip or overwrite)")
-    folder.mkdir(parents=True, exist_ok=True)
+    paths = {frame: [bake_path(folder, output, frame, pattern) for output in outputs] for frame in frames}
+    every = [path for frame in frames for path in paths[frame]]
+    if len(set(every)) < len(every):
+        raise ValueError(f"bake: pattern {pattern!r} gives two outputs one path: put {{output}} and a frame "
+                         f"token (%04d, ####, $F4) in it")
+    for parent in sorted({path.parent for path in every}):
+        parent.mkdir(parents=True, exist_ok=True)
+    actions = sequence.plan([(frame, paths[frame]) for frame in frames], EXISTING_POLICIES[existing],
+                            overwrite_hint='existing="overwrite"', skip_hint='existing="skip"')
     report = BakeReport()
-    weights_cache = {}
-    for done, (frame, output, path) in enumerate(jobs, 1):
-        if existing == "skip" and path.exists():
-            report.skipped.append(path)
-        else:
-            if frame not in weights_cache:
-                weights_cache = {frame: dict(weights_at(frame))}
-            result = evaluate_output(rig, output, weights_cache[frame])
-            result.save(os.fspath(path), pixel_type)
-            report.written.append(path)
-        if progress is not None and progress(done, len(jobs), path) is False:
-            report.cancelled = True
-            break
+    done, total = 0, len(frames) * len(outputs)
+    for frame, action in zip(frames, actions):
+        weights = dict(weights_at(frame)) if action == "write" else None
+        for output, path in zip(outputs, paths[frame]):
+            if action == "skip":
+                report.skipped.append(path)
+            else:
+                evaluate_output(rig, output, weights).save(os.fspath(path), pixel_type)
+                report.written.append(path)
+            done += 1
+            if progress is not None and progress(done, total, path) is False:
+                report.cancelled = True
+                return report
     return report

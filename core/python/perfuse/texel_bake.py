@@ -6,10 +6,12 @@ binding (the host runtime, or the numpy path), not by a `perfuse` command the wo
 
     from perfuse.texel_bake import HostMesh, bake_divergence
     rest = HostMesh(positions, face_sizes, face_vertices, uvs, face_uvs)
-    written, skipped = bake_divergence(rest, frames, positions_at, lambda f: f"div.{f:04d}.exr", size=2048)
+    written, skipped = bake_divergence(rest, frames, positions_at,
+                                       lambda f: sequence.frame_path("div.%04d.exr", f), size=2048)
 
-Every map is written atomically (beside, then renamed); a map already there is left alone unless
-overwrite=True, so an interrupted bake resumes where it stopped.
+Every map is written atomically (beside, then renamed); a frame whose maps are all there is left alone
+unless overwrite=True, so an interrupted bake resumes where it stopped (the decision is the core's sequence
+layer's, perfuse.sequence.plan: a frame with only some of its maps is written again, whole).
 """
 
 from dataclasses import dataclass
@@ -58,10 +60,12 @@ def bake_divergence(rest, frames, positions_at, divergence_path, size=None, rig=
     rest: HostMesh with UVs. positions_at(frame) -> (V, 3) positions (the host evaluates its deformed mesh
     at that frame; only called for frames with something to write). size: texels per side, or (width,
     height); default the rig's size, else DEFAULT_SIZE. rig: a perfuse.Rig (needed for the geometric haemoglobin).
+    overwrite: replace maps that exist; else a frame whose maps are all there is skipped (perfuse.sequence.plan).
     progress(done, total): return False to stop. Returns (written, skipped) lists of Paths. Errors
     (ValueError, perfuse.PerfuseError) name the frame and what was expected; nothing half-written stays.
     """
     import perfuse
+    from perfuse import sequence
 
     if rest.uvs is None or rest.face_uvs is None or not len(rest.uvs):
         raise ValueError("the rest mesh has no UVs: a texel-space bake needs a UV set")
@@ -81,14 +85,19 @@ def bake_divergence(rest, frames, positions_at, divergence_path, size=None, rig=
                          f"{neutral.width} x {neutral.height}")
     divergence = perfuse.Divergence(rest.positions, rest.face_sizes, rest.face_vertices)
     frames = list(frames)
-    written, skipped = [], []
-    for done, frame in enumerate(frames, 1):
-        targets = [_exr(divergence_path(frame), "divergence map")]
+    targets = {}
+    for frame in frames:
+        targets[frame] = [_exr(divergence_path(frame), "divergence map")]
         if geometric_path is not None:
-            targets.append(_exr(geometric_path(frame), "geometric haemoglobin map"))
-        todo = [t for t in targets if overwrite or not t.exists()]
-        skipped += [t for t in targets if t not in todo]
-        if todo:
+            targets[frame].append(_exr(geometric_path(frame), "geometric haemoglobin map"))
+    for parent in sorted({target.parent for frame in frames for target in targets[frame]}):
+        parent.mkdir(parents=True, exist_ok=True)
+    actions = sequence.plan([(frame, targets[frame]) for frame in frames], "overwrite" if overwrite else "skip")
+    written, skipped = [], []
+    for done, (frame, action) in enumerate(zip(frames, actions), 1):
+        if action == "skip":
+            skipped += targets[frame]
+        else:
             positions = numpy.asarray(positions_at(frame), dtype=numpy.float32).reshape(-1, 3)
             if positions.shape != rest.positions.shape:
                 raise ValueError(f"frame {frame}: the mesh has {len(positions)} vertices, the rest mesh "
@@ -97,13 +106,11 @@ def bake_divergence(rest, frames, positions_at, divergence_path, size=None, rig=
                 texels = divergence.per_texel(positions, rest.uvs, rest.face_uvs, (width, height))
             except (perfuse.PerfuseError, ValueError) as error:
                 raise type(error)(f"frame {frame}: {error}") from None
-            for target in todo:
-                target.parent.mkdir(parents=True, exist_ok=True)
-                if target == targets[0]:
-                    texels.save(str(target))
-                else:
-                    perfuse.geometric_haemoglobin(neutral, beta_map, texels).save(str(target))
-                written.append(target)
+            texels.save(str(targets[frame][0]))
+            written.append(targets[frame][0])
+            if geometric_path is not None:
+                perfuse.geometric_haemoglobin(neutral, beta_map, texels).save(str(targets[frame][1]))
+                written.append(targets[frame][1])
         if progress is not None and progress(done, len(frames)) is False:
             break
     return written, skipped

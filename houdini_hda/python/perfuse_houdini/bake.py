@@ -10,18 +10,20 @@ atomically; maps already there are left alone unless overwrite is asked.
     hython -m perfuse_houdini.bake --hip shot.hip --node /obj/face/perfuse_divergence1 \\
         --frames 1001-1100 --out '$HIP/perfuse/divergence.$F4.exr'
 
+(--frames is a frame list as every Perfuse tool reads it, "1001-1100x2,1200" too; $F4, #### and %04d in
+--out mean what they mean to the CLI and the farm: perfuse.sequence)
+
 (a TOP Python Script / Generic Generator or a ROP Shell can run exactly this line), or the node's Bake
 button, which uses its Divergence Maps, Frame Range, Rig Folder and Beta Map parameters.
 """
 
 import argparse
-import re
 import sys
 
 import hou
 import numpy
 
-from perfuse import texel_bake
+from perfuse import sequence, texel_bake
 from perfuse.texel_bake import HostMesh
 
 
@@ -29,9 +31,11 @@ class BakeError(RuntimeError):
     pass
 
 
-def frame_path(pattern, frame):
-    """`pattern` with its variables ($HIP, $F, $F4, ...) expanded at `frame` (hou.expandStringAtFrame)."""
-    return hou.expandStringAtFrame(pattern, float(frame))
+def frame_path(pattern, frame, option="--out"):
+    """`pattern` at `frame`: its frame tokens ($F, $F4, and also ####, %04d) put in by the core's sequence
+    layer (perfuse.sequence.frame_path: one meaning each, as the CLI and the farm read them), then Houdini's
+    other variables ($HIP, $JOB, ${F}, $FF, ...) expanded at that frame (hou.expandStringAtFrame)."""
+    return hou.expandStringAtFrame(sequence.frame_path(pattern, int(frame), option), float(frame))
 
 
 def positions_of(geometry):
@@ -90,13 +94,17 @@ def bake(node_path, frames, pattern, size=None, rig=None, beta=None, geometric_p
         raise BakeError("a β map needs a pattern for the geometric haemoglobin maps")
     geometric = bool(geometric_pattern) and (bool(beta) or (loaded is not None and
                                                              "beta" in loaded.manifest.get("maps", {})))
+    frames = list(frames)
     try:
+        for option, text in (("--out", pattern), ("--geometric-out", geometric_pattern if geometric else None)):
+            if text is not None:
+                sequence.frame_paths(text, frames, option)  # a token Perfuse does not read, or none for frames
         return texel_bake.bake_divergence(
             mesh_arrays(rest.geometry(), f"{rest.path()} (the rest face)"), frames,
             lambda frame: positions_of(deformed.geometryAtFrame(float(frame))),
             lambda frame: frame_path(pattern, frame), size=size, rig=loaded, beta=beta,
-            geometric_path=(lambda frame: frame_path(geometric_pattern, frame)) if geometric else None,
-            overwrite=overwrite, progress=progress)
+            geometric_path=(lambda frame: frame_path(geometric_pattern, frame, "--geometric-out")) if geometric
+            else None, overwrite=overwrite, progress=progress)
     except (perfuse.PerfuseError, ValueError, OSError) as error:
         raise BakeError(str(error)) from None
 
@@ -120,21 +128,20 @@ def bake_node(node):
 
 
 def parse_frames(text):
-    match = re.fullmatch(r"(-?\d+)(?:-(-?\d+))?", text.strip())
-    if not match:
-        raise argparse.ArgumentTypeError(f"--frames takes START-END or one frame, not {text!r}")
-    start = int(match.group(1))
-    end = int(match.group(2)) if match.group(2) else start
-    if end < start:
-        raise argparse.ArgumentTypeError(f"--frames {text}: the end is before the start")
-    return range(start, end + 1)
+    """--frames: a frame list as every Perfuse tool reads it (perfuse.sequence.parse_frame_list: "1001-1100",
+    "1-10x2,20", "7"; negative frames allowed, as Houdini's timeline has them)."""
+    try:
+        return sequence.parse_frame_list(text, "--frames", allow_negative=True)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="hython -m perfuse_houdini.bake", description=__doc__.split("\n\n")[0])
     parser.add_argument("--hip", help="scene to load first")
     parser.add_argument("--node", required=True, help="the Perfuse Divergence SOP, e.g. /obj/face/perfuse1")
-    parser.add_argument("--frames", required=True, type=parse_frames, help="START-END")
+    parser.add_argument("--frames", required=True, type=parse_frames,
+                        help="frame list: START-END, START-ENDxSTEP, or a comma list of those and frames")
     parser.add_argument("--out", required=True, help="divergence maps, with $F4 (e.g. $HIP/div.$F4.exr)")
     parser.add_argument("--size", type=int, help="map size (default: the rig's width)")
     parser.add_argument("--rig", help="rig folder (map size; the neutral for --beta)")

@@ -5,7 +5,8 @@ bake_outputs(network, frames, folder): the rig's outputs (haemoglobin, melanin, 
     shape's or wheel's animation), through perfuse.host.bake_sequence (the core evaluates; each file is
     written atomically; files already there are left alone unless existing="overwrite").
 bake_divergence(mesh, rest, frames, pattern): the texel-space divergence of a mesh against its rest
-    mesh for every frame (the map the network's attribute_input file node reads), and with a β (the
+    mesh for every frame (the map the network's attribute_input file node reads; pattern: "div.####.exr",
+    the frame tokens of perfuse.sequence, as the CLI and the farm read them), and with a β (the
     rig's own, or a given map) the geometric haemoglobin: the mesh at each frame (MFnMesh: points, faces,
     UVs) goes to the binding in Maya's own process (perfuse.texel_bake, on the host runtime), no command.
 Progress shows in Maya's progress window and can be cancelled there. Errors: MGlobal.displayError.
@@ -15,7 +16,7 @@ import numpy
 from maya import cmds
 from maya.api import OpenMaya as om
 
-from perfuse import host, texel_bake
+from perfuse import host, sequence, texel_bake
 from perfuse.texel_bake import HostMesh
 
 from .errors import fail
@@ -70,9 +71,10 @@ def mesh_arrays(mesh_name, need_uvs=True):
 
 def bake_divergence(mesh, rest, frames, pattern, size=None, rig=None, beta=None, geometric_pattern=None,
                     overwrite=False):
-    """pattern, geometric_pattern: paths with "{frame:04d}"-style fields. Returns (written, skipped).
-    The divergence and the geometric haemoglobin are computed in Maya's process by the binding
-    (perfuse.texel_bake: the host runtime, or its numpy path), from MFnMesh's arrays."""
+    """pattern, geometric_pattern: frame-path patterns as every Perfuse tool reads them (perfuse.sequence:
+    "div.####.exr", "div.%04d.exr", "div.$F4.exr"). Returns (written, skipped). The divergence and the
+    geometric haemoglobin are computed in Maya's process by the binding (perfuse.texel_bake: the host
+    runtime, or its numpy path), from MFnMesh's arrays."""
     for name in (mesh, rest):
         if not cmds.objExists(name) or cmds.nodeType(name) != "mesh":
             fail(f"{name!r} is not a mesh shape")
@@ -95,12 +97,18 @@ def bake_divergence(mesh, rest, frames, pattern, size=None, rig=None, beta=None,
         return mesh_arrays(mesh, need_uvs=False).positions
 
     frames = list(frames)
+    try:  # the patterns' tokens, checked before the progress window opens
+        paths = dict(zip(frames, sequence.frame_paths(pattern, frames, "pattern")))
+        geometric_paths = dict(zip(frames, sequence.frame_paths(geometric_pattern, frames, "geometric_pattern"))) \
+            if geometric else None
+    except ValueError as error:
+        fail(f"bake of {mesh}: {error}")
     progress = _Progress("Perfuse: baking the divergence", len(frames))
     try:
         return texel_bake.bake_divergence(
-            mesh_arrays(rest), frames, positions_at, lambda frame: pattern.format(frame=frame), size=size,
+            mesh_arrays(rest), frames, positions_at, paths.__getitem__, size=size,
             rig=rig_object if geometric or size is None else None, beta=beta,
-            geometric_path=(lambda frame: geometric_pattern.format(frame=frame)) if geometric else None,
+            geometric_path=geometric_paths.__getitem__ if geometric else None,
             overwrite=overwrite, progress=lambda done, total: progress(done))
     except (perfuse.PerfuseError, ValueError, OSError) as error:
         fail(f"bake of {mesh}: {error}")

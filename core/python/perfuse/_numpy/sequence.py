@@ -127,11 +127,16 @@ def frame_pattern(pattern, option="path"):
     return len(tokens), (tokens[0][2] if tokens else 0)
 
 
+def _padded(frame, digits):
+    """perfuse::padded_frame: the sign before the zeros, as fmt and printf put it."""
+    return f"{frame:0{digits}d}" if digits > 0 else str(frame)
+
+
 def padded_frame(frame, digits):
-    """perfuse::padded_frame (digits 0 … 9, as perfuse_padded_frame checks)."""
+    """perfuse_padded_frame: perfuse::padded_frame for digits 0 … 9."""
     if not 0 <= digits <= 9:
         raise error(InvalidArgumentError, f"digits {digits}: expected 0 (no padding) … 9 digits of zero padding")
-    return f"{frame:0{digits}d}" if digits > 0 else str(frame)
+    return _padded(frame, digits)
 
 
 def frame_path(pattern, frame, option="path"):
@@ -142,7 +147,7 @@ def frame_path(pattern, frame, option="path"):
     out, at = [], 0
     for begin, end, digits in tokens:
         out.append(pattern[at:begin].replace("%%", "%"))
-        out.append(padded_frame(frame, digits))
+        out.append(_padded(frame, digits))  # a run of '#' may pad to more than 9
         at = end
     out.append(pattern[at:].replace("%%", "%"))
     return "".join(out)

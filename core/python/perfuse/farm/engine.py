@@ -14,7 +14,6 @@ single-machine run with that SOURCE_DATE_EPOCH, whichever worker wrote them and 
 """
 
 import os
-import re
 import shutil
 import subprocess
 import time
@@ -40,18 +39,15 @@ class Batch:
 
 
 def parse_frames(text):
-    """Frames from "1-150", "7", "1-10,20-30" (CLI order, inclusive ranges): a sorted list without repeats."""
-    frames = set()
-    for part in str(text).split(","):
-        match = re.fullmatch(r"\s*(-?\d+)(?:\s*-\s*(-?\d+))?\s*", part)
-        if not match:
-            raise FarmError(f"--frames {text!r}: expected A-B, A or a comma-separated list of them")
-        first = int(match.group(1))
-        last = int(match.group(2)) if match.group(2) is not None else first
-        if last < first:
-            raise FarmError(f"--frames {text!r}: {first} comes after {last}")
-        frames.update(range(first, last + 1))
-    return sorted(frames)
+    """Frames from a frame list as every Perfuse tool reads it (perfuse.sequence.parse_frame_list, the
+    core's: "1-150", "1-150x2", "7", "1-10,20-30"; negative frames allowed): a sorted list without repeats
+    (the order tasks are cut in). A text it does not read is a FarmError with the core's message."""
+    from .. import sequence
+
+    try:
+        return sorted(set(sequence.parse_frame_list(str(text), "--frames", allow_negative=True)))
+    except ValueError as error:
+        raise FarmError(str(error)) from None
 
 
 def chunks(frames, size):

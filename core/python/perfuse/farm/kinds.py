@@ -12,8 +12,9 @@ the per-frame outputs when their names are known), so the farm never needs to kn
                       passes --overwrite for the others (a retry of a frame that wrote only part of its
                       outputs replaces that part; a finished frame is never run again)
 
-Frame tokens are the CLI's (perfuse/base/sequence.h): %d, %0Nd (zero-padded to N), a run of N '#'
-(zero-padded to N; a single # as %d), $F / $FN (Houdini); %% is a literal %.
+Frame tokens are the CLI's, read by the core itself (perfuse.sequence over perfuse/base/sequence.h): %d,
+%0Nd (zero-padded to N), a run of N '#' (zero-padded to N; a single # as %d), $F / $FN (Houdini); %% is a
+literal %.
 
 `verb` names the CLI subcommand path; a kind whose verb the built `perfuse` lacks is refused before
 anything is submitted (see `verb_available`). New kinds: `register(BatchKind(...))`.
@@ -24,40 +25,21 @@ import subprocess
 from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
-# The CLI's frame tokens (perfuse/base/sequence.h, one meaning each): %% (a literal %), %d / %0Nd, a run of
-# '#', $F / $FN (not $F followed by a letter). %Nd without the 0 is refused by the CLI and not a token here.
-FRAME_PATTERN = re.compile(r"%%|%(?:0([1-9]))?d|(#+)|\$F([1-9])?(?![A-Za-z_0-9])")
+from .. import sequence
 
-
-def _digits(match):
-    """Digits of zero padding of one token match, or None for %% (not a token)."""
-    if match.group(0) == "%%":
-        return None
-    if match.group(2):
-        run = len(match.group(2))
-        return 0 if run == 1 else run
-    width = match.group(1) or match.group(3)
-    return int(width) if width else 0
-
-
-def has_frame_token(path):
-    """Whether `path` holds a frame token."""
-    return any(_digits(m) is not None for m in FRAME_PATTERN.finditer(path))
+has_frame_token = sequence.has_frame_token  # whether a path holds a frame token (the CLI's)
 
 
 def frame_path(pattern, frame):
     """`pattern` with every frame token replaced by `frame`, as the CLI does (a path without a token is
-    used as written; in one with a token, %% is a literal %)."""
-    if not has_frame_token(pattern):
-        return pattern
-
-    def one(match):
-        digits = _digits(match)
-        return "%" if digits is None else (f"{frame:0{digits}d}" if digits else str(frame))
-    return FRAME_PATTERN.sub(one, pattern)
+    used as written; in one with a token, %% is a literal %): perfuse.sequence.frame_path."""
+    return sequence.frame_path(pattern, frame)
 
 
-substitute_frame = frame_path  # every token of one argument of the `each` kind
+def substitute_frame(argument, frame):
+    """One argument of the `each` kind at `frame`: its frame tokens replaced; an argument without one (or
+    with a spelling the CLI does not read, which the verb then names) as written."""
+    return frame_path(argument, frame) if has_frame_token(argument) else argument
 
 
 @dataclass
@@ -151,19 +133,11 @@ register(BatchKind(
 INVERT_MAPS = ("melanin", "haemoglobin", "shading", "confidence")
 
 
-def _photo_digits(photo):
-    """Digits of PHOTO's first frame token as `perfuse invert` reads it (0: unpadded)."""
-    for match in FRAME_PATTERN.finditer(photo):
-        digits = _digits(match)
-        if digits is not None:
-            return digits
-    return 0
-
-
 def _invert_outputs(params, frame):
     """The files `perfuse invert` writes for one frame of a sequence (core/cli/verb_invert.cpp): NAME.0001.exr
-    and, unless --no-previews, NAME.0001.png, the frame zero-padded to the pattern's digits (at least 4)."""
-    suffix = f".{frame:0{max(_photo_digits(params['photo']), 4)}d}"
+    and, unless --no-previews, NAME.0001.png, the frame zero-padded to PHOTO's first token's digits (at
+    least 4)."""
+    suffix = "." + sequence.padded_frame(frame, max(sequence.frame_pattern(params["photo"], "PHOTO").digits, 4))
     kinds = (".exr",) if "--no-previews" in params.get("extra", []) else (".exr", ".png")
     return [f"{params['out_dir']}/{name}{suffix}{ext}" for name in INVERT_MAPS for ext in kinds]
 
@@ -197,7 +171,7 @@ def _session_project_steps(params, first, last):
     argv = ["session", "project", params["session"], "--frames", _range(first, last),
             "--out-dir", params["out_dir"], "--skip-existing", *params.get("extra", [])]
     # One EXR per frame id (core/cli/verb_session.cpp): frame_0001.exr.
-    return [Step(frames, argv, [[f"{params['out_dir']}/frame_{f:04d}.exr"] for f in frames])]
+    return [Step(frames, argv, [[f"{params['out_dir']}/frame_{sequence.padded_frame(f, 4)}.exr"] for f in frames])]
 
 
 register(BatchKind(
