@@ -91,3 +91,22 @@ def test_bake_uses_the_rigs_own_beta(scene, tmp_path, full_rig_folder):
     _, mask = finite(written[0])
     geometric = perfuse.load(str(written[1])).array[0]
     np.testing.assert_allclose(geometric[mask], (rig.evaluate({}).array[0] + beta * 0.2)[mask], atol=1e-4)
+
+
+def test_frames_and_patterns_are_the_sequence_layers(scene, tmp_path, capsys, monkeypatch):
+    """--frames is the frame list of every Perfuse tool (x steps and comma lists too), and $F4, #### and
+    %04d in --out name the same file (perfuse.sequence); Houdini's other variables are still expanded."""
+    import argparse
+    assert bake.parse_frames("1-10x2,20") == [1, 3, 5, 7, 9, 20]
+    assert bake.parse_frames("-2-0") == [-2, -1, 0]
+    with pytest.raises(argparse.ArgumentTypeError, match=r'--frames "5-2": "5-2" is an empty range'):
+        bake.parse_frames("5-2")
+    monkeypatch.setitem(hou.variables, "SHOT", str(tmp_path))
+    for folder, pattern in (("a", "d.$F4.exr"), ("b", "d.####.exr"), ("c", "d.%04d.exr")):
+        assert bake.main(["--node", scene.path(), "--frames", "1,2", "--out", f"$SHOT/{folder}/{pattern}",
+                          "--size", "8"]) == 0
+        assert sorted(p.name for p in (tmp_path / folder).iterdir()) == ["d.0001.exr", "d.0002.exr"], pattern
+    assert "2 maps written" in capsys.readouterr().out
+    # Several frames into one file: refused before anything is written, naming the option.
+    assert bake.main(["--node", scene.path(), "--frames", "1-2", "--out", str(tmp_path / "one.exr")]) == 1
+    assert "--out" in capsys.readouterr().err and not (tmp_path / "one.exr").exists()
