@@ -11,6 +11,7 @@ import json
 import os
 import re
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -320,3 +321,36 @@ def test_console_script_needs_no_library_and_finds_the_built_perfuse():
     built = Path(__file__).resolve().parents[2] / "build" / "bin" / "perfuse"
     if built.is_file():
         assert str(built) in " ".join(result.stdout.split()), result.stdout
+
+
+def test_the_farm_client_reads_frames_as_the_core_without_the_library():
+    """perfuse-farm enters the package without its __init__ (no C library on the client): frame lists and
+    frame paths then come from the sequence layer's twin, equal to the library's answers here."""
+    from perfuse.farm import kinds
+    child = r"""
+import json, sys, types
+package = types.ModuleType("perfuse")
+package.__path__ = [sys.argv[1] + "/perfuse"]
+sys.modules["perfuse"] = package
+from perfuse import farm
+from perfuse.farm import kinds
+answers = {"frames": farm.parse_frames("1-9x4,3,-2--1"), "paths": [kinds.frame_path(p, 7) for p in sys.argv[2:]]}
+try:
+    farm.parse_frames("9-3")
+except farm.FarmError as error:
+    answers["error"] = str(error)
+answers["library"] = "perfuse._native" in sys.modules
+print(json.dumps(answers))
+"""
+    patterns = ["H.%04d.exr", "p.####.tif", "g.$F4.bgeo", "100%%/H.%d.exr", "plain.exr", "f##/m#.ply"]
+    env = {k: v for k, v in os.environ.items() if k != "PERFUSE_LIBRARY"}
+    result = subprocess.run([sys.executable, "-c", child, str(Path(farm.__file__).resolve().parents[2]), *patterns],
+                            capture_output=True, text=True, env=env)
+    assert result.returncode == 0, result.stderr
+    answers = json.loads(result.stdout)
+    assert answers["library"] is False
+    assert answers["frames"] == farm.parse_frames("1-9x4,3,-2--1") == [-2, -1, 1, 3, 5, 9]
+    assert answers["paths"] == [kinds.frame_path(p, 7) for p in patterns]
+    with pytest.raises(farm.FarmError) as error:
+        farm.parse_frames("9-3")
+    assert answers["error"] == str(error.value)

@@ -14,6 +14,10 @@ from perfuse._numpy import sequence as twin
 pytestmark = pytest.mark.skipif(_backend.native is None, reason="compares the twin with the C library")
 
 
+def test_it_runs_on_the_library_the_binding_loaded():
+    assert sequence._native() is _backend.native
+
+
 def outcome(call):
     """(value, None) or (None, (exception class, message))."""
     try:

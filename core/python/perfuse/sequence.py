@@ -10,8 +10,10 @@ perfuse_sequence_plan), so that a host's bake, the farm and the CLI read them al
                   when all of the frame's outputs exist (an interrupted frame is
                   written again, whole)
 
-On the numpy backend (no C library: docs/python_fallback.md) the same functions run on perfuse._numpy's
-twin of the core's code, tested equal to it. Errors: perfuse.InvalidArgumentError (a ValueError) naming the
+They run on the backend the binding chose (perfuse.backend()): the C library, or on the numpy backend (no
+C library: docs/python_fallback.md) perfuse._numpy's twin of the core's code, tested equal to it. Where
+the package was entered without its __init__, so that no library loads (the perfuse-farm client, which
+runs the `perfuse` binary and never the library: core/python/scripts/perfuse-farm), the twin too. Errors: perfuse.InvalidArgumentError (a ValueError) naming the
 option, the text and what was expected; perfuse.FileWriteError (an OSError) for outputs, and
 OutputExistsError (also a FileExistsError) when `plan` refuses an output that exists.
 
@@ -22,9 +24,9 @@ OutputExistsError (also a FileExistsError) when `plan` refuses an output that ex
 
 import ctypes
 import os
+import sys
 from collections import namedtuple
 
-from . import _backend
 from ._convert import check, int_in, optional_text_in, path_in, text_in, text_out
 from .errors import FileWriteError
 
@@ -45,7 +47,10 @@ def _twin():
 
 
 def _native():
-    return _backend.native
+    """The binding's _native module when its backend is the C library; None on the numpy backend, and where
+    the package's __init__ (which chooses the backend) did not run."""
+    backend = sys.modules.get(f"{__package__}._backend")
+    return getattr(backend, "native", None)
 
 
 def parse_frame_list(text, option="--frames", allow_negative=False):
