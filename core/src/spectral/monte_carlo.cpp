@@ -11,6 +11,7 @@
 
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
+#include "photon_lanes.h"
 #include "photon_transport.h"
 
 namespace perfuse::spectral {
@@ -69,15 +70,21 @@ Geometry make_geometry(const LayeredSlab& slab) {
 
 namespace {
 
-struct ChunkTally {
-  double reflected = 0, reflected_squared = 0, absorbed = 0, transmitted = 0;
-  void absorb(double w) { absorbed += w; }
-  void reflect(double w, const double*) {
-    reflected += w;
-    reflected_squared += w * w;
+using ChunkTally = detail::SlabTally;
+
+// The kernel `requested` resolves to for `geometry` on this CPU.
+MonteCarloKernel resolve_kernel(MonteCarloKernel requested, const detail::Geometry& geometry) {
+  if (requested == MonteCarloKernel::kScalar) return MonteCarloKernel::kScalar;
+  const bool lanes = detail::photon_lanes_available(geometry);
+  if (requested == MonteCarloKernel::kLanes && !lanes) {
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        fmt::format("Monte Carlo kernel \"lanes\" needs a CPU with AVX2 and FMA (PERFUSE_SIMD not \"sse\") "
+                    "and at most {} layers, got {} layers",
+                    detail::kMaxLaneLayers, geometry.layers.size()));
   }
-  void transmit(double w) { transmitted += w; }
-};
+  return lanes ? MonteCarloKernel::kLanes : MonteCarloKernel::kScalar;
+}
 
 double parse_field(const std::string& text, int layer, const char* name) {
   char* end = nullptr;
@@ -196,13 +203,19 @@ MonteCarloResult monte_carlo(const LayeredSlab& slab, const MonteCarloOptions& o
     throw Error(ErrorCode::kInvalidArgument, fmt::format("nthreads must be >= 0, got {}", options.nthreads));
   }
   const detail::Geometry geometry = detail::make_geometry(slab);
+  const MonteCarloKernel kernel = resolve_kernel(options.kernel, geometry);
   const auto start = std::chrono::steady_clock::now();
   const std::int64_t chunks = monte_carlo_chunks(options.photons);
   std::vector<ChunkTally> tallies(chunks);
   detail::for_each_chunk(chunks, options.nthreads, [&](std::int64_t c) {
     const std::int64_t first = c * kMonteCarloChunkPhotons;
     const std::int64_t count = std::min(kMonteCarloChunkPhotons, options.photons - first);
-    detail::trace_chunk<false>(geometry, options.seed, static_cast<std::uint64_t>(c), count, tallies[c]);
+    const auto chunk = static_cast<std::uint64_t>(c);
+    if (kernel == MonteCarloKernel::kLanes) {
+      detail::trace_chunk_lanes(geometry, options.seed, chunk, count, tallies[c]);
+    } else {
+      detail::trace_chunk<false>(geometry, options.seed, chunk, count, tallies[c]);
+    }
     if (options.progress) options.progress->advance();
   });
   // Sum in chunk order: the result does not depend on which thread ran which chunk.
@@ -223,6 +236,7 @@ MonteCarloResult monte_carlo(const LayeredSlab& slab, const MonteCarloOptions& o
   result.absorbed_fraction = total.absorbed / n;
   result.transmittance = total.transmitted / n;
   result.photons = options.photons;
+  result.kernel = kernel;
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }

@@ -6,9 +6,16 @@
 // boundary between different refractive indices reflects or refracts by Fresnel's equations (all or
 // none, chosen at random, as MCML does); a weight below 1e-4 plays Russian roulette (survives 1 in 10).
 //
-// Reproducible: photons are cut into fixed chunks, each with its own random stream seeded from (seed,
-// chunk index), and chunk tallies are summed in chunk order, so the result depends on the seed and the
-// photon count only, never on the thread count. Threads: oneTBB (nthreads 0 = process default).
+// Reproducible: photons are cut into fixed chunks, each with its own random streams seeded from (seed,
+// chunk index), and chunk tallies are summed in chunk order, so the result depends on the seed, the
+// photon count and the kernel only, never on the thread count. Threads: oneTBB (nthreads 0 = process
+// default).
+//
+// Kernels: on CPUs with AVX2 and FMA (and PERFUSE_SIMD not "sse", perfuse/base/simd.h) slabs of up to 8
+// layers run eight packets per vector in single precision (docs/spectral.md, "Photon lanes"); elsewhere,
+// and with MonteCarloKernel::kScalar, one packet at a time in double precision, the reference the lanes
+// are tested against. The two draw different random numbers: the same seed gives results that agree
+// within their standard errors, not bit for bit.
 #pragma once
 
 #include <cstdint>
@@ -44,11 +51,19 @@ struct LayeredSlab {
                            double refractive_index_below = 1.0);
 };
 
+enum class MonteCarloKernel {
+  kAuto,    // the photon lanes where the CPU and the slab allow, else scalar
+  kScalar,  // the double-precision reference
+  kLanes,   // the AVX2 photon lanes; Error(kInvalidArgument) where the CPU lacks AVX2 or the slab has > 8
+            // layers
+};
+
 struct MonteCarloOptions {
   std::int64_t photons = 100000;  // > 0
   std::uint64_t seed = 1;
   int nthreads = 0;
   Progress* progress = nullptr;  // advanced by one unit per finished chunk (see monte_carlo_chunks)
+  MonteCarloKernel kernel = MonteCarloKernel::kAuto;
 };
 
 struct MonteCarloResult {
@@ -58,7 +73,8 @@ struct MonteCarloResult {
   double absorbed_fraction = 0;           // A
   double transmittance = 0;               // Tt (ballistic + diffuse); 0 for a semi-infinite slab
   std::int64_t photons = 0;
-  double seconds = 0;  // wall-clock time of the run
+  double seconds = 0;                                   // wall-clock time of the run
+  MonteCarloKernel kernel = MonteCarloKernel::kScalar;  // the kernel that ran (kScalar or kLanes)
 };
 
 // Photons per random stream (the unit of work and of reproducibility).
