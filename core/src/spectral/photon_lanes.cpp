@@ -220,10 +220,11 @@ PERFUSE_LANES_AVX2 inline void rotate(Lanes& p, __m256 cost, __m256 cos_psi, __m
   const __m256 one = _mm256_set1_ps(1.0f);
   const __m256 sint = _mm256_sqrt_ps(_mm256_max_ps(_mm256_fnmadd_ps(cost, cost, one), _mm256_setzero_ps()));
   const __m256 a = _mm256_mul_ps(sint, cos_psi), b = _mm256_mul_ps(sint, sin_psi);
-  // 1 − uz² as (1 − uz)(1 + uz): no cancellation near the poles.
-  const __m256 one_minus_uz2 = _mm256_mul_ps(_mm256_sub_ps(one, p.uz), _mm256_add_ps(one, p.uz));
-  const __m256 normal = _mm256_cmp_ps(one_minus_uz2, _mm256_set1_ps(2e-7f), _CMP_LT_OQ);
-  const __m256 temp = _mm256_sqrt_ps(_mm256_max_ps(one_minus_uz2, _mm256_set1_ps(2e-7f)));
+  // sin of the polar angle from ux² + uy², not from 1 − uz²: near the poles, where forward scattering
+  // often puts a packet, uz is 1 to within a few float steps and 1 − uz² would have no digits left.
+  const __m256 t2 = _mm256_fmadd_ps(p.ux, p.ux, _mm256_mul_ps(p.uy, p.uy));
+  const __m256 normal = _mm256_cmp_ps(t2, _mm256_set1_ps(1e-12f), _CMP_LT_OQ);
+  const __m256 temp = _mm256_sqrt_ps(_mm256_max_ps(t2, _mm256_set1_ps(1e-12f)));
   const __m256 inv_temp = _mm256_div_ps(one, temp);
   __m256 ux = _mm256_fmadd_ps(_mm256_fmsub_ps(_mm256_mul_ps(a, p.ux), p.uz, _mm256_mul_ps(b, p.uy)), inv_temp,
                               _mm256_mul_ps(p.ux, cost));
@@ -247,7 +248,11 @@ PERFUSE_LANES_AVX2 inline __m256 fresnel(__m256 ca1, __m256 ratio, __m256 normal
   const __m256 sa1 =
       _mm256_sqrt_ps(_mm256_max_ps(_mm256_mul_ps(_mm256_sub_ps(one, ca1), _mm256_add_ps(one, ca1)), zero));
   const __m256 sa2 = _mm256_mul_ps(ratio, sa1);
-  ca2 = _mm256_sqrt_ps(_mm256_max_ps(_mm256_mul_ps(_mm256_sub_ps(one, sa2), _mm256_add_ps(one, sa2)), zero));
+  // ca2² = 1 − ratio² (1 − ca1²): written so, it keeps more digits next to the critical angle than
+  // 1 − sa2² does.
+  const __m256 ratio2 = _mm256_mul_ps(ratio, ratio);
+  ca2 = _mm256_sqrt_ps(
+      _mm256_max_ps(_mm256_fmadd_ps(ratio2, _mm256_mul_ps(ca1, ca1), _mm256_sub_ps(one, ratio2)), zero));
   const __m256 cap = _mm256_fmsub_ps(ca1, ca2, _mm256_mul_ps(sa1, sa2));
   const __m256 cam = _mm256_fmadd_ps(ca1, ca2, _mm256_mul_ps(sa1, sa2));
   const __m256 sap = _mm256_fmadd_ps(sa1, ca2, _mm256_mul_ps(ca1, sa2));
@@ -260,6 +265,19 @@ PERFUSE_LANES_AVX2 inline __m256 fresnel(__m256 ca1, __m256 ratio, __m256 normal
   const __m256 near_normal = _mm256_cmp_ps(sa1, _mm256_set1_ps(1e-6f), _CMP_LT_OQ);
   ca2 = _mm256_blendv_ps(ca2, ca1, near_normal);
   return _mm256_blendv_ps(r, normal_r, near_normal);
+}
+
+// The reflectance at a boundary as the scalar Packet chooses it: 0 where the indices match (`matched`),
+// 1 at or below the critical cosine and at grazing incidence (MCML's COS90D), Fresnel between; `ca2` the
+// transmitted cosine (ca1 where matched).
+PERFUSE_LANES_AVX2 inline __m256 boundary_reflectance(__m256 ca1, __m256 ratio, __m256 normal_r,
+                                                      __m256 cos_critical, __m256 matched, __m256& ca2) {
+  __m256 r = fresnel(ca1, ratio, normal_r, ca2);
+  const __m256 all_reflected =
+      _mm256_cmp_ps(ca1, _mm256_max_ps(cos_critical, _mm256_set1_ps(1e-6f)), _CMP_LE_OQ);
+  r = _mm256_blendv_ps(r, _mm256_set1_ps(1.0f), all_reflected);
+  ca2 = _mm256_blendv_ps(ca2, ca1, matched);
+  return _mm256_andnot_ps(matched, r);
 }
 
 // Boundary events of the lanes in `cross` (at the boundary, z already there): Fresnel's all-or-none
@@ -280,13 +298,7 @@ PERFUSE_LANES_AVX2 inline int cross_boundary(const LaneLayers& t, Lanes& p, __m2
         _mm256_blendv_ps(layer_value(t.normal_r_down, p.layer), layer_value(t.normal_r_up, p.layer), up);
     const __m256 cos_critical = _mm256_blendv_ps(layer_value(t.cos_critical_down, p.layer),
                                                  layer_value(t.cos_critical_up, p.layer), up);
-    __m256 r = fresnel(ca1, ratio, normal_r, ca2);
-    // Total internal reflection, and grazing incidence (MCML's COS90D) reflects all.
-    const __m256 all_reflected =
-        _mm256_cmp_ps(ca1, _mm256_max_ps(cos_critical, _mm256_set1_ps(1e-6f)), _CMP_LE_OQ);
-    r = _mm256_blendv_ps(r, _mm256_set1_ps(1.0f), all_reflected);
-    r = _mm256_and_ps(r, mismatched);  // 0 where matched
-    ca2 = _mm256_blendv_ps(ca2, ca1, matched);
+    const __m256 r = boundary_reflectance(ca1, ratio, normal_r, cos_critical, matched, ca2);
     transmitted = _mm256_and_ps(cross, _mm256_cmp_ps(xi, r, _CMP_GE_OQ));
   }
   const __m256i top = _mm256_cmpeq_epi32(p.layer, _mm256_setzero_si256());
@@ -462,6 +474,41 @@ PERFUSE_LANES_AVX2 void azimuths(std::uint64_t seed, std::uint64_t stream, float
   }
 }
 
+PERFUSE_LANES_AVX2 void reflectances(double n1, double n2, const float* ca1, float* r, float* ca2,
+                                     std::size_t n) {
+  TransportLayer layer;
+  layer.n = n1;
+  layer.n_above = layer.n_below = n2;
+  layer.cos_critical_up = layer.cos_critical_down = n1 > n2 ? std::sqrt(1 - (n2 / n1) * (n2 / n1)) : 0.0;
+  Geometry geometry;
+  geometry.layers = {layer};
+  const LaneLayers t = lane_layers(geometry);
+  const __m256i first = _mm256_setzero_si256();
+  for (std::size_t i = 0; i + 8 <= n; i += 8) {
+    __m256 transmitted;
+    const __m256 reflected = boundary_reflectance(
+        _mm256_loadu_ps(ca1 + i), layer_value(t.index_ratio_down, first), layer_value(t.normal_r_down, first),
+        layer_value(t.cos_critical_down, first), layer_value(t.matched_down, first), transmitted);
+    _mm256_storeu_ps(r + i, reflected);
+    _mm256_storeu_ps(ca2 + i, transmitted);
+  }
+}
+
+PERFUSE_LANES_AVX2 void rotations(float* ux, float* uy, float* uz, const float* cost, const float* cos_psi,
+                                  const float* sin_psi, std::size_t n) {
+  const __m256 all = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+  for (std::size_t i = 0; i + 8 <= n; i += 8) {
+    Lanes p;
+    p.ux = _mm256_loadu_ps(ux + i);
+    p.uy = _mm256_loadu_ps(uy + i);
+    p.uz = _mm256_loadu_ps(uz + i);
+    rotate(p, _mm256_loadu_ps(cost + i), _mm256_loadu_ps(cos_psi + i), _mm256_loadu_ps(sin_psi + i), all);
+    _mm256_storeu_ps(ux + i, p.ux);
+    _mm256_storeu_ps(uy + i, p.uy);
+    _mm256_storeu_ps(uz + i, p.uz);
+  }
+}
+
 PERFUSE_LANES_AVX2 void logs(const float* x, float* y, std::size_t n) {
   for (std::size_t i = 0; i + 8 <= n; i += 8)
     _mm256_storeu_ps(y + i, log_ps(_mm256_loadu_ps(x + i)));
@@ -481,6 +528,13 @@ void sample_azimuths_lanes(std::uint64_t seed, std::uint64_t stream, float* c, f
 void log_lanes(const float* x, float* y, std::size_t n) {
   logs(x, y, n);
 }
+void boundary_reflectance_lanes(double n1, double n2, const float* ca1, float* r, float* ca2, std::size_t n) {
+  reflectances(n1, n2, ca1, r, ca2, n);
+}
+void rotate_lanes(float* ux, float* uy, float* uz, const float* cost, const float* cos_psi,
+                  const float* sin_psi, std::size_t n) {
+  rotations(ux, uy, uz, cost, cos_psi, sin_psi, n);
+}
 
 #else  // no AVX2 in this build: the scalar kernel always
 
@@ -492,6 +546,8 @@ void sample_steps_lanes(std::uint64_t, std::uint64_t, float*, std::size_t) {}
 void sample_hg_cosines_lanes(std::uint64_t, std::uint64_t, float, float*, std::size_t) {}
 void sample_azimuths_lanes(std::uint64_t, std::uint64_t, float*, float*, std::size_t) {}
 void log_lanes(const float*, float*, std::size_t) {}
+void boundary_reflectance_lanes(double, double, const float*, float*, float*, std::size_t) {}
+void rotate_lanes(float*, float*, float*, const float*, const float*, const float*, std::size_t) {}
 
 #endif
 

@@ -53,5 +53,11 @@ void sample_azimuths_lanes(std::uint64_t seed, std::uint64_t stream, float* cos_
                            std::size_t n);
 // ln x of the kernel's vector logarithm for positive normal floats x.
 void log_lanes(const float* x, float* y, std::size_t n);
+// The reflectance a packet meets going from index n1 into n2 at incidence cosines ca1 (0 when n1 = n2,
+// 1 under total internal reflection, else Fresnel's), and the transmitted cosines ca2.
+void boundary_reflectance_lanes(double n1, double n2, const float* ca1, float* r, float* ca2, std::size_t n);
+// Directions (ux, uy, uz) deflected in place by cos θ = cost and azimuth (cos ψ, sin ψ) (MCML's Spin).
+void rotate_lanes(float* ux, float* uy, float* uz, const float* cost, const float* cos_psi,
+                  const float* sin_psi, std::size_t n);
 
 }  // namespace perfuse::spectral::detail

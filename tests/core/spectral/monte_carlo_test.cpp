@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "../../../core/src/spectral/photon_transport.h"  // the private kernel: its step sampler
+#include "perfuse/base/simd.h"
 #include "perfuse/spectral/monte_carlo_reflectance.h"
 #include "perfuse/spectral/spectral_table.h"
 #include "spectral_test_util.h"
@@ -57,6 +58,15 @@ std::vector<ReferenceCase> reference_cases() {
   return cases;
 }
 
+// Both kernels where the CPU has the lanes (the scalar reference alone elsewhere).
+std::vector<MonteCarloKernel> kernels() {
+  if (perfuse::cpu_has_avx2_fma()) return {MonteCarloKernel::kScalar, MonteCarloKernel::kLanes};
+  return {MonteCarloKernel::kScalar};
+}
+const char* kernel_name(MonteCarloKernel kernel) {
+  return kernel == MonteCarloKernel::kLanes ? "lanes" : "scalar";
+}
+
 // The reference's layers are in cm and cm^-1; ours in mm and mm^-1.
 LayeredSlab slab_from_cm(const std::string& layers_cm) {
   LayeredSlab slab = LayeredSlab::parse(layers_cm);
@@ -73,22 +83,26 @@ TEST(MonteCarlo, AgreesWithPublishedMcmlSlabs) {
   if (cases.empty())
     GTEST_SKIP() << "no " << PERFUSE_SHARED_DATA_DIR << "/references/monte_carlo_reference_slabs.csv";
   ASSERT_EQ(cases.size(), 2u);
-  for (const ReferenceCase& c : cases) {
-    MonteCarloOptions options;
-    options.photons = 1000000;
-    options.seed = 11;
-    const MonteCarloResult result = monte_carlo(slab_from_cm(c.layers_cm), options);
-    // Within 3 standard errors: ours and the reference run's (its spread of Rd is about 4e-4).
-    const double sigma = std::hypot(result.diffuse_reflectance_stderr, 4e-4);
-    EXPECT_NEAR(result.specular_reflectance, c.rsp, 1e-6) << c.name;
-    EXPECT_NEAR(result.diffuse_reflectance, c.rd, 3 * sigma) << c.name;
-    // A and Tt have no published error; the same order of spread as Rd (binomial at 1e6 photons).
-    EXPECT_NEAR(result.absorbed_fraction, c.absorbed, 3 * std::hypot(1e-3, 4e-4)) << c.name;
-    EXPECT_NEAR(result.transmittance, c.tt, 3 * std::hypot(1e-3, 4e-4)) << c.name;
-    EXPECT_NEAR(result.specular_reflectance + result.diffuse_reflectance + result.absorbed_fraction +
-                    result.transmittance,
-                1.0, 5e-3)
-        << c.name;
+  for (const MonteCarloKernel kernel : kernels()) {
+    for (const ReferenceCase& c : cases) {
+      SCOPED_TRACE(kernel_name(kernel));
+      MonteCarloOptions options;
+      options.photons = 1000000;
+      options.seed = 11;
+      options.kernel = kernel;
+      const MonteCarloResult result = monte_carlo(slab_from_cm(c.layers_cm), options);
+      // Within 3 standard errors: ours and the reference run's (its spread of Rd is about 4e-4).
+      const double sigma = std::hypot(result.diffuse_reflectance_stderr, 4e-4);
+      EXPECT_NEAR(result.specular_reflectance, c.rsp, 1e-6) << c.name;
+      EXPECT_NEAR(result.diffuse_reflectance, c.rd, 3 * sigma) << c.name;
+      // A and Tt have no published error; the same order of spread as Rd (binomial at 1e6 photons).
+      EXPECT_NEAR(result.absorbed_fraction, c.absorbed, 3 * std::hypot(1e-3, 4e-4)) << c.name;
+      EXPECT_NEAR(result.transmittance, c.tt, 3 * std::hypot(1e-3, 4e-4)) << c.name;
+      EXPECT_NEAR(result.specular_reflectance + result.diffuse_reflectance + result.absorbed_fraction +
+                      result.transmittance,
+                  1.0, 5e-3)
+          << c.name;
+    }
   }
 }
 
@@ -97,27 +111,35 @@ TEST(MonteCarlo, ClearSlabIsFresnelAnalytic) {
   // straight, so Rsp = r, Rd = r (1 − r)² / (1 − r²) · ... summed: Tt = (1 − r)² / (1 − r²).
   LayeredSlab slab;
   slab.layers = {{1.5, 0.0, 0.0, 0.0, 1.0}};
-  MonteCarloOptions options;
-  options.photons = 200000;
-  const MonteCarloResult result = monte_carlo(slab, options);
-  const double r = 0.04;
-  EXPECT_NEAR(result.specular_reflectance, r, 1e-12);
-  const double tt = (1 - r) * (1 - r) / (1 - r * r);
-  const double sigma = std::sqrt(tt * (1 - tt) / options.photons);
-  EXPECT_NEAR(result.transmittance, tt, 4 * sigma);
-  EXPECT_NEAR(result.diffuse_reflectance, 1 - r - tt, 4 * sigma);
-  EXPECT_EQ(result.absorbed_fraction, 0.0);
+  for (const MonteCarloKernel kernel : kernels()) {
+    SCOPED_TRACE(kernel_name(kernel));
+    MonteCarloOptions options;
+    options.photons = 200000;
+    options.kernel = kernel;
+    const MonteCarloResult result = monte_carlo(slab, options);
+    const double r = 0.04;
+    EXPECT_NEAR(result.specular_reflectance, r, 1e-12);
+    const double tt = (1 - r) * (1 - r) / (1 - r * r);
+    const double sigma = std::sqrt(tt * (1 - tt) / options.photons);
+    EXPECT_NEAR(result.transmittance, tt, 4 * sigma);
+    EXPECT_NEAR(result.diffuse_reflectance, 1 - r - tt, 4 * sigma);
+    EXPECT_EQ(result.absorbed_fraction, 0.0);
+  }
 }
 
 TEST(MonteCarlo, PureAbsorberIsBeerLambert) {
   LayeredSlab slab;
   slab.layers = {{1.0, 0.7, 0.0, 0.0, 2.0}};
-  MonteCarloOptions options;
-  options.photons = 200000;
-  const MonteCarloResult result = monte_carlo(slab, options);
-  const double tt = std::exp(-1.4);
-  EXPECT_NEAR(result.transmittance, tt, 4 * std::sqrt(tt * (1 - tt) / options.photons));
-  EXPECT_EQ(result.diffuse_reflectance, 0.0);
+  for (const MonteCarloKernel kernel : kernels()) {
+    SCOPED_TRACE(kernel_name(kernel));
+    MonteCarloOptions options;
+    options.photons = 200000;
+    options.kernel = kernel;
+    const MonteCarloResult result = monte_carlo(slab, options);
+    const double tt = std::exp(-1.4);
+    EXPECT_NEAR(result.transmittance, tt, 4 * std::sqrt(tt * (1 - tt) / options.photons));
+    EXPECT_EQ(result.diffuse_reflectance, 0.0);
+  }
 }
 
 TEST(MonteCarlo, ZigguratStepsAreExponential) {
@@ -149,8 +171,10 @@ TEST(MonteCarlo, ZigguratStepsAreExponential) {
 }
 
 TEST(MonteCarlo, ReproducibleWhateverTheThreadCount) {
+  // The scalar reference (photon_lanes_test.cpp checks the lanes).
   LayeredSlab slab = LayeredSlab::parse("1.4;0.5;20;0.8;0.25 | 1.4;0.2;10;0.8;inf");
   MonteCarloOptions options;
+  options.kernel = MonteCarloKernel::kScalar;
   options.photons = 3 * kMonteCarloChunkPhotons + 17;
   options.nthreads = 1;
   const MonteCarloResult one = monte_carlo(slab, options);
