@@ -1,9 +1,9 @@
 // The spectral skin model's hot paths (issue 3, SPEC §1–§3): the Kubelka–Munk lookup table, Monte Carlo
 // photon transport (photons per second per core from CPU time, and the cores a run keeps busy), the white
 // Monte Carlo run and its roulette, and the Monte Carlo lookup table at a reduced photon count with its
-// extrapolation to 1e6 photons per wavelength. MCML 1.2.2 itself is not installed here: its figures are
-// the issue's (docs/spectral.md). Also computes the Monte Carlo vs Kubelka–Munk haemoglobin correlation
-// of thesis §3.6 (BM_mc_km_haemoglobin_correlation's counters).
+// extrapolation to 1e6 photons per wavelength; issue 25's two slabs with the scalar kernel and the photon
+// lanes (MCML 1.2.2 itself runs beside `perfuse mc run` in bench/mc_peers.py). Also computes the Monte Carlo
+// vs Kubelka–Munk haemoglobin correlation of thesis §3.6 (BM_mc_km_haemoglobin_correlation's counters).
 #include <benchmark/benchmark.h>
 
 #include <tbb/parallel_for.h>
@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "perfuse/base/simd.h"
 #include "perfuse/base/threads.h"
 #include "perfuse/spectral/absorption.h"
 #include "perfuse/spectral/light_spectrum.h"
@@ -71,6 +72,39 @@ void mc_skin(benchmark::State& state) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   state.SetItemsProcessed(state.iterations() * options.photons);  // photons/s
   set_core_counters(state, double(state.iterations() * options.photons), process_cpu_seconds() - cpu0, wall);
+}
+
+// Issue 25's two slabs against MCML 1.2.2 (bench/mc_peers.py runs MCML itself beside `perfuse mc run`):
+// state.range(0) 0 = the two-layer skin at 550 nm, 1 = the seven-layer skin; state.range(1) 0 = the
+// scalar reference, 1 = the photon lanes. One thread; photons_per_core_s is per CPU second.
+void mc_issue_slab(benchmark::State& state) {
+  const char* layers[] = {"1.4;2.19;18.7;0.8;0.25 | 1.4;0.505;9.35;0.8;20",
+                          "1.53;0.02;100;0.9;0.02 | 1.34;0.015;40;0.85;0.08 | 1.4;0.07;30;0.8;0.1 | "
+                          "1.39;0.1;35;0.9;0.08 | 1.4;0.07;20;0.76;1.62 | 1.39;0.1;35;0.95;0.2 | "
+                          "1.44;0.03;15;0.8;5.9"};
+  const LayeredSlab slab = LayeredSlab::parse(layers[state.range(0)]);
+  MonteCarloOptions options;
+  options.photons = state.range(0) == 0 ? 200000 : 50000;
+  options.nthreads = 1;
+  options.kernel = state.range(1) == 1 ? MonteCarloKernel::kLanes : MonteCarloKernel::kScalar;
+  if (options.kernel == MonteCarloKernel::kLanes && !perfuse::cpu_has_avx2_fma()) {
+    state.SkipWithError("no AVX2 + FMA here (or PERFUSE_SIMD=sse)");
+    return;
+  }
+  double rd = 0, rd_stderr = 0;
+  const double cpu0 = process_cpu_seconds();
+  const auto wall0 = std::chrono::steady_clock::now();
+  for (auto _ : state) {
+    const MonteCarloResult result = monte_carlo(slab, options);
+    rd = result.diffuse_reflectance;
+    rd_stderr = result.diffuse_reflectance_stderr;
+    ++options.seed;
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  state.SetItemsProcessed(state.iterations() * options.photons);
+  set_core_counters(state, double(state.iterations() * options.photons), process_cpu_seconds() - cpu0, wall);
+  state.counters["Rd"] = rd;
+  state.counters["Rd_stderr"] = rd_stderr;
 }
 
 void mc_mcml_sample(benchmark::State& state) {
@@ -309,6 +343,11 @@ BENCHMARK(mc_skin)
     ->Args({550, 1})
     ->Args({550, 0})
     ->Args({600, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(mc_issue_slab)
+    ->Name("BM_mc_issue25_slab/perfuse")
+    ->ArgsProduct({{0, 1}, {0, 1}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(mc_mcml_sample)
