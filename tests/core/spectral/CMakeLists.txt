@@ -7,3 +7,7 @@ perfuse_add_gtest(spectral_test
   skin_lut_test.cpp
   albedo_test.cpp
   skin_fit_test.cpp)
+# The Monte Carlo where the photon lanes do not run (PERFUSE_SIMD=sse): the scalar kernel by default,
+# the lanes' tests skipped, kLanes refused with its reason.
+add_test(NAME spectral_test_baseline_kernels COMMAND spectral_test --gtest_filter=MonteCarlo.*:PhotonLanes.*)
+set_tests_properties(spectral_test_baseline_kernels PROPERTIES ENVIRONMENT "PERFUSE_SIMD=sse" LABELS cpp)

@@ -424,6 +424,16 @@ TEST(PhotonLanes, LanesKernelNamesWhatItNeeds) {
   // kAuto falls back to the scalar kernel for such a slab.
   options.kernel = MonteCarloKernel::kAuto;
   EXPECT_EQ(monte_carlo(slab, options).kernel, MonteCarloKernel::kScalar);
+  // ... and runs the lanes for a slab they can trace, where the CPU has them; kLanes says why not where
+  // it has not (the spectral_test_baseline_kernels run, PERFUSE_SIMD=sse).
+  slab.layers.resize(2);
+  EXPECT_EQ(monte_carlo(slab, options).kernel,
+            lanes_here() ? MonteCarloKernel::kLanes : MonteCarloKernel::kScalar);
+  if (!lanes_here()) {
+    options.kernel = MonteCarloKernel::kLanes;
+    EXPECT_NE(error_message([&] { monte_carlo(slab, options); }).find("needs a CPU with AVX2 and FMA"),
+              std::string::npos);
+  }
 }
 
 }  // namespace
