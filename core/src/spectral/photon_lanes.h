@@ -1,6 +1,7 @@
 // photon_lanes.h — the AVX2 photon-lane kernel of monte_carlo.cpp (MCML's scheme, eight packets per
-// vector). Private to core/src/spectral; photon_transport.h's scalar Packet is the reference it is tested
-// against (tests/core/spectral/monte_carlo_test.cpp).
+// vector): the loop in photon_lanes.cpp, its vector pieces in photon_lane_math.h, test hooks in
+// photon_lane_probes.cpp. Private to core/src/spectral; photon_transport.h's scalar Packet is the
+// reference it is tested against (tests/core/spectral/photon_lanes_test.cpp).
 //
 // Eight packets travel side by side in single-precision lanes: each iteration moves every lane by one
 // event (an interaction, or a boundary it reflects from or crosses), masked by what the lane is doing; a

@@ -21,6 +21,7 @@ target_sources(${PERFUSE_MODULE_TARGET} PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/kubelka_munk.cpp
   ${CMAKE_CURRENT_LIST_DIR}/monte_carlo.cpp
   ${CMAKE_CURRENT_LIST_DIR}/photon_lanes.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/photon_lane_probes.cpp
   ${CMAKE_CURRENT_LIST_DIR}/path_length_histogram.cpp
   ${CMAKE_CURRENT_LIST_DIR}/monte_carlo_reflectance.cpp
   ${CMAKE_CURRENT_LIST_DIR}/camera_response.cpp
