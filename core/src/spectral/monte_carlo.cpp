@@ -11,6 +11,7 @@
 
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
+#include "perfuse/base/simd.h"
 #include "photon_lanes.h"
 #include "photon_transport.h"
 
@@ -77,11 +78,14 @@ MonteCarloKernel resolve_kernel(MonteCarloKernel requested, const detail::Geomet
   if (requested == MonteCarloKernel::kScalar) return MonteCarloKernel::kScalar;
   const bool lanes = detail::photon_lanes_available(geometry);
   if (requested == MonteCarloKernel::kLanes && !lanes) {
-    throw Error(
-        ErrorCode::kInvalidArgument,
-        fmt::format("Monte Carlo kernel \"lanes\" needs a CPU with AVX2 and FMA (PERFUSE_SIMD not \"sse\") "
-                    "and at most {} layers, got {} layers",
-                    detail::kMaxLaneLayers, geometry.layers.size()));
+    if (!cpu_has_avx2_fma()) {
+      throw Error(ErrorCode::kInvalidArgument,
+                  "Monte Carlo kernel \"lanes\" needs a CPU with AVX2 and FMA (this one has not, or "
+                  "PERFUSE_SIMD is \"sse\")");
+    }
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("Monte Carlo kernel \"lanes\" traces at most {} layers, got {} layers",
+                            detail::kMaxLaneLayers, geometry.layers.size()));
   }
   return lanes ? MonteCarloKernel::kLanes : MonteCarloKernel::kScalar;
 }

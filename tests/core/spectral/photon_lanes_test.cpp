@@ -419,8 +419,10 @@ TEST(PhotonLanes, LanesKernelNamesWhatItNeeds) {
   MonteCarloOptions options;
   options.photons = 10;
   options.kernel = MonteCarloKernel::kLanes;
-  EXPECT_NE(error_message([&] { monte_carlo(slab, options); }).find("at most 8 layers, got 9 layers"),
-            std::string::npos);
+  if (lanes_here()) {
+    EXPECT_EQ(error_message([&] { monte_carlo(slab, options); }),
+              "Monte Carlo kernel \"lanes\" traces at most 8 layers, got 9 layers");
+  }
   // kAuto falls back to the scalar kernel for such a slab.
   options.kernel = MonteCarloKernel::kAuto;
   EXPECT_EQ(monte_carlo(slab, options).kernel, MonteCarloKernel::kScalar);

@@ -12,7 +12,7 @@
 // default).
 //
 // Kernels: on CPUs with AVX2 and FMA (and PERFUSE_SIMD not "sse", perfuse/base/simd.h) slabs of up to 8
-// layers run eight packets per vector in single precision (docs/spectral.md, "Photon lanes"); elsewhere,
+// layers run eight packets per vector in single precision (docs/spectral.md, "The models"); elsewhere,
 // and with MonteCarloKernel::kScalar, one packet at a time in double precision, the reference the lanes
 // are tested against. The two draw different random numbers: the same seed gives results that agree
 // within their standard errors, not bit for bit.
