@@ -111,6 +111,16 @@ def one_row(perfuse, folder, camera, light, chart, simulate, calibrate, encode_g
     return result, errors, irradiance_error
 
 
+def guard_cell(result):
+    """The evidence's misfit check per channel: ŝ / measured noise at the evidence's σ, * where it fired."""
+    channels = result.get("sigma_choice", {}).get("channels", {})
+    cells = []
+    for c in "RGB":
+        guard = channels.get(c, {}).get("misfit_guard")
+        cells.append("–" if guard is None else f"{guard['noise_ratio']:.3g}" + ("*" if guard["fired"] else ""))
+    return "/".join(cells)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--perfuse", default=str(SOURCE / "build" / "bin" / "perfuse"))
@@ -134,8 +144,8 @@ def main():
     ]
     lights = ["A", f"{LIGHTS}:4-LED Yellow"]
     print("| camera | light | chart | condition | RMS R | RMS G | RMS B | peak error R/G/B nm "
-          "| held-out patch RMS R/G/B | σ R/G/B | γ | irradiance max error |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| held-out patch RMS R/G/B | σ R/G/B | γ | irradiance max error | ŝ / measured noise R/G/B |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         chart190 = virtual_chart(tmp)
         for name in args.cameras.split(","):
@@ -155,7 +165,8 @@ def main():
                           + "/".join(f"{cv[c]:.3f}" for c in "RGB") + " | "
                           + "/".join(f"{result['sigma'][c]:.2g}" for c in "RGB")
                           + f" | {result.get('gamma', 1):.3f} | "
-                          + ("–" if irradiance is None else f"{irradiance:.4f}") + " |", flush=True)
+                          + ("–" if irradiance is None else f"{irradiance:.4f}") + " | "
+                          + guard_cell(result) + " |", flush=True)
 
 
 if __name__ == "__main__":

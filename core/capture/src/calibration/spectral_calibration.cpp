@@ -85,8 +85,14 @@ double gcv_score(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const std::
 // the restricted one: with H = XᵀX + Q, E = min_f ‖X f − P‖² + fᵀ Q f and m = l − rank Q,
 // −2 log ev = (n − m) log(E / (n − m)) + log det H − log pdet Q + constants, the noise level s² profiled out
 // (ŝ² = E / (n − m)).
-double evidence_score(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const std::vector<int>& rows,
-                      double sigma, double alpha, const std::array<bool, 2>& free_end, double row_norm) {
+// Also gives the profiled noise level ŝ² = E / (n − m): the patch noise the evidence reads into the fit.
+struct Evidence {
+  double minus_two_log = 0;
+  double noise_variance = 0;  // ŝ², in the patch values' units squared
+};
+
+Evidence evidence_score(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const std::vector<int>& rows,
+                        double sigma, double alpha, const std::array<bool, 2>& free_end, double row_norm) {
   const ChannelSystem system = channel_system(D, P, rows, sigma, alpha, free_end, row_norm);
   const int n = static_cast<int>(rows.size());
   const Eigen::MatrixXd X = system.A.topRows(n);
@@ -104,7 +110,7 @@ double evidence_score(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const 
   double log_det = 0;
   for (int k = 0; k < H.vectorD().size(); ++k)
     log_det += std::log(std::max(H.vectorD()[k], 1e-300));
-  return dof * std::log(std::max(energy, 1e-300) / dof) + log_det - log_pdet;
+  return {dof * std::log(std::max(energy, 1e-300) / dof) + log_det - log_pdet, energy / dof};
 }
 
 std::vector<double> default_sigma_candidates() {
@@ -291,6 +297,16 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
         SigmaChoice choice;
         choice.candidates = candidates;
         std::vector<double> weight(chart.patch_count(), 0.0);
+        double measured_variance = 0;
+        bool measured = false;
+        for (int p : result.used_patches) {
+          measured |= samples.patches[p].uncertainty[c] > 0;
+          const double u = std::max(samples.patches[p].uncertainty[c] / result.irradiance[p],
+                                    options.noise_check_floor * mean_observation);
+          measured_variance += u * u / n;
+        }
+        // No uncertainty measured at all (samples made by hand): no misfit check.
+        choice.measured_noise = measured ? std::sqrt(measured_variance) / mean_observation : 0;
         for (int p : result.used_patches) {
           const double u = std::max(samples.patches[p].uncertainty[c] / result.irradiance[p],
                                     options.uncertainty_floor * mean_observation);
@@ -305,8 +321,10 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
             for (int p : result.used_patches)
               chi += std::pow(D.row(p).dot(f) - P[c][p], 2) * weight[p];
             choice.chi_squared.push_back(chi / n);
-            choice.evidence.push_back(evidence_score(D, P[c], result.used_patches, sigma, options.alpha,
-                                                     options.free_ends[c], row_norm));
+            const Evidence evidence = evidence_score(D, P[c], result.used_patches, sigma, options.alpha,
+                                                     options.free_ends[c], row_norm);
+            choice.evidence.push_back(evidence.minus_two_log);
+            choice.profiled_noise.push_back(std::sqrt(evidence.noise_variance) / mean_observation);
           }
           double squared = 0;
           for (int fold = 0; fold < folds; ++fold) {
@@ -342,7 +360,20 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
             choice.chosen = std::max(choice.by_cross_validation, choice.by_gcv);
             break;
           case SigmaRule::kEvidence:
-            choice.chosen = choice.by_evidence;
+            // The misfit check: where the evidence's profiled noise is several times what the patches'
+            // measured uncertainties say, the residual is the model's (a spiky camera x light curve the
+            // smoothness prior cannot follow, an irradiance misfit), not noise, and the evidence, reading
+            // it as noise, smooths too much; its σ is then an upper bound and cross-validation, which
+            // measures the prediction error whatever its cause, decides below it.
+            choice.noise_ratio = choice.measured_noise > 0
+                                     ? choice.profiled_noise[choice.by_evidence] / choice.measured_noise
+                                     : 0;
+            choice.misfit_guard = options.evidence_noise_ratio_limit > 0 &&
+                                  choice.noise_ratio > options.evidence_noise_ratio_limit;
+            choice.chosen =
+                choice.misfit_guard
+                    ? std::min(choice.by_evidence, std::max(choice.by_cross_validation, choice.by_gcv))
+                    : choice.by_evidence;
             break;
         }
         result.cross_validation_rms[c] = choice.held_out_rms[choice.chosen];
@@ -697,6 +728,12 @@ std::string calibration_json(const CalibrationResult& result, const Chart& chart
       choice[kChannelNames[c]]["chi_squared_per_patch"] = s.chi_squared;
       choice[kChannelNames[c]]["minus_two_log_evidence"] = s.evidence;
       choice[kChannelNames[c]]["sigma_by_evidence"] = s.candidates[s.by_evidence];
+      choice[kChannelNames[c]]["profiled_noise_relative"] = s.profiled_noise;
+      choice[kChannelNames[c]]["measured_noise_relative"] = s.measured_noise;
+      if (s.misfit_guard || s.noise_ratio > 0)
+        choice[kChannelNames[c]]["misfit_guard"] = {{"noise_ratio", s.noise_ratio},
+                                                    {"limit", options.evidence_noise_ratio_limit},
+                                                    {"fired", s.misfit_guard}};
     }
     out["sigma_choice"] = {{"rule", result.cross_validation_rule}, {"channels", choice}};
   }

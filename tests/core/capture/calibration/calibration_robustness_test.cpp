@@ -420,6 +420,62 @@ TEST(SigmaEvidence, SmoothsMoreAsTheNoiseGrows) {
   EXPECT_GT(larger, 0);
 }
 
+// The misfit check, recomputed in the data space: ŝ² = Pᵀ (I + X Q⁻¹ Xᵀ)⁻¹ P / n (both ends clamped, so Q
+// is invertible and m = 0; this equals min ‖X f − P‖² + fᵀ Q f over n by the push-through identity), ŝ / ū
+// at the evidence's σ against the limit, ū the RMS uncertainty. A spiky light (every other 40 nm sample
+// × 0.3, the analytic camera's curves otherwise) leaves a misfit far above the 0.01 % uncertainty: the
+// check must fire and σ be the smaller of the evidence's and cross-validation's; the smooth curves with a
+// ±2 % perturbation and a 1 % uncertainty must not fire.
+TEST(SigmaEvidence, MisfitCheckFiresUnderASpikyLightOnly) {
+  for (const bool spiky : {true, false}) {
+    SmallCase small = small_case(spiky ? 0 : 0.02, 0);
+    const int l = small.grid.size(), n = small.chart.patch_count();
+    for (int p = 0; p < n; ++p)
+      for (int c = 0; c < 3; ++c) {
+        if (spiky) {
+          double value = 0;
+          for (int k = 0; k < l; ++k)
+            value += small.D(p, k) * analytic_camera(small.grid.nm(k))[c] * (k % 2 ? 0.3 : 1.0);
+          small.samples.patches[p].rgb[c] = value;
+        }
+        small.samples.patches[p].uncertainty[c] = (spiky ? 1e-4 : 1e-2) * small.samples.patches[p].rgb[c];
+      }
+    CalibrationOptions options;
+    options.grid = small.grid;
+    options.correct_illumination = false;
+    options.free_ends = {{{false, false}, {false, false}, {false, false}}};
+    const CalibrationResult result = calibrate_camera(small.chart, small.samples, options);
+    const double row_norm = std::sqrt(small.D.squaredNorm() / n);
+    for (int c = 0; c < 3; ++c) {
+      const SigmaChoice& choice = result.sigma_choice[c];
+      const double sigma = choice.candidates[choice.by_evidence];
+      const double smooth = sigma * row_norm / std::sqrt(6.0), clamp = options.alpha * row_norm;
+      Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(l, l);
+      for (int k = 0; k + 2 < l; ++k) {
+        Eigen::VectorXd row = Eigen::VectorXd::Zero(l);
+        row[k] = smooth, row[k + 1] = -2 * smooth, row[k + 2] = smooth;
+        Q += row * row.transpose();
+      }
+      Q(0, 0) += clamp * clamp, Q(l - 1, l - 1) += clamp * clamp;
+      Eigen::VectorXd P(n);
+      double mean = 0, u2 = 0;
+      for (int p = 0; p < n; ++p) {
+        P[p] = small.samples.patches[p].rgb[c];
+        mean += P[p] / n, u2 += std::pow(small.samples.patches[p].uncertainty[c], 2) / n;
+      }
+      const Eigen::MatrixXd K = Eigen::MatrixXd::Identity(n, n) + small.D * Q.inverse() * small.D.transpose();
+      const double noise = std::sqrt(P.dot(K.ldlt().solve(P)) / n);
+      const double ratio = noise / std::sqrt(u2);
+      EXPECT_NEAR(choice.profiled_noise[choice.by_evidence], noise / mean, 1e-6 * noise / mean);
+      EXPECT_NEAR(choice.noise_ratio, ratio, 1e-6 * ratio) << "channel " << c;
+      EXPECT_EQ(choice.misfit_guard, ratio > options.evidence_noise_ratio_limit) << "channel " << c;
+      EXPECT_EQ(choice.misfit_guard, spiky) << "channel " << c << " ratio " << ratio;
+      const int fallback = std::min(choice.by_evidence, std::max(choice.by_cross_validation, choice.by_gcv));
+      EXPECT_EQ(choice.chosen, spiky ? fallback : choice.by_evidence) << "channel " << c;
+    }
+  }
+}
+
 class AnalyticCameraDegraded : public ::testing::TestWithParam<int> {};
 
 // Issue 23's targets on the analytic camera under a 3150 K blackbody: 8 bit ≤ 7 %, JPEG q80 ≤ 8 % RMS of the

@@ -74,6 +74,12 @@ struct CalibrationOptions {
   // SigmaChoice::chi_squared: each patch's uncertainty at least this fraction of the channel's mean
   // observation (a float photo's patches have none; the chart's tabulated reflectances are not exact).
   double uncertainty_floor = 1e-3;
+  // The evidence's misfit check (SigmaRule::kEvidence; docs/calibration.md, "Choosing σ"): where the
+  // profiled noise ŝ at the evidence's σ exceeds this many times the patches' measured noise (the RMS of
+  // PatchSample::uncertainty over its irradiance, each at least `noise_check_floor` of the mean
+  // observation), σ is the smaller of the evidence's and the cross-validation/GCV choice. 0: no check.
+  double evidence_noise_ratio_limit = 8;
+  double noise_check_floor = 1e-5;
 };
 
 // How σ was chosen for one channel: per candidate the held-out patch RMS and the GCV score (both relative
@@ -87,6 +93,13 @@ struct SigmaChoice {
   // about 1 or less where the curves explain the patches to within their noise and rounding.
   std::vector<double> chi_squared;
   std::vector<double> evidence;  // −2 log marginal likelihood, minus its smallest over the candidates
+  // The evidence's profiled noise ŝ = √(E / (n − m)) per candidate and the patches' measured noise (RMS
+  // uncertainty over the irradiance, at least CalibrationOptions::noise_check_floor), both relative to the
+  // mean observation; their ratio at the evidence's σ and whether it exceeded the limit (kEvidence only).
+  std::vector<double> profiled_noise;
+  double measured_noise = 0;
+  double noise_ratio = 0;
+  bool misfit_guard = false;
   int by_cross_validation = -1, by_gcv = -1, by_evidence = -1;
   int chosen = -1;  // indices into candidates
 };
