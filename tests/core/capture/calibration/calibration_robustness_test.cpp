@@ -444,6 +444,7 @@ TEST(SigmaEvidence, MisfitCheckFiresUnderASpikyLightOnly) {
     options.grid = small.grid;
     options.correct_illumination = false;
     options.free_ends = {{{false, false}, {false, false}, {false, false}}};
+    options.evidence_noise_ratio_limit = 8;  // the check on (off by default)
     const CalibrationResult result = calibrate_camera(small.chart, small.samples, options);
     const double row_norm = std::sqrt(small.D.squaredNorm() / n);
     for (int c = 0; c < 3; ++c) {

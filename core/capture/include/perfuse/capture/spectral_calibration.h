@@ -77,8 +77,10 @@ struct CalibrationOptions {
   // The evidence's misfit check (SigmaRule::kEvidence; docs/calibration.md, "Choosing σ"): where the
   // profiled noise ŝ at the evidence's σ exceeds this many times the patches' measured noise (the RMS of
   // PatchSample::uncertainty over its irradiance, each at least `noise_check_floor` of the mean
-  // observation), σ is the smaller of the evidence's and the cross-validation/GCV choice. 0: no check.
-  double evidence_noise_ratio_limit = 8;
+  // observation), σ is the smaller of the evidence's and the cross-validation/GCV choice. 0 (default): the
+  // ratio is reported only; 8 was measured to help under spiky LED light but to regress the spring model
+  // under CIE A (docs/calibration.md, "Choosing σ").
+  double evidence_noise_ratio_limit = 0;
   double noise_check_floor = 1e-5;
 };
 
