@@ -80,6 +80,68 @@ Homography chart_homography(const Chart& chart, const std::array<Point2, 4>& poi
   return homography(grid, points);
 }
 
+namespace {
+
+// A patch's robust mean and spread from its pixels' values per channel; returns the pixels kept.
+int robust_patch_mean(const std::array<std::vector<double>, 3>& values, const ChartSamplingOptions& options,
+                      PatchSample& sample) {
+  const std::size_t count = values[0].size();
+  // Robust mean: drop pixels further than outlier_mads scaled MADs from the median in any channel. The
+  // MAD is taken as at least the values' resolution (one quantisation step): in an 8-bit or JPEG photo
+  // of a clean patch most pixels share one value, the MAD is 0, and without the floor every pixel a
+  // step away would be dropped, leaving the mode — the JPEG's artefacts and any dither averaged away
+  // (issue 23: JPEG q80, q90 and q100 gave identical patch values).
+  std::array<double, 3> centre{}, limit{};
+  for (int k = 0; k < 3; ++k) {
+    centre[k] = median(values[k]);
+    std::vector<double> deviations;
+    for (double v : values[k])
+      deviations.push_back(std::abs(v - centre[k]));
+    const double mad = std::max(1.4826 * median(deviations), value_resolution(values[k]));
+    limit[k] = std::max(options.outlier_mads * mad, 1e-4);
+  }
+  std::array<double, 3> sum{}, squares{};
+  int kept = 0;
+  for (std::size_t i = 0; i < count; ++i) {
+    bool inlier = true;
+    for (int k = 0; k < 3; ++k)
+      inlier = inlier && std::abs(values[k][i] - centre[k]) <= limit[k];
+    if (!inlier) continue;
+    ++kept;
+    for (int k = 0; k < 3; ++k)
+      sum[k] += values[k][i], squares[k] += values[k][i] * values[k][i];
+  }
+  for (int k = 0; k < 3; ++k) {
+    sample.rgb[k] = sum[k] / kept;
+    sample.spread[k] = std::sqrt(std::max(0.0, squares[k] / kept - sample.rgb[k] * sample.rgb[k]));
+  }
+  return kept;
+}
+
+// The uncertainty of each mean: the pixels' scatter over their count, and the rounding to the photo's
+// step (uniform over ±½ step: variance step² / 12), which a clean patch's pixels share and do not average.
+// The step: the smallest gap between distinct values over the whole photo and its three channels (a
+// chart's few patch values alone need not hold two neighbouring levels).
+void set_uncertainties(const image::Map& photo, const std::vector<int>& kept_pixels, ChartSamples& samples) {
+  std::vector<double> photo_values;
+  photo_values.reserve(static_cast<std::size_t>(photo.width()) * photo.height() * 3);
+  for (int y = 0; y < photo.height(); ++y)
+    for (int x = 0; x < photo.width(); ++x)
+      for (int k = 0; k < 3; ++k)
+        photo_values.push_back(photo.at(x, y, k));
+  const double step = value_resolution(std::move(photo_values));
+  for (int k = 0; k < 3; ++k) {
+    for (std::size_t p = 0; p < samples.patches.size(); ++p) {
+      PatchSample& sample = samples.patches[p];
+      if (kept_pixels[p] <= 0) continue;
+      sample.uncertainty[k] =
+          std::sqrt(sample.spread[k] * sample.spread[k] / kept_pixels[p] + step * step / 12);
+    }
+  }
+}
+
+}  // namespace
+
 ChartSamples sample_chart(const image::Map& photo, const Chart& chart, const std::array<Point2, 4>& points,
                           const ChartSamplingOptions& options) {
   if (photo.channels() < 3)
@@ -124,57 +186,10 @@ ChartSamples sample_chart(const image::Map& photo, const Chart& chart, const std
         }
         sample.saturated_pixels += saturated;
       }
-      // Robust mean: drop pixels further than outlier_mads scaled MADs from the median in any channel. The
-      // MAD is taken as at least the values' resolution (one quantisation step): in an 8-bit or JPEG photo
-      // of a clean patch most pixels share one value, the MAD is 0, and without the floor every pixel a
-      // step away would be dropped, leaving the mode — the JPEG's artefacts and any dither averaged away
-      // (issue 23: JPEG q80, q90 and q100 gave identical patch values).
-      std::array<double, 3> centre{}, limit{};
-      for (int k = 0; k < 3; ++k) {
-        centre[k] = median(values[k]);
-        std::vector<double> deviations;
-        for (double v : values[k])
-          deviations.push_back(std::abs(v - centre[k]));
-        const double mad = std::max(1.4826 * median(deviations), value_resolution(values[k]));
-        limit[k] = std::max(options.outlier_mads * mad, 1e-4);
-      }
-      std::array<double, 3> sum{}, squares{};
-      int kept = 0;
-      for (std::size_t i = 0; i < pixels.size(); ++i) {
-        bool inlier = true;
-        for (int k = 0; k < 3; ++k)
-          inlier = inlier && std::abs(values[k][i] - centre[k]) <= limit[k];
-        if (!inlier) continue;
-        ++kept;
-        for (int k = 0; k < 3; ++k)
-          sum[k] += values[k][i], squares[k] += values[k][i] * values[k][i];
-      }
-      for (int k = 0; k < 3; ++k) {
-        sample.rgb[k] = sum[k] / kept;
-        sample.spread[k] = std::sqrt(std::max(0.0, squares[k] / kept - sample.rgb[k] * sample.rgb[k]));
-      }
+      kept_pixels.push_back(robust_patch_mean(values, options, sample));
       samples.patches.push_back(sample);
-      kept_pixels.push_back(kept);
     }
-  // The uncertainty of each mean: the pixels' scatter over their count, and the rounding to the photo's
-  // step (uniform over ±½ step: variance step² / 12), which a clean patch's pixels share and do not average.
-  // The step: the smallest gap between distinct values over the whole photo and its three channels (a
-  // chart's few patch values alone need not hold two neighbouring levels).
-  std::vector<double> photo_values;
-  photo_values.reserve(static_cast<std::size_t>(photo.width()) * photo.height() * 3);
-  for (int y = 0; y < photo.height(); ++y)
-    for (int x = 0; x < photo.width(); ++x)
-      for (int k = 0; k < 3; ++k)
-        photo_values.push_back(photo.at(x, y, k));
-  const double step = value_resolution(std::move(photo_values));
-  for (int k = 0; k < 3; ++k) {
-    for (std::size_t p = 0; p < samples.patches.size(); ++p) {
-      PatchSample& sample = samples.patches[p];
-      if (kept_pixels[p] <= 0) continue;
-      sample.uncertainty[k] =
-          std::sqrt(sample.spread[k] * sample.spread[k] / kept_pixels[p] + step * step / 12);
-    }
-  }
+  set_uncertainties(photo, kept_pixels, samples);
   return samples;
 }
 
