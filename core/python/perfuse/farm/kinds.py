@@ -135,10 +135,10 @@ INVERT_MAPS = ("melanin", "haemoglobin", "shading", "confidence")
 
 def _invert_outputs(params, frame):
     """The files `perfuse invert` writes for one frame of a sequence (core/cli/verb_invert.cpp): NAME.0001.exr
-    and, unless --no-previews, NAME.0001.png, the frame zero-padded to PHOTO's first token's digits (at
-    least 4)."""
+    and, with --previews (a sequence writes none unless asked), NAME.0001.png, the frame zero-padded to
+    PHOTO's first token's digits (at least 4)."""
     suffix = "." + sequence.padded_frame(frame, max(sequence.frame_pattern(params["photo"], "PHOTO").digits, 4))
-    kinds = (".exr",) if "--no-previews" in params.get("extra", []) else (".exr", ".png")
+    kinds = (".exr", ".png") if "--previews" in params.get("extra", []) else (".exr",)
     return [f"{params['out_dir']}/{name}{suffix}{ext}" for name in INVERT_MAPS for ext in kinds]
 
 
