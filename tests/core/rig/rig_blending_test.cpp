@@ -9,6 +9,7 @@
 #include <random>
 #include <sstream>
 
+#include "../expect_error.h"
 #include "../scratch_folder.h"
 #include "perfuse/base/error.h"
 #include "perfuse/rig/blend_weights.h"
@@ -24,6 +25,8 @@ using perfuse::rig::Rig;
 using perfuse::rig::Weights;
 
 namespace {
+
+using perfuse::testing::expect_error;
 
 constexpr int kW = 48, kH = 40;
 
@@ -59,16 +62,6 @@ double max_difference(const Map& a, const Map& b) {
   for (std::size_t i = 0; i < a.pixel_count(); ++i)
     worst = std::max(worst, std::abs(double(a.data()[i]) - b.data()[i]));
   return worst;
-}
-
-template <class Call>
-void expect_error(Call call, const std::string& fragment) {
-  try {
-    call();
-    ADD_FAILURE() << "expected an error containing: " << fragment;
-  } catch (const perfuse::Error& e) {
-    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
-  }
 }
 
 TEST(RigBlending, AdditiveWeightsKeepTheKeysAndTheNeutralTakesTheRest) {

@@ -6,6 +6,7 @@
 #include <random>
 #include <sstream>
 
+#include "../expect_error.h"
 #include "../scratch_folder.h"
 #include "perfuse/base/error.h"
 #include "perfuse/image/io.h"
@@ -17,6 +18,8 @@ using perfuse::image::Map;
 using perfuse::rig::Rig;
 
 namespace {
+
+using perfuse::testing::expect_error;
 
 Rig small_rig() {
   std::mt19937 rng(4);
@@ -44,17 +47,6 @@ std::string read_text(const fs::path& path) {
 }
 void write_text(const fs::path& path, const std::string& text) {
   std::ofstream(path) << text;
-}
-
-// Runs `call`, expecting perfuse::Error whose message holds `fragment`.
-template <class Call>
-void expect_error(Call call, const std::string& fragment) {
-  try {
-    call();
-    ADD_FAILURE() << "no error, expected one mentioning " << fragment;
-  } catch (const perfuse::Error& e) {
-    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
-  }
 }
 
 TEST(RigFolder, RoundTripEvaluatesTheSame) {

@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../expect_error.h"
 #include "../scratch_folder.h"
 #include "perfuse/base/error.h"
 #include "perfuse/color/color_config.h"
@@ -27,6 +28,8 @@ using perfuse::image::Map;
 using perfuse::rig::Rig;
 
 namespace {
+
+using perfuse::testing::expect_error;
 
 constexpr int kW = 48, kH = 40;
 
@@ -80,16 +83,6 @@ double max_abs_difference(const Map& a, const Map& b) {
   for (std::size_t i = 0; i < a.pixel_count() * a.channels(); ++i)
     worst = std::max(worst, double(std::abs(a.data()[i] - b.data()[i])));
   return worst;
-}
-
-template <class Call>
-void expect_error(Call call, const std::string& fragment) {
-  try {
-    call();
-    ADD_FAILURE() << "expected an error containing: " << fragment;
-  } catch (const perfuse::Error& e) {
-    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
-  }
 }
 
 TEST(RigGraph, RawWeightsAreNormalisedInTheGraphAsEq51) {

@@ -9,6 +9,7 @@
 #include <random>
 #include <sstream>
 
+#include "../expect_error.h"
 #include "../scratch_folder.h"
 #include "perfuse/base/error.h"
 #include "perfuse/image/io.h"
@@ -25,6 +26,8 @@ using perfuse::rig::Rig;
 using perfuse::rig::Weights;
 
 namespace {
+
+using perfuse::testing::expect_error;
 
 constexpr int kW = 48, kH = 40;
 
@@ -57,16 +60,6 @@ Map region_gain(float inside, float outside, int split) {
 
 void add_state(Rig& rig, const std::string& name, const Map& gain) {
   rig.states.push_back(perfuse::rig::state_from_map(rig, {name, gain, name + ".exr"}));
-}
-
-template <class Call>
-void expect_error(Call call, const std::string& fragment) {
-  try {
-    call();
-    ADD_FAILURE() << "expected an error containing: " << fragment;
-  } catch (const perfuse::Error& e) {
-    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
-  }
 }
 
 double max_relative_difference(const Map& a, const Map& b) {
