@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 #include <random>
 
 #include "perfuse/base/error.h"
@@ -287,16 +288,30 @@ TEST_F(FoldChoice, KnownShadingPicksTheSheet) {
 // The case: the Canon EOS 5D Mark III under CIE A (measured curves, ../shared/data), smooth truth
 // over melanin 0.01–0.30 and haemoglobin 0.004–0.09, through `lut build`'s default table (256²): p95 ≤ 5 %
 // over all pixels, unresolved ≤ 2 %, and the dominant-sheet choice measurably worse.
-TEST(FoldChoiceMeasuredCamera, CanonEos5dMarkIIIUnderA) {
+// The Canon EOS 5D Mark III's measured curves under CIE A (../shared/data) and the inverse of its
+// default skin table; nullopt without the data.
+struct CanonUnderA {
+  spectral::CameraResponse filters;
+  SkinInverse inverse;
+};
+std::optional<CanonUnderA> canon_under_a() {
   const std::filesystem::path csv =
       std::filesystem::path(PERFUSE_SHARED_DATA_DIR) / "cameras/ampas/Canon_EOS_5D_Mark_III_380_780_5.csv";
-  if (!std::filesystem::exists(csv)) GTEST_SKIP() << "no " << csv << " (../shared/data): skipped";
+  if (!std::filesystem::exists(csv)) return std::nullopt;
   const spectral::WavelengthGrid grid;
-  const spectral::CameraResponse filters = spectral::combined_with_light(
-      spectral::read_camera_response(csv, grid), spectral::light_spectrum("A", grid));
+  spectral::CameraResponse filters = spectral::combined_with_light(spectral::read_camera_response(csv, grid),
+                                                                   spectral::light_spectrum("A", grid));
   const image::Map lut = spectral::skin_lut(
       spectral::skin_reflectance_table(skin(), spectral::SkinLutOptions{}), filters, "canon", "A");
-  const SkinInverse inverse(NormalisedSkinTable(lut, Normalisation::kSpherical, "canon"), InverseOptions{});
+  SkinInverse inverse(NormalisedSkinTable(lut, Normalisation::kSpherical, "canon"), InverseOptions{});
+  return CanonUnderA{std::move(filters), std::move(inverse)};
+}
+
+TEST(FoldChoiceMeasuredCamera, CanonEos5dMarkIIIUnderA) {
+  const std::optional<CanonUnderA> canon = canon_under_a();
+  if (!canon) GTEST_SKIP() << "no Canon_EOS_5D_Mark_III_380_780_5.csv (../shared/data): skipped";
+  const spectral::CameraResponse& filters = canon->filters;
+  const SkinInverse& inverse = canon->inverse;
   const double melanin[2] = {0.01, 0.30}, haemoglobin[2] = {0.004, 0.09};
   const FoldTruth truth = fold_truth_maps(240, 180, melanin, haemoglobin, false);
   const image::Map photo =
@@ -321,15 +336,10 @@ TEST(FoldChoiceMeasuredCamera, CanonEos5dMarkIIIUnderA) {
 // freckles and moles keep their melanin with continuity alone. Before the front rule the 95th percentile
 // inside the marks was 42 % (whole moles on the other sheet); the dominant sheet's is 43 %.
 TEST(FoldChoiceMeasuredCamera, MarksSurviveOnTheCanonUnderA) {
-  const std::filesystem::path csv =
-      std::filesystem::path(PERFUSE_SHARED_DATA_DIR) / "cameras/ampas/Canon_EOS_5D_Mark_III_380_780_5.csv";
-  if (!std::filesystem::exists(csv)) GTEST_SKIP() << "no " << csv << " (../shared/data): skipped";
-  const spectral::WavelengthGrid grid;
-  const spectral::CameraResponse filters = spectral::combined_with_light(
-      spectral::read_camera_response(csv, grid), spectral::light_spectrum("A", grid));
-  const image::Map lut = spectral::skin_lut(
-      spectral::skin_reflectance_table(skin(), spectral::SkinLutOptions{}), filters, "canon", "A");
-  const SkinInverse inverse(NormalisedSkinTable(lut, Normalisation::kSpherical, "canon"), InverseOptions{});
+  const std::optional<CanonUnderA> canon = canon_under_a();
+  if (!canon) GTEST_SKIP() << "no Canon_EOS_5D_Mark_III_380_780_5.csv (../shared/data): skipped";
+  const spectral::CameraResponse& filters = canon->filters;
+  const SkinInverse& inverse = canon->inverse;
   const double melanin[2] = {0.01, 0.30}, haemoglobin[2] = {0.004, 0.09};
   const FoldTruth truth = fold_truth_maps(480, 360, melanin, haemoglobin, true);
   const image::Map photo =
