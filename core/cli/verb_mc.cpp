@@ -47,14 +47,17 @@ void run_mc(const McRunOptions& options) {
     out["Tt"] = result.transmittance;
     out["photons"] = result.photons;
     out["seconds"] = result.seconds;
+    out["kernel"] = result.kernel == spectral::MonteCarloKernel::kLanes ? "lanes" : "scalar";
     std::cout << out.dump(2) << "\n";
     return;
   }
   std::cout << fmt::format("Rsp {:.6f}\nRd  {:.6f} ± {:.6f}\nA   {:.6f}\nTt  {:.6f}\n",
                            result.specular_reflectance, result.diffuse_reflectance,
                            result.diffuse_reflectance_stderr, result.absorbed_fraction, result.transmittance);
-  std::cout << fmt::format("{} photons in {:.3f} s ({:.3g} photons/s)\n", result.photons, result.seconds,
-                           result.photons / std::max(result.seconds, 1e-9));
+  std::cout << fmt::format(
+      "{} photons in {:.3f} s ({:.3g} photons/s, {} kernel)\n", result.photons, result.seconds,
+      result.photons / std::max(result.seconds, 1e-9),
+      result.kernel == spectral::MonteCarloKernel::kLanes ? "AVX2 photon-lane" : "scalar");
 }
 
 Run add_mc(CLI::App& app) {
@@ -71,8 +74,10 @@ Run add_mc(CLI::App& app) {
   run->add_option("--photons", options->photons, "Photon packets")->required();
   run->add_option("--seed", options->seed, "Random seed (results do not depend on --threads)")
       ->capture_default_str();
-  run->add_flag("--json", options->json,
-                "Machine-readable output: Rsp, Rd, Rd_stderr, A, Tt, photons, seconds");
+  run->add_flag(
+      "--json", options->json,
+      "Machine-readable output: Rsp, Rd, Rd_stderr, A, Tt, photons, seconds, kernel (lanes: AVX2 photon "
+      "lanes; scalar: the reference, or PERFUSE_SIMD=sse)");
   return [options, run] {
     if (run->parsed()) run_mc(*options);
   };

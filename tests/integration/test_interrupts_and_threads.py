@@ -176,3 +176,20 @@ def test_thread_counts_give_identical_bytes(rig, lut_and_photos, tmp_path):
         assert outputs[threads].keys() == outputs[1].keys()
         different = [name for name in outputs[1] if outputs[threads][name] != outputs[1][name]]
         assert not different, (threads, different)
+
+
+def test_mc_run_names_the_kernel_that_ran():
+    """`mc run --json` says which Monte Carlo kernel ran: the AVX2 photon lanes where the CPU has AVX2 and
+    FMA (read here from /proc/cpuinfo, a second source), the scalar reference under PERFUSE_SIMD=sse."""
+    slab = ["mc", "run", "--layers", "1.4;2.19;18.7;0.8;0.25 | 1.4;0.505;9.35;0.8;20", "--photons", "5000",
+            "--json"]
+    flags = open("/proc/cpuinfo").read().split()
+    expected = "lanes" if "avx2" in flags and "fma" in flags else "scalar"
+    environment = {k: v for k, v in os.environ.items() if k != "PERFUSE_SIMD"}
+    auto = subprocess.run([CLI, *slab], capture_output=True, text=True, env=environment, timeout=300)
+    assert auto.returncode == 0, auto.stderr
+    assert json.loads(auto.stdout)["kernel"] == expected
+    scalar = subprocess.run([CLI, *slab], capture_output=True, text=True, env={**environment, "PERFUSE_SIMD": "sse"},
+                            timeout=300)
+    assert scalar.returncode == 0, scalar.stderr
+    assert json.loads(scalar.stdout)["kernel"] == "scalar"
