@@ -264,7 +264,11 @@ TEST(CApiSequence, PlansAreTheCoresOnRealFiles) {
       batch.add(static_cast<int>(f) + 1, files[f]);
     for (const PerfuseExistingOutput existing :
          {PERFUSE_EXISTING_REFUSE, PERFUSE_EXISTING_OVERWRITE, PERFUSE_EXISTING_SKIP}) {
-      for (const auto& [overwrite, skip] : hints) {
+      for (const auto& hint : hints) {
+        // Named copies, not structured bindings: a lambda may not capture those before clang 16 (the
+        // sanitizer build's clang 14 refuses it).
+        const char* const overwrite = hint.first;
+        const char* const skip = hint.second;
         std::vector<perfuse::FrameAction> core;
         const Expected expected = expected_of(
             [&] { core = perfuse::plan_frames(batch.frames, policy_of(existing, overwrite, skip)); });
