@@ -105,14 +105,20 @@ class Refiner {
 
   // Vertex v's next position from `positions` (its normal n): the photometric step blended with the
   // curvature flow where two cameras or more see it (photometric = true), else where it is.
+  // Per-thread sample buffers (reused from vertex to vertex, as the loop ran before it was split).
+  struct Buffers {
+    std::vector<float> primary, other;
+    std::vector<Vec3d> rays;
+  };
+
   Vec3 refine_vertex(int v, const std::vector<Vec3>& positions, const Vec3& n,
-                     const detail::EmbreeScene& scene, bool& photometric) const {
+                     const detail::EmbreeScene& scene, Buffers& buffers, bool& photometric) const {
     const Vec3& x = positions[v];
     photometric = false;
     const std::vector<std::pair<double, int>> seeing = cameras_seeing(x, n, scene);
     if (seeing.size() < 2) return x;  // no photometric evidence: the vertex stays
     double error[3];
-    if (!patch_errors(x, n, seeing, error)) return x;
+    if (!patch_errors(x, n, seeing, buffers, error)) return x;
     // Eq 7.3: the parabola through (−δ, ε−), (0, ε0), (+δ, ε+).
     const double curvature = error[0] - 2 * error[1] + error[2];
     double delta;
@@ -176,13 +182,15 @@ class Refiner {
   // through the plane at that offset into each other camera, compared by NCC. False when no other camera
   // holds the whole patch at some offset.
   bool patch_errors(const Vec3& x, const Vec3& n, const std::vector<std::pair<double, int>>& seeing,
-                    double error[3]) const {
+                    Buffers& buffers, double error[3]) const {
     const Camera& primary = cameras_[seeing[0].second];
     double px, py;
     primary.project(x, px, py);
     const int cx = static_cast<int>(std::lround(px)), cy = static_cast<int>(std::lround(py));
-    std::vector<float> primary_samples, other_samples;
-    std::vector<Vec3d> rays;
+    std::vector<float>& primary_samples = buffers.primary;
+    std::vector<float>& other_samples = buffers.other;
+    std::vector<Vec3d>& rays = buffers.rays;
+    primary_samples.clear(), rays.clear();
     for (int j = -half_; j <= half_; ++j) {
       for (int i = -half_; i <= half_; ++i) {
         float value[2];
@@ -252,9 +260,11 @@ RefinementResult refine_mesh(const geometry::Mesh& mesh, const std::vector<Camer
     std::vector<double> movement(result.positions.size(), 0.0);
     std::vector<int> photometric(result.positions.size(), 0);
     parallel_chunks(mesh.vertex_count(), 64, options.nthreads, [&](int begin, int end) {
+      Refiner::Buffers buffers;
       for (int v = begin; v < end; ++v) {
         bool moved_photometrically = false;
-        next[v] = refiner.refine_vertex(v, result.positions, normals[v], scene, moved_photometrically);
+        next[v] =
+            refiner.refine_vertex(v, result.positions, normals[v], scene, buffers, moved_photometrically);
         photometric[v] = moved_photometrically;
         const Vec3& x = result.positions[v];
         const Vec3 moved{next[v][0] - x[0], next[v][1] - x[1], next[v][2] - x[2]};
