@@ -375,6 +375,7 @@ def run_job(build, out, final, args):
         with perfuse.Rig.load(out / "sample.perfuse") as r:
             gains = {e["name"]: e["gain"] for e in r.manifest["expressions"]}
             neutral_truth = truth("haemoglobin_neutral.exr")
+            neutral_rig = r.evaluate({}).array[0]  # the rig's neutral, once for every change below
             for name in names:
                 h = r.evaluate({name: 1.0}).array[0] / gains[name]
                 true = truth(f"haemoglobin_{name}.exr")
@@ -386,14 +387,12 @@ def run_job(build, out, final, args):
                     # The change itself, where the target changes the truth by more than 10 %.
                     changed = valid & (np.abs(true - neutral_truth) > 0.1 * neutral_truth)
                     if changed.sum() > 50:
-                        neutral_rig = r.evaluate({}).array[0]
                         arkit_change.append(relative_errors(h - neutral_rig, true - neutral_truth, changed)["median"])
             # Each emotion driven by its ARKit keys (samples/subject.py, the keys sum past 1) against the
             # emotion's truth: additive blending, as the rig is built, and Eq 5.1's normalised weights
             # (the keys divided by their sum) for contrast — the dilution additive blending avoids.
             # Measured on the change from the neutral, where the emotion changes the truth by over 10 %.
             additive, normalised = [], []
-            neutral_rig = r.evaluate({}).array[0]
             for emotion, keys in subject.EMOTIONS.items():
                 true, total = truth(f"haemoglobin_{emotion}.exr"), sum(keys.values())
                 changed = mask & (np.abs(true - neutral_truth) > 0.1 * neutral_truth)
