@@ -46,18 +46,7 @@ image::Map albedo_lut(const SkinReflectanceTable& table, std::string_view workin
     for (int l = 0; l < grid.size(); ++l)
       weight[c][l] = d65[l] * cmf[c][l] / white_y * (kD65WhiteXyz[c] / white[c]);
   }
-  const int M = table.melanin.count, H = table.haemoglobin.count, L = grid.size();
-  image::Map map(M, H, {"R", "G", "B"});
-  for (int h = 0; h < H; ++h)
-    for (int m = 0; m < M; ++m) {
-      const float* r = &table.values[(std::size_t(h) * M + m) * L];
-      for (int c = 0; c < 3; ++c) {
-        double sum = 0;
-        for (int l = 0; l < L; ++l)
-          sum += r[l] * weight[c][l];
-        map.at(m, h, c) = static_cast<float>(sum);
-      }
-    }
+  image::Map map = project_table(table, {weight[0].data(), weight[1].data(), weight[2].data()}, 1.0);
   map.set_color_space(config.resolve("CIE XYZ D65"));
   color::transform(map, "", space, config);
   map.set_unit("albedo (diffuse reflectance)");

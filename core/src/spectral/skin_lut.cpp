@@ -242,6 +242,23 @@ SkinReflectanceTable skin_reflectance_table(const SkinParameters& skin, const Sk
   return table;
 }
 
+image::Map project_table(const SkinReflectanceTable& table, const std::array<const double*, 3>& weights,
+                         double scale) {
+  const int M = table.melanin.count, H = table.haemoglobin.count, L = table.grid.size();
+  image::Map map(M, H, {"R", "G", "B"});
+  for (int h = 0; h < H; ++h)
+    for (int m = 0; m < M; ++m) {
+      const float* r = &table.values[(std::size_t(h) * M + m) * L];
+      for (int c = 0; c < 3; ++c) {
+        double sum = 0;
+        for (int l = 0; l < L; ++l)
+          sum += r[l] * weights[c][l];
+        map.at(m, h, c) = static_cast<float>(sum * scale);
+      }
+    }
+  return map;
+}
+
 image::Map skin_lut(const SkinReflectanceTable& table, const CameraResponse& filters,
                     const std::string& camera, const std::string& light) {
   for (const Spectrum& curve : filters.curves) {
@@ -258,20 +275,12 @@ image::Map skin_lut(const SkinReflectanceTable& table, const CameraResponse& fil
                 fmt::format("skin LUT: camera {} × light {} has no green response on {}", camera, light,
                             table.grid.to_string()));
   }
-  const int M = table.melanin.count, H = table.haemoglobin.count, L = table.grid.size();
-  image::Map map(M, H, {"R", "G", "B"});
+  image::Map map = project_table(table,
+                                 {filters.curves[0].values().data(), filters.curves[1].values().data(),
+                                  filters.curves[2].values().data()},
+                                 table.grid.step_nm() / white_g);
   map.set_color_space("Raw");
   map.set_unit("camera RGB (white diffuser G = 1)");
-  for (int h = 0; h < H; ++h)
-    for (int m = 0; m < M; ++m) {
-      const float* r = &table.values[(std::size_t(h) * M + m) * L];
-      for (int c = 0; c < 3; ++c) {
-        double sum = 0;
-        for (int l = 0; l < L; ++l)
-          sum += r[l] * filters.curves[c][l];
-        map.at(m, h, c) = static_cast<float>(sum * table.grid.step_nm() / white_g);
-      }
-    }
   image::Metadata& meta = map.metadata();
   // What the file is (perfuse/base/file_kind.h): `invert` and `session project` take only this kind.
   meta["perfuse:Kind"] = image::MetadataValue::from_string("skin_table");

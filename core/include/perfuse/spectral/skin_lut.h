@@ -11,6 +11,7 @@
 // (path_length_histogram.h) and reweights it for every cell.
 #pragma once
 
+#include <array>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -82,6 +83,12 @@ struct SkinReflectanceTable {
 
 // Computes the table; `skin`'s melanin and blood fractions are ignored (the axes give them).
 SkinReflectanceTable skin_reflectance_table(const SkinParameters& skin, const SkinLutOptions& options);
+
+// Every cell's spectrum projected on three weight spectra on the table's grid:
+//   map(m, h, c) = scale · Σ_l values(m, h, l) · weights[c][l]
+// (an M × H map with channels R, G, B and no metadata; the sum in double, stored as float).
+image::Map project_table(const SkinReflectanceTable& table, const std::array<const double*, 3>& weights,
+                         double scale);
 
 // The RGB table under `filters` (camera × light on the table's grid). `camera`, `light` describe them in
 // the metadata.
