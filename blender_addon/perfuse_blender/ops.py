@@ -59,6 +59,19 @@ def _remove(created):
                     pass
 
 
+def _cancelled(operator, error, undo=None):
+    """An operator's end on `error`: undoes what it made (`undo`), reports the error and cancels. A Failure
+    is the message a user should read; anything else (a bug, an unexpected input) is still a report naming
+    the operator and the exception, never only a traceback."""
+    if undo is not None:
+        undo()
+    if isinstance(error, Failure):
+        operator.report({"ERROR"}, str(error))
+    else:
+        operator.report({"ERROR"}, f"Perfuse: {operator.bl_label} failed: {type(error).__name__}: {error}")
+    return {"CANCELLED"}
+
+
 def _load_core():
     try:
         return core.load()
@@ -344,14 +357,8 @@ class PERFUSE_OT_import_rig(bpy.types.Operator, ImportHelper):
                     message += "; shape keys: " + match.report()
                     if match.unmatched_hosts:
                         level = {"WARNING"}
-        except Failure as error:
-            _remove(created)
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        except Exception as error:  # a bug or an unexpected file: still a report, still nothing half-built
-            _remove(created)
-            self.report({"ERROR"}, f"Perfuse: import failed: {type(error).__name__}: {error}")
-            return {"CANCELLED"}
+        except Exception as error:  # a Failure, or a bug or an unexpected file: a report, nothing half-built
+            return _cancelled(self, error, lambda: _remove(created))
         self.report(level, message)
         return {"FINISHED"}
 
@@ -375,12 +382,8 @@ class PERFUSE_OT_auto_match(bpy.types.Operator):
             if node is None:
                 raise Failure(f"{obj.name} has no Perfuse Skin material: import a rig first")
             match = auto_match(obj, list(node.node_tree["perfuse_expressions"]))
-        except Failure as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        except Exception as error:  # a bug or an unexpected input: still a report, never only a traceback
-            self.report({"ERROR"}, f"Perfuse: {self.bl_label} failed: {type(error).__name__}: {error}")
-            return {"CANCELLED"}
+        except Exception as error:  # a Failure, or a bug or an unexpected input: a report
+            return _cancelled(self, error)
         self.report({"WARNING"} if match.unmatched_hosts else {"INFO"}, "Perfuse: " + match.report())
         return {"FINISHED"}
 
@@ -404,12 +407,8 @@ class PERFUSE_OT_drive_weights(bpy.types.Operator):
                 if node is not None:
                     auto_match(obj, list(node.node_tree["perfuse_expressions"]))
             driven, spokes = drive_weights(obj, self.use_wheel)
-        except Failure as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        except Exception as error:  # a bug or an unexpected input: still a report, never only a traceback
-            self.report({"ERROR"}, f"Perfuse: {self.bl_label} failed: {type(error).__name__}: {error}")
-            return {"CANCELLED"}
+        except Exception as error:  # a Failure, or a bug or an unexpected input: a report
+            return _cancelled(self, error)
         unmatched = unmatched_shape_keys(obj)
         text = f"Perfuse: {len(driven)} weights driven ({', '.join(driven) or 'none'})"
         if spokes:
@@ -555,16 +554,13 @@ class PERFUSE_OT_geometric(bpy.types.Operator):
             if self.enable:
                 update_divergence(obj, context.evaluated_depsgraph_get(), force=True)
                 text = f" ({len(obj.data.vertices)} vertices, {_Geometric.last_ms[obj.name_full]:.1f} ms per update)"
-        except Failure as error:
-            if obj is not None and obj.type == "MESH":
-                obj.perfuse.geometric = False
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        except Exception as error:  # a bug or an unexpected input: still a report, never only a traceback
-            if obj is not None and obj.type == "MESH":
-                obj.perfuse.geometric = False
-            self.report({"ERROR"}, f"Perfuse: {self.bl_label} failed: {type(error).__name__}: {error}")
-            return {"CANCELLED"}
+        except Exception as error:  # a Failure, or a bug or an unexpected input: a report, the mode left off
+
+            def switch_off():
+                if obj is not None and obj.type == "MESH":
+                    obj.perfuse.geometric = False
+
+            return _cancelled(self, error, switch_off)
         self.report({"INFO"}, f"Perfuse: geometric mode {'on' if self.enable else 'off'} for {obj.name}{text}")
         return {"FINISHED"}
 
@@ -625,12 +621,8 @@ class PERFUSE_OT_bake(bpy.types.Operator):
             finally:
                 wm.progress_end()
                 scene.frame_set(original)
-        except Failure as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        except Exception as error:
-            self.report({"ERROR"}, f"Perfuse: bake failed: {type(error).__name__}: {error}")
-            return {"CANCELLED"}
+        except Exception as error:  # a Failure, or a bug or an unexpected input: a report
+            return _cancelled(self, error)
         self.report({"INFO"}, f"Perfuse: baked {len(report.written)} file(s), skipped {len(report.skipped)} "
                               f"existing, in {folder}")
         return {"FINISHED"}
@@ -685,14 +677,8 @@ class PERFUSE_OT_import_capture(bpy.types.Operator):
                     raise Failure(f"capture import: {calibration}: not readable JSON ({error})") from None
             material["perfuse_capture"] = json.dumps(info)
             assign_material(obj, material, created)
-        except Failure as error:
-            _remove(created)
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        except Exception as error:  # a bug or an unexpected input: still a report, never only a traceback
-            _remove(created)
-            self.report({"ERROR"}, f"Perfuse: {self.bl_label} failed: {type(error).__name__}: {error}")
-            return {"CANCELLED"}
+        except Exception as error:  # a Failure, or a bug or an unexpected file: a report, nothing half-built
+            return _cancelled(self, error, lambda: _remove(created))
         self.report({"INFO"}, f"Perfuse: capture maps on {material.name}")
         return {"FINISHED"}
 
