@@ -203,6 +203,18 @@ def _reject_constant(name):
     raise ValueError(f"{name} is not JSON")
 
 
+def _new_name(fields, entry, where, names, what, repeated_note):
+    """`entry`'s "name" (read through `fields`): a valid graph input name (`what` says which kind, for the message) not in `names`
+    (added to it); the same checks and words as the core's rig.json reader."""
+    name = fields.string(entry, "name", where)
+    if not valid_expression_name(name):
+        raise fields.bad(f"{where}.name \"{name}\" is not a valid {what}")
+    if name in names:
+        raise fields.bad(f"{where}.name \"{name}\" is repeated{repeated_note}")
+    names.add(name)
+    return name
+
+
 def parse_rig_json(text, origin):
     """rig.json text → RigData without maps; raises FileReadError naming `origin` and the field."""
     fields = _Fields(origin)
@@ -261,12 +273,7 @@ def parse_rig_json(text, origin):
     names = set()
     for i, entry in enumerate(expressions):
         where = f"rig.expressions[{i}]"
-        name = fields.string(entry, "name", where)
-        if not valid_expression_name(name):
-            raise fields.bad(f"{where}.name \"{name}\" is not a valid expression name")
-        if name in names:
-            raise fields.bad(f"{where}.name \"{name}\" is repeated")
-        names.add(name)
+        name = _new_name(fields, entry, where, names, "expression name", "")
         angle = fields.field(entry, "wheel_angle_degrees", where)
         angle = None if angle is None else fields.number(entry, "wheel_angle_degrees", where)
         gain = fields.number(entry, "gain", where)
@@ -288,12 +295,8 @@ def parse_rig_json(text, origin):
             raise fields.bad("rig.states must be an array")
         for i, entry in enumerate(states):
             where = f"rig.states[{i}]"
-            name = fields.string(entry, "name", where)
-            if not valid_expression_name(name):
-                raise fields.bad(f"{where}.name \"{name}\" is not a valid state name ([A-Za-z0-9_-], not \"neutral\")")
-            if name in names:
-                raise fields.bad(f"{where}.name \"{name}\" is repeated (expression and state names are unique)")
-            names.add(name)
+            name = _new_name(fields, entry, where, names, "state name ([A-Za-z0-9_-], not \"neutral\")",
+                             " (expression and state names are unique)")
             state = State(name, fields.file(entry, "gain", where))
             error_value = entry.get("downsample_error")
             if isinstance(error_value, (int, float)) and not isinstance(error_value, bool):
