@@ -17,9 +17,11 @@
 #include "perfuse/base/error.h"
 #include "perfuse/base/input_limits.h"
 #include "perfuse/base/progress.h"
+#include "perfuse/capture/camera_prior.h"
 #include "perfuse/capture/curve_plot.h"
 #include "perfuse/capture/spectral_calibration.h"
 #include "perfuse/image/io.h"
+#include "perfuse/spectral/light_spectrum.h"
 #include "verbs.h"
 
 namespace perfuse::cli {
@@ -29,6 +31,8 @@ namespace {
 struct CalibrateOptions {
   std::string samples, chart = "colorchecker24", out, wavelengths = "400:700:10", free_ends = "R:long";
   std::string illumination_model = "auto", irradiance_png;
+  std::string prior_cameras, prior_light, prior_leave_out;
+  int prior_components = 8;
   double sigma = -1, alpha = 1, gamma = -1;
   bool no_illumination = false, json = false, assume_linear = false;
   OutputFlags output;
@@ -76,6 +80,15 @@ void run_calibrate(const CalibrateOptions& options) {
   std::vector<std::filesystem::path> outputs = {options.out};
   if (!options.irradiance_png.empty()) outputs.push_back(options.irradiance_png);
   check_outputs(outputs, options.output.policy());
+  if (options.prior_cameras.empty() != options.prior_light.empty())
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        "--prior-cameras and --prior-light: give both (the learned prior is of camera x light curves)");
+  if (!options.prior_cameras.empty())
+    calibration.prior = capture::camera_prior(
+        capture::read_prior_cameras(options.prior_cameras, calibration.grid,
+                                    capture::split_prefixes(options.prior_leave_out)),
+        spectral::light_spectrum(options.prior_light, calibration.grid), options.prior_components);
   const capture::Chart chart = capture::read_chart(options.chart, calibration.grid);
   check_json_kind(options.samples, {"chart_samples"}, "calibrate --samples");
   const capture::ChartSamples samples =
@@ -165,6 +178,18 @@ Run add_calibrate(CLI::App& app) {
       ->capture_default_str();
   verb->add_option("--irradiance-png", options->irradiance_png,
                    "Write the irradiance map over the chart (PNG)");
+  verb->add_option(
+      "--prior-cameras", options->prior_cameras,
+      "Folder of measured camera CSVs: per channel, a prior learned from them x --prior-light "
+      "replaces the smoothness prior where its evidence is larger (docs/calibration.md \"A prior "
+      "learned from measured cameras\")");
+  verb->add_option("--prior-light", options->prior_light,
+                   "The chart's light for --prior-cameras: A, D65, blackbody:T (K) or a CSV file");
+  verb->add_option("--prior-leave-out", options->prior_leave_out,
+                   "Comma-separated file-name prefixes left out of --prior-cameras (e.g. Sony_)");
+  verb->add_option("--prior-components", options->prior_components,
+                   "Principal components of the learned prior")
+      ->capture_default_str();
   verb->add_flag("--json", options->json, "Machine-readable summary");
   add_output_flags(verb, options->output);
   return [options] { run_calibrate(*options); };

@@ -27,6 +27,7 @@
 #include "perfuse/base/error.h"
 #include "perfuse/base/progress.h"
 #include "perfuse/base/sequence.h"
+#include "perfuse/capture/camera_prior.h"
 #include "perfuse/capture/chart_simulation.h"
 #include "perfuse/capture/curve_plot.h"
 #include "perfuse/capture/inversion_evaluation.h"
@@ -45,8 +46,8 @@ namespace {
 
 struct EvaluateOptions {
   std::string camera, light = "A", chart = "colorchecker24", out_dir, wavelengths = "400:700:10",
-                      free_ends = "R:long,B:short";
-  int draws = 1;
+                      free_ends = "R:long,B:short", prior_cameras, prior_leave_out;
+  int draws = 1, prior_components = 8;
   bool json = false;
   OutputFlags output;
 };
@@ -157,6 +158,14 @@ void run_evaluate(const EvaluateOptions& options) {
   const spectral::CameraResponse truth =
       spectral::combined_with_light(capture::read_camera(options.camera, calibration.grid),
                                     spectral::light_spectrum(options.light, calibration.grid));
+  if (!options.prior_cameras.empty()) {
+    // The camera under test never teaches its own prior: its file is left out by name.
+    std::vector<std::string> leave_out = capture::split_prefixes(options.prior_leave_out);
+    leave_out.push_back(std::filesystem::path(options.camera).filename().string());
+    calibration.prior = capture::camera_prior(
+        capture::read_prior_cameras(options.prior_cameras, calibration.grid, leave_out),
+        spectral::light_spectrum(options.light, calibration.grid), options.prior_components);
+  }
   Progress progress("evaluating " + options.camera, static_cast<std::int64_t>(conditions.size()));
   if (options.draws < 1)
     throw Error(ErrorCode::kInvalidArgument, fmt::format("--draws: expected >= 1, got {}", options.draws));
@@ -496,6 +505,15 @@ Run add_evaluate(CLI::App& app) {
   calibration
       ->add_option("--draws", options->draws,
                    "Noise conditions: photos drawn (seeds 1..N), figure = RMS over the draws")
+      ->capture_default_str();
+  calibration
+      ->add_option("--prior-cameras", options->prior_cameras,
+                   "Folder of measured camera CSVs for the learned prior (x --light), as calibrate's; the "
+                   "--camera file itself is always left out")
+      ->check(CLI::ExistingDirectory);
+  calibration->add_option("--prior-leave-out", options->prior_leave_out,
+                          "Comma-separated file-name prefixes left out of --prior-cameras (e.g. Sony_)");
+  calibration->add_option("--prior-components", options->prior_components, "Principal components")
       ->capture_default_str();
   calibration->add_flag("--json", options->json, "Summary: RMS per condition and channel");
   add_output_flags(calibration, options->output);

@@ -14,6 +14,7 @@ target_sources(perfuse_capture PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/homography.cpp
   ${CMAKE_CURRENT_LIST_DIR}/spring_interpolation.cpp
   ${CMAKE_CURRENT_LIST_DIR}/spectral_calibration.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/camera_prior.cpp
   ${CMAKE_CURRENT_LIST_DIR}/chart_sampling.cpp
   ${CMAKE_CURRENT_LIST_DIR}/chart_simulation.cpp
   ${CMAKE_CURRENT_LIST_DIR}/skin_photo_simulation.cpp

@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -111,6 +112,57 @@ Evidence evidence_score(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, cons
   for (int k = 0; k < H.vectorD().size(); ++k)
     log_det += std::log(std::max(H.vectorD()[k], 1e-300));
   return {dof * std::log(std::max(energy, 1e-300) / dof) + log_det - log_pdet, energy / dof};
+}
+
+// The learned prior's curve for one channel (docs/calibration.md, "A prior learned from measured cameras"),
+// in the evidence's dimensionless units (X = the data rows over their RMS row norm, b = the patch values
+// over their mean): f = κ μ + Σ a_k v_k with κ free (flat prior: the scale is unknown) and a_k ~ N(0, s²
+// var_k / λ), so with Z = [X μ, X V] and R = diag(0, λ / var): θ = (ZᵀZ + R)⁻¹ Zᵀ b,
+// E = ‖Z θ − b‖² + θᵀ R θ and −2 log ev = (n − 1) log(E / (n − 1)) + log det(ZᵀZ + R) − Σ log(λ / var_k),
+// the restricted evidence of the smoothness prior's form, s² profiled. λ by that evidence over 10^(q/4),
+// q = −20 … 8; the curve clipped at 0 (the sign constraint is not part of this prior).
+struct LearnedFit {
+  Eigen::VectorXd curve;
+  double lambda = 0;
+  double minus_two_log = 0;
+};
+
+LearnedFit learned_prior_fit(const Eigen::MatrixXd& X, const Eigen::VectorXd& b, const CameraPrior& prior,
+                             int channel) {
+  const int n = static_cast<int>(X.rows()), l = static_cast<int>(X.cols());
+  const int k = static_cast<int>(prior.components[channel].size());
+  Eigen::MatrixXd basis(l, k + 1);
+  for (int j = 0; j < l; ++j) {
+    basis(j, 0) = prior.mean[channel][j];
+    for (int m = 0; m < k; ++m)
+      basis(j, m + 1) = prior.components[channel][m][j];
+  }
+  const Eigen::MatrixXd Z = X * basis;
+  LearnedFit best;
+  best.minus_two_log = std::numeric_limits<double>::infinity();
+  for (int q = -20; q <= 8; ++q) {
+    const double lambda = std::pow(10.0, q / 4.0);
+    Eigen::VectorXd weights = Eigen::VectorXd::Zero(k + 1);
+    double log_prior = 0;
+    for (int m = 0; m < k; ++m) {
+      weights[m + 1] = lambda / prior.variances[channel][m];
+      log_prior += std::log(weights[m + 1]);
+    }
+    const Eigen::MatrixXd H = Z.transpose() * Z + Eigen::MatrixXd(weights.asDiagonal());
+    const Eigen::LDLT<Eigen::MatrixXd> factor(H);
+    const Eigen::VectorXd theta = factor.solve(Z.transpose() * b);
+    const double energy = (Z * theta - b).squaredNorm() + theta.dot(weights.cwiseProduct(theta));
+    double log_det = 0;
+    for (int m = 0; m < factor.vectorD().size(); ++m)
+      log_det += std::log(std::max(factor.vectorD()[m], 1e-300));
+    const double score = (n - 1) * std::log(std::max(energy, 1e-300) / (n - 1)) + log_det - log_prior;
+    if (score < best.minus_two_log) {
+      best.minus_two_log = score;
+      best.lambda = lambda;
+      best.curve = (basis * theta).cwiseMax(0.0);
+    }
+  }
+  return best;
 }
 
 std::vector<double> default_sigma_candidates() {
@@ -282,6 +334,10 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
           "smoothness prior (noise level profiled out)";
       break;
   }
+  if (options.prior)
+    result.cross_validation_rule +=
+        fmt::format("; per channel the prior learned from {} instead where its evidence is larger",
+                    options.prior->description);
   // Solves every channel for the current irradiance; σ cross-validated when `cross_validate`.
   auto solve = [&](bool cross_validate) {
     for (int c = 0; c < 3; ++c) {
@@ -384,7 +440,28 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
       }
       const ChannelSystem system = channel_system(D, P[c], result.used_patches, result.sigma[c],
                                                   options.alpha, options.free_ends[c], row_norm);
-      const Eigen::VectorXd f = nnls(system.A, system.b);
+      Eigen::VectorXd f = nnls(system.A, system.b);
+      if (cross_validate && options.prior) {
+        // The learned prior against the smoothness prior at its chosen σ, both in dimensionless units.
+        Eigen::MatrixXd X(n, l);
+        Eigen::VectorXd b(n);
+        for (int i = 0; i < n; ++i) {
+          X.row(i) = D.row(result.used_patches[i]) / row_norm;
+          b[i] = P[c][result.used_patches[i]] / mean_observation;
+        }
+        std::vector<int> all(n);
+        for (int i = 0; i < n; ++i)
+          all[i] = i;
+        const double smooth =
+            evidence_score(X, b, all, result.sigma[c], options.alpha, options.free_ends[c], 1.0)
+                .minus_two_log;
+        const LearnedFit learned = learned_prior_fit(X, b, *options.prior, c);
+        SigmaChoice& choice = result.sigma_choice[c];
+        choice.prior_lambda = learned.lambda;
+        choice.prior_evidence_margin = smooth - learned.minus_two_log;
+        choice.learned_prior = choice.prior_evidence_margin > 0;
+        if (choice.learned_prior) f = learned.curve * (mean_observation / row_norm);
+      }
       result.response.curves[c] = spectral::Spectrum(grid, std::vector<double>(f.data(), f.data() + l));
       double squared = 0;
       for (int p : result.used_patches)
@@ -726,6 +803,10 @@ std::string calibration_json(const CalibrationResult& result, const Chart& chart
         choice[kChannelNames[c]]["sigma_by_gcv"] = s.candidates[s.by_gcv];
       }
       choice[kChannelNames[c]]["chi_squared_per_patch"] = s.chi_squared;
+      if (options.prior)
+        choice[kChannelNames[c]]["learned_prior"] = {{"chosen", s.learned_prior},
+                                                     {"lambda", s.prior_lambda},
+                                                     {"evidence_margin", s.prior_evidence_margin}};
       choice[kChannelNames[c]]["minus_two_log_evidence"] = s.evidence;
       choice[kChannelNames[c]]["sigma_by_evidence"] = s.candidates[s.by_evidence];
       choice[kChannelNames[c]]["profiled_noise_relative"] = s.profiled_noise;
@@ -736,6 +817,7 @@ std::string calibration_json(const CalibrationResult& result, const Chart& chart
                                                     {"fired", s.misfit_guard}};
     }
     out["sigma_choice"] = {{"rule", result.cross_validation_rule}, {"channels", choice}};
+    if (options.prior) out["sigma_choice"]["learned_prior"] = options.prior->description;
   }
   nlohmann::json patches = nlohmann::json::array();
   for (std::size_t i = 0; i < result.used_patches.size(); ++i) {

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "perfuse/capture/camera_prior.h"
 #include "perfuse/capture/chart.h"
 #include "perfuse/capture/chart_sampling.h"
 #include "perfuse/spectral/camera_response.h"
@@ -82,6 +83,12 @@ struct CalibrationOptions {
   // under CIE A (docs/calibration.md, "Choosing σ").
   double evidence_noise_ratio_limit = 0;
   double noise_check_floor = 1e-5;
+  // A prior learned from measured cameras × the chart's light (camera_prior.h; docs/calibration.md, "A prior
+  // learned from measured cameras"): where σ is chosen (not given), each channel takes the learned prior's
+  // curve instead of the smoothness prior's where the learned prior's evidence is larger (both in the
+  // dimensionless units of the evidence: D over its RMS row norm, P over its mean). Unset (default): the
+  // smoothness prior alone.
+  std::optional<CameraPrior> prior;
 };
 
 // How σ was chosen for one channel: per candidate the held-out patch RMS and the GCV score (both relative
@@ -103,6 +110,12 @@ struct SigmaChoice {
   double noise_ratio = 0;
   bool misfit_guard = false;
   int by_cross_validation = -1, by_gcv = -1, by_evidence = -1;
+  // With CalibrationOptions::prior: whether the channel's curve is the learned prior's, its ridge weight λ
+  // (chosen by its own evidence) and the margin (−2 log evidence of the smoothness prior at the chosen σ
+  // minus the learned prior's; > 0: the learned prior chosen).
+  bool learned_prior = false;
+  double prior_lambda = 0;
+  double prior_evidence_margin = 0;
   int chosen = -1;  // indices into candidates
 };
 
