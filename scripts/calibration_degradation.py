@@ -27,10 +27,14 @@ QUALITIES = [50, 60, 70, 80, 90, 100]
 NOISE = [0.010, 0.015, 0.020, 0.025, 0.030, 0.035, 0.040, 0.045]
 
 
-def evaluate(perfuse, camera, light, draws):
+def evaluate(perfuse, camera, light, draws, prior=None):
     with tempfile.TemporaryDirectory(prefix="perfuse_degradation_") as folder:
-        run = subprocess.run([perfuse, "evaluate", "calibration", "--camera", str(camera), "--light", light,
-                              "--out-dir", folder, "--draws", str(draws), "--json"], capture_output=True, text=True)
+        command = [perfuse, "evaluate", "calibration", "--camera", str(camera), "--light", light,
+                   "--out-dir", folder, "--draws", str(draws), "--json"]
+        if prior:
+            # Every camera of the same brand left out, so that the prior never saw this camera's family.
+            command += ["--prior-cameras", str(prior), "--prior-leave-out", Path(camera).name.split("_")[0] + "_"]
+        run = subprocess.run(command, capture_output=True, text=True)
         if run.returncode != 0:
             raise SystemExit(f"calibration_degradation: evaluate failed for {camera}: {run.stderr.strip()}")
         return json.loads(run.stdout)
@@ -46,16 +50,21 @@ def main():
     parser.add_argument("--out", default=str(ROOT / "docs" / "calibration_degradation.png"))
     parser.add_argument("--draws", type=int, default=5, help="noise draws per noise condition")
     parser.add_argument("--json", help="also write every figure to this JSON file")
+    parser.add_argument("--prior-cameras", help="folder of measured camera CSVs for the learned prior (e.g. "
+                        "../shared/data/cameras/ampas); each camera's brand is left out of its prior")
+    parser.add_argument("--cameras", help="comma-separated measured cameras instead of the six (e.g. the four "
+                        "held out: Canon_EOS_R5,Nikon_D7000,Fujifilm_X-T4,Canon_EOS_600D)")
     args = parser.parse_args()
 
     cameras = [("analytic (3150 K)", ANALYTIC, "blackbody:3150")]
-    for name in MEASURED:
+    for name in (args.cameras.split(",") if args.cameras else MEASURED):
         path = AMPAS / f"{name}_380_780_5.csv"
         if path.exists():
             cameras.append((f"{name} (A)", path, "A"))
         else:
             print(f"calibration_degradation: skipped {name}: {path} is absent", file=sys.stderr)
-    results = {label: evaluate(args.perfuse, path, light, args.draws) for label, path, light in cameras}
+    results = {label: evaluate(args.perfuse, path, light, args.draws, args.prior_cameras)
+               for label, path, light in cameras}
 
     bits_names = ["bits%d" % b if b < 16 else "ideal" for b in BITS]
     jpeg_names = ["jpeg%d" % q for q in QUALITIES]

@@ -1,0 +1,197 @@
+// Issue 23: the prior learned from measured cameras (perfuse/capture/camera_prior.h; docs/calibration.md,
+// "A prior learned from measured cameras").
+#include "perfuse/capture/camera_prior.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "perfuse/base/error.h"
+#include "perfuse/capture/chart_simulation.h"
+#include "perfuse/capture/spectral_calibration.h"
+#include "perfuse/spectral/light_spectrum.h"
+#include "scratch_folder.h"
+
+namespace perfuse::capture {
+namespace {
+
+using spectral::CameraResponse;
+using spectral::WavelengthGrid;
+
+double gaussian(double nm, double centre, double width) {
+  return std::exp(-0.5 * std::pow((nm - centre) / width, 2));
+}
+
+// Gaussian channels whose centres move with `shift` nm.
+CameraResponse shifted_camera(const WavelengthGrid& grid, double shift) {
+  CameraResponse camera;
+  const double centres[3] = {600 + shift, 535 - shift / 2, 455 + shift / 3};
+  for (int c = 0; c < 3; ++c) {
+    camera.curves[c] = spectral::Spectrum(grid);
+    for (int k = 0; k < grid.size(); ++k)
+      camera.curves[c][k] = (1 + 0.01 * shift) * gaussian(grid.nm(k), centres[c], 25 + shift);
+  }
+  camera.origin = "shift " + std::to_string(shift);
+  return camera;
+}
+
+TEST(CameraPrior, MeanAndVarianceOfTheTrainingCurves) {
+  const WavelengthGrid grid;  // 400:700:10
+  std::vector<CameraResponse> cameras;
+  for (double shift : {-12.0, -5.0, 0.0, 4.0, 9.0})
+    cameras.push_back(shifted_camera(grid, shift));
+  const spectral::Spectrum light = spectral::light_spectrum("blackbody:3150", grid);
+  const CameraPrior prior = camera_prior(cameras, light, 10);  // clipped to N - 1 = 4
+  EXPECT_EQ(prior.cameras, 5);
+  for (int c = 0; c < 3; ++c) {
+    ASSERT_EQ(prior.components[c].size(), 4u);
+    // Independently: the peak-normalised curves, their mean and total variance (the trace of the
+    // covariance, which the N - 1 principal variances of N curves must sum to).
+    std::vector<std::vector<double>> rows;
+    for (const CameraResponse& camera : cameras) {
+      std::vector<double> row(grid.size());
+      double peak = 0;
+      for (int k = 0; k < grid.size(); ++k)
+        peak = std::max(peak, row[k] = camera.curves[c][k] * light[k]);
+      for (double& v : row)
+        v /= peak;
+      rows.push_back(row);
+    }
+    double trace = 0;
+    for (int k = 0; k < grid.size(); ++k) {
+      double mean = 0;
+      for (const auto& row : rows)
+        mean += row[k] / rows.size();
+      EXPECT_NEAR(prior.mean[c][k], mean, 1e-12) << "channel " << c << ", " << grid.nm(k) << " nm";
+      for (const auto& row : rows)
+        trace += std::pow(row[k] - mean, 2) / rows.size();
+    }
+    double variances = 0;
+    for (double v : prior.variances[c])
+      variances += v;
+    EXPECT_NEAR(variances, trace, 1e-12 * trace + 1e-15) << "channel " << c;
+    for (std::size_t a = 0; a < 4; ++a)
+      for (std::size_t b = 0; b < 4; ++b) {
+        double dot = 0;
+        for (int k = 0; k < grid.size(); ++k)
+          dot += prior.components[c][a][k] * prior.components[c][b][k];
+        EXPECT_NEAR(dot, a == b ? 1.0 : 0.0, 1e-10) << "channel " << c << ", components " << a << ", " << b;
+      }
+  }
+}
+
+TEST(CameraPrior, FolderLeavesOutByPrefixAndRefusesTooFew) {
+  const testing::ScratchFolder folder;
+  const WavelengthGrid grid;
+  for (const char* name : {"Alpha_1.csv", "Alpha_2.csv", "Beta_1.csv"}) {
+    std::ofstream file(folder.path() / name);
+    file << "wavelength_nm,R,G,B\n";
+    for (int nm = 380; nm <= 780; nm += 5)
+      file << nm << "," << gaussian(nm, 600, 30) << "," << gaussian(nm, 530, 30) << ","
+           << gaussian(nm, 450, 30) << "\n";
+  }
+  std::ofstream(folder.path() / "INDEX.csv") << "file,maker\nAlpha_1.csv,Alpha\n";  // not a camera: skipped
+  EXPECT_EQ(read_prior_cameras(folder.path().string(), grid).size(), 3u);
+  try {
+    read_prior_cameras(folder.path().string(), grid, split_prefixes("Beta_,"));
+    FAIL() << "two cameras accepted";
+  } catch (const Error& error) {
+    EXPECT_NE(std::string(error.what()).find(folder.path().string()), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("Beta_"), std::string::npos) << error.what();
+  }
+  EXPECT_EQ(split_prefixes("Sony_,,Canon_EOS_5D"), (std::vector<std::string>{"Sony_", "Canon_EOS_5D"}));
+  EXPECT_TRUE(split_prefixes("").empty());
+}
+
+std::array<double, 3> curve_errors(const CameraResponse& truth, const CameraResponse& recovered) {
+  const double scale = truth.curves[1].max_value() / recovered.curves[1].max_value();
+  std::array<double, 3> errors{};
+  for (int c = 0; c < 3; ++c) {
+    double squared = 0;
+    for (int k = 0; k < truth.curves[c].size(); ++k)
+      squared += std::pow(scale * recovered.curves[c][k] - truth.curves[c][k], 2);
+    errors[c] = std::sqrt(squared / truth.curves[c].size()) / truth.curves[c].max_value();
+  }
+  return errors;
+}
+
+class MeasuredCameraDegraded : public ::testing::TestWithParam<std::tuple<const char*, int>> {};
+
+// Issue 23's targets (8 bit ≤ 7 %, JPEG q80 ≤ 8 % RMS of the peak per channel) on the two measured cameras
+// the smoothness prior misses them on (today 7.5 / 8.8 % and 7.7 / 12.3 %, the red), with the prior learned
+// from the other measured cameras, every camera of the same brand left out; the truth is the camera's own
+// curves × A. Skipped without ../shared/data.
+TEST_P(MeasuredCameraDegraded, WithinTheTargetsWithALearnedPrior) {
+  const auto [name, quality] = GetParam();
+  const std::filesystem::path folder = std::filesystem::path(PERFUSE_SHARED_DATA_DIR) / "cameras/ampas";
+  const std::filesystem::path file = folder / (std::string(name) + "_380_780_5.csv");
+  if (!std::filesystem::exists(file)) GTEST_SKIP() << "skipped: camera curves " << file << " are absent";
+  const testing::ScratchFolder scratch;
+  const WavelengthGrid grid;
+  const Chart chart = read_chart("colorchecker24", grid);
+  const spectral::Spectrum light = spectral::light_spectrum("A", grid);
+  const CameraResponse truth =
+      spectral::combined_with_light(spectral::read_camera_response(file, grid), light);
+  ChartPhotoOptions photo_options;
+  photo_options.illumination_falloff = 0;
+  const ChartPhoto photo = simulate_chart_photo(chart, truth, photo_options);
+  const image::Map seen = degrade_chart_photo(photo.image, {8, quality}, scratch.path() / "chart.jpg");
+  CalibrationOptions options;
+  options.grid = grid;
+  options.free_ends = parse_free_ends("R:long,B:short");
+  const std::string brand = std::string(name).substr(0, std::string(name).find('_') + 1);
+  options.prior = camera_prior(read_prior_cameras(folder.string(), grid, {brand}), light);
+  const CalibrationResult result =
+      calibrate_camera(chart, sample_chart(seen, chart, photo.corner_centres), options);
+  const auto errors = curve_errors(truth, result.response);
+  const double target = quality > 0 ? 0.08 : 0.07;
+  for (int c = 0; c < 3; ++c)
+    EXPECT_LT(errors[c], target) << name << (quality > 0 ? ", JPEG q" + std::to_string(quality) : ", 8 bit")
+                                 << ", channel " << c << ", learned prior "
+                                 << result.sigma_choice[c].learned_prior;
+}
+
+INSTANTIATE_TEST_SUITE_P(SonyAndPanasonic, MeasuredCameraDegraded,
+                         ::testing::Combine(::testing::Values("Sony_ILCE-7M3", "Panasonic_DC-GX9"),
+                                            ::testing::Values(0, 80)));
+
+// "Ideal unchanged": on a camera unlike the measured ones (the analytic camera's dual-peaked red and narrow
+// blue, 16 bit, 3150 K) the evidence keeps the smoothness prior in every channel, so the curves are the
+// smoothness prior's exactly. Skipped without ../shared/data.
+TEST(CameraPrior, AnalyticCameraKeepsTheSmoothnessPriorWhenIdeal) {
+  const std::filesystem::path folder = std::filesystem::path(PERFUSE_SHARED_DATA_DIR) / "cameras/ampas";
+  if (!std::filesystem::exists(folder)) GTEST_SKIP() << "skipped: camera curves " << folder << " are absent";
+  const WavelengthGrid grid;
+  const Chart chart = read_chart("colorchecker24", grid);
+  const spectral::Spectrum light = spectral::light_spectrum("blackbody:3150", grid);
+  const CameraResponse truth = spectral::combined_with_light(
+      spectral::read_camera_response(
+          std::filesystem::path(PERFUSE_SOURCE_DIR) / "core/data/cameras/analytic_dual_peak_380_780_5.csv",
+          grid),
+      light);
+  ChartPhotoOptions photo_options;
+  photo_options.illumination_falloff = 0;
+  const ChartPhoto photo = simulate_chart_photo(chart, truth, photo_options);
+  const ChartSamples samples = sample_chart(photo.image, chart, photo.corner_centres);
+  CalibrationOptions options;
+  options.grid = grid;
+  options.free_ends = parse_free_ends("R:long,B:short");
+  const CalibrationResult smooth = calibrate_camera(chart, samples, options);
+  options.prior = camera_prior(read_prior_cameras(folder.string(), grid), light);
+  const CalibrationResult learned = calibrate_camera(chart, samples, options);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_FALSE(learned.sigma_choice[c].learned_prior)
+        << "channel " << c << ", margin " << learned.sigma_choice[c].prior_evidence_margin;
+    EXPECT_LT(learned.sigma_choice[c].prior_evidence_margin, 0) << "channel " << c;
+    for (int k = 0; k < grid.size(); ++k)
+      EXPECT_DOUBLE_EQ(learned.response.curves[c][k], smooth.response.curves[c][k]) << "channel " << c;
+  }
+  const auto errors = curve_errors(truth, learned.response);
+  for (int c = 0; c < 3; ++c)
+    EXPECT_LT(errors[c], 0.01) << "channel " << c;  // docs/calibration.md: 0.8 / 0.5 / 0.4 %
+}
+
+}  // namespace
+}  // namespace perfuse::capture
