@@ -57,8 +57,8 @@ std::string camera_csv(const capture::CalibrationResult& result, const capture::
   return text;
 }
 
-void run_calibrate(const CalibrateOptions& options) {
-  Progress progress("calibrating from " + options.samples, 2);
+// The calibration options from the command line (the learned prior read with --prior-cameras).
+capture::CalibrationOptions calibrate_options(const CalibrateOptions& options) {
   capture::CalibrationOptions calibration;
   calibration.grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
   if (options.sigma >= 0) calibration.sigma = options.sigma;
@@ -74,12 +74,6 @@ void run_calibrate(const CalibrateOptions& options) {
   if (options.gamma > 0) calibration.gamma = options.gamma;
   calibration.illumination_model =
       capture::parse_illumination_model(options.illumination_model, "--illumination-model");
-  if (!options.irradiance_png.empty() && std::filesystem::path(options.irradiance_png).extension() != ".png")
-    throw Error(ErrorCode::kInvalidArgument,
-                fmt::format("--irradiance-png '{}': expected a .png file", options.irradiance_png));
-  std::vector<std::filesystem::path> outputs = {options.out};
-  if (!options.irradiance_png.empty()) outputs.push_back(options.irradiance_png);
-  check_outputs(outputs, options.output.policy());
   if (options.prior_cameras.empty() != options.prior_light.empty())
     throw Error(
         ErrorCode::kInvalidArgument,
@@ -89,6 +83,18 @@ void run_calibrate(const CalibrateOptions& options) {
         capture::read_prior_cameras(options.prior_cameras, calibration.grid,
                                     capture::split_prefixes(options.prior_leave_out)),
         spectral::light_spectrum(options.prior_light, calibration.grid), options.prior_components);
+  return calibration;
+}
+
+void run_calibrate(const CalibrateOptions& options) {
+  Progress progress("calibrating from " + options.samples, 2);
+  const capture::CalibrationOptions calibration = calibrate_options(options);
+  if (!options.irradiance_png.empty() && std::filesystem::path(options.irradiance_png).extension() != ".png")
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("--irradiance-png '{}': expected a .png file", options.irradiance_png));
+  std::vector<std::filesystem::path> outputs = {options.out};
+  if (!options.irradiance_png.empty()) outputs.push_back(options.irradiance_png);
+  check_outputs(outputs, options.output.policy());
   const capture::Chart chart = capture::read_chart(options.chart, calibration.grid);
   check_json_kind(options.samples, {"chart_samples"}, "calibrate --samples");
   const capture::ChartSamples samples =

@@ -141,6 +141,21 @@ void prepare_report_folder(const std::string& folder, const std::vector<std::fil
   check_outputs(outputs, policy);
 }
 
+// The calibration `evaluate calibration` runs: the grid, the free ends and, with --prior-cameras, the learned
+// prior (the camera under test never teaches its own prior: its file is left out by name).
+capture::CalibrationOptions evaluation_calibration(const EvaluateOptions& options) {
+  capture::CalibrationOptions calibration;
+  calibration.grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
+  calibration.free_ends = capture::parse_free_ends(options.free_ends);
+  if (options.prior_cameras.empty()) return calibration;
+  std::vector<std::string> leave_out = capture::split_prefixes(options.prior_leave_out);
+  leave_out.push_back(std::filesystem::path(options.camera).filename().string());
+  calibration.prior = capture::camera_prior(
+      capture::read_prior_cameras(options.prior_cameras, calibration.grid, leave_out),
+      spectral::light_spectrum(options.light, calibration.grid), options.prior_components);
+  return calibration;
+}
+
 void run_evaluate(const EvaluateOptions& options) {
   const std::filesystem::path out_dir(options.out_dir);
   const std::vector<Condition> conditions = thesis_conditions();
@@ -150,22 +165,12 @@ void run_evaluate(const EvaluateOptions& options) {
     if (condition.jpeg_quality > 0) outputs.push_back(out_dir / fmt::format("chart_{}.jpg", condition.name));
   }
   prepare_report_folder(options.out_dir, outputs, options.output.policy());
-  capture::CalibrationOptions calibration;
-  calibration.grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
-  calibration.free_ends = capture::parse_free_ends(options.free_ends);
+  const capture::CalibrationOptions calibration = evaluation_calibration(options);
   const capture::Chart chart = capture::read_chart(options.chart, calibration.grid);
   check_json_kind(options.camera, {"camera_calibration"}, "evaluate calibration --camera");
   const spectral::CameraResponse truth =
       spectral::combined_with_light(capture::read_camera(options.camera, calibration.grid),
                                     spectral::light_spectrum(options.light, calibration.grid));
-  if (!options.prior_cameras.empty()) {
-    // The camera under test never teaches its own prior: its file is left out by name.
-    std::vector<std::string> leave_out = capture::split_prefixes(options.prior_leave_out);
-    leave_out.push_back(std::filesystem::path(options.camera).filename().string());
-    calibration.prior = capture::camera_prior(
-        capture::read_prior_cameras(options.prior_cameras, calibration.grid, leave_out),
-        spectral::light_spectrum(options.light, calibration.grid), options.prior_components);
-  }
   Progress progress("evaluating " + options.camera, static_cast<std::int64_t>(conditions.size()));
   if (options.draws < 1)
     throw Error(ErrorCode::kInvalidArgument, fmt::format("--draws: expected >= 1, got {}", options.draws));
@@ -481,11 +486,8 @@ void run_evaluate_inversion(const EvaluateInversionOptions& options) {
     std::cout << csv << "\n" << verdict.text << "\n";
 }
 
-Run add_evaluate(CLI::App& app) {
-  CLI::App* verb = app.add_subcommand(
-      "evaluate", "Evaluate a camera for calibration (thesis §3.3) or inversion (thesis §3.4–3.5)");
-  verb->require_subcommand(1);
-  auto options = std::make_shared<EvaluateOptions>();
+// `evaluate calibration`'s options.
+CLI::App* add_evaluate_calibration(CLI::App* verb, EvaluateOptions* options) {
   CLI::App* calibration =
       verb->add_subcommand("calibration", "Recovered vs true curves under camera effects");
   calibration
@@ -517,6 +519,15 @@ Run add_evaluate(CLI::App& app) {
       ->capture_default_str();
   calibration->add_flag("--json", options->json, "Summary: RMS per condition and channel");
   add_output_flags(calibration, options->output);
+  return calibration;
+}
+
+Run add_evaluate(CLI::App& app) {
+  CLI::App* verb = app.add_subcommand(
+      "evaluate", "Evaluate a camera for calibration (thesis §3.3) or inversion (thesis §3.4–3.5)");
+  verb->require_subcommand(1);
+  auto options = std::make_shared<EvaluateOptions>();
+  CLI::App* calibration = add_evaluate_calibration(verb, options.get());
 
   auto inversion_options = std::make_shared<EvaluateInversionOptions>();
   CLI::App* inversion = verb->add_subcommand(

@@ -165,6 +165,53 @@ LearnedFit learned_prior_fit(const Eigen::MatrixXd& X, const Eigen::VectorXd& b,
   return best;
 }
 
+// camera.json's `sigma_choice.rule`: the rule in words.
+std::string sigma_rule_description(const CalibrationOptions& options, const std::string& folds_name) {
+  std::string rule;
+  switch (options.sigma_rule) {
+    case SigmaRule::kCrossValidationAndGcv:
+      rule = fmt::format(
+          "the larger of the sigmas chosen by {} cross-validation over the patches{}, each the "
+          "largest within {:g} % of its smallest score",
+          folds_name, options.generalised_cross_validation ? " and by GCV" : "",
+          100 * options.cross_validation_slack);
+      break;
+    case SigmaRule::kEvidence:
+      rule =
+          "Bayesian evidence: the sigma of the largest marginal likelihood of the patches under the "
+          "smoothness prior (noise level profiled out)";
+      break;
+  }
+  if (options.prior)
+    rule += fmt::format("; per channel the prior learned from {} instead where its evidence is larger",
+                        options.prior->description);
+  return rule;
+}
+
+// CalibrationOptions::prior for channel c: the learned prior against the smoothness prior at its chosen σ,
+// both in dimensionless units (docs/calibration.md, "A prior learned from measured cameras"); `curve` (the
+// smoothness prior's) is replaced where the learned prior's evidence is larger.
+void choose_learned_prior(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const std::vector<int>& rows,
+                          double row_norm, double mean_observation, const CalibrationOptions& options, int c,
+                          double sigma, SigmaChoice& choice, Eigen::VectorXd& curve) {
+  const int n = static_cast<int>(rows.size());
+  Eigen::MatrixXd X(n, D.cols());
+  Eigen::VectorXd b(n);
+  std::vector<int> all(n);
+  for (int i = 0; i < n; ++i) {
+    X.row(i) = D.row(rows[i]) / row_norm;
+    b[i] = P[rows[i]] / mean_observation;
+    all[i] = i;
+  }
+  const double smooth =
+      evidence_score(X, b, all, sigma, options.alpha, options.free_ends[c], 1.0).minus_two_log;
+  const LearnedFit learned = learned_prior_fit(X, b, *options.prior, c);
+  choice.prior_lambda = learned.lambda;
+  choice.prior_evidence_margin = smooth - learned.minus_two_log;
+  choice.learned_prior = choice.prior_evidence_margin > 0;
+  if (choice.learned_prior) curve = learned.curve * (mean_observation / row_norm);
+}
+
 std::vector<double> default_sigma_candidates() {
   std::vector<double> candidates;
   for (int k = -16; k <= 4; ++k)
@@ -320,24 +367,7 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
                             options.cross_validation_slack));
   const int folds = options.folds == 0 ? n : std::min(options.folds, n);
   const std::string folds_name = folds == n ? std::string("leave-one-out") : fmt::format("{}-fold", folds);
-  switch (options.sigma_rule) {
-    case SigmaRule::kCrossValidationAndGcv:
-      result.cross_validation_rule = fmt::format(
-          "the larger of the sigmas chosen by {} cross-validation over the patches{}, each the "
-          "largest within {:g} % of its smallest score",
-          folds_name, options.generalised_cross_validation ? " and by GCV" : "",
-          100 * options.cross_validation_slack);
-      break;
-    case SigmaRule::kEvidence:
-      result.cross_validation_rule =
-          "Bayesian evidence: the sigma of the largest marginal likelihood of the patches under the "
-          "smoothness prior (noise level profiled out)";
-      break;
-  }
-  if (options.prior)
-    result.cross_validation_rule +=
-        fmt::format("; per channel the prior learned from {} instead where its evidence is larger",
-                    options.prior->description);
+  result.cross_validation_rule = sigma_rule_description(options, folds_name);
   // Solves every channel for the current irradiance; σ cross-validated when `cross_validate`.
   auto solve = [&](bool cross_validate) {
     for (int c = 0; c < 3; ++c) {
@@ -441,27 +471,9 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
       const ChannelSystem system = channel_system(D, P[c], result.used_patches, result.sigma[c],
                                                   options.alpha, options.free_ends[c], row_norm);
       Eigen::VectorXd f = nnls(system.A, system.b);
-      if (cross_validate && options.prior) {
-        // The learned prior against the smoothness prior at its chosen σ, both in dimensionless units.
-        Eigen::MatrixXd X(n, l);
-        Eigen::VectorXd b(n);
-        for (int i = 0; i < n; ++i) {
-          X.row(i) = D.row(result.used_patches[i]) / row_norm;
-          b[i] = P[c][result.used_patches[i]] / mean_observation;
-        }
-        std::vector<int> all(n);
-        for (int i = 0; i < n; ++i)
-          all[i] = i;
-        const double smooth =
-            evidence_score(X, b, all, result.sigma[c], options.alpha, options.free_ends[c], 1.0)
-                .minus_two_log;
-        const LearnedFit learned = learned_prior_fit(X, b, *options.prior, c);
-        SigmaChoice& choice = result.sigma_choice[c];
-        choice.prior_lambda = learned.lambda;
-        choice.prior_evidence_margin = smooth - learned.minus_two_log;
-        choice.learned_prior = choice.prior_evidence_margin > 0;
-        if (choice.learned_prior) f = learned.curve * (mean_observation / row_norm);
-      }
+      if (cross_validate && options.prior)
+        choose_learned_prior(D, P[c], result.used_patches, row_norm, mean_observation, options, c,
+                             result.sigma[c], result.sigma_choice[c], f);
       result.response.curves[c] = spectral::Spectrum(grid, std::vector<double>(f.data(), f.data() + l));
       double squared = 0;
       for (int p : result.used_patches)
