@@ -110,6 +110,37 @@ def test_camera_json_is_accepted_as_a_camera(tmp_path):
             tmp_path / "again.tif", check_rc=0)
 
 
+def test_calibrate_with_a_learned_prior(tmp_path):
+    """Issue 23: `calibrate --prior-cameras` (the other brands' curves x A) brings an 8-bit Panasonic DC-GX9
+    chart within the 7 % target where the smoothness prior alone is not; the choice is in camera.json; a
+    prior without its light, or a folder of fewer than three cameras, is refused in one line, nothing written."""
+    camera = CAMERAS / "Panasonic_DC-GX9_380_780_5.csv"
+    if not camera.exists():
+        pytest.skip(f"camera curves {camera} absent")
+    truth = true_filters(camera, "A")
+    flags = ("--assume-linear",)  # as evaluate calibration: linear, the self-calibrated surface under even light
+    (tmp_path / "smooth").mkdir(), (tmp_path / "learned").mkdir()
+    smooth, _ = calibrate(tmp_path / "smooth", camera, simulate=("--illumination-falloff", "0", "--bits", "8"),
+                          calibrate_args=flags)
+    learned, _ = calibrate(tmp_path / "learned", camera, simulate=("--illumination-falloff", "0", "--bits", "8"),
+                           calibrate_args=(*flags, "--prior-cameras", CAMERAS, "--prior-light", "A",
+                                           "--prior-leave-out", "Panasonic_"))
+    worst_smooth = max(e[0] for e in curve_errors(truth, smooth["curves"]).values())
+    worst_learned = max(e[0] for e in curve_errors(truth, learned["curves"]).values())
+    assert worst_learned < 0.07 < worst_smooth, (worst_learned, worst_smooth)
+    choice = learned["sigma_choice"]
+    assert choice["learned_prior"].endswith("cameras, 8 components"), choice["learned_prior"]
+    assert any(choice["channels"][c]["learned_prior"]["chosen"] for c in "RGB")
+    assert "learned_prior" not in smooth["sigma_choice"]
+    for extra, message in ((("--prior-cameras", CAMERAS), "--prior-light"),
+                           (("--prior-cameras", CAMERAS, "--prior-light", "A", "--prior-leave-out",
+                             "A,B,C,D,F,H,N,P,S"), "expected at least 3")):
+        run = perfuse("calibrate", "--samples", tmp_path / "learned" / "samples.json", "--out", tmp_path / "refused.json",
+                      *extra, check_rc=1)
+        assert message in run.stderr and len(run.stderr.strip().splitlines()) == 1, run.stderr
+        assert not (tmp_path / "refused.json").exists()
+
+
 def test_bad_input_fails_with_one_line(tmp_path):
     camera = CAMERAS / REAL[0]
     if not camera.exists():
