@@ -188,12 +188,32 @@ std::string sigma_rule_description(const CalibrationOptions& options, const std:
   return rule;
 }
 
+// Each used patch's uncertainty in channel c over its irradiance, at least `uncertainty_floor` of the mean
+// observation (as SigmaChoice::chi_squared weighs the patches).
+std::vector<double> patch_uncertainties(const ChartSamples& samples, const CalibrationResult& result, int c,
+                                        const CalibrationOptions& options) {
+  double mean = 0;
+  for (int p : result.used_patches)
+    mean += std::abs(samples.patches[p].rgb[c] / result.irradiance[p]) / result.used_patches.size();
+  std::vector<double> uncertainty;
+  for (int p : result.used_patches)
+    uncertainty.push_back(std::max(samples.patches[p].uncertainty[c] / result.irradiance[p],
+                                   options.uncertainty_floor * std::max(mean, 1e-300)));
+  return uncertainty;
+}
+
 // CalibrationOptions::prior for channel c: the learned prior against the smoothness prior at its chosen σ,
 // both in dimensionless units (docs/calibration.md, "A prior learned from measured cameras"); `curve` (the
-// smoothness prior's) is replaced where the learned prior's evidence is larger.
-void choose_learned_prior(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const std::vector<int>& rows,
-                          double row_norm, double mean_observation, const CalibrationOptions& options, int c,
-                          double sigma, SigmaChoice& choice, Eigen::VectorXd& curve) {
+// smoothness prior's) is replaced where the learned prior's evidence is larger, unless the learned curve
+// misfits the patches (χ² per patch over CalibrationOptions::prior_chi_squared_limit and over
+// prior_chi_squared_ratio times the smoothness curve's: a camera unlike the measured ones).
+void choose_learned_prior(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const ChartSamples& samples,
+                          CalibrationResult& result, const CalibrationOptions& options, int c,
+                          double row_norm, double mean_observation, Eigen::VectorXd& curve) {
+  const std::vector<int>& rows = result.used_patches;
+  const std::vector<double> uncertainty = patch_uncertainties(samples, result, c, options);
+  const double sigma = result.sigma[c];
+  SigmaChoice& choice = result.sigma_choice[c];
   const int n = static_cast<int>(rows.size());
   Eigen::MatrixXd X(n, D.cols());
   Eigen::VectorXd b(n);
@@ -208,8 +228,16 @@ void choose_learned_prior(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, co
   const LearnedFit learned = learned_prior_fit(X, b, *options.prior, c);
   choice.prior_lambda = learned.lambda;
   choice.prior_evidence_margin = smooth - learned.minus_two_log;
-  choice.learned_prior = choice.prior_evidence_margin > 0;
-  if (choice.learned_prior) curve = learned.curve * (mean_observation / row_norm);
+  const Eigen::VectorXd learned_curve = learned.curve * (mean_observation / row_norm);
+  double chi = 0;
+  for (int i = 0; i < n; ++i)
+    chi += std::pow((D.row(rows[i]).dot(learned_curve) - P[rows[i]]) / uncertainty[i], 2) / n;
+  choice.prior_chi_squared = chi;
+  const double smooth_chi = choice.chi_squared.empty() ? 0 : choice.chi_squared[choice.chosen];
+  choice.prior_misfit =
+      chi > options.prior_chi_squared_limit && chi > options.prior_chi_squared_ratio * smooth_chi;
+  choice.learned_prior = choice.prior_evidence_margin > 0 && !choice.prior_misfit;
+  if (choice.learned_prior) curve = learned_curve;
 }
 
 std::vector<double> default_sigma_candidates() {
@@ -472,8 +500,7 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
                                                   options.alpha, options.free_ends[c], row_norm);
       Eigen::VectorXd f = nnls(system.A, system.b);
       if (cross_validate && options.prior)
-        choose_learned_prior(D, P[c], result.used_patches, row_norm, mean_observation, options, c,
-                             result.sigma[c], result.sigma_choice[c], f);
+        choose_learned_prior(D, P[c], samples, result, options, c, row_norm, mean_observation, f);
       result.response.curves[c] = spectral::Spectrum(grid, std::vector<double>(f.data(), f.data() + l));
       double squared = 0;
       for (int p : result.used_patches)
@@ -778,6 +805,20 @@ CalibrationResult calibrate_camera(const Chart& chart, const ChartSamples& sampl
   return result;
 }
 
+namespace {
+
+// camera.json's `sigma_choice.channels.C.learned_prior` (docs/calibration.md, "A prior learned from measured
+// cameras").
+nlohmann::json learned_prior_json(const SigmaChoice& choice) {
+  return {{"chosen", choice.learned_prior},
+          {"lambda", choice.prior_lambda},
+          {"evidence_margin", choice.prior_evidence_margin},
+          {"chi_squared_per_patch", choice.prior_chi_squared},
+          {"misfit", choice.prior_misfit}};
+}
+
+}  // namespace
+
 std::string calibration_json(const CalibrationResult& result, const Chart& chart, const ChartSamples& samples,
                              const CalibrationOptions& options) {
   nlohmann::json out;
@@ -815,10 +856,7 @@ std::string calibration_json(const CalibrationResult& result, const Chart& chart
         choice[kChannelNames[c]]["sigma_by_gcv"] = s.candidates[s.by_gcv];
       }
       choice[kChannelNames[c]]["chi_squared_per_patch"] = s.chi_squared;
-      if (options.prior)
-        choice[kChannelNames[c]]["learned_prior"] = {{"chosen", s.learned_prior},
-                                                     {"lambda", s.prior_lambda},
-                                                     {"evidence_margin", s.prior_evidence_margin}};
+      if (options.prior) choice[kChannelNames[c]]["learned_prior"] = learned_prior_json(s);
       choice[kChannelNames[c]]["minus_two_log_evidence"] = s.evidence;
       choice[kChannelNames[c]]["sigma_by_evidence"] = s.candidates[s.by_evidence];
       choice[kChannelNames[c]]["profiled_noise_relative"] = s.profiled_noise;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "perfuse/base/error.h"
 #include "perfuse/capture/chart_simulation.h"
@@ -191,6 +192,49 @@ TEST(CameraPrior, AnalyticCameraKeepsTheSmoothnessPriorWhenIdeal) {
   const auto errors = curve_errors(truth, learned.response);
   for (int c = 0; c < 3; ++c)
     EXPECT_LT(errors[c], 0.01) << "channel " << c;  // docs/calibration.md: 0.8 / 0.5 / 0.4 %
+}
+
+// The misfit check: on the analytic camera's 8-bit photo the evidence prefers the learned prior in blue
+// (the rounding hides how badly it fits), but its χ² per patch is several times the smoothness curve's, so
+// the channel keeps the smoothness prior and its curve equals the calibration's without the prior (measured
+// in the replay: χ² 10.5 against 1.1; the check off, blue's error grows). Skipped without ../shared/data.
+TEST(CameraPrior, MisfitCheckKeepsTheSmoothnessPriorForAnUnlikeCamera) {
+  const std::filesystem::path folder = std::filesystem::path(PERFUSE_SHARED_DATA_DIR) / "cameras/ampas";
+  if (!std::filesystem::exists(folder)) GTEST_SKIP() << "skipped: camera curves " << folder << " are absent";
+  const testing::ScratchFolder scratch;
+  const WavelengthGrid grid;
+  const Chart chart = read_chart("colorchecker24", grid);
+  const spectral::Spectrum light = spectral::light_spectrum("blackbody:3150", grid);
+  const CameraResponse truth = spectral::combined_with_light(
+      spectral::read_camera_response(
+          std::filesystem::path(PERFUSE_SOURCE_DIR) / "core/data/cameras/analytic_dual_peak_380_780_5.csv",
+          grid),
+      light);
+  ChartPhotoOptions photo_options;
+  photo_options.illumination_falloff = 0;
+  const ChartPhoto photo = simulate_chart_photo(chart, truth, photo_options);
+  const ChartSamples samples = sample_chart(
+      degrade_chart_photo(photo.image, {8, 0}, scratch.path() / "chart.jpg"), chart, photo.corner_centres);
+  CalibrationOptions options;
+  options.grid = grid;
+  options.free_ends = parse_free_ends("R:long,B:short");
+  const CalibrationResult smooth = calibrate_camera(chart, samples, options);
+  options.prior = camera_prior(read_prior_cameras(folder.string(), grid), light);
+  const CalibrationResult checked = calibrate_camera(chart, samples, options);
+  const SigmaChoice& blue = checked.sigma_choice[2];
+  EXPECT_GT(blue.prior_evidence_margin, 0);
+  EXPECT_TRUE(blue.prior_misfit);
+  EXPECT_FALSE(blue.learned_prior);
+  EXPECT_GT(blue.prior_chi_squared, options.prior_chi_squared_ratio * blue.chi_squared[blue.chosen]);
+  for (int c : {0, 2}) {  // red: the evidence keeps it; green fits either way (χ² 1.9 against 1.8) and may go
+    EXPECT_FALSE(checked.sigma_choice[c].learned_prior) << "channel " << c;
+    for (int k = 0; k < grid.size(); ++k)
+      EXPECT_DOUBLE_EQ(checked.response.curves[c][k], smooth.response.curves[c][k]) << "channel " << c;
+  }
+  options.prior_chi_squared_limit = std::numeric_limits<double>::infinity();  // the check off
+  const CalibrationResult unchecked = calibrate_camera(chart, samples, options);
+  EXPECT_TRUE(unchecked.sigma_choice[2].learned_prior);
+  EXPECT_GT(curve_errors(truth, unchecked.response)[2], curve_errors(truth, smooth.response)[2]);
 }
 
 }  // namespace

@@ -89,6 +89,12 @@ struct CalibrationOptions {
   // dimensionless units of the evidence: D over its RMS row norm, P over its mean). Unset (default): the
   // smoothness prior alone.
   std::optional<CameraPrior> prior;
+  // The learned prior's misfit check: a channel keeps the smoothness prior, whatever the evidence, where the
+  // learned curve's χ² per patch (SigmaChoice::chi_squared's, against the patches' uncertainties) exceeds
+  // both `prior_chi_squared_limit` and `prior_chi_squared_ratio` times the smoothness curve's — the camera is
+  // not like the measured ones (measured: the analytic camera at 8 bit and JPEG, χ² 10–134 against 1–8).
+  double prior_chi_squared_limit = 3;
+  double prior_chi_squared_ratio = 5;
 };
 
 // How σ was chosen for one channel: per candidate the held-out patch RMS and the GCV score (both relative
@@ -116,7 +122,10 @@ struct SigmaChoice {
   bool learned_prior = false;
   double prior_lambda = 0;
   double prior_evidence_margin = 0;
-  int chosen = -1;  // indices into candidates
+  double prior_chi_squared =
+      0;  // the learned curve's χ² per patch (the smoothness curve's: chi_squared[chosen])
+  bool prior_misfit = false;  // the misfit check kept the smoothness prior
+  int chosen = -1;            // indices into candidates
 };
 
 struct CalibrationResult {
