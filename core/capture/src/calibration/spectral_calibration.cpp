@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -111,6 +112,132 @@ Evidence evidence_score(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, cons
   for (int k = 0; k < H.vectorD().size(); ++k)
     log_det += std::log(std::max(H.vectorD()[k], 1e-300));
   return {dof * std::log(std::max(energy, 1e-300) / dof) + log_det - log_pdet, energy / dof};
+}
+
+// The learned prior's curve for one channel (docs/calibration.md, "A prior learned from measured cameras"),
+// in the evidence's dimensionless units (X = the data rows over their RMS row norm, b = the patch values
+// over their mean): f = κ μ + Σ a_k v_k with κ free (flat prior: the scale is unknown) and a_k ~ N(0, s²
+// var_k / λ), so with Z = [X μ, X V] and R = diag(0, λ / var): θ = (ZᵀZ + R)⁻¹ Zᵀ b,
+// E = ‖Z θ − b‖² + θᵀ R θ and −2 log ev = (n − 1) log(E / (n − 1)) + log det(ZᵀZ + R) − Σ log(λ / var_k),
+// the restricted evidence of the smoothness prior's form, s² profiled. λ by that evidence over 10^(q/4),
+// q = −20 … 8; the curve clipped at 0 (the sign constraint is not part of this prior).
+struct LearnedFit {
+  Eigen::VectorXd curve;
+  double lambda = 0;
+  double minus_two_log = 0;
+};
+
+LearnedFit learned_prior_fit(const Eigen::MatrixXd& X, const Eigen::VectorXd& b, const CameraPrior& prior,
+                             int channel) {
+  const int n = static_cast<int>(X.rows()), l = static_cast<int>(X.cols());
+  const int k = static_cast<int>(prior.components[channel].size());
+  Eigen::MatrixXd basis(l, k + 1);
+  for (int j = 0; j < l; ++j) {
+    basis(j, 0) = prior.mean[channel][j];
+    for (int m = 0; m < k; ++m)
+      basis(j, m + 1) = prior.components[channel][m][j];
+  }
+  const Eigen::MatrixXd Z = X * basis;
+  LearnedFit best;
+  best.minus_two_log = std::numeric_limits<double>::infinity();
+  for (int q = -20; q <= 8; ++q) {
+    const double lambda = std::pow(10.0, q / 4.0);
+    Eigen::VectorXd weights = Eigen::VectorXd::Zero(k + 1);
+    double log_prior = 0;
+    for (int m = 0; m < k; ++m) {
+      weights[m + 1] = lambda / prior.variances[channel][m];
+      log_prior += std::log(weights[m + 1]);
+    }
+    const Eigen::MatrixXd H = Z.transpose() * Z + Eigen::MatrixXd(weights.asDiagonal());
+    const Eigen::LDLT<Eigen::MatrixXd> factor(H);
+    const Eigen::VectorXd theta = factor.solve(Z.transpose() * b);
+    const double energy = (Z * theta - b).squaredNorm() + theta.dot(weights.cwiseProduct(theta));
+    double log_det = 0;
+    for (int m = 0; m < factor.vectorD().size(); ++m)
+      log_det += std::log(std::max(factor.vectorD()[m], 1e-300));
+    const double score = (n - 1) * std::log(std::max(energy, 1e-300) / (n - 1)) + log_det - log_prior;
+    if (score < best.minus_two_log) {
+      best.minus_two_log = score;
+      best.lambda = lambda;
+      best.curve = (basis * theta).cwiseMax(0.0);
+    }
+  }
+  return best;
+}
+
+// camera.json's `sigma_choice.rule`: the rule in words.
+std::string sigma_rule_description(const CalibrationOptions& options, const std::string& folds_name) {
+  std::string rule;
+  switch (options.sigma_rule) {
+    case SigmaRule::kCrossValidationAndGcv:
+      rule = fmt::format(
+          "the larger of the sigmas chosen by {} cross-validation over the patches{}, each the "
+          "largest within {:g} % of its smallest score",
+          folds_name, options.generalised_cross_validation ? " and by GCV" : "",
+          100 * options.cross_validation_slack);
+      break;
+    case SigmaRule::kEvidence:
+      rule =
+          "Bayesian evidence: the sigma of the largest marginal likelihood of the patches under the "
+          "smoothness prior (noise level profiled out)";
+      break;
+  }
+  if (options.prior)
+    rule += fmt::format("; per channel the prior learned from {} instead where its evidence is larger",
+                        options.prior->description);
+  return rule;
+}
+
+// Each used patch's uncertainty in channel c over its irradiance, at least `uncertainty_floor` of the mean
+// observation (as SigmaChoice::chi_squared weighs the patches).
+std::vector<double> patch_uncertainties(const ChartSamples& samples, const CalibrationResult& result, int c,
+                                        const CalibrationOptions& options) {
+  double mean = 0;
+  for (int p : result.used_patches)
+    mean += std::abs(samples.patches[p].rgb[c] / result.irradiance[p]) / result.used_patches.size();
+  std::vector<double> uncertainty;
+  for (int p : result.used_patches)
+    uncertainty.push_back(std::max(samples.patches[p].uncertainty[c] / result.irradiance[p],
+                                   options.uncertainty_floor * std::max(mean, 1e-300)));
+  return uncertainty;
+}
+
+// CalibrationOptions::prior for channel c: the learned prior against the smoothness prior at its chosen σ,
+// both in dimensionless units (docs/calibration.md, "A prior learned from measured cameras"); `curve` (the
+// smoothness prior's) is replaced where the learned prior's evidence is larger, unless the learned curve
+// misfits the patches (χ² per patch over CalibrationOptions::prior_chi_squared_limit and over
+// prior_chi_squared_ratio times the smoothness curve's: a camera unlike the measured ones).
+void choose_learned_prior(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const ChartSamples& samples,
+                          CalibrationResult& result, const CalibrationOptions& options, int c,
+                          double row_norm, double mean_observation, Eigen::VectorXd& curve) {
+  const std::vector<int>& rows = result.used_patches;
+  const std::vector<double> uncertainty = patch_uncertainties(samples, result, c, options);
+  const double sigma = result.sigma[c];
+  SigmaChoice& choice = result.sigma_choice[c];
+  const int n = static_cast<int>(rows.size());
+  Eigen::MatrixXd X(n, D.cols());
+  Eigen::VectorXd b(n);
+  std::vector<int> all(n);
+  for (int i = 0; i < n; ++i) {
+    X.row(i) = D.row(rows[i]) / row_norm;
+    b[i] = P[rows[i]] / mean_observation;
+    all[i] = i;
+  }
+  const double smooth =
+      evidence_score(X, b, all, sigma, options.alpha, options.free_ends[c], 1.0).minus_two_log;
+  const LearnedFit learned = learned_prior_fit(X, b, *options.prior, c);
+  choice.prior_lambda = learned.lambda;
+  choice.prior_evidence_margin = smooth - learned.minus_two_log;
+  const Eigen::VectorXd learned_curve = learned.curve * (mean_observation / row_norm);
+  double chi = 0;
+  for (int i = 0; i < n; ++i)
+    chi += std::pow((D.row(rows[i]).dot(learned_curve) - P[rows[i]]) / uncertainty[i], 2) / n;
+  choice.prior_chi_squared = chi;
+  const double smooth_chi = choice.chi_squared.empty() ? 0 : choice.chi_squared[choice.chosen];
+  choice.prior_misfit =
+      chi > options.prior_chi_squared_limit && chi > options.prior_chi_squared_ratio * smooth_chi;
+  choice.learned_prior = choice.prior_evidence_margin > 0 && !choice.prior_misfit;
+  if (choice.learned_prior) curve = learned_curve;
 }
 
 std::vector<double> default_sigma_candidates() {
@@ -268,20 +395,7 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
                             options.cross_validation_slack));
   const int folds = options.folds == 0 ? n : std::min(options.folds, n);
   const std::string folds_name = folds == n ? std::string("leave-one-out") : fmt::format("{}-fold", folds);
-  switch (options.sigma_rule) {
-    case SigmaRule::kCrossValidationAndGcv:
-      result.cross_validation_rule = fmt::format(
-          "the larger of the sigmas chosen by {} cross-validation over the patches{}, each the "
-          "largest within {:g} % of its smallest score",
-          folds_name, options.generalised_cross_validation ? " and by GCV" : "",
-          100 * options.cross_validation_slack);
-      break;
-    case SigmaRule::kEvidence:
-      result.cross_validation_rule =
-          "Bayesian evidence: the sigma of the largest marginal likelihood of the patches under the "
-          "smoothness prior (noise level profiled out)";
-      break;
-  }
+  result.cross_validation_rule = sigma_rule_description(options, folds_name);
   // Solves every channel for the current irradiance; σ cross-validated when `cross_validate`.
   auto solve = [&](bool cross_validate) {
     for (int c = 0; c < 3; ++c) {
@@ -384,7 +498,9 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
       }
       const ChannelSystem system = channel_system(D, P[c], result.used_patches, result.sigma[c],
                                                   options.alpha, options.free_ends[c], row_norm);
-      const Eigen::VectorXd f = nnls(system.A, system.b);
+      Eigen::VectorXd f = nnls(system.A, system.b);
+      if (cross_validate && options.prior)
+        choose_learned_prior(D, P[c], samples, result, options, c, row_norm, mean_observation, f);
       result.response.curves[c] = spectral::Spectrum(grid, std::vector<double>(f.data(), f.data() + l));
       double squared = 0;
       for (int p : result.used_patches)
@@ -689,6 +805,20 @@ CalibrationResult calibrate_camera(const Chart& chart, const ChartSamples& sampl
   return result;
 }
 
+namespace {
+
+// camera.json's `sigma_choice.channels.C.learned_prior` (docs/calibration.md, "A prior learned from measured
+// cameras").
+nlohmann::json learned_prior_json(const SigmaChoice& choice) {
+  return {{"chosen", choice.learned_prior},
+          {"lambda", choice.prior_lambda},
+          {"evidence_margin", choice.prior_evidence_margin},
+          {"chi_squared_per_patch", choice.prior_chi_squared},
+          {"misfit", choice.prior_misfit}};
+}
+
+}  // namespace
+
 std::string calibration_json(const CalibrationResult& result, const Chart& chart, const ChartSamples& samples,
                              const CalibrationOptions& options) {
   nlohmann::json out;
@@ -726,6 +856,7 @@ std::string calibration_json(const CalibrationResult& result, const Chart& chart
         choice[kChannelNames[c]]["sigma_by_gcv"] = s.candidates[s.by_gcv];
       }
       choice[kChannelNames[c]]["chi_squared_per_patch"] = s.chi_squared;
+      if (options.prior) choice[kChannelNames[c]]["learned_prior"] = learned_prior_json(s);
       choice[kChannelNames[c]]["minus_two_log_evidence"] = s.evidence;
       choice[kChannelNames[c]]["sigma_by_evidence"] = s.candidates[s.by_evidence];
       choice[kChannelNames[c]]["profiled_noise_relative"] = s.profiled_noise;
@@ -736,6 +867,7 @@ std::string calibration_json(const CalibrationResult& result, const Chart& chart
                                                     {"fired", s.misfit_guard}};
     }
     out["sigma_choice"] = {{"rule", result.cross_validation_rule}, {"channels", choice}};
+    if (options.prior) out["sigma_choice"]["learned_prior"] = options.prior->description;
   }
   nlohmann::json patches = nlohmann::json::array();
   for (std::size_t i = 0; i < result.used_patches.size(); ++i) {
