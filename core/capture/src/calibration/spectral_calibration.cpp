@@ -909,9 +909,10 @@ spectral::CameraResponse read_camera(const std::string& path, const spectral::Wa
   } catch (const std::exception& e) {
     throw Error(ErrorCode::kFileRead, fmt::format("{}: not valid JSON ({})", path, e.what()));
   }
-  // is_object first: value() of a number or an array throws nlohmann's type_error (tests/fuzz/camera_json).
-  if (!in.is_object() || in.value("format", "") != "perfuse camera 1" || !in.contains("curves") ||
-      !in.contains("wavelengths_nm"))
+  // is_object first: value() of a number or an array throws nlohmann's type_error, and so does
+  // value("format", "") of a "format" that is not a string: compare the JSON value (tests/fuzz/camera_json).
+  if (!in.is_object() || in.value("format", nlohmann::json()) != "perfuse camera 1" ||
+      !in.contains("curves") || !in.contains("wavelengths_nm"))
     throw Error(
         ErrorCode::kInvalidArgument,
         fmt::format("{}: expected a camera.json written by 'perfuse calibrate' (format 'perfuse camera 1')",

@@ -467,15 +467,19 @@ TEST(ReadCamera, MalformedCurvesNameTheFile) {
           << e.what();
     }
   }
-  // A document that is not an object (a number) let nlohmann's type_error escape too.
-  std::ofstream(path) << "7";
-  try {
-    read_camera(path.string(), WavelengthGrid());
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("expected a camera.json written by 'perfuse calibrate'"),
-              std::string::npos)
-        << e.what();
+  // A document that is not an object (a number) let nlohmann's type_error escape too, and so did a
+  // "format" that is not a string (found by the 10-minute run of camera_json_fuzz).
+  for (const char* document : {"7", R"({"format": {"R": [0.1]}, "wavelengths_nm": [400], "curves": {}})",
+                               R"({"format": 1, "wavelengths_nm": [400], "curves": {}})"}) {
+    std::ofstream(path) << document;
+    try {
+      read_camera(path.string(), WavelengthGrid());
+      ADD_FAILURE() << document << ": no error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("expected a camera.json written by 'perfuse calibrate'"),
+                std::string::npos)
+          << e.what();
+    }
   }
   std::ofstream(path) << R"({"format": "perfuse camera 1", "wavelengths_nm": [400, 700], "curves": )"
                       << R"({"R": [1, 1], "G": [0.5, 0.5], "B": [0.25, 0.25]}})";
