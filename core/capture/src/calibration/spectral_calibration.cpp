@@ -180,11 +180,27 @@ int matrix_rank(const Eigen::MatrixXd& D, const std::vector<int>& rows) {
   return rank;
 }
 
-}  // namespace
+// The problem calibrate_linear solves once its patches are chosen: the chart's spectra as D = Rᵀ Δλ (Eq 3.7;
+// #patches by l, l wavelengths), which patches are usable, the scale of D's rows, the candidate σs and the
+// cross-validation folds. Fixed for the whole calibration; the irradiance and the curves are in the result.
+struct LinearProblem {
+  LinearProblem(const Chart& chart_, const ChartSamples& samples_, const CalibrationOptions& options_)
+      : chart(chart_), samples(samples_), options(options_) {}
+  const Chart& chart;
+  const ChartSamples& samples;
+  const CalibrationOptions& options;
+  std::vector<bool> usable;        // #patches: neither saturated nor empty
+  int n = 0;                       // usable patches (result.used_patches.size())
+  int l = 0;                       // wavelengths on the chart's grid
+  Eigen::MatrixXd D;               // #patches by l
+  double row_norm = 0;             // RMS norm of D's used rows: scales σ and α (Eq 3.10)
+  std::vector<double> candidates;  // σ, ascending; one when given
+  int folds = 0;                   // cross-validation folds (n: leave-one-out)
+};
 
-// calibrate_camera on samples already linear.
-CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& samples,
-                                   const CalibrationOptions& options) {
+// The grid, the patch count and σ, α: fails with a message naming what does not match.
+void check_calibration_inputs(const Chart& chart, const ChartSamples& samples,
+                              const CalibrationOptions& options) {
   const spectral::WavelengthGrid& grid = chart.grid();
   if (grid != options.grid)
     throw Error(ErrorCode::kInvalidArgument,
@@ -198,10 +214,11 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
                     samples.patches.size(), chart.origin, chart.patch_count(), chart.rows, chart.columns));
   if (!(options.alpha >= 0) || (options.sigma && !(*options.sigma >= 0)))
     throw Error(ErrorCode::kInvalidArgument, "calibration: sigma and alpha must be >= 0");
-  CalibrationResult result;
-  if (!chart.resampling_note.empty()) result.warnings.push_back(chart.resampling_note);
+}
 
-  // Saturated or empty patches are excluded, never used silently.
+// Which patches are usable (#patches): saturated or empty patches are excluded, never used silently; each
+// exclusion is a warning in `result`, the usable ones go to result.used_patches. Fails below 3.
+std::vector<bool> usable_patches(const Chart& chart, const ChartSamples& samples, CalibrationResult& result) {
   std::vector<bool> usable(chart.patch_count(), true);
   for (int p = 0; p < chart.patch_count(); ++p) {
     const PatchSample& sample = samples.patches[p];
@@ -223,42 +240,53 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
                 fmt::format("calibration: only {} usable patches (expected at least 3; saturated patches are "
                             "excluded: lower the exposure)",
                             n));
+  return usable;
+}
 
-  result.irradiance = options.correct_illumination ? patch_irradiance(chart, samples, usable, result.warnings)
-                                                   : std::vector<double>(chart.patch_count(), 1.0);
-
-  // D = Rᵀ Δλ over all patches; P per channel, divided by the irradiance.
-  const int l = grid.size();
-  Eigen::MatrixXd D(chart.patch_count(), l);
+// D = Rᵀ Δλ over all patches (#patches by #wavelengths) and the RMS norm of its used rows.
+void build_spectra(LinearProblem& problem, const std::vector<int>& used_patches) {
+  const Chart& chart = problem.chart;
+  const spectral::WavelengthGrid& grid = chart.grid();
+  problem.l = grid.size();
+  problem.D.resize(chart.patch_count(), problem.l);
   for (int p = 0; p < chart.patch_count(); ++p)
-    for (int k = 0; k < l; ++k)
-      D(p, k) = chart.reflectances[p][k] * grid.step_nm();
-  std::array<Eigen::VectorXd, 3> P;
+    for (int k = 0; k < problem.l; ++k)
+      problem.D(p, k) = chart.reflectances[p][k] * grid.step_nm();
   double row_norm = 0;
-  for (int p : result.used_patches)
-    row_norm += D.row(p).squaredNorm();
-  row_norm = std::sqrt(row_norm / n);
+  for (int p : used_patches)
+    row_norm += problem.D.row(p).squaredNorm();
+  problem.row_norm = std::sqrt(row_norm / problem.n);
+}
 
-  result.chart_rank = matrix_rank(D, result.used_patches);
-  if (result.chart_rank < l) {
-    if (options.sigma && *options.sigma == 0)
-      throw Error(
-          ErrorCode::kInvalidArgument,
-          fmt::format("calibration: the chart gives only {} independent patch spectra for {} wavelengths "
-                      "({}): too few patches for this resolution; give sigma > 0 (for example 0.01, or "
-                      "leave it out to cross-validate) or a coarser --wavelengths",
-                      result.chart_rank, l, grid.to_string()));
-    result.warnings.push_back(
-        fmt::format("the chart gives {} independent patch spectra for {} wavelengths: the "
-                    "curves are shaped by the smoothness sigma",
-                    result.chart_rank, l));
-  }
+// result.chart_rank: independent spectra among the used patches. Below l the curves are shaped by σ: a
+// warning, or an error when σ is given as 0.
+void check_chart_rank(const LinearProblem& problem, CalibrationResult& result) {
+  const CalibrationOptions& options = problem.options;
+  result.chart_rank = matrix_rank(problem.D, result.used_patches);
+  if (result.chart_rank >= problem.l) return;
+  if (options.sigma && *options.sigma == 0)
+    throw Error(
+        ErrorCode::kInvalidArgument,
+        fmt::format("calibration: the chart gives only {} independent patch spectra for {} wavelengths "
+                    "({}): too few patches for this resolution; give sigma > 0 (for example 0.01, or "
+                    "leave it out to cross-validate) or a coarser --wavelengths",
+                    result.chart_rank, problem.l, problem.chart.grid().to_string()));
+  result.warnings.push_back(
+      fmt::format("the chart gives {} independent patch spectra for {} wavelengths: the "
+                  "curves are shaped by the smoothness sigma",
+                  result.chart_rank, problem.l));
+}
 
-  const std::vector<double> candidates =
-      options.sigma
-          ? std::vector<double>{*options.sigma}
-          : (options.sigma_candidates.empty() ? default_sigma_candidates() : options.sigma_candidates);
-  result.sigma_cross_validated = !options.sigma;
+// The σs to choose from (ascending): the one given, the caller's candidates, or 10^(k/4), k = −16 … 4.
+std::vector<double> sigma_candidates(const CalibrationOptions& options) {
+  return options.sigma
+             ? std::vector<double>{*options.sigma}
+             : (options.sigma_candidates.empty() ? default_sigma_candidates() : options.sigma_candidates);
+}
+
+// The number of cross-validation folds for n patches (n: leave-one-out); fails on folds 1 or < 0 and on a
+// negative slack.
+int fold_count(const CalibrationOptions& options, int n) {
   if (options.folds < 0 || options.folds == 1)
     throw Error(ErrorCode::kInvalidArgument,
                 fmt::format("calibration: folds must be 0 (leave-one-out) or >= 2, got {}", options.folds));
@@ -266,301 +294,440 @@ CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& sampl
     throw Error(ErrorCode::kInvalidArgument,
                 fmt::format("calibration: cross_validation_slack must be >= 0, got {}",
                             options.cross_validation_slack));
-  const int folds = options.folds == 0 ? n : std::min(options.folds, n);
+  return options.folds == 0 ? n : std::min(options.folds, n);
+}
+
+// The σ rule in words, for the report (CalibrationResult::cross_validation_rule).
+std::string sigma_rule_text(const CalibrationOptions& options, int folds, int n) {
   const std::string folds_name = folds == n ? std::string("leave-one-out") : fmt::format("{}-fold", folds);
   switch (options.sigma_rule) {
     case SigmaRule::kCrossValidationAndGcv:
-      result.cross_validation_rule = fmt::format(
+      return fmt::format(
           "the larger of the sigmas chosen by {} cross-validation over the patches{}, each the "
           "largest within {:g} % of its smallest score",
           folds_name, options.generalised_cross_validation ? " and by GCV" : "",
           100 * options.cross_validation_slack);
+    case SigmaRule::kEvidence:
+      return "Bayesian evidence: the sigma of the largest marginal likelihood of the patches under the "
+             "smoothness prior (noise level profiled out)";
+  }
+  return "";
+}
+
+// One channel's patch values over the current irradiance, P (#patches, 0 at unused patches), and the mean
+// |P| over the used patches (every relative score divides by it).
+struct ChannelObservations {
+  Eigen::VectorXd P;
+  double mean = 0;
+};
+
+ChannelObservations channel_observations(const LinearProblem& problem, const CalibrationResult& result,
+                                         int c) {
+  ChannelObservations observations{Eigen::VectorXd::Zero(problem.chart.patch_count()), 0};
+  for (int p : result.used_patches)
+    observations.P[p] = problem.samples.patches[p].rgb[c] / result.irradiance[p];
+  double mean_observation = 0;
+  for (int p : result.used_patches)
+    mean_observation += std::abs(observations.P[p]);
+  observations.mean = std::max(mean_observation / problem.n, 1e-300);
+  return observations;
+}
+
+// Per used patch of channel c the χ² weight 1 / u² (#patches, u the uncertainty over the irradiance, at
+// least uncertainty_floor of the mean); and in `choice` the measured noise (RMS u at least
+// noise_check_floor, relative to the mean; 0 when no uncertainty was measured: no misfit check).
+std::vector<double> patch_weights(const LinearProblem& problem, const CalibrationResult& result, int c,
+                                  const ChannelObservations& observed, SigmaChoice& choice) {
+  const CalibrationOptions& options = problem.options;
+  const int n = problem.n;
+  std::vector<double> weight(problem.chart.patch_count(), 0.0);
+  double measured_variance = 0;
+  bool measured = false;
+  for (int p : result.used_patches) {
+    measured |= problem.samples.patches[p].uncertainty[c] > 0;
+    const double u = std::max(problem.samples.patches[p].uncertainty[c] / result.irradiance[p],
+                              options.noise_check_floor * observed.mean);
+    measured_variance += u * u / n;
+  }
+  // No uncertainty measured at all (samples made by hand): no misfit check.
+  choice.measured_noise = measured ? std::sqrt(measured_variance) / observed.mean : 0;
+  for (int p : result.used_patches) {
+    const double u = std::max(problem.samples.patches[p].uncertainty[c] / result.irradiance[p],
+                              options.uncertainty_floor * observed.mean);
+    weight[p] = 1 / (u * u);
+  }
+  return weight;
+}
+
+// Every candidate σ's scores for channel c into `choice`: χ² and the evidence of the fit on all used
+// patches, the held-out RMS of the cross-validation folds and, when asked, GCV (all relative to the mean).
+void score_sigma_candidates(const LinearProblem& problem, const CalibrationResult& result, int c,
+                            const ChannelObservations& observed, const std::vector<double>& weight,
+                            SigmaChoice& choice) {
+  const CalibrationOptions& options = problem.options;
+  const Eigen::MatrixXd& D = problem.D;
+  const Eigen::VectorXd& P = observed.P;
+  const std::vector<int>& used = result.used_patches;
+  const int n = problem.n;
+  for (double sigma : problem.candidates) {
+    {
+      const ChannelSystem system =
+          channel_system(D, P, used, sigma, options.alpha, options.free_ends[c], problem.row_norm);
+      const Eigen::VectorXd f = nnls(system.A, system.b);
+      double chi = 0;
+      for (int p : used)
+        chi += std::pow(D.row(p).dot(f) - P[p], 2) * weight[p];
+      choice.chi_squared.push_back(chi / n);
+      const Evidence evidence =
+          evidence_score(D, P, used, sigma, options.alpha, options.free_ends[c], problem.row_norm);
+      choice.evidence.push_back(evidence.minus_two_log);
+      choice.profiled_noise.push_back(std::sqrt(evidence.noise_variance) / observed.mean);
+    }
+    double squared = 0;
+    for (int fold = 0; fold < problem.folds; ++fold) {
+      std::vector<int> train, held_out;
+      for (int i = 0; i < n; ++i)
+        (i % problem.folds == fold ? held_out : train).push_back(used[i]);
+      const ChannelSystem system =
+          channel_system(D, P, train, sigma, options.alpha, options.free_ends[c], problem.row_norm);
+      const Eigen::VectorXd f = nnls(system.A, system.b);
+      for (int p : held_out)
+        squared += std::pow(D.row(p).dot(f) - P[p], 2);
+    }
+    choice.held_out_rms.push_back(std::sqrt(squared / n) / observed.mean);
+    if (options.generalised_cross_validation)
+      choice.gcv_rms.push_back(
+          std::sqrt(gcv_score(D, P, used, sigma, options.alpha, options.free_ends[c], problem.row_norm)) /
+          observed.mean);
+  }
+}
+
+// choice.by_* and choice.chosen from the scores, by options.sigma_rule (the evidence rebased to its least).
+void pick_sigma(const CalibrationOptions& options, SigmaChoice& choice) {
+  // Cross-validation and GCV: the smoothest σ whose score is within `cross_validation_slack` of its
+  // best (with 24 patches the scores are flat over decades of σ, and the smallest σ there over-fits).
+  // The evidence has no flat stretch: its Occam factor (log det H − log pdet Q) grows with every
+  // direction the data are allowed to fit, so it takes its maximum (docs/calibration.md, "Choosing σ").
+  choice.by_cross_validation = smoothest_within(choice.held_out_rms, options.cross_validation_slack);
+  if (options.generalised_cross_validation)
+    choice.by_gcv = smoothest_within(choice.gcv_rms, options.cross_validation_slack);
+  const double least_evidence = *std::min_element(choice.evidence.begin(), choice.evidence.end());
+  for (double& e : choice.evidence)
+    e -= least_evidence;
+  choice.by_evidence = static_cast<int>(std::min_element(choice.evidence.begin(), choice.evidence.end()) -
+                                        choice.evidence.begin());
+  switch (options.sigma_rule) {
+    case SigmaRule::kCrossValidationAndGcv:
+      choice.chosen = std::max(choice.by_cross_validation, choice.by_gcv);
       break;
     case SigmaRule::kEvidence:
-      result.cross_validation_rule =
-          "Bayesian evidence: the sigma of the largest marginal likelihood of the patches under the "
-          "smoothness prior (noise level profiled out)";
+      // The misfit check: where the evidence's profiled noise is several times what the patches'
+      // measured uncertainties say, the residual is the model's (a spiky camera x light curve the
+      // smoothness prior cannot follow, an irradiance misfit), not noise, and the evidence, reading
+      // it as noise, smooths too much; its σ is then an upper bound and cross-validation, which
+      // measures the prediction error whatever its cause, decides below it.
+      choice.noise_ratio =
+          choice.measured_noise > 0 ? choice.profiled_noise[choice.by_evidence] / choice.measured_noise : 0;
+      choice.misfit_guard =
+          options.evidence_noise_ratio_limit > 0 && choice.noise_ratio > options.evidence_noise_ratio_limit;
+      choice.chosen = choice.misfit_guard
+                          ? std::min(choice.by_evidence, std::max(choice.by_cross_validation, choice.by_gcv))
+                          : choice.by_evidence;
       break;
   }
-  // Solves every channel for the current irradiance; σ cross-validated when `cross_validate`.
-  auto solve = [&](bool cross_validate) {
-    for (int c = 0; c < 3; ++c) {
-      P[c] = Eigen::VectorXd::Zero(chart.patch_count());
-      for (int p : result.used_patches)
-        P[c][p] = samples.patches[p].rgb[c] / result.irradiance[p];
-      double mean_observation = 0;
-      for (int p : result.used_patches)
-        mean_observation += std::abs(P[c][p]);
-      mean_observation = std::max(mean_observation / n, 1e-300);
-      if (cross_validate) {
-        // Cross-validation over the patches (each held-out patch's squared prediction error) and GCV.
-        SigmaChoice choice;
-        choice.candidates = candidates;
-        std::vector<double> weight(chart.patch_count(), 0.0);
-        double measured_variance = 0;
-        bool measured = false;
-        for (int p : result.used_patches) {
-          measured |= samples.patches[p].uncertainty[c] > 0;
-          const double u = std::max(samples.patches[p].uncertainty[c] / result.irradiance[p],
-                                    options.noise_check_floor * mean_observation);
-          measured_variance += u * u / n;
-        }
-        // No uncertainty measured at all (samples made by hand): no misfit check.
-        choice.measured_noise = measured ? std::sqrt(measured_variance) / mean_observation : 0;
-        for (int p : result.used_patches) {
-          const double u = std::max(samples.patches[p].uncertainty[c] / result.irradiance[p],
-                                    options.uncertainty_floor * mean_observation);
-          weight[p] = 1 / (u * u);
-        }
-        for (double sigma : candidates) {
-          {
-            const ChannelSystem system = channel_system(D, P[c], result.used_patches, sigma, options.alpha,
-                                                        options.free_ends[c], row_norm);
-            const Eigen::VectorXd f = nnls(system.A, system.b);
-            double chi = 0;
-            for (int p : result.used_patches)
-              chi += std::pow(D.row(p).dot(f) - P[c][p], 2) * weight[p];
-            choice.chi_squared.push_back(chi / n);
-            const Evidence evidence = evidence_score(D, P[c], result.used_patches, sigma, options.alpha,
-                                                     options.free_ends[c], row_norm);
-            choice.evidence.push_back(evidence.minus_two_log);
-            choice.profiled_noise.push_back(std::sqrt(evidence.noise_variance) / mean_observation);
-          }
-          double squared = 0;
-          for (int fold = 0; fold < folds; ++fold) {
-            std::vector<int> train, held_out;
-            for (int i = 0; i < n; ++i)
-              (i % folds == fold ? held_out : train).push_back(result.used_patches[i]);
-            const ChannelSystem system =
-                channel_system(D, P[c], train, sigma, options.alpha, options.free_ends[c], row_norm);
-            const Eigen::VectorXd f = nnls(system.A, system.b);
-            for (int p : held_out)
-              squared += std::pow(D.row(p).dot(f) - P[c][p], 2);
-          }
-          choice.held_out_rms.push_back(std::sqrt(squared / n) / mean_observation);
-          if (options.generalised_cross_validation)
-            choice.gcv_rms.push_back(std::sqrt(gcv_score(D, P[c], result.used_patches, sigma, options.alpha,
-                                                         options.free_ends[c], row_norm)) /
-                                     mean_observation);
-        }
-        // Cross-validation and GCV: the smoothest σ whose score is within `cross_validation_slack` of its
-        // best (with 24 patches the scores are flat over decades of σ, and the smallest σ there over-fits).
-        // The evidence has no flat stretch: its Occam factor (log det H − log pdet Q) grows with every
-        // direction the data are allowed to fit, so it takes its maximum (docs/calibration.md, "Choosing σ").
-        choice.by_cross_validation = smoothest_within(choice.held_out_rms, options.cross_validation_slack);
-        if (options.generalised_cross_validation)
-          choice.by_gcv = smoothest_within(choice.gcv_rms, options.cross_validation_slack);
-        const double least_evidence = *std::min_element(choice.evidence.begin(), choice.evidence.end());
-        for (double& e : choice.evidence)
-          e -= least_evidence;
-        choice.by_evidence = static_cast<int>(
-            std::min_element(choice.evidence.begin(), choice.evidence.end()) - choice.evidence.begin());
-        switch (options.sigma_rule) {
-          case SigmaRule::kCrossValidationAndGcv:
-            choice.chosen = std::max(choice.by_cross_validation, choice.by_gcv);
-            break;
-          case SigmaRule::kEvidence:
-            // The misfit check: where the evidence's profiled noise is several times what the patches'
-            // measured uncertainties say, the residual is the model's (a spiky camera x light curve the
-            // smoothness prior cannot follow, an irradiance misfit), not noise, and the evidence, reading
-            // it as noise, smooths too much; its σ is then an upper bound and cross-validation, which
-            // measures the prediction error whatever its cause, decides below it.
-            choice.noise_ratio = choice.measured_noise > 0
-                                     ? choice.profiled_noise[choice.by_evidence] / choice.measured_noise
-                                     : 0;
-            choice.misfit_guard = options.evidence_noise_ratio_limit > 0 &&
-                                  choice.noise_ratio > options.evidence_noise_ratio_limit;
-            choice.chosen =
-                choice.misfit_guard
-                    ? std::min(choice.by_evidence, std::max(choice.by_cross_validation, choice.by_gcv))
-                    : choice.by_evidence;
-            break;
-        }
-        result.cross_validation_rms[c] = choice.held_out_rms[choice.chosen];
-        result.sigma[c] = candidates[choice.chosen];
-        result.sigma_choice[c] = std::move(choice);
-      } else if (candidates.size() == 1) {
-        result.sigma[c] = candidates.front();
-      }
-      const ChannelSystem system = channel_system(D, P[c], result.used_patches, result.sigma[c],
-                                                  options.alpha, options.free_ends[c], row_norm);
-      const Eigen::VectorXd f = nnls(system.A, system.b);
-      result.response.curves[c] = spectral::Spectrum(grid, std::vector<double>(f.data(), f.data() + l));
-      double squared = 0;
-      for (int p : result.used_patches)
-        squared += std::pow(D.row(p).dot(f) - P[c][p], 2);
-      result.residual_rms[c] = std::sqrt(squared / n) / mean_observation;
+}
+
+// Channel c's σ from the candidates (Eq 3.10 scored by cross-validation over the patches, GCV and the
+// evidence): the whole scan, with the chosen index.
+SigmaChoice choose_sigma(const LinearProblem& problem, const CalibrationResult& result, int c,
+                         const ChannelObservations& observed) {
+  SigmaChoice choice;
+  choice.candidates = problem.candidates;
+  const std::vector<double> weight = patch_weights(problem, result, c, observed, choice);
+  score_sigma_candidates(problem, result, c, observed, weight, choice);
+  pick_sigma(problem.options, choice);
+  return choice;
+}
+
+// Channel c's curve for the current irradiance (NNLS of Eq 3.10), σ chosen first when `choose`; sets the
+// channel's σ, scan, curve and residual in `result` and its observations in P.
+void solve_channel(const LinearProblem& problem, CalibrationResult& result, int c, bool choose,
+                   Eigen::VectorXd& P) {
+  const CalibrationOptions& options = problem.options;
+  const ChannelObservations observed = channel_observations(problem, result, c);
+  P = observed.P;
+  if (choose) {
+    SigmaChoice choice = choose_sigma(problem, result, c, observed);
+    result.cross_validation_rms[c] = choice.held_out_rms[choice.chosen];
+    result.sigma[c] = problem.candidates[choice.chosen];
+    result.sigma_choice[c] = std::move(choice);
+  } else if (problem.candidates.size() == 1) {
+    result.sigma[c] = problem.candidates.front();
+  }
+  const ChannelSystem system = channel_system(problem.D, P, result.used_patches, result.sigma[c],
+                                              options.alpha, options.free_ends[c], problem.row_norm);
+  const Eigen::VectorXd f = nnls(system.A, system.b);
+  result.response.curves[c] =
+      spectral::Spectrum(problem.chart.grid(), std::vector<double>(f.data(), f.data() + problem.l));
+  double squared = 0;
+  for (int p : result.used_patches)
+    squared += std::pow(problem.D.row(p).dot(f) - P[p], 2);
+  result.residual_rms[c] = std::sqrt(squared / problem.n) / observed.mean;
+}
+
+// Every channel's curve for the current irradiance (solve_channel); P: the three channels' observations.
+void solve_channels(const LinearProblem& problem, CalibrationResult& result, bool choose,
+                    std::array<Eigen::VectorXd, 3>& P) {
+  for (int c = 0; c < 3; ++c)
+    solve_channel(problem, result, c, choose, P[c]);
+}
+
+// The illumination model to use (never kAuto): kSpring without illumination correction.
+IlluminationModel illumination_model(const LinearProblem& problem) {
+  const CalibrationOptions& options = problem.options;
+  const Chart& chart = problem.chart;
+  if (!options.correct_illumination) return IlluminationModel::kSpring;
+  if (options.illumination_model != IlluminationModel::kAuto) return options.illumination_model;
+  // Spring interpolation interpolates well only inside the neutral patches' span: it needs them in the
+  // first and last rows and columns (the thesis' ColorChecker DC has white patches round its border).
+  bool top = false, bottom = false, left = false, right = false;
+  for (int p : chart.neutral_patches) {
+    if (!problem.usable[p]) continue;
+    top |= p / chart.columns == 0, bottom |= p / chart.columns == chart.rows - 1;
+    left |= p % chart.columns == 0, right |= p % chart.columns == chart.columns - 1;
+  }
+  return (top && bottom && left && right) || problem.n < 12 ? IlluminationModel::kSpring
+                                                            : IlluminationModel::kSurface;
+}
+
+constexpr int kSurfaceTerms = 6;  // {1, x, y, x², x y, y²}
+
+// What the surface fit weighs and normalises by: per channel 1 / mean |observation|, and the patches whose
+// mean irradiance is 1 (the usable neutral ones, else every used patch).
+struct SurfaceFit {
+  std::array<double, 3> weight{};
+  std::vector<int> normalising;
+};
+
+SurfaceFit surface_fit(const LinearProblem& problem, const CalibrationResult& result) {
+  SurfaceFit fit;
+  for (int c = 0; c < 3; ++c) {
+    double mean = 0;
+    for (int p : result.used_patches)
+      mean += std::abs(problem.samples.patches[p].rgb[c]);
+    fit.weight[c] = 1 / std::max(mean / problem.n, 1e-300);
+  }
+  for (int p : problem.chart.neutral_patches)
+    if (problem.usable[p]) fit.normalising.push_back(p);
+  if (fit.normalising.empty()) fit.normalising = result.used_patches;
+  return fit;
+}
+
+// The linear joint solve in w = 1 / e and the three curves (w · observed = D f, f unconstrained, the
+// regulariser of Eq 3.10 at result.sigma, mean w 1 over the normalising patches as a heavy row); sets
+// result.irradiance = 1 / w per patch. Returns whether w > 0 at every patch (where not, irradiance 1).
+bool joint_irradiance(const LinearProblem& problem, CalibrationResult& result, const SurfaceFit& fit,
+                      const std::array<Eigen::VectorXd, 3>& P) {
+  const CalibrationOptions& options = problem.options;
+  const Chart& chart = problem.chart;
+  const int l = problem.l;
+  int equations = 3 * problem.n + 1;
+  for (int c = 0; c < 3; ++c)
+    equations += (l - 2) + (options.free_ends[c][0] ? 0 : 1) + (options.free_ends[c][1] ? 0 : 1);
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(equations, 3 * l + kSurfaceTerms);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(equations);
+  int row = 0;
+  for (int c = 0; c < 3; ++c) {
+    for (int p : result.used_patches) {
+      const std::array<double, 6> terms = patch_terms(chart, p);
+      A.block(row, c * l, 1, l) = fit.weight[c] * problem.D.row(p);
+      for (int t = 0; t < kSurfaceTerms; ++t)
+        A(row, 3 * l + t) = -fit.weight[c] * problem.samples.patches[p].rgb[c] * terms[t];
+      ++row;
     }
-  };
-  solve(candidates.size() > 1);
+    const ChannelSystem regulariser = channel_system(problem.D, P[c], {}, result.sigma[c], options.alpha,
+                                                     options.free_ends[c], problem.row_norm);
+    A.block(row, c * l, regulariser.A.rows(), l) = fit.weight[c] * regulariser.A;
+    row += static_cast<int>(regulariser.A.rows());
+  }
+  const double anchor = 1e3 * A.norm() / std::sqrt(static_cast<double>(equations));
+  for (int p : fit.normalising) {
+    const std::array<double, 6> terms = patch_terms(chart, p);
+    for (int t = 0; t < kSurfaceTerms; ++t)
+      A(row, 3 * l + t) += anchor * terms[t] / fit.normalising.size();
+  }
+  b[row] = anchor;
+  const Eigen::VectorXd joint = solve_least_squares(A, b);
+  bool positive = true;
+  for (int p = 0; p < chart.patch_count(); ++p) {
+    const std::array<double, 6> terms = patch_terms(chart, p);
+    double w = 0;
+    for (int t = 0; t < kSurfaceTerms; ++t)
+      w += joint[3 * l + t] * terms[t];
+    positive &= w > 0;
+    result.irradiance[p] = w > 0 ? 1 / w : 1.0;
+  }
+  return positive;
+}
+
+// One alternation step: e's coefficients fitted to the observations against the current curves'
+// predictions at unit irradiance (mean 1 over the normalising patches as a heavy row); sets
+// result.irradiance_surface and result.irradiance.
+void fit_irradiance_surface(const LinearProblem& problem, CalibrationResult& result, const SurfaceFit& fit) {
+  const Chart& chart = problem.chart;
+  const int n = problem.n;
+  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(3 * n + 1, kSurfaceTerms);
+  Eigen::VectorXd y = Eigen::VectorXd::Zero(3 * n + 1);
+  int r = 0;
+  for (int c = 0; c < 3; ++c) {
+    const Eigen::Map<const Eigen::VectorXd> f(result.response.curves[c].values().data(), problem.l);
+    for (int p : result.used_patches) {
+      const std::array<double, 6> terms = patch_terms(chart, p);
+      const double unit = problem.D.row(p).dot(f);
+      for (int t = 0; t < kSurfaceTerms; ++t)
+        E(r, t) = fit.weight[c] * unit * terms[t];
+      y[r++] = fit.weight[c] * problem.samples.patches[p].rgb[c];
+    }
+  }
+  // Overall scale: mean 1 over the normalising patches (a soft, heavily weighted row).
+  const double heavy = 1e3 * E.norm() / std::sqrt(3.0 * n);
+  for (int p : fit.normalising) {
+    const std::array<double, 6> terms = patch_terms(chart, p);
+    for (int t = 0; t < kSurfaceTerms; ++t)
+      E(r, t) += heavy * terms[t] / fit.normalising.size();
+  }
+  y[r] = heavy;
+  const Eigen::VectorXd coefficients = solve_least_squares(E, y);
+  result.irradiance_surface.assign(coefficients.data(), coefficients.data() + kSurfaceTerms);
+  for (int p = 0; p < chart.patch_count(); ++p)
+    result.irradiance[p] =
+        irradiance_at(result, chart.rows, chart.columns, p % chart.columns + 0.5, p / chart.columns + 0.5);
+}
+
+// Back to the spring interpolation from the neutral patches, with the warning, when the surface is not
+// positive everywhere.
+void fall_back_to_spring(const LinearProblem& problem, CalibrationResult& result) {
+  result.warnings.push_back(
+      "uneven illumination: the self-calibrated irradiance surface is not positive everywhere: kept the "
+      "spring interpolation from the neutral patches");
   result.illumination_model = IlluminationModel::kSpring;
-  if (options.correct_illumination) {
-    IlluminationModel model = options.illumination_model;
-    if (model == IlluminationModel::kAuto) {
-      // Spring interpolation interpolates well only inside the neutral patches' span: it needs them in the
-      // first and last rows and columns (the thesis' ColorChecker DC has white patches round its border).
-      bool top = false, bottom = false, left = false, right = false;
-      for (int p : chart.neutral_patches) {
-        if (!usable[p]) continue;
-        top |= p / chart.columns == 0, bottom |= p / chart.columns == chart.rows - 1;
-        left |= p % chart.columns == 0, right |= p % chart.columns == chart.columns - 1;
-      }
-      model = (top && bottom && left && right) || n < 12 ? IlluminationModel::kSpring
-                                                         : IlluminationModel::kSurface;
-    }
-    result.illumination_model = model;
+  result.irradiance_surface.clear();
+  result.irradiance = patch_irradiance(problem.chart, problem.samples, problem.usable, result.warnings);
+}
+
+// Self-calibration (IlluminationModel::kSurface): every patch's three channels share one irradiance
+// e(x, y), a quadratic surface. First a linear joint solve in w = 1 / e, then alternate: fit e's
+// coefficients to the observations against the curves' predictions at unit irradiance, re-solve the
+// curves (NNLS) with that e. Ends with the curves solved (σ chosen when `choose`) for the final e.
+void self_calibrate_surface(const LinearProblem& problem, CalibrationResult& result, bool choose,
+                            std::array<Eigen::VectorXd, 3>& P) {
+  // A tenth of the σ found so far during the irradiance fit: the curves then follow the patches closely,
+  // so their misfit does not leak into the irradiance (decision, measured: under even light the surface
+  // is then flat to 0.02 %, against 0.1–0.3 % with the full σ; docs/calibration.md).
+  const std::array<double, 3> saved_sigma = result.sigma;
+  for (double& sigma : result.sigma)
+    sigma *= 0.1;
+  const SurfaceFit fit = surface_fit(problem, result);
+  if (!joint_irradiance(problem, result, fit, P)) {
+    fall_back_to_spring(problem, result);
+    return;
   }
-  if (options.correct_illumination && result.illumination_model == IlluminationModel::kSurface) {
-    // Self-calibration: every patch's three channels share one irradiance e(x, y), a quadratic surface.
-    // First a linear joint solve in w = 1 / e (w · observed = D f is linear in w's coefficients and f; f
-    // not constrained there), then alternate: fit e's coefficients to the observations against the
-    // curves' predictions at unit irradiance, re-solve the curves (NNLS) with that e.
-    constexpr int kTerms = 6;
-    // A tenth of the σ found so far during the irradiance fit: the curves then follow the patches closely,
-    // so their misfit does not leak into the irradiance (decision, measured: under even light the surface
-    // is then flat to 0.02 %, against 0.1–0.3 % with the full σ; docs/calibration.md).
-    const std::array<double, 3> saved_sigma = result.sigma;
-    for (double& sigma : result.sigma)
-      sigma *= 0.1;
-    std::array<double, 3> weight{};
-    for (int c = 0; c < 3; ++c) {
-      double mean = 0;
-      for (int p : result.used_patches)
-        mean += std::abs(samples.patches[p].rgb[c]);
-      weight[c] = 1 / std::max(mean / n, 1e-300);
-    }
-    std::vector<int> normalising;
-    for (int p : chart.neutral_patches)
-      if (usable[p]) normalising.push_back(p);
-    if (normalising.empty()) normalising = result.used_patches;
-    int equations = 3 * n + 1;
-    for (int c = 0; c < 3; ++c)
-      equations += (l - 2) + (options.free_ends[c][0] ? 0 : 1) + (options.free_ends[c][1] ? 0 : 1);
-    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(equations, 3 * l + kTerms);
-    Eigen::VectorXd b = Eigen::VectorXd::Zero(equations);
-    int row = 0;
-    for (int c = 0; c < 3; ++c) {
-      for (int p : result.used_patches) {
-        const std::array<double, 6> terms = patch_terms(chart, p);
-        A.block(row, c * l, 1, l) = weight[c] * D.row(p);
-        for (int t = 0; t < kTerms; ++t)
-          A(row, 3 * l + t) = -weight[c] * samples.patches[p].rgb[c] * terms[t];
-        ++row;
-      }
-      const ChannelSystem regulariser =
-          channel_system(D, P[c], {}, result.sigma[c], options.alpha, options.free_ends[c], row_norm);
-      A.block(row, c * l, regulariser.A.rows(), l) = weight[c] * regulariser.A;
-      row += static_cast<int>(regulariser.A.rows());
-    }
-    const double anchor = 1e3 * A.norm() / std::sqrt(static_cast<double>(equations));
-    for (int p : normalising) {
-      const std::array<double, 6> terms = patch_terms(chart, p);
-      for (int t = 0; t < kTerms; ++t)
-        A(row, 3 * l + t) += anchor * terms[t] / normalising.size();
-    }
-    b[row] = anchor;
-    const Eigen::VectorXd joint = solve_least_squares(A, b);
-    bool positive = true;
-    for (int p = 0; p < chart.patch_count(); ++p) {
-      const std::array<double, 6> terms = patch_terms(chart, p);
-      double w = 0;
-      for (int t = 0; t < kTerms; ++t)
-        w += joint[3 * l + t] * terms[t];
-      positive &= w > 0;
-      result.irradiance[p] = w > 0 ? 1 / w : 1.0;
-    }
-    if (!positive) {
-      result.warnings.push_back(
-          "uneven illumination: the self-calibrated irradiance surface is not positive everywhere: kept the "
-          "spring interpolation from the neutral patches");
-      result.illumination_model = IlluminationModel::kSpring;
-      result.irradiance = patch_irradiance(chart, samples, usable, result.warnings);
-    } else {
-      const int rounds = std::max(1, options.illumination_iterations);
-      for (int iteration = 0; iteration < rounds; ++iteration) {
-        solve(false);
-        Eigen::MatrixXd E = Eigen::MatrixXd::Zero(3 * n + 1, kTerms);
-        Eigen::VectorXd y = Eigen::VectorXd::Zero(3 * n + 1);
-        int r = 0;
-        for (int c = 0; c < 3; ++c) {
-          const Eigen::Map<const Eigen::VectorXd> f(result.response.curves[c].values().data(), l);
-          for (int p : result.used_patches) {
-            const std::array<double, 6> terms = patch_terms(chart, p);
-            const double unit = D.row(p).dot(f);
-            for (int t = 0; t < kTerms; ++t)
-              E(r, t) = weight[c] * unit * terms[t];
-            y[r++] = weight[c] * samples.patches[p].rgb[c];
-          }
-        }
-        // Overall scale: mean 1 over the normalising patches (a soft, heavily weighted row).
-        const double heavy = 1e3 * E.norm() / std::sqrt(3.0 * n);
-        for (int p : normalising) {
-          const std::array<double, 6> terms = patch_terms(chart, p);
-          for (int t = 0; t < kTerms; ++t)
-            E(r, t) += heavy * terms[t] / normalising.size();
-        }
-        y[r] = heavy;
-        const Eigen::VectorXd coefficients = solve_least_squares(E, y);
-        result.irradiance_surface.assign(coefficients.data(), coefficients.data() + kTerms);
-        for (int p = 0; p < chart.patch_count(); ++p)
-          result.irradiance[p] = irradiance_at(result, chart.rows, chart.columns, p % chart.columns + 0.5,
-                                               p / chart.columns + 0.5);
-      }
-      result.sigma = saved_sigma;
-      if (*std::min_element(result.irradiance.begin(), result.irradiance.end()) <= 0) {
-        result.warnings.push_back(
-            "uneven illumination: the self-calibrated irradiance surface is not positive everywhere: kept "
-            "the spring interpolation from the neutral patches");
-        result.illumination_model = IlluminationModel::kSpring;
-        result.irradiance_surface.clear();
-        result.irradiance = patch_irradiance(chart, samples, usable, result.warnings);
-      }
-      solve(candidates.size() > 1);
-    }
+  const int rounds = std::max(1, problem.options.illumination_iterations);
+  for (int iteration = 0; iteration < rounds; ++iteration) {
+    solve_channels(problem, result, false, P);
+    fit_irradiance_surface(problem, result, fit);
   }
-  // The neutral patches are not perfectly flat: refine their irradiance as |observed| / |predicted at unit
-  // irradiance| with the curves just found, spring-interpolate again and re-solve (a fixed point).
-  if (options.correct_illumination && result.illumination_model == IlluminationModel::kSpring &&
-      !result.irradiance.empty()) {
-    for (int iteration = 0; iteration < options.illumination_iterations; ++iteration) {
-      std::vector<double> values(chart.patch_count(), 0.0);
-      std::vector<bool> known(chart.patch_count(), false);
-      double sum = 0;
-      int knowns = 0;
-      for (int p : chart.neutral_patches) {
-        if (!usable[p]) continue;
-        double observed = 0, predicted = 0;
-        for (int c = 0; c < 3; ++c) {
-          const double unit =
-              D.row(p).dot(Eigen::Map<const Eigen::VectorXd>(result.response.curves[c].values().data(), l));
-          observed += std::pow(samples.patches[p].rgb[c], 2);
-          predicted += unit * unit;
-        }
-        if (!(predicted > 0) || !(observed > 0)) continue;
-        values[p] = std::sqrt(observed / predicted);
-        known[p] = true;
-        sum += values[p];
-        ++knowns;
+  result.sigma = saved_sigma;
+  if (*std::min_element(result.irradiance.begin(), result.irradiance.end()) <= 0)
+    fall_back_to_spring(problem, result);
+  solve_channels(problem, result, choose, P);
+}
+
+// The neutral patches are not perfectly flat: refine their irradiance as |observed| / |predicted at unit
+// irradiance| with the curves just found, spring-interpolate again and re-solve (a fixed point,
+// options.illumination_iterations rounds; σ chosen in the last when `choose`).
+void refine_spring_irradiance(const LinearProblem& problem, CalibrationResult& result, bool choose,
+                              std::array<Eigen::VectorXd, 3>& P) {
+  const Chart& chart = problem.chart;
+  const int iterations = problem.options.illumination_iterations;
+  for (int iteration = 0; iteration < iterations; ++iteration) {
+    std::vector<double> values(chart.patch_count(), 0.0);
+    std::vector<bool> known(chart.patch_count(), false);
+    double sum = 0;
+    int knowns = 0;
+    for (int p : chart.neutral_patches) {
+      if (!problem.usable[p]) continue;
+      double observed = 0, predicted = 0;
+      for (int c = 0; c < 3; ++c) {
+        const double unit = problem.D.row(p).dot(
+            Eigen::Map<const Eigen::VectorXd>(result.response.curves[c].values().data(), problem.l));
+        observed += std::pow(problem.samples.patches[p].rgb[c], 2);
+        predicted += unit * unit;
       }
-      if (knowns == 0) break;
-      for (int p = 0; p < chart.patch_count(); ++p)
-        if (known[p]) values[p] /= sum / knowns;
-      result.irradiance = spring_interpolation(chart.rows, chart.columns, values, known);
-      solve(candidates.size() > 1 && iteration + 1 == options.illumination_iterations);
+      if (!(predicted > 0) || !(observed > 0)) continue;
+      values[p] = std::sqrt(observed / predicted);
+      known[p] = true;
+      sum += values[p];
+      ++knowns;
     }
+    if (knowns == 0) break;
+    for (int p = 0; p < chart.patch_count(); ++p)
+      if (known[p]) values[p] /= sum / knowns;
+    result.irradiance = spring_interpolation(chart.rows, chart.columns, values, known);
+    solve_channels(problem, result, choose && iteration + 1 == iterations, P);
   }
+}
+
+// result.observed and result.predicted per used patch (after illumination correction; D f), and the
+// response's origin.
+void report_fit(const LinearProblem& problem, CalibrationResult& result,
+                const std::array<Eigen::VectorXd, 3>& P) {
   for (int p : result.used_patches) {
     std::array<double, 3> observed{}, predicted{};
     for (int c = 0; c < 3; ++c) {
       observed[c] = P[c][p];
-      predicted[c] =
-          D.row(p).dot(Eigen::Map<const Eigen::VectorXd>(result.response.curves[c].values().data(), l));
+      predicted[c] = problem.D.row(p).dot(
+          Eigen::Map<const Eigen::VectorXd>(result.response.curves[c].values().data(), problem.l));
     }
     result.observed.push_back(observed);
     result.predicted.push_back(predicted);
   }
-  result.response.origin =
-      "calibration from " + (samples.photo.empty() ? std::string("samples") : samples.photo);
+  const std::string& photo = problem.samples.photo;
+  result.response.origin = "calibration from " + (photo.empty() ? std::string("samples") : photo);
+}
+
+}  // namespace
+
+// calibrate_camera on samples already linear: validate, choose the patches, build D, solve the channels
+// (σ chosen when there are candidates), correct the illumination, report the fit.
+CalibrationResult calibrate_linear(const Chart& chart, const ChartSamples& samples,
+                                   const CalibrationOptions& options) {
+  check_calibration_inputs(chart, samples, options);
+  CalibrationResult result;
+  if (!chart.resampling_note.empty()) result.warnings.push_back(chart.resampling_note);
+  LinearProblem problem{chart, samples, options};
+  problem.usable = usable_patches(chart, samples, result);
+  problem.n = static_cast<int>(result.used_patches.size());
+  result.irradiance = options.correct_illumination
+                          ? patch_irradiance(chart, samples, problem.usable, result.warnings)
+                          : std::vector<double>(chart.patch_count(), 1.0);
+  build_spectra(problem, result.used_patches);
+  check_chart_rank(problem, result);
+  problem.candidates = sigma_candidates(options);
+  result.sigma_cross_validated = !options.sigma;
+  problem.folds = fold_count(options, problem.n);
+  result.cross_validation_rule = sigma_rule_text(options, problem.folds, problem.n);
+
+  const bool choose = problem.candidates.size() > 1;
+  std::array<Eigen::VectorXd, 3> P;
+  solve_channels(problem, result, choose, P);
+  result.illumination_model = illumination_model(problem);
+  if (options.correct_illumination && result.illumination_model == IlluminationModel::kSurface)
+    self_calibrate_surface(problem, result, choose, P);
+  if (options.correct_illumination && result.illumination_model == IlluminationModel::kSpring &&
+      !result.irradiance.empty())
+    refine_spring_irradiance(problem, result, choose, P);
+  report_fit(problem, result, P);
   return result;
 }
 

@@ -69,6 +69,40 @@ __attribute__((target("avx2,fma"))) inline __m256 bilinear_avx2(const float* bas
   return _mm256_fmadd_ps(t, _mm256_sub_ps(top, bottom), bottom);
 }
 
+// The normalisation folded into grid coordinates (GridPass), broadcast to the 8 lanes.
+struct NormalisationLanes {
+  __m256 ax0, ax1, ax2, ay0, ay1, ay2, c0, c1, c2, cx, cy;
+};
+
+__attribute__((target("avx2,fma"))) inline NormalisationLanes normalisation_lanes(const GridPass& pass) {
+  return {_mm256_set1_ps(pass.ax[0]),     _mm256_set1_ps(pass.ax[1]),     _mm256_set1_ps(pass.ax[2]),
+          _mm256_set1_ps(pass.ay[0]),     _mm256_set1_ps(pass.ay[1]),     _mm256_set1_ps(pass.ay[2]),
+          _mm256_set1_ps(pass.centre[0]), _mm256_set1_ps(pass.centre[1]), _mm256_set1_ps(pass.centre[2]),
+          _mm256_set1_ps(pass.cx),        _mm256_set1_ps(pass.cy)};
+}
+
+// The grid coordinates (fx, fy) of 8 pixels R, Gr, B (length: |rgb| per lane); clears in `ok` the lanes
+// that cannot be normalised (cotton: r <= 0; spherical: facing away from the table's centre).
+__attribute__((target("avx2,fma"), always_inline)) inline void grid_coordinates_avx2(
+    const NormalisationLanes& n, bool cotton, __m256 R, __m256 Gr, __m256 B, __m256 length, __m256& ok,
+    __m256& fx, __m256& fy) {
+  const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+  if (cotton) {
+    ok = _mm256_and_ps(ok, _mm256_cmp_ps(R, zero, _CMP_GT_OQ));
+    const __m256 inv = _mm256_div_ps(one, R);
+    fx = _mm256_fmadd_ps(_mm256_mul_ps(Gr, inv), n.ax0, n.cx);
+    fy = _mm256_fmadd_ps(_mm256_mul_ps(B, inv), n.ay0, n.cy);
+  } else {
+    const __m256 facing = _mm256_fmadd_ps(R, n.c0, _mm256_fmadd_ps(Gr, n.c1, _mm256_mul_ps(B, n.c2)));
+    ok = _mm256_and_ps(ok, _mm256_cmp_ps(facing, zero, _CMP_GT_OQ));
+    const __m256 inv = _mm256_div_ps(one, length);
+    fx = _mm256_fmadd_ps(_mm256_fmadd_ps(R, n.ax0, _mm256_fmadd_ps(Gr, n.ax1, _mm256_mul_ps(B, n.ax2))), inv,
+                         n.cx);
+    fy = _mm256_fmadd_ps(_mm256_fmadd_ps(R, n.ay0, _mm256_fmadd_ps(Gr, n.ay1, _mm256_mul_ps(B, n.ay2))), inv,
+                         n.cy);
+  }
+}
+
 // Pixels [begin, end) of one row, 8 at a time: every pixel whose colour falls in a grid cell the grid
 // blends (valid, unmasked, normalisable, inside the grid) gets its answer here, in single precision; the
 // lanes that need more (masked, invalid, exact cells) are returned in `rest` for the scalar path, whose
@@ -85,13 +119,7 @@ __attribute__((target("avx2,fma"))) std::size_t invert_clean_avx2(const GridPass
   const __m256 limit = _mm256_set1_ps(static_cast<float>(G - 1));
   const __m256 half = _mm256_set1_ps(0.5f), inf = _mm256_set1_ps(INFINITY);
   const __m256 dark = _mm256_set1_ps(pass.dark), saturated = _mm256_set1_ps(pass.saturated);
-  const __m256 ax0 = _mm256_set1_ps(pass.ax[0]), ax1 = _mm256_set1_ps(pass.ax[1]),
-               ax2 = _mm256_set1_ps(pass.ax[2]);
-  const __m256 ay0 = _mm256_set1_ps(pass.ay[0]), ay1 = _mm256_set1_ps(pass.ay[1]),
-               ay2 = _mm256_set1_ps(pass.ay[2]);
-  const __m256 c0 = _mm256_set1_ps(pass.centre[0]), c1 = _mm256_set1_ps(pass.centre[1]),
-               c2 = _mm256_set1_ps(pass.centre[2]);
-  const __m256 cx = _mm256_set1_ps(pass.cx), cy = _mm256_set1_ps(pass.cy);
+  const NormalisationLanes normalisation = normalisation_lanes(pass);
   const __m256 dark_flag = _mm256_set1_ps(kFlagDark), saturated_flag = _mm256_set1_ps(kFlagSaturated);
   const __m256i row_stride = _mm256_set1_epi32(G), cell_stride = _mm256_set1_epi32(G - 1);
   const __m256i byte = _mm256_set1_epi32(0xff);
@@ -107,18 +135,7 @@ __attribute__((target("avx2,fma"))) std::size_t invert_clean_avx2(const GridPass
     if (p.skin) ok = _mm256_and_ps(ok, _mm256_cmp_ps(_mm256_loadu_ps(p.skin + i), half, _CMP_GT_OQ));
     const __m256 length = _mm256_sqrt_ps(_mm256_fmadd_ps(R, R, _mm256_fmadd_ps(Gr, Gr, _mm256_mul_ps(B, B))));
     __m256 fx, fy;
-    if (pass.cotton) {
-      ok = _mm256_and_ps(ok, _mm256_cmp_ps(R, zero, _CMP_GT_OQ));
-      const __m256 inv = _mm256_div_ps(one, R);
-      fx = _mm256_fmadd_ps(_mm256_mul_ps(Gr, inv), ax0, cx);
-      fy = _mm256_fmadd_ps(_mm256_mul_ps(B, inv), ay0, cy);
-    } else {
-      const __m256 facing = _mm256_fmadd_ps(R, c0, _mm256_fmadd_ps(Gr, c1, _mm256_mul_ps(B, c2)));
-      ok = _mm256_and_ps(ok, _mm256_cmp_ps(facing, zero, _CMP_GT_OQ));
-      const __m256 inv = _mm256_div_ps(one, length);
-      fx = _mm256_fmadd_ps(_mm256_fmadd_ps(R, ax0, _mm256_fmadd_ps(Gr, ax1, _mm256_mul_ps(B, ax2))), inv, cx);
-      fy = _mm256_fmadd_ps(_mm256_fmadd_ps(R, ay0, _mm256_fmadd_ps(Gr, ay1, _mm256_mul_ps(B, ay2))), inv, cy);
-    }
+    grid_coordinates_avx2(normalisation, pass.cotton, R, Gr, B, length, ok, fx, fy);
     ok = _mm256_and_ps(
         ok, _mm256_and_ps(_mm256_cmp_ps(fx, zero, _CMP_GE_OQ), _mm256_cmp_ps(fy, zero, _CMP_GE_OQ)));
     ok = _mm256_and_ps(
@@ -169,25 +186,20 @@ bool integer_pixels(const image::Map& photo) {
   });
 }
 
-}  // namespace
-
-InversionMaps invert_photo(const image::Map& photo, const SkinInverse& inverse, const image::Map* mask,
-                           const InversionOptions& options, std::string_view photo_source,
-                           std::string_view mask_source) {
-  InversionMaps out;
-  invert_photo(out, photo, inverse, mask, options, photo_source, mask_source);
-  return out;
-}
-
-void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse& inverse,
-                  const image::Map* mask, const InversionOptions& options, std::string_view photo_source,
-                  std::string_view mask_source) {
+// The photo's camera R, G, B channels (by name, else the first three); fails below three channels.
+std::array<int, 3> photo_channels(const image::Map& photo, std::string_view photo_source) {
   if (photo.channels() < 3) {
     throw Error(ErrorCode::kChannelNotFound, fmt::format("{}: {} channel(s); inversion needs camera R, G, B",
                                                          photo_source, photo.channels()));
   }
   std::array<int, 3> channel = {photo.find_channel("R"), photo.find_channel("G"), photo.find_channel("B")};
   if (channel[0] < 0 || channel[1] < 0 || channel[2] < 0) channel = {0, 1, 2};
+  return channel;
+}
+
+// The mask and the known shading must be the photo's size with a channel; the dark level >= 0.
+void check_inversion_inputs(const image::Map& photo, const image::Map* mask, const InversionOptions& options,
+                            std::string_view photo_source, std::string_view mask_source) {
   const int W = photo.width(), H = photo.height();
   if (mask) {
     if (mask->width() != W || mask->height() != H) {
@@ -211,12 +223,13 @@ void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse
   if (!(options.dark_level >= 0)) {
     throw Error(ErrorCode::kInvalidArgument, fmt::format("--dark must be >= 0, got {}", options.dark_level));
   }
-  const double saturation = options.saturation_level
-                                ? *options.saturation_level
-                                : (integer_pixels(photo) ? 0.998 : std::numeric_limits<double>::infinity());
+}
 
+// The four output maps at W x H (reallocated only when their size or channels differ: a sequence reuses
+// them), their metadata cleared, colour space Raw and their units; the counts zeroed. Every pixel of
+// every plane is written by the pass that computes it.
+void prepare_inversion_maps(InversionMaps& out, int W, int H) {
   const auto fresh = [&](image::Map& map, std::vector<std::string> names) {
-    // Every pixel of every plane is written below, by the threads that compute it.
     if (map.width() != W || map.height() != H || map.channel_names() != names)
       map = image::Map::uninitialised(W, H, names);
     map.metadata().clear();
@@ -234,94 +247,137 @@ void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse
   out.confidence.set_unit(
       "confidence 0..1; flags: 1 fold, 2 out of gamut, 4 dark, 8 saturated, 16 masked, "
       "32 invalid, 64 fold chosen by continuity, 128 fold chosen by shading");
+}
 
-  const float* r = photo.plane(channel[0]);
-  const float* g = photo.plane(channel[1]);
-  const float* b = photo.plane(channel[2]);
-  const float* skin = mask ? mask->plane(0) : nullptr;
-  float* melanin = out.melanin.plane(0);
-  float* haemoglobin = out.haemoglobin.plane(0);
-  float* shading = out.shading.plane(0);
-  float* confidence = out.confidence.plane(0);
-  float* flags_out = out.confidence.plane(1);
-  float* solutions_out = out.confidence.plane(2);
-  const NormalisedSkinTable& table = inverse.table();
-  const auto& axes = table.axes();
+// The per-pixel path for one chunk of rows: every pixel the vectorised pass leaves, and every pixel
+// where there is none. The grid's blend where the grid has one, else the nearest clean cell, else the
+// exact solve; the chunk's counts in `counts`. Holds its own copies of the plane pointers: through the
+// chunk lambda's reference captures the compiler would reload them after every store.
+class ScalarInversion {
+ public:
+  ScalarInversion(const RowPlanes& planes, const SkinInverse& inverse, float dark, float saturated)
+      : p_(planes),
+        inverse_(inverse),
+        table_(inverse.table()),
+        workspace_(inverse.workspace()),
+        dark_(dark),
+        saturated_(saturated) {}
+
+  void operator()(std::size_t p) {
+    std::uint8_t flags = 0;
+    const float R = p_.r[p], G = p_.g[p], B = p_.b[p];
+    if (p_.skin && !(p_.skin[p] > 0.5f)) {
+      flags = kFlagMasked;
+    } else if (!(R >= 0 && G >= 0 && B >= 0) || !std::isfinite(R + G + B)) {
+      flags = kFlagInvalid;
+    }
+    double x = 0, yy = 0;
+    if (flags == 0 && !table_.normalise(R, G, B, &x, &yy)) flags = kFlagInvalid;
+    if (flags != 0) {
+      const float nan = std::numeric_limits<float>::quiet_NaN();
+      p_.melanin[p] = p_.haemoglobin[p] = p_.shading[p] = nan;
+      p_.confidence[p] = 0, p_.flags[p] = flags, p_.solutions[p] = 0;
+      if (flags == kFlagMasked)
+        ++counts.masked;
+      else
+        ++counts.invalid;
+      return;
+    }
+    if (std::max({R, G, B}) < dark_) flags |= kFlagDark;
+    if (R >= saturated_ || G >= saturated_ || B >= saturated_) flags |= kFlagSaturated;
+    float m, h, k, graded = 1;
+    int solutions = 1;
+    const auto& axes = table_.axes();
+    if (inverse_.grid_values(x, yy, &m, &h, &k, &graded)) {
+      // the grid's blend, graded confidence included
+    } else if (inverse_.clean_cell_nearest(x, yy, &m, &h, &k)) {
+      graded = static_cast<float>(
+          inverse_.conditioning_confidence(axes.melanin.position(m), axes.haemoglobin.position(h)));
+    } else {
+      const InverseSample s = inverse_.solve(x, yy, *workspace_);
+      m = static_cast<float>(axes.melanin.value_at(s.melanin_index));
+      h = static_cast<float>(axes.haemoglobin.value_at(s.haemoglobin_index));
+      k = static_cast<float>(table_.rgb_length(s.melanin_index, s.haemoglobin_index));
+      graded = static_cast<float>(inverse_.conditioning_confidence(s.melanin_index, s.haemoglobin_index));
+      flags |= s.flags;
+      solutions = s.solutions;
+      ++counts.exact;
+    }
+    p_.melanin[p] = m, p_.haemoglobin[p] = h;
+    p_.shading[p] = std::sqrt(R * R + G * G + B * B) / k;
+    p_.flags[p] = flags, p_.solutions[p] = static_cast<float>(solutions);
+    p_.confidence[p] = (flags & (kFlagOutOfGamut | kFlagDark | kFlagSaturated)) ? 0.0f
+                       : (flags & kFlagFold) ? graded / std::max(2, solutions)
+                                             : graded;
+    counts.dark += (flags & kFlagDark) != 0;
+    counts.saturated += (flags & kFlagSaturated) != 0;
+    counts.fold += (flags & kFlagFold) != 0;
+    counts.out_of_gamut += (flags & kFlagOutOfGamut) != 0;
+  }
+
+  InversionCounts counts;
+
+ private:
+  const RowPlanes p_;
+  const SkinInverse& inverse_;
+  const NormalisedSkinTable& table_;
+  const std::unique_ptr<SkinInverse::Workspace> workspace_;
+  const float dark_, saturated_;
+};
+
+// The chunks' counts, summed as they finish.
+struct SharedCounts {
+  std::atomic<std::int64_t> masked{0}, invalid{0}, dark{0}, saturated{0}, fold{0}, out_of_gamut{0}, exact{0};
+
+  void add(const InversionCounts& local) {
+    masked += local.masked, invalid += local.invalid, dark += local.dark;
+    saturated += local.saturated, fold += local.fold, out_of_gamut += local.out_of_gamut;
+    exact += local.exact;
+  }
+  void store(InversionCounts& counts) const {
+    counts.masked = masked, counts.invalid = invalid, counts.dark = dark;
+    counts.saturated = saturated, counts.fold = fold, counts.out_of_gamut = out_of_gamut;
+    counts.exact = exact;
+  }
+};
+
+}  // namespace
+
+InversionMaps invert_photo(const image::Map& photo, const SkinInverse& inverse, const image::Map* mask,
+                           const InversionOptions& options, std::string_view photo_source,
+                           std::string_view mask_source) {
+  InversionMaps out;
+  invert_photo(out, photo, inverse, mask, options, photo_source, mask_source);
+  return out;
+}
+
+// Checks, outputs prepared, then rows in chunks: the vectorised pass over each row's clean grid cells
+// and the per-pixel path for the rest; then the folds resolved where asked.
+void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse& inverse,
+                  const image::Map* mask, const InversionOptions& options, std::string_view photo_source,
+                  std::string_view mask_source) {
+  const std::array<int, 3> channel = photo_channels(photo, photo_source);
+  check_inversion_inputs(photo, mask, options, photo_source, mask_source);
+  const int W = photo.width(), H = photo.height();
+  const double saturation = options.saturation_level
+                                ? *options.saturation_level
+                                : (integer_pixels(photo) ? 0.998 : std::numeric_limits<double>::infinity());
+  prepare_inversion_maps(out, W, H);
+
+  const RowPlanes planes{photo.plane(channel[0]), photo.plane(channel[1]),
+                         photo.plane(channel[2]), mask ? mask->plane(0) : nullptr,
+                         out.melanin.plane(0),    out.haemoglobin.plane(0),
+                         out.shading.plane(0),    out.confidence.plane(0),
+                         out.confidence.plane(1), out.confidence.plane(2)};
   const float dark = static_cast<float>(options.dark_level);
   const float saturated = static_cast<float>(std::min(saturation, 3.0e38));
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-
   [[maybe_unused]] const GridPass pass = grid_pass(inverse, dark, saturated);
   [[maybe_unused]] const bool vectorised = pass.grid.nodes != nullptr && cpu_has_avx2_fma();
-  std::atomic<std::int64_t> masked{0}, invalid{0}, dark_count{0}, saturated_count{0}, fold{0}, gamut{0},
-      exact{0};
+  SharedCounts totals;
   parallel_chunks(H, 8, options.nthreads, [&](int begin, int end) {
-    auto workspace = inverse.workspace();
-    InversionCounts local;
-    // Local copies of the planes: the lambda's captures are references, which the compiler would reload
-    // through after every store (a float store might change them, as far as it can tell).
-    float* const melanin_p = melanin;
-    float* const haemoglobin_p = haemoglobin;
-    float* const shading_p = shading;
-    float* const confidence_p = confidence;
-    float* const flags_p = flags_out;
-    float* const solutions_p = solutions_out;
-    const float* const r_p = r;
-    const float* const g_p = g;
-    const float* const b_p = b;
-    const float* const skin_p = skin;
-    const auto scalar_pixel = [&](std::size_t p) {
-      std::uint8_t flags = 0;
-      const float R = r_p[p], G = g_p[p], B = b_p[p];
-      if (skin_p && !(skin_p[p] > 0.5f)) {
-        flags = kFlagMasked;
-      } else if (!(R >= 0 && G >= 0 && B >= 0) || !std::isfinite(R + G + B)) {
-        flags = kFlagInvalid;
-      }
-      double x = 0, yy = 0;
-      if (flags == 0 && !table.normalise(R, G, B, &x, &yy)) flags = kFlagInvalid;
-      if (flags != 0) {
-        melanin_p[p] = haemoglobin_p[p] = shading_p[p] = nan;
-        confidence_p[p] = 0, flags_p[p] = flags, solutions_p[p] = 0;
-        if (flags == kFlagMasked)
-          ++local.masked;
-        else
-          ++local.invalid;
-        return;
-      }
-      if (std::max({R, G, B}) < dark) flags |= kFlagDark;
-      if (R >= saturated || G >= saturated || B >= saturated) flags |= kFlagSaturated;
-      float m, h, k, graded = 1;
-      int solutions = 1;
-      if (inverse.grid_values(x, yy, &m, &h, &k, &graded)) {
-        // the grid's blend, graded confidence included
-      } else if (inverse.clean_cell_nearest(x, yy, &m, &h, &k)) {
-        graded = static_cast<float>(
-            inverse.conditioning_confidence(axes.melanin.position(m), axes.haemoglobin.position(h)));
-      } else {
-        const InverseSample s = inverse.solve(x, yy, *workspace);
-        m = static_cast<float>(axes.melanin.value_at(s.melanin_index));
-        h = static_cast<float>(axes.haemoglobin.value_at(s.haemoglobin_index));
-        k = static_cast<float>(table.rgb_length(s.melanin_index, s.haemoglobin_index));
-        graded = static_cast<float>(inverse.conditioning_confidence(s.melanin_index, s.haemoglobin_index));
-        flags |= s.flags;
-        solutions = s.solutions;
-        ++local.exact;
-      }
-      melanin_p[p] = m, haemoglobin_p[p] = h;
-      shading_p[p] = std::sqrt(R * R + G * G + B * B) / k;
-      flags_p[p] = flags, solutions_p[p] = static_cast<float>(solutions);
-      confidence_p[p] = (flags & (kFlagOutOfGamut | kFlagDark | kFlagSaturated)) ? 0.0f
-                        : (flags & kFlagFold) ? graded / std::max(2, solutions)
-                                              : graded;
-      local.dark += (flags & kFlagDark) != 0;
-      local.saturated += (flags & kFlagSaturated) != 0;
-      local.fold += (flags & kFlagFold) != 0;
-      local.out_of_gamut += (flags & kFlagOutOfGamut) != 0;
-    };
+    ScalarInversion scalar_pixel(planes, inverse, dark, saturated);
 #if defined(PERFUSE_INVERT_AVX2)
-    const RowPlanes planes{r_p,           g_p,       b_p,          skin_p,  melanin_p,
-                           haemoglobin_p, shading_p, confidence_p, flags_p, solutions_p};
+    const RowPlanes row_planes = planes;
     std::vector<std::size_t> rest;
 #endif
     for (int y = begin; y < end; ++y) {
@@ -330,7 +386,8 @@ void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse
 #if defined(PERFUSE_INVERT_AVX2)
       if (vectorised) {
         rest.clear();
-        p = invert_clean_avx2(pass, planes, p, row_end, rest, &local.dark, &local.saturated);
+        p = invert_clean_avx2(pass, row_planes, p, row_end, rest, &scalar_pixel.counts.dark,
+                              &scalar_pixel.counts.saturated);
         for (const std::size_t q : rest)
           scalar_pixel(q);
       }
@@ -339,13 +396,10 @@ void invert_photo(InversionMaps& out, const image::Map& photo, const SkinInverse
         scalar_pixel(p);
       if (options.progress) options.progress->advance();
     }
-    masked += local.masked, invalid += local.invalid, dark_count += local.dark;
-    saturated_count += local.saturated, fold += local.fold, gamut += local.out_of_gamut, exact += local.exact;
+    totals.add(scalar_pixel.counts);
   });
   out.counts.pixels = std::int64_t(W) * H;
-  out.counts.masked = masked, out.counts.invalid = invalid, out.counts.dark = dark_count;
-  out.counts.saturated = saturated_count, out.counts.fold = fold, out.counts.out_of_gamut = gamut;
-  out.counts.exact = exact;
+  totals.store(out.counts);
   if (out.counts.fold > 0 && (options.resolve_folds || options.shading))
     resolve_folds(out, photo, channel, inverse, options);
   else
