@@ -190,9 +190,11 @@ Map read_map(const fs::path& path, const ReadOptions& options) {
   return map;
 }
 
-void write_map(const Map& map, const fs::path& path, const WriteOptions& options) {
-  check_writable_map(map, path);
-  sync_threads();
+namespace {
+
+// An OpenImageIO writer for the path's extension that holds all the map's channels (its writers for
+// fixed-layout formats silently drop channels they cannot hold: refused).
+std::unique_ptr<OIIO::ImageOutput> create_output(const Map& map, const fs::path& path) {
   auto output = OIIO::ImageOutput::create(path.string());
   if (!output) {
     throw Error(ErrorCode::kFileWrite,
@@ -200,15 +202,20 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
                             path.string(), path.extension().string()));
   }
   const std::string format = output->format_name();
-  // OpenImageIO's writers for fixed-layout formats silently drop channels they cannot hold: refuse.
   const int max_channels = format == "jpeg" ? 3 : output->supports("nchannels") ? 1 << 20 : 4;
   if (map.channels() > max_channels || (format == "jpeg" && map.channels() == 2)) {
     throw Error(ErrorCode::kFileWrite,
                 fmt::format("{}: {} cannot hold {} channels ({}); write EXR or TIFF, or pick channels",
                             path.string(), format, map.channels(), fmt::join(map.channel_names(), ", ")));
   }
+  return output;
+}
 
-  // Pixel types: asked for, else as read, else the format's default.
+// The pixel type per channel (#channels): asked for, else as read, else the format's default; one type
+// for all where the format cannot mix them. Fails when the type asked for is one the format cannot store.
+std::vector<PixelType> file_pixel_types(const Map& map, const fs::path& path, const WriteOptions& options,
+                                        const OIIO::ImageOutput& output) {
+  const std::string format = output.format_name();
   std::vector<PixelType> types(map.channels());
   for (int c = 0; c < map.channels(); ++c) {
     if (options.pixel_type) {
@@ -229,15 +236,13 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
                     path.string(), format, pixel_type_name(*options.pixel_type)));
   }
   const bool mixed = std::any_of(types.begin(), types.end(), [&](PixelType t) { return t != types[0]; });
-  if (mixed && !output->supports("channelformats")) std::fill(types.begin(), types.end(), types[0]);
+  if (mixed && !output.supports("channelformats")) std::fill(types.begin(), types.end(), types[0]);
+  return types;
+}
 
-  OIIO::ImageSpec spec(map.width(), map.height(), map.channels(), to_oiio(types[0]));
-  spec.channelnames = map.channel_names();
-  if (mixed && output->supports("channelformats")) {
-    for (PixelType type : types)
-      spec.channelformats.push_back(to_oiio(type));
-  }
-  for (const auto& [name, value] : map.metadata()) {
+// The map's metadata as attributes (strings, and typed values whose size matches their type).
+void add_metadata(OIIO::ImageSpec& spec, const Metadata& metadata) {
+  for (const auto& [name, value] : metadata) {
     if (value.type == "string") {
       spec.attribute(name, std::string(value.bytes.begin(), value.bytes.end()));
       continue;
@@ -246,29 +251,33 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
     if (type.basetype == OIIO::TypeDesc::UNKNOWN || type.size() != value.bytes.size()) continue;
     spec.attribute(name, type, value.bytes.data());
   }
-  // OpenImageIO stamps the write time as DateTime when none is given; SOURCE_DATE_EPOCH (the
-  // reproducible-builds convention) fixes it, so reruns and farm tasks write byte-identical files.
-  if (!spec.find_attribute("DateTime")) {
-    if (const char* epoch = std::getenv("SOURCE_DATE_EPOCH"); epoch && *epoch) {
-      char* end = nullptr;
-      const long long seconds = std::strtoll(epoch, &end, 10);
-      std::tm utc{};
-      const std::time_t time = static_cast<std::time_t>(seconds);
-      if (*end != '\0' || seconds < 0 || !gmtime_r(&time, &utc)) {
-        throw Error(ErrorCode::kInvalidArgument,
-                    fmt::format("{}: SOURCE_DATE_EPOCH is \"{}\", expected seconds since 1970-01-01 UTC",
-                                path.string(), epoch));
-      }
-      char stamp[32];
-      std::strftime(stamp, sizeof stamp, "%Y:%m:%d %H:%M:%S", &utc);
-      spec.attribute("DateTime", std::string(stamp));
-    }
+}
+
+// OpenImageIO stamps the write time as DateTime when none is given; SOURCE_DATE_EPOCH (the
+// reproducible-builds convention) fixes it, so reruns and farm tasks write byte-identical files. Fails
+// when SOURCE_DATE_EPOCH is not whole seconds since 1970.
+void add_date_time(OIIO::ImageSpec& spec, const fs::path& path) {
+  if (spec.find_attribute("DateTime")) return;
+  const char* epoch = std::getenv("SOURCE_DATE_EPOCH");
+  if (!epoch || !*epoch) return;
+  char* end = nullptr;
+  const long long seconds = std::strtoll(epoch, &end, 10);
+  std::tm utc{};
+  const std::time_t time = static_cast<std::time_t>(seconds);
+  if (*end != '\0' || seconds < 0 || !gmtime_r(&time, &utc)) {
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("{}: SOURCE_DATE_EPOCH is \"{}\", expected seconds since 1970-01-01 UTC",
+                            path.string(), epoch));
   }
-  if (const std::string order = channel_order_of(map.channel_names()); !order.empty())
-    spec.attribute(kChannelOrderAttribute, order);
-  spec.attribute(kColorSpaceAttribute, map.color_space());
-  spec.attribute("oiio:ColorSpace", map.color_space());
-  if (!map.unit().empty()) spec.attribute(kUnitAttribute, map.unit());
+  char stamp[32];
+  std::strftime(stamp, sizeof stamp, "%Y:%m:%d %H:%M:%S", &utc);
+  spec.attribute("DateTime", std::string(stamp));
+}
+
+// The compression attributes for `format`: JPEG quality, the compression asked for (checked for EXR) or
+// EXR's default zip, PNG's level (0 to 9).
+void add_compression(OIIO::ImageSpec& spec, const std::string& format, const fs::path& path,
+                     const WriteOptions& options) {
   if (format == "jpeg") {
     // "jpeg:Q" names the quality whatever "compression" the map's metadata carries from the file it was
     // read from: OpenImageIO's JPEG writer takes CompressionQuality only when the compression is "jpeg"
@@ -288,8 +297,33 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
     }
     spec.attribute("png:compressionLevel", options.png_compression_level);
   }
+}
 
-  // Interleave the planes for OpenImageIO (one plane is already interleaved: written as it is).
+// The file's header: size, channels and their types, metadata, DateTime, channel order, colour space,
+// unit and compression.
+OIIO::ImageSpec file_spec(const Map& map, const fs::path& path, const WriteOptions& options,
+                          const OIIO::ImageOutput& output, const std::vector<PixelType>& types) {
+  OIIO::ImageSpec spec(map.width(), map.height(), map.channels(), to_oiio(types[0]));
+  spec.channelnames = map.channel_names();
+  const bool mixed = std::any_of(types.begin(), types.end(), [&](PixelType t) { return t != types[0]; });
+  if (mixed && output.supports("channelformats")) {
+    for (PixelType type : types)
+      spec.channelformats.push_back(to_oiio(type));
+  }
+  add_metadata(spec, map.metadata());
+  add_date_time(spec, path);
+  if (const std::string order = channel_order_of(map.channel_names()); !order.empty())
+    spec.attribute(kChannelOrderAttribute, order);
+  spec.attribute(kColorSpaceAttribute, map.color_space());
+  spec.attribute("oiio:ColorSpace", map.color_space());
+  if (!map.unit().empty()) spec.attribute(kUnitAttribute, map.unit());
+  add_compression(spec, output.format_name(), path, options);
+  return spec;
+}
+
+// The planes interleaved for OpenImageIO (#pixels × #channels); empty for one plane, which is written as
+// it is.
+std::vector<float> interleaved_pixels(const Map& map) {
   const std::size_t pixel_count = map.pixel_count();
   const int nchannels = map.channels();
   std::vector<float> interleaved(nchannels == 1 ? 0 : pixel_count * nchannels);
@@ -298,7 +332,19 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
     for (std::size_t p = 0; p < pixel_count; ++p)
       interleaved[p * nchannels + c] = plane[p];
   }
-  const float* pixels = nchannels == 1 ? map.plane(0) : interleaved.data();
+  return interleaved;
+}
+
+}  // namespace
+
+void write_map(const Map& map, const fs::path& path, const WriteOptions& options) {
+  check_writable_map(map, path);
+  sync_threads();
+  const std::unique_ptr<OIIO::ImageOutput> output = create_output(map, path);
+  const std::vector<PixelType> types = file_pixel_types(map, path, options, *output);
+  const OIIO::ImageSpec spec = file_spec(map, path, options, *output, types);
+  const std::vector<float> interleaved = interleaved_pixels(map);
+  const float* pixels = map.channels() == 1 ? map.plane(0) : interleaved.data();
 
   write_atomically(path, [&](const fs::path& temporary) {
     if (!output->open(temporary.string(), spec)) {

@@ -236,6 +236,110 @@ Map read_map(const fs::path& path, const ReadOptions& options) {
   return map;
 }
 
+namespace {
+
+// tinyexr's compression for WriteOptions::compression ("" is zip); fails on one the runtime does not write.
+int exr_compression(const WriteOptions& options, const fs::path& path) {
+  const std::string& name = options.compression;
+  if (name.empty() || name == "zip") return TINYEXR_COMPRESSIONTYPE_ZIP;
+  if (name == "zips") return TINYEXR_COMPRESSIONTYPE_ZIPS;
+  if (name == "rle") return TINYEXR_COMPRESSIONTYPE_RLE;
+  if (name == "piz") return TINYEXR_COMPRESSIONTYPE_PIZ;
+  if (name == "none") return TINYEXR_COMPRESSIONTYPE_NONE;
+  throw Error(
+      ErrorCode::kInvalidArgument,
+      fmt::format("{}: compression \"{}\" is not one the host runtime writes (none, rle, zips, zip, piz)",
+                  path.string(), name));
+}
+
+// The file's channels in OpenEXR's order, sorted by name (each #channels): their descriptions, the type
+// handed over (float) and the type stored (asked for, else half where read as half, else float), and the
+// map's plane for each.
+struct ExrChannels {
+  std::vector<EXRChannelInfo> channels;
+  std::vector<int> input_types, output_types;
+  std::vector<const float*> planes;
+};
+
+ExrChannels exr_channels(const Map& map, const fs::path& path, const WriteOptions& options) {
+  const int nchannels = map.channels();
+  std::vector<int> sorted(nchannels);
+  std::iota(sorted.begin(), sorted.end(), 0);
+  std::sort(sorted.begin(), sorted.end(), [&](int a, int b) {
+    return std::strcmp(map.channel_names()[a].c_str(), map.channel_names()[b].c_str()) < 0;
+  });
+  ExrChannels out{std::vector<EXRChannelInfo>(nchannels),
+                  std::vector<int>(nchannels, TINYEXR_PIXELTYPE_FLOAT), std::vector<int>(nchannels),
+                  std::vector<const float*>(nchannels)};
+  for (int i = 0; i < nchannels; ++i) {
+    const int c = sorted[i];
+    const std::string& name = map.channel_names()[c];
+    if (name.size() >= sizeof out.channels[i].name) {
+      throw Error(
+          ErrorCode::kInvalidArgument,
+          fmt::format("{}: channel name \"{}\" is longer than OpenEXR's 255 bytes", path.string(), name));
+    }
+    std::memset(&out.channels[i], 0, sizeof out.channels[i]);
+    std::memcpy(out.channels[i].name, name.c_str(), name.size() + 1);
+    PixelType type = PixelType::kFloat;
+    if (options.pixel_type) {
+      type = *options.pixel_type;
+    } else if (!map.file_pixel_types().empty() && map.file_pixel_types()[c] == PixelType::kHalf) {
+      type = PixelType::kHalf;
+    }
+    out.output_types[i] = type == PixelType::kHalf ? TINYEXR_PIXELTYPE_HALF : TINYEXR_PIXELTYPE_FLOAT;
+    out.planes[i] = map.plane(c);
+  }
+  return out;
+}
+
+// The header's custom attributes; the string values they point at live here, for the write.
+class ExrAttributes {
+ public:
+  explicit ExrAttributes(std::size_t strings) { strings_.reserve(strings); }
+  ExrAttributes(const ExrAttributes&) = delete;
+  ExrAttributes& operator=(const ExrAttributes&) = delete;
+
+  void add(const std::string& name, const std::string& type, const unsigned char* bytes, int size) {
+    EXRAttribute attribute;
+    std::memset(&attribute, 0, sizeof attribute);
+    std::snprintf(attribute.name, sizeof attribute.name, "%s", name.c_str());
+    std::snprintf(attribute.type, sizeof attribute.type, "%s", type.c_str());
+    attribute.value = const_cast<unsigned char*>(bytes);
+    attribute.size = size;
+    attributes_.push_back(attribute);
+  }
+  void add_string(const std::string& name, const std::string& value) {
+    strings_.emplace_back(name, value);
+    add(name, "string", reinterpret_cast<const unsigned char*>(strings_.back().second.data()),
+        static_cast<int>(strings_.back().second.size()));
+  }
+  std::vector<EXRAttribute>& attributes() { return attributes_; }
+
+ private:
+  std::vector<std::pair<std::string, std::string>> strings_;  // (name, value), never reallocated
+  std::vector<EXRAttribute> attributes_;
+};
+
+// The map's metadata (strings, and int, float and double of their size), then the channel order, the
+// colour space and the unit, as io.cpp writes them.
+void add_exr_attributes(ExrAttributes& attributes, const Map& map) {
+  for (const auto& [name, value] : map.metadata()) {
+    if (value.type == "string") {
+      attributes.add_string(name, std::string(value.bytes.begin(), value.bytes.end()));
+    } else if (((value.type == "int" || value.type == "float") && value.bytes.size() == 4) ||
+               (value.type == "double" && value.bytes.size() == 8)) {
+      attributes.add(name, value.type, value.bytes.data(), static_cast<int>(value.bytes.size()));
+    }
+  }
+  if (const std::string order = channel_order_of(map.channel_names()); !order.empty())
+    attributes.add_string(kChannelOrderAttribute, order);
+  attributes.add_string(kColorSpaceAttribute, map.color_space());
+  if (!map.unit().empty()) attributes.add_string(kUnitAttribute, map.unit());
+}
+
+}  // namespace
+
 void write_map(const Map& map, const fs::path& path, const WriteOptions& options) {
   check_writable_map(map, path);
   if (!is_exr_path(path)) refuse_format(path, "writes");
@@ -245,95 +349,28 @@ void write_map(const Map& map, const fs::path& path, const WriteOptions& options
                 fmt::format("{}: openexr cannot store {} pixels (EXR: half or float)", path.string(),
                             pixel_type_name(*options.pixel_type)));
   }
-  const int compression = [&] {
-    const std::string& name = options.compression;
-    if (name.empty() || name == "zip") return TINYEXR_COMPRESSIONTYPE_ZIP;
-    if (name == "zips") return TINYEXR_COMPRESSIONTYPE_ZIPS;
-    if (name == "rle") return TINYEXR_COMPRESSIONTYPE_RLE;
-    if (name == "piz") return TINYEXR_COMPRESSIONTYPE_PIZ;
-    if (name == "none") return TINYEXR_COMPRESSIONTYPE_NONE;
-    throw Error(
-        ErrorCode::kInvalidArgument,
-        fmt::format("{}: compression \"{}\" is not one the host runtime writes (none, rle, zips, zip, piz)",
-                    path.string(), name));
-  }();
-
+  const int compression = exr_compression(options, path);
   // OpenEXR lists channels sorted by name; the map's own order goes in perfuse:ChannelOrder.
-  const int nchannels = map.channels();
-  std::vector<int> sorted(nchannels);
-  std::iota(sorted.begin(), sorted.end(), 0);
-  std::sort(sorted.begin(), sorted.end(), [&](int a, int b) {
-    return std::strcmp(map.channel_names()[a].c_str(), map.channel_names()[b].c_str()) < 0;
-  });
-  std::vector<EXRChannelInfo> channels(nchannels);
-  std::vector<int> input_types(nchannels, TINYEXR_PIXELTYPE_FLOAT), output_types(nchannels);
-  std::vector<const float*> planes(nchannels);
-  for (int i = 0; i < nchannels; ++i) {
-    const int c = sorted[i];
-    const std::string& name = map.channel_names()[c];
-    if (name.size() >= sizeof channels[i].name) {
-      throw Error(
-          ErrorCode::kInvalidArgument,
-          fmt::format("{}: channel name \"{}\" is longer than OpenEXR's 255 bytes", path.string(), name));
-    }
-    std::memset(&channels[i], 0, sizeof channels[i]);
-    std::memcpy(channels[i].name, name.c_str(), name.size() + 1);
-    PixelType type = PixelType::kFloat;
-    if (options.pixel_type) {
-      type = *options.pixel_type;
-    } else if (!map.file_pixel_types().empty() && map.file_pixel_types()[c] == PixelType::kHalf) {
-      type = PixelType::kHalf;
-    }
-    output_types[i] = type == PixelType::kHalf ? TINYEXR_PIXELTYPE_HALF : TINYEXR_PIXELTYPE_FLOAT;
-    planes[i] = map.plane(c);
-  }
-
-  std::vector<std::pair<std::string, std::string>> strings;  // (name, value): kept alive for the write
-  std::vector<EXRAttribute> attributes;
-  auto add_attribute = [&](const std::string& name, const std::string& type, const unsigned char* bytes,
-                           int size) {
-    EXRAttribute attribute;
-    std::memset(&attribute, 0, sizeof attribute);
-    std::snprintf(attribute.name, sizeof attribute.name, "%s", name.c_str());
-    std::snprintf(attribute.type, sizeof attribute.type, "%s", type.c_str());
-    attribute.value = const_cast<unsigned char*>(bytes);
-    attribute.size = size;
-    attributes.push_back(attribute);
-  };
-  strings.reserve(map.metadata().size() + 3);
-  auto add_string = [&](const std::string& name, const std::string& value) {
-    strings.emplace_back(name, value);
-    add_attribute(name, "string", reinterpret_cast<const unsigned char*>(strings.back().second.data()),
-                  static_cast<int>(strings.back().second.size()));
-  };
-  for (const auto& [name, value] : map.metadata()) {
-    if (value.type == "string") {
-      add_string(name, std::string(value.bytes.begin(), value.bytes.end()));
-    } else if (((value.type == "int" || value.type == "float") && value.bytes.size() == 4) ||
-               (value.type == "double" && value.bytes.size() == 8)) {
-      add_attribute(name, value.type, value.bytes.data(), static_cast<int>(value.bytes.size()));
-    }
-  }
-  if (const std::string order = channel_order_of(map.channel_names()); !order.empty())
-    add_string(kChannelOrderAttribute, order);
-  add_string(kColorSpaceAttribute, map.color_space());
-  if (!map.unit().empty()) add_string(kUnitAttribute, map.unit());
+  ExrChannels channels = exr_channels(map, path, options);
+  ExrAttributes attributes(map.metadata().size() + 3);
+  add_exr_attributes(attributes, map);
+  std::vector<EXRAttribute>& custom = attributes.attributes();
 
   EXRHeader header;
   InitEXRHeader(&header);
-  header.num_channels = nchannels;
-  header.channels = channels.data();
-  header.pixel_types = input_types.data();
-  header.requested_pixel_types = output_types.data();
+  header.num_channels = map.channels();
+  header.channels = channels.channels.data();
+  header.pixel_types = channels.input_types.data();
+  header.requested_pixel_types = channels.output_types.data();
   header.compression_type = compression;
-  header.num_custom_attributes = static_cast<int>(attributes.size());
-  header.custom_attributes = attributes.empty() ? nullptr : attributes.data();
+  header.num_custom_attributes = static_cast<int>(custom.size());
+  header.custom_attributes = custom.empty() ? nullptr : custom.data();
   EXRImage image;
   InitEXRImage(&image);
-  image.num_channels = nchannels;
+  image.num_channels = map.channels();
   image.width = map.width();
   image.height = map.height();
-  image.images = reinterpret_cast<unsigned char**>(const_cast<float**>(planes.data()));
+  image.images = reinterpret_cast<unsigned char**>(const_cast<float**>(channels.planes.data()));
 
   write_atomically(path, [&](const fs::path& temporary) {
     const char* error = nullptr;
