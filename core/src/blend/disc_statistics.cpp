@@ -224,6 +224,64 @@ void row_running_sums(const float* values, const int* columns, int y_first, int 
   }
 }
 
+// The centring offsets of one tile: the mean of the valid values its discs touch (source rows from
+// y_first, mirrored; `columns` the source column of each of its source_columns), and the mean of their
+// squared deviations from it, sampled every 4th row and column. Running sums of (v − offset) and of
+// ((v − offset)² − square_offset) then stay small and float keeps its digits.
+template <class T>
+struct CentringOffsets {
+  T offset, square_offset;
+};
+
+template <class T>
+CentringOffsets<T> centring_offsets(const ChannelPlan& plan, const int* columns, int y_first, int rows,
+                                    int source_columns, int width, int height) {
+  double offset_sum = 0;
+  std::int64_t offset_count = 0;
+  std::vector<float> sample;
+  for (int k = 0; k < rows; k += 4) {
+    const std::size_t row_start = std::size_t(mirror_index(y_first + k, height)) * width;
+    for (int j = 0; j < source_columns; j += 4) {
+      const std::size_t index = row_start + columns[j];
+      if (!plan.any_excluded || is_valid(plan, index)) {
+        offset_sum += plan.values[index];
+        sample.push_back(plan.values[index]);
+        ++offset_count;
+      }
+    }
+  }
+  const T offset = offset_count > 0 ? T(offset_sum / offset_count) : T(0);
+  double square_sum = 0;
+  for (float v : sample)
+    square_sum += (double(v) - double(offset)) * (double(v) - double(offset));
+  return {offset, offset_count > 0 ? T(square_sum / offset_count) : T(0)};
+}
+
+// row_running_sums where some values are excluded: the planes P of the value, its centred square and
+// the valid count (`counts`), an excluded value adding 0 to each.
+template <class T>
+void masked_row_running_sums(const ChannelPlan& plan, const int* columns, int y_first, int rows,
+                             int source_columns, int width, int height, T offset, T square_offset, T* sums,
+                             T* squares, T* counts, std::ptrdiff_t stride) {
+  for (int k = 0; k < rows; ++k) {
+    const std::size_t row_start = std::size_t(mirror_index(y_first + k, height)) * width;
+    T* s = sums + k * stride;
+    T* q = squares + k * stride;
+    T* n = counts + k * stride;
+    s[0] = q[0] = n[0] = T(0);
+    T run_s = 0, run_q = 0, run_n = 0;
+    for (int j = 0; j < source_columns; ++j) {
+      const std::size_t index = row_start + columns[j];
+      const bool valid = is_valid(plan, index);
+      const T v = valid ? T(plan.values[index]) - offset : T(0);
+      run_s += v;
+      run_q += valid ? v * v - square_offset : T(0);
+      run_n += valid ? T(1) : T(0);
+      s[j + 1] = run_s, q[j + 1] = run_q, n[j + 1] = run_n;
+    }
+  }
+}
+
 // One tile [x0, x1) × [y0, y1) of one channel, with running sums of type T (float for r >= 8, where a
 // chord is long enough for float sums to stay within ~1e-6 of the deviation; double below).
 template <class T>
@@ -247,56 +305,19 @@ void tile_statistics(const ChannelPlan& plan, int width, int height, int radius,
   for (int j = 0; j < tile_width + 2 * radius; ++j)
     columns[j] = mirror_index(x0 - radius + j, width);
 
-  // The centring offsets: the mean of the valid values the tile's discs touch, and the mean of their
-  // squared deviations from it (sampled every 4th row and column), so running sums of (v − offset)
-  // and of ((v − offset)² − square_offset) stay small and float keeps its digits (the summed-area
-  // plane G adds up a whole tile).
-  double offset_sum = 0;
-  std::int64_t offset_count = 0;
-  std::vector<float> sample;
-  for (int k = 0; k < rows; k += 4) {
-    const std::size_t row_start = std::size_t(mirror_index(y0 - radius + k, height)) * width;
-    for (int j = 0; j < tile_width + 2 * radius; j += 4) {
-      const std::size_t index = row_start + columns[j];
-      if (!plan.any_excluded || is_valid(plan, index)) {
-        offset_sum += plan.values[index];
-        sample.push_back(plan.values[index]);
-        ++offset_count;
-      }
-    }
-  }
-  const T offset = offset_count > 0 ? T(offset_sum / offset_count) : T(0);
-  double square_sum = 0;
-  for (float v : sample)
-    square_sum += (double(v) - double(offset)) * (double(v) - double(offset));
-  const T square_offset = offset_count > 0 ? T(square_sum / offset_count) : T(0);
+  // Centred sums keep float's digits (the summed-area plane G adds up a whole tile).
+  const int source_columns = tile_width + 2 * radius;
+  const auto [offset, square_offset] =
+      centring_offsets<T>(plan, columns.data(), y0 - radius, rows, source_columns, width, height);
 
   // Running sums of each (mirrored) source row the tile's discs touch: value, value², valid count.
   T* sums = prefix.data();
   T* squares = sums + planes;
   T* counts = plan.any_excluded ? squares + planes : nullptr;
-  const int source_columns = tile_width + 2 * radius;
-  for (int k = 0; counts && k < rows; ++k) {
-    const std::size_t row_start = std::size_t(mirror_index(y0 - radius + k, height)) * width;
-    T* s = sums + k * stride;
-    T* q = squares + k * stride;
-    s[0] = q[0] = T(0);
-    {
-      T* n = counts + k * stride;
-      n[0] = T(0);
-      T run_s = 0, run_q = 0, run_n = 0;
-      for (int j = 0; j < source_columns; ++j) {
-        const std::size_t index = row_start + columns[j];
-        const bool valid = is_valid(plan, index);
-        const T v = valid ? T(plan.values[index]) - offset : T(0);
-        run_s += v;
-        run_q += valid ? v * v - square_offset : T(0);
-        run_n += valid ? T(1) : T(0);
-        s[j + 1] = run_s, q[j + 1] = run_q, n[j + 1] = run_n;
-      }
-    }
-  }
-  if (!counts)
+  if (counts)
+    masked_row_running_sums(plan, columns.data(), y0 - radius, rows, source_columns, width, height, offset,
+                            square_offset, sums, squares, counts, stride);
+  else
     row_running_sums(plan.values, columns.data(), y0 - radius, rows, source_columns, width, height, offset,
                      square_offset, sums, squares, stride);
 
