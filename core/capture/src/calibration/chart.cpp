@@ -146,14 +146,22 @@ Chart parse_chart_csv(std::string_view text, const std::string& origin,
   return make_chart(table, rows, columns, std::move(neutral), name, grid);
 }
 
-Chart parse_chart_cgats(std::string_view text, const std::string& origin,
-                        const spectral::WavelengthGrid& grid) {
-  // CGATS.17 / IT8.7: keywords, BEGIN_DATA_FORMAT field names END_DATA_FORMAT, BEGIN_DATA rows END_DATA.
-  // Spectral fields are SPECTRAL_NM380 (or SPECTRAL_380, nm_380) in %; values > 1.5 mean percent.
-  std::vector<std::string> tokens_format;
-  std::vector<std::vector<std::string>> data_rows;
-  int declared_sets = -1, rows = 0, columns = 0;
-  std::string source;
+namespace {
+
+// A CGATS.17 / IT8.7 file's parts: keywords, BEGIN_DATA_FORMAT field names END_DATA_FORMAT, BEGIN_DATA
+// rows END_DATA (each row one word per field).
+struct CgatsFile {
+  std::vector<std::string> format;             // the field names, in order
+  std::vector<std::vector<std::string>> rows;  // #patches by #fields
+  int declared_sets = -1;                      // NUMBER_OF_SETS, -1 when absent
+  int columns = 0;                             // LGOROWLENGTH, 0 when absent
+  std::string source;                          // ORIGINATOR, else DESCRIPTOR
+};
+
+// Fails on a keyword that is not a positive integer and on a data row whose value count is not the
+// format's, naming the line.
+CgatsFile read_cgats(std::string_view text, const std::string& origin) {
+  CgatsFile file;
   std::stringstream stream{std::string(text)};
   std::string line;
   enum { kHeader, kFormat, kData } state = kHeader;
@@ -173,35 +181,46 @@ Chart parse_chart_cgats(std::string_view text, const std::string& origin,
       else if (words[0] == "BEGIN_DATA")
         state = kData;
       else if (words[0] == "NUMBER_OF_SETS" && words.size() > 1)
-        declared_sets = parse_positive_int(words[1], origin, "NUMBER_OF_SETS");
+        file.declared_sets = parse_positive_int(words[1], origin, "NUMBER_OF_SETS");
       else if (words[0] == "LGOROWLENGTH" && words.size() > 1)
-        columns = parse_positive_int(words[1], origin, "LGOROWLENGTH");
-      else if ((words[0] == "ORIGINATOR" || words[0] == "DESCRIPTOR") && source.empty())
-        source = trim(std::string_view(trimmed).substr(words[0].size()));
+        file.columns = parse_positive_int(words[1], origin, "LGOROWLENGTH");
+      else if ((words[0] == "ORIGINATOR" || words[0] == "DESCRIPTOR") && file.source.empty())
+        file.source = trim(std::string_view(trimmed).substr(words[0].size()));
     } else if (state == kFormat) {
       if (words[0] == "END_DATA_FORMAT")
         state = kHeader;
       else
-        tokens_format.insert(tokens_format.end(), words.begin(), words.end());
+        file.format.insert(file.format.end(), words.begin(), words.end());
     } else {
       if (words[0] == "END_DATA") {
         state = kHeader;
         continue;
       }
-      if (words.size() != tokens_format.size())
+      if (words.size() != file.format.size())
         throw Error(ErrorCode::kInvalidArgument,
                     fmt::format("{}: line {}: {} values, expected {} (one per DATA_FORMAT field): a value is "
                                 "missing",
-                                origin, line_number, words.size(), tokens_format.size()));
-      data_rows.push_back(words);
+                                origin, line_number, words.size(), file.format.size()));
+      file.rows.push_back(words);
     }
   }
-  // Spectral fields and their wavelengths.
-  std::vector<std::pair<double, int>> spectral_fields;
-  int name_field = -1;
-  for (std::size_t f = 0; f < tokens_format.size(); ++f) {
-    const std::string field = tokens_format[f];
-    if (field == "SAMPLE_NAME" || (field == "SAMPLE_ID" && name_field < 0)) name_field = static_cast<int>(f);
+  return file;
+}
+
+// The spectral fields, (wavelength in nm, field index) sorted by wavelength: SPECTRAL_NM380 (or
+// SPECTRAL_NM_380, SPECTRAL_380, NM_380); and the patch-name field (SAMPLE_NAME, else SAMPLE_ID; -1:
+// none). Fails with fewer than two spectral fields.
+struct CgatsFields {
+  std::vector<std::pair<double, int>> spectral;
+  int name = -1;
+};
+
+CgatsFields cgats_fields(const std::vector<std::string>& format, const std::string& origin) {
+  CgatsFields fields;
+  for (std::size_t f = 0; f < format.size(); ++f) {
+    const std::string field = format[f];
+    if (field == "SAMPLE_NAME" || (field == "SAMPLE_ID" && fields.name < 0))
+      fields.name = static_cast<int>(f);
     std::string digits;
     for (const char* prefix : {"SPECTRAL_NM_", "SPECTRAL_NM", "SPECTRAL_", "NM_"})
       if (field.rfind(prefix, 0) == 0) {
@@ -211,32 +230,32 @@ Chart parse_chart_cgats(std::string_view text, const std::string& origin,
     if (digits.empty()) continue;
     char* end = nullptr;
     const double nm = std::strtod(digits.c_str(), &end);
-    if (end == digits.c_str() + digits.size()) spectral_fields.push_back({nm, static_cast<int>(f)});
+    if (end == digits.c_str() + digits.size()) fields.spectral.push_back({nm, static_cast<int>(f)});
   }
-  if (spectral_fields.size() < 2)
+  if (fields.spectral.size() < 2)
     throw Error(ErrorCode::kInvalidArgument,
                 fmt::format("{}: no SPECTRAL_NM... / SPECTRAL_... fields in BEGIN_DATA_FORMAT (expected a "
                             "CGATS / IT8 file with spectral data)",
                             origin));
-  if (data_rows.empty())
-    throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: no BEGIN_DATA rows", origin));
-  if (declared_sets >= 0 && declared_sets != static_cast<int>(data_rows.size()))
-    throw Error(ErrorCode::kInvalidArgument,
-                fmt::format("{}: NUMBER_OF_SETS is {} but BEGIN_DATA holds {} patches (a patch is missing)",
-                            origin, declared_sets, data_rows.size()));
-  std::sort(spectral_fields.begin(), spectral_fields.end());
-  // Build the spectral table: one column per patch.
+  return fields;
+}
+
+// The reflectances as a spectral table, one column per patch (#spectral fields each, 0 … 1: values are
+// percent when any exceeds 1.5). Fails on a value that is not a non-negative number, naming the patch.
+spectral::SpectralTable cgats_table(const CgatsFile& file, CgatsFields fields, const std::string& origin) {
+  std::sort(fields.spectral.begin(), fields.spectral.end());
   spectral::SpectralTable table;
   table.origin = origin;
-  table.source = source;
-  for (const auto& field : spectral_fields)
+  table.source = file.source;
+  for (const auto& field : fields.spectral)
     table.wavelengths_nm.push_back(field.first);
   double largest = 0;
-  for (std::size_t p = 0; p < data_rows.size(); ++p) {
-    table.column_names.push_back(name_field >= 0 ? data_rows[p][name_field] : fmt::format("patch{}", p + 1));
+  for (std::size_t p = 0; p < file.rows.size(); ++p) {
+    table.column_names.push_back(fields.name >= 0 ? file.rows[p][fields.name]
+                                                  : fmt::format("patch{}", p + 1));
     std::vector<double> column;
-    for (const auto& field : spectral_fields) {
-      const std::string& cell = data_rows[p][field.second];
+    for (const auto& field : fields.spectral) {
+      const std::string& cell = file.rows[p][field.second];
       char* end = nullptr;
       const double value = std::strtod(cell.c_str(), &end);
       if (end != cell.c_str() + cell.size() || !std::isfinite(value) || value < 0)
@@ -252,8 +271,26 @@ Chart parse_chart_cgats(std::string_view text, const std::string& origin,
     for (auto& column : table.columns)
       for (double& v : column)
         v /= 100.0;
-  if (columns > 0) rows = static_cast<int>(data_rows.size()) / columns;
-  return make_chart(table, rows, columns, {}, std::filesystem::path(origin).stem().string(), grid);
+  return table;
+}
+
+}  // namespace
+
+Chart parse_chart_cgats(std::string_view text, const std::string& origin,
+                        const spectral::WavelengthGrid& grid) {
+  // CGATS.17 / IT8.7: keywords, BEGIN_DATA_FORMAT field names END_DATA_FORMAT, BEGIN_DATA rows END_DATA.
+  // Spectral fields are SPECTRAL_NM380 (or SPECTRAL_380, nm_380) in %; values > 1.5 mean percent.
+  const CgatsFile file = read_cgats(text, origin);
+  CgatsFields fields = cgats_fields(file.format, origin);
+  if (file.rows.empty())
+    throw Error(ErrorCode::kInvalidArgument, fmt::format("{}: no BEGIN_DATA rows", origin));
+  if (file.declared_sets >= 0 && file.declared_sets != static_cast<int>(file.rows.size()))
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("{}: NUMBER_OF_SETS is {} but BEGIN_DATA holds {} patches (a patch is missing)",
+                            origin, file.declared_sets, file.rows.size()));
+  const spectral::SpectralTable table = cgats_table(file, std::move(fields), origin);
+  const int rows = file.columns > 0 ? static_cast<int>(file.rows.size()) / file.columns : 0;
+  return make_chart(table, rows, file.columns, {}, std::filesystem::path(origin).stem().string(), grid);
 }
 
 Chart read_chart(std::string_view chart, const spectral::WavelengthGrid& grid) {

@@ -31,32 +31,42 @@ void check_options(const ChartPhotoOptions& o) {
   if (!(o.noise_photon >= 0) || !(o.noise_thermal >= 0)) fail("noise sigmas must be >= 0");
 }
 
-}  // namespace
-
-ChartPhoto simulate_chart_photo(const Chart& chart, const spectral::CameraResponse& filters,
-                                const ChartPhotoOptions& options) {
-  check_options(options);
-  if (filters.curves[0].grid() != chart.grid())
-    throw Error(ErrorCode::kInvalidArgument,
-                fmt::format("simulate chart: the camera is on {} but the chart on {}",
-                            filters.curves[0].grid().to_string(), chart.grid().to_string()));
-  // Patch RGB (Eq 3.6), scaled so the brightest channel of the brightest patch is `exposure`.
+// Patch RGB (Eq 3.6, #patches) and the surround's through camera x light, and the brightest channel of
+// the brightest patch (the exposure's reference). Fails when the camera sees no patch.
+struct ChartColours {
   std::vector<std::array<double, 3>> patch_rgb;
   double brightest = 0;
-  for (const auto& reflectance : chart.reflectances) {
-    patch_rgb.push_back(spectral::camera_rgb(reflectance, filters));
-    for (double v : patch_rgb.back())
-      brightest = std::max(brightest, v);
-  }
-  if (!(brightest > 0))
-    throw Error(ErrorCode::kInvalidArgument, "simulate chart: the camera sees no patch (all zero)");
-  const std::array<double, 3> surround_rgb =
-      spectral::camera_rgb(spectral::Spectrum(chart.grid(), options.surround_reflectance), filters);
+  std::array<double, 3> surround_rgb{};
+};
 
-  // Chart board corners (grid units) → photo, the left edge shortened by the perspective.
+ChartColours chart_colours(const Chart& chart, const spectral::CameraResponse& filters,
+                           const ChartPhotoOptions& options) {
+  ChartColours colours;
+  for (const auto& reflectance : chart.reflectances) {
+    colours.patch_rgb.push_back(spectral::camera_rgb(reflectance, filters));
+    for (double v : colours.patch_rgb.back())
+      colours.brightest = std::max(colours.brightest, v);
+  }
+  if (!(colours.brightest > 0))
+    throw Error(ErrorCode::kInvalidArgument, "simulate chart: the camera sees no patch (all zero)");
+  colours.surround_rgb =
+      spectral::camera_rgb(spectral::Spectrum(chart.grid(), options.surround_reflectance), filters);
+  return colours;
+}
+
+// The photo's size (pixels) and the board's corners (grid units, `border` patches round the patches) to
+// the photo, the left edge shortened by the perspective; both ways.
+struct ChartGeometry {
+  int width = 0, height = 0;
+  double border = 0.25;
+  Homography to_photo, to_chart;
+};
+
+ChartGeometry chart_geometry(const Chart& chart, const ChartPhotoOptions& options) {
+  ChartGeometry geometry;
   const int pitch = options.patch_pitch_px;
   const int width = (chart.columns + 2) * pitch, height = (chart.rows + 2) * pitch;
-  const double border = 0.25, inset = 0.5 * options.perspective * chart.rows * pitch;
+  const double border = geometry.border, inset = 0.5 * options.perspective * chart.rows * pitch;
   const std::array<Point2, 4> board = {Point2{-border, -border}, Point2{chart.columns + border, -border},
                                        Point2{chart.columns + border, chart.rows + border},
                                        Point2{-border, chart.rows + border}};
@@ -64,43 +74,71 @@ ChartPhoto simulate_chart_photo(const Chart& chart, const spectral::CameraRespon
   const double top = pitch * (1 - border), bottom = height - pitch * (1 - border);
   const std::array<Point2, 4> photo_board = {Point2{left, top + inset}, Point2{right, top},
                                              Point2{right, bottom}, Point2{left, bottom - inset}};
-  const Homography to_photo = homography(board, photo_board);
-  const Homography to_chart = to_photo.inverse();
+  geometry.width = width, geometry.height = height;
+  geometry.to_photo = homography(board, photo_board);
+  geometry.to_chart = geometry.to_photo.inverse();
+  return geometry;
+}
 
-  // Irradiance: a light to one side, quadratic falloff from an off-centre point (1 − falloff at the far
-  // edge), and optionally a vertical falloff (which a chart with neutral patches in one row cannot see).
-  const double cx = 0.35 * width, cy = 0.4 * height;
-  const double x_far = std::max(cx, width - cx), y_far = std::max(cy, height - cy);
-  auto irradiance = [&](double x, double y) {
-    return 1 - options.illumination_falloff * std::pow((x - cx) / x_far, 2) -
-           options.illumination_falloff_vertical * std::pow((y - cy) / y_far, 2);
-  };
+// Irradiance at a photo position (pixels): a light to one side, quadratic falloff from an off-centre
+// point (1 − falloff at the far edge), and optionally a vertical falloff (which a chart with neutral
+// patches in one row cannot see).
+struct ChartIrradiance {
+  double cx, cy, x_far, y_far, falloff, falloff_vertical;
 
-  ChartPhoto photo;
-  photo.image = image::Map(width, height, {"R", "G", "B"});
-  photo.image.set_color_space("Raw");
-  std::mt19937_64 random(options.seed);
-  std::normal_distribution<double> normal(0.0, 1.0);
-  const double levels = std::pow(2.0, options.bits) - 1;
+  double operator()(double x, double y) const {
+    return 1 - falloff * std::pow((x - cx) / x_far, 2) - falloff_vertical * std::pow((y - cy) / y_far, 2);
+  }
+};
+
+ChartIrradiance chart_irradiance(const ChartGeometry& geometry, const ChartPhotoOptions& options) {
+  const double cx = 0.35 * geometry.width, cy = 0.4 * geometry.height;
+  return {cx,
+          cy,
+          std::max(cx, geometry.width - cx),
+          std::max(cy, geometry.height - cy),
+          options.illumination_falloff,
+          options.illumination_falloff_vertical};
+}
+
+// The noiseless photo (R, G, B, Raw): patches, the board's surround, half the surround off the board.
+image::Map render_chart(const Chart& chart, const ChartColours& colours, const ChartGeometry& geometry,
+                        const ChartIrradiance& irradiance, const ChartPhotoOptions& options) {
+  const int width = geometry.width, height = geometry.height;
+  const double border = geometry.border;
+  image::Map image(width, height, {"R", "G", "B"});
+  image.set_color_space("Raw");
   const double half_patch = 0.5 * options.patch_fraction;
   for (int y = 0; y < height; ++y)
     for (int x = 0; x < width; ++x) {
-      const Point2 g = to_chart.apply({x + 0.5, y + 0.5});
+      const Point2 g = geometry.to_chart.apply({x + 0.5, y + 0.5});
       const int column = static_cast<int>(std::floor(g.x)), row = static_cast<int>(std::floor(g.y));
       const std::array<double, 3>* rgb = nullptr;
       if (column >= 0 && column < chart.columns && row >= 0 && row < chart.rows &&
           std::abs(g.x - column - 0.5) <= half_patch && std::abs(g.y - row - 0.5) <= half_patch)
-        rgb = &patch_rgb[row * chart.columns + column];
+        rgb = &colours.patch_rgb[row * chart.columns + column];
       const bool on_board =
           g.x >= -border && g.x <= chart.columns + border && g.y >= -border && g.y <= chart.rows + border;
-      const double e = irradiance(x + 0.5, y + 0.5) * options.exposure / brightest;
+      const double e = irradiance(x + 0.5, y + 0.5) * options.exposure / colours.brightest;
       for (int c = 0; c < 3; ++c) {
-        const double value = (rgb ? (*rgb)[c] : on_board ? surround_rgb[c] : 0.5 * surround_rgb[c]) * e;
-        photo.image.at(x, y, c) = static_cast<float>(value);
+        const double value = (rgb        ? (*rgb)[c]
+                              : on_board ? colours.surround_rgb[c]
+                                         : 0.5 * colours.surround_rgb[c]) *
+                             e;
+        image.at(x, y, c) = static_cast<float>(value);
       }
     }
-  // Eq 3.12 noise, n = N(0, σp) · sqrt(i) + N(0, σt), on each RGB sample or on the RGGB mosaic (then
-  // demosaiced); SNR = 20 log10(mean signal / std noise) over the samples that got noise.
+  return image;
+}
+
+// Eq 3.12 noise, n = N(0, σp) · sqrt(i) + N(0, σt), on each RGB sample or on the RGGB mosaic (then
+// demosaiced), and quantisation to options.bits. Returns the SNR, 20 log10(mean signal / std noise) over
+// the samples that got noise (infinite without noise).
+double add_sensor_noise(image::Map& image, const ChartPhotoOptions& options) {
+  const int width = image.width(), height = image.height();
+  std::mt19937_64 random(options.seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const double levels = std::pow(2.0, options.bits) - 1;
   const bool noisy = options.noise_photon > 0 || options.noise_thermal > 0;
   double signal_sum = 0, noise_squares = 0;
   std::int64_t samples = 0;
@@ -117,27 +155,45 @@ ChartPhoto simulate_chart_photo(const Chart& chart, const spectral::CameraRespon
     for (int c = 0; c < 3; ++c)
       for (int y = 0; y < height; ++y)
         for (int x = 0; x < width; ++x)
-          photo.image.at(x, y, c) = static_cast<float>(sensor_value(photo.image.at(x, y, c)));
+          image.at(x, y, c) = static_cast<float>(sensor_value(image.at(x, y, c)));
   } else {
     image::Map mosaic(width, height, {"raw"});
     for (int y = 0; y < height; ++y)
       for (int x = 0; x < width; ++x)
-        mosaic.at(x, y, 0) = static_cast<float>(
-            sensor_value(photo.image.at(x, y, bayer_site_channel(BayerPattern::kRGGB, x, y))));
+        mosaic.at(x, y, 0) =
+            static_cast<float>(sensor_value(image.at(x, y, bayer_site_channel(BayerPattern::kRGGB, x, y))));
     const image::Map rgb = demosaic_bilinear(mosaic, BayerPattern::kRGGB);
-    std::copy(rgb.data(), rgb.data() + 3 * rgb.pixel_count(), photo.image.data());
+    std::copy(rgb.data(), rgb.data() + 3 * rgb.pixel_count(), image.data());
   }
-  photo.snr_db = samples > 0 && noise_squares > 0
-                     ? 20 * std::log10((signal_sum / samples) / std::sqrt(noise_squares / samples))
-                     : std::numeric_limits<double>::infinity();
+  return samples > 0 && noise_squares > 0
+             ? 20 * std::log10((signal_sum / samples) / std::sqrt(noise_squares / samples))
+             : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
+ChartPhoto simulate_chart_photo(const Chart& chart, const spectral::CameraResponse& filters,
+                                const ChartPhotoOptions& options) {
+  check_options(options);
+  if (filters.curves[0].grid() != chart.grid())
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("simulate chart: the camera is on {} but the chart on {}",
+                            filters.curves[0].grid().to_string(), chart.grid().to_string()));
+  const ChartColours colours = chart_colours(chart, filters, options);
+  const ChartGeometry geometry = chart_geometry(chart, options);
+  const ChartIrradiance irradiance = chart_irradiance(geometry, options);
+  ChartPhoto photo;
+  photo.image = render_chart(chart, colours, geometry, irradiance, options);
+  photo.snr_db = add_sensor_noise(photo.image, options);
+  // Where the four corner patches' centres and every patch's irradiance are in the photo.
   const std::array<Point2, 4> corners = {Point2{0.5, 0.5}, Point2{chart.columns - 0.5, 0.5},
                                          Point2{chart.columns - 0.5, chart.rows - 0.5},
                                          Point2{0.5, chart.rows - 0.5}};
   for (int i = 0; i < 4; ++i)
-    photo.corner_centres[i] = to_photo.apply(corners[i]);
+    photo.corner_centres[i] = geometry.to_photo.apply(corners[i]);
   for (int r = 0; r < chart.rows; ++r)
     for (int c = 0; c < chart.columns; ++c) {
-      const Point2 centre = to_photo.apply({c + 0.5, r + 0.5});
+      const Point2 centre = geometry.to_photo.apply({c + 0.5, r + 0.5});
       photo.irradiance.push_back(irradiance(centre.x, centre.y));
     }
   return photo;
