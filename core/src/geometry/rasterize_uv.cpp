@@ -32,9 +32,8 @@ double segment_parameter(const Point& p, const Point& a, const Point& b) {
   return std::clamp(((p.x - a.x) * dx + (p.y - a.y) * dy) / length2, 0.0, 1.0);
 }
 
-}  // namespace
-
-UvRaster rasterize_uv(const Mesh& mesh, int width, int height, const UvRasterOptions& options) {
+// The texture size (positive, at most 2^30 texels), the padding (>= 0) and the mesh's UVs.
+void check_raster_inputs(const Mesh& mesh, int width, int height, const UvRasterOptions& options) {
   check_mesh(mesh, "mesh");
   if (width <= 0 || height <= 0 || std::int64_t(width) * height > (std::int64_t(1) << 30)) {
     throw Error(ErrorCode::kInvalidArgument,
@@ -51,6 +50,71 @@ UvRaster rasterize_uv(const Mesh& mesh, int width, int height, const UvRasterOpt
         fmt::format("rasterize_uv: the mesh ({} vertices, {} faces) has no UVs: texel outputs need a UV set",
                     mesh.vertex_count(), mesh.face_count()));
   }
+}
+
+// The squared distance from p to triangle q (outside it): the nearest of the closest points on its three
+// edges, whose barycentric coordinates go to `w`.
+double squared_distance_outside(const Point& p, const Point (&q)[3], std::array<double, 3>& w) {
+  double best = std::numeric_limits<double>::infinity();
+  for (int e = 0; e < 3; ++e) {
+    const Point& a = q[e];
+    const Point& b = q[(e + 1) % 3];
+    const double s = segment_parameter(p, a, b);
+    const Point on{a.x + s * (b.x - a.x), a.y + s * (b.y - a.y)};
+    const double d2 = (on.x - p.x) * (on.x - p.x) + (on.y - p.y) * (on.y - p.y);
+    if (d2 < best) {
+      best = d2;
+      w = {0, 0, 0};
+      w[e] = 1 - s;
+      w[(e + 1) % 3] = s;
+    }
+  }
+  return best;
+}
+
+// Triangle t, corners q in texel-centre coordinates with twice its signed area area2, over the texels
+// of its bounding box grown by `pad`: a texel goes to the triangle of the best score (score, #texels:
+// −(smallest barycentric) inside, ≤ 0; the distance within `pad` outside).
+void rasterize_triangle(UvRaster& raster, std::vector<float>& score, int t, const Point (&q)[3], double area2,
+                        double pad) {
+  const int width = raster.width, height = raster.height;
+  const double x_lo = std::min({q[0].x, q[1].x, q[2].x}) - pad,
+               x_hi = std::max({q[0].x, q[1].x, q[2].x}) + pad;
+  const double y_lo = std::min({q[0].y, q[1].y, q[2].y}) - pad,
+               y_hi = std::max({q[0].y, q[1].y, q[2].y}) + pad;
+  const int x0 = std::max(0, int(std::ceil(x_lo))), x1 = std::min(width - 1, int(std::floor(x_hi)));
+  const int y0 = std::max(0, int(std::ceil(y_lo))), y1 = std::min(height - 1, int(std::floor(y_hi)));
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      const Point p{double(x), double(y)};
+      std::array<double, 3> w = barycentric(p, q[0], q[1], q[2], area2);
+      const double smallest = std::min({w[0], w[1], w[2]});
+      const std::size_t i = std::size_t(y) * width + x;
+      float texel_score;
+      if (smallest >= 0) {
+        texel_score = float(-smallest);
+        if (raster.texel_inside[i] && smallest > 1e-3 && score[i] < -1e-3f) ++raster.overlapping_texels;
+      } else {
+        if (pad <= 0) continue;
+        const double distance = std::sqrt(squared_distance_outside(p, q, w));
+        if (distance > pad) continue;
+        texel_score = float(distance);
+      }
+      if (texel_score < score[i]) {
+        score[i] = texel_score;
+        raster.texel_triangle[i] = t;
+        raster.texel_barycentric[i] = {float(w[0]), float(w[1]), float(w[2])};
+        raster.texel_inside[i] = texel_score <= 0;
+      }
+    }
+  }
+}
+
+}  // namespace
+
+// Checks, then every fan triangle with UVs rasterised in turn (rasterize_triangle), then the counts.
+UvRaster rasterize_uv(const Mesh& mesh, int width, int height, const UvRasterOptions& options) {
+  check_raster_inputs(mesh, width, height, options);
   UvRaster raster;
   raster.width = width;
   raster.height = height;
@@ -61,7 +125,6 @@ UvRaster rasterize_uv(const Mesh& mesh, int width, int height, const UvRasterOpt
   // Per texel the owner's score: −(smallest barycentric) inside a triangle (≤ 0), distance outside.
   std::vector<float> score(texels, std::numeric_limits<float>::infinity());
   const detail::Triangles triangles = detail::fan_triangles(mesh);
-  const double pad = options.padding;
 
   for (int t = 0; t < triangles.count(); ++t) {
     const auto& c = triangles.corners[t];
@@ -83,51 +146,7 @@ UvRaster rasterize_uv(const Mesh& mesh, int width, int height, const UvRasterOpt
       ++raster.degenerate_uv_triangles;
       continue;
     }
-    const double x_lo = std::min({q[0].x, q[1].x, q[2].x}) - pad,
-                 x_hi = std::max({q[0].x, q[1].x, q[2].x}) + pad;
-    const double y_lo = std::min({q[0].y, q[1].y, q[2].y}) - pad,
-                 y_hi = std::max({q[0].y, q[1].y, q[2].y}) + pad;
-    const int x0 = std::max(0, int(std::ceil(x_lo))), x1 = std::min(width - 1, int(std::floor(x_hi)));
-    const int y0 = std::max(0, int(std::ceil(y_lo))), y1 = std::min(height - 1, int(std::floor(y_hi)));
-    for (int y = y0; y <= y1; ++y) {
-      for (int x = x0; x <= x1; ++x) {
-        const Point p{double(x), double(y)};
-        std::array<double, 3> w = barycentric(p, q[0], q[1], q[2], area2);
-        const double smallest = std::min({w[0], w[1], w[2]});
-        const std::size_t i = std::size_t(y) * width + x;
-        float texel_score;
-        if (smallest >= 0) {
-          texel_score = float(-smallest);
-          if (raster.texel_inside[i] && smallest > 1e-3 && score[i] < -1e-3f) ++raster.overlapping_texels;
-        } else {
-          if (pad <= 0) continue;
-          // Closest point on the triangle: the nearest of the closest points on its three edges.
-          double best = std::numeric_limits<double>::infinity();
-          for (int e = 0; e < 3; ++e) {
-            const Point& a = q[e];
-            const Point& b = q[(e + 1) % 3];
-            const double s = segment_parameter(p, a, b);
-            const Point on{a.x + s * (b.x - a.x), a.y + s * (b.y - a.y)};
-            const double d2 = (on.x - p.x) * (on.x - p.x) + (on.y - p.y) * (on.y - p.y);
-            if (d2 < best) {
-              best = d2;
-              w = {0, 0, 0};
-              w[e] = 1 - s;
-              w[(e + 1) % 3] = s;
-            }
-          }
-          const double distance = std::sqrt(best);
-          if (distance > pad) continue;
-          texel_score = float(distance);
-        }
-        if (texel_score < score[i]) {
-          score[i] = texel_score;
-          raster.texel_triangle[i] = t;
-          raster.texel_barycentric[i] = {float(w[0]), float(w[1]), float(w[2])};
-          raster.texel_inside[i] = texel_score <= 0;
-        }
-      }
-    }
+    rasterize_triangle(raster, score, t, q, area2, options.padding);
   }
   for (std::size_t i = 0; i < texels; ++i) {
     if (raster.texel_inside[i]) {

@@ -55,7 +55,10 @@ std::map<std::string, double> WeightsCurve::at(int frame) const {
   return weights;
 }
 
-WeightsCurve read_weights_curve(const std::filesystem::path& path) {
+namespace {
+
+// The file's text; fails naming the file when it is missing, unreadable or too large.
+std::string read_curve_text(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     std::error_code ec;
@@ -66,63 +69,74 @@ WeightsCurve read_weights_curve(const std::filesystem::path& path) {
   check_text_file_size(path);
   std::stringstream buffer;
   buffer << in.rdbuf();
-  const std::string text = buffer.str(), name = path.string();
-  WeightsCurve curve;
-  auto add_frame = [&](int frame, std::vector<double> row, const std::string& where) {
-    if (!curve.frames.empty() && frame <= curve.frames.back()) {
-      throw Error(ErrorCode::kFileRead,
-                  fmt::format("{}: frame {} does not follow frame {}", where, frame, curve.frames.back()));
-    }
-    curve.frames.push_back(frame);
-    curve.rows.push_back(std::move(row));
-  };
-  const auto first = text.find_first_not_of(" \t\r\n");
-  if (first != std::string::npos && (text[first] == '[' || text[first] == '{')) {
-    check_json_file_size(path);
-    nlohmann::json doc;
-    try {
-      doc = nlohmann::json::parse(text);
-    } catch (const nlohmann::json::parse_error& e) {
-      throw Error(ErrorCode::kFileRead, fmt::format("{}: not valid JSON at byte {}", name, e.byte));
-    } catch (const nlohmann::json::exception& e) {  // e.g. a number too large for a double
-      throw Error(ErrorCode::kFileRead, fmt::format("{}: not valid JSON: {}", name, e.what()));
-    }
-    if (!doc.is_array() || doc.empty()) {
-      throw Error(ErrorCode::kFileRead,
-                  fmt::format("{}: expected an array of {{\"frame\": N, name: weight}}", name));
-    }
-    std::set<std::string> names;
-    for (const auto& row : doc) {
-      if (!row.is_object())
-        throw Error(ErrorCode::kFileRead, fmt::format("{}: every entry must be an object", name));
-      for (const auto& [key, value] : row.items())
-        if (key != "frame") names.insert(key);
-    }
-    check_column_count(name, names.size());
-    check_table_size(name, doc.size(), names.size());
-    curve.names.assign(names.begin(), names.end());
-    for (std::size_t k = 0; k < doc.size(); ++k) {
-      const std::string where = fmt::format("{}: entry {}", name, k);
-      const auto& row = doc[k];
-      if (!row.contains("frame") || !row["frame"].is_number_integer() ||
-          std::abs(row["frame"].get<double>()) > 1e9) {
-        throw Error(ErrorCode::kFileRead,
-                    fmt::format("{}: \"frame\" must be an integer (|frame| <= 1e9)", where));
-      }
-      std::vector<double> values;
-      for (const auto& n : curve.names) {
-        if (!row.contains(n)) {
-          values.push_back(0.0);
-          continue;
-        }
-        if (!row[n].is_number())
-          throw Error(ErrorCode::kFileRead, fmt::format("{}: \"{}\" must be a number", where, n));
-        values.push_back(row[n].get<double>());
-      }
-      add_frame(row["frame"].get<int>(), values, where);
-    }
-    return curve;
+  return buffer.str();
+}
+
+// Appends a key (frame, one weight per curve.names) to the curve; fails (naming `where`) unless the
+// frame follows the last one.
+void add_frame(WeightsCurve& curve, int frame, std::vector<double> row, const std::string& where) {
+  if (!curve.frames.empty() && frame <= curve.frames.back()) {
+    throw Error(ErrorCode::kFileRead,
+                fmt::format("{}: frame {} does not follow frame {}", where, frame, curve.frames.back()));
   }
+  curve.frames.push_back(frame);
+  curve.rows.push_back(std::move(row));
+}
+
+// A JSON curve: [{"frame": N, name: weight, …}, …]; the names are every key but "frame" (sorted), a
+// name an entry leaves out weighs 0 there.
+WeightsCurve weights_curve_from_json(const std::string& text, const std::filesystem::path& path) {
+  const std::string name = path.string();
+  check_json_file_size(path);
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw Error(ErrorCode::kFileRead, fmt::format("{}: not valid JSON at byte {}", name, e.byte));
+  } catch (const nlohmann::json::exception& e) {  // e.g. a number too large for a double
+    throw Error(ErrorCode::kFileRead, fmt::format("{}: not valid JSON: {}", name, e.what()));
+  }
+  if (!doc.is_array() || doc.empty()) {
+    throw Error(ErrorCode::kFileRead,
+                fmt::format("{}: expected an array of {{\"frame\": N, name: weight}}", name));
+  }
+  std::set<std::string> names;
+  for (const auto& row : doc) {
+    if (!row.is_object())
+      throw Error(ErrorCode::kFileRead, fmt::format("{}: every entry must be an object", name));
+    for (const auto& [key, value] : row.items())
+      if (key != "frame") names.insert(key);
+  }
+  check_column_count(name, names.size());
+  check_table_size(name, doc.size(), names.size());
+  WeightsCurve curve;
+  curve.names.assign(names.begin(), names.end());
+  for (std::size_t k = 0; k < doc.size(); ++k) {
+    const std::string where = fmt::format("{}: entry {}", name, k);
+    const auto& row = doc[k];
+    if (!row.contains("frame") || !row["frame"].is_number_integer() ||
+        std::abs(row["frame"].get<double>()) > 1e9) {
+      throw Error(ErrorCode::kFileRead,
+                  fmt::format("{}: \"frame\" must be an integer (|frame| <= 1e9)", where));
+    }
+    std::vector<double> values;
+    for (const auto& n : curve.names) {
+      if (!row.contains(n)) {
+        values.push_back(0.0);
+        continue;
+      }
+      if (!row[n].is_number())
+        throw Error(ErrorCode::kFileRead, fmt::format("{}: \"{}\" must be a number", where, n));
+      values.push_back(row[n].get<double>());
+    }
+    add_frame(curve, row["frame"].get<int>(), values, where);
+  }
+  return curve;
+}
+
+// A CSV curve: the header "frame,<expression>,…", then one row per key; blank and '#' lines skipped.
+WeightsCurve weights_curve_from_csv(const std::string& text, const std::string& name) {
+  WeightsCurve curve;
   std::stringstream lines(text);
   std::string line;
   int line_number = 0;
@@ -153,10 +167,20 @@ WeightsCurve read_weights_curve(const std::filesystem::path& path) {
     std::vector<double> row;
     for (std::size_t j = 1; j < cells.size(); ++j)
       row.push_back(parse_number(cells[j], where));
-    add_frame(static_cast<int>(frame), row, where);
+    add_frame(curve, static_cast<int>(frame), row, where);
   }
   if (curve.frames.empty()) throw Error(ErrorCode::kFileRead, fmt::format("{}: no frames", name));
   return curve;
+}
+
+}  // namespace
+
+WeightsCurve read_weights_curve(const std::filesystem::path& path) {
+  const std::string text = read_curve_text(path);
+  const auto first = text.find_first_not_of(" \t\r\n");
+  if (first != std::string::npos && (text[first] == '[' || text[first] == '{'))
+    return weights_curve_from_json(text, path);
+  return weights_curve_from_csv(text, path.string());
 }
 
 }  // namespace perfuse::rig
