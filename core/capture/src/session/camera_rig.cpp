@@ -159,56 +159,95 @@ void check_camera(const Camera& camera, const std::string& what) {
   if (!(det > 0)) bad(who, "rotation has determinant −1 (a reflection), expected +1");
 }
 
+namespace {
+
+// One cameras.txt line, CAMERA_ID MODEL WIDTH HEIGHT PARAMS…, as the camera's id and intrinsics (principal
+// point moved to Perfuse's pixel centres); the radial models only. Fails naming `where`.
+std::pair<long, Camera> colmap_intrinsics(const std::string& line, const std::string& where) {
+  std::istringstream fields(line);
+  long id;
+  std::string model;
+  Camera camera;
+  if (!(fields >> id >> model >> camera.width >> camera.height))
+    bad(where, "expected CAMERA_ID MODEL WIDTH HEIGHT PARAMS…");
+  std::vector<double> p;
+  for (double value; fields >> value;)
+    p.push_back(value);
+  if (!fields.eof()) bad(where, "a parameter is not a number");
+  const std::map<std::string, std::size_t> counts = {
+      {"SIMPLE_PINHOLE", 3}, {"PINHOLE", 4}, {"SIMPLE_RADIAL", 4}, {"RADIAL", 5}, {"OPENCV", 8}};
+  const auto count = counts.find(model);
+  if (count == counts.end()) {
+    bad(where,
+        fmt::format("camera model {} is not supported (expected SIMPLE_PINHOLE, PINHOLE, "
+                    "SIMPLE_RADIAL, RADIAL or OPENCV: the radial K1, K2 model of docs/science.md §2.4)",
+                    model));
+  }
+  if (p.size() != count->second)
+    bad(where, fmt::format("model {} has {} parameters, found {}", model, count->second, p.size()));
+  if (model == "PINHOLE" || model == "OPENCV") {
+    camera.fx = p[0], camera.fy = p[1], camera.cx = p[2], camera.cy = p[3];
+  } else {
+    camera.fx = camera.fy = p[0], camera.cx = p[1], camera.cy = p[2];
+  }
+  if (model == "SIMPLE_RADIAL") camera.k1 = p[3];
+  if (model == "RADIAL") camera.k1 = p[3], camera.k2 = p[4];
+  if (model == "OPENCV") {
+    camera.k1 = p[4], camera.k2 = p[5];
+    if (p[6] != 0.0 || p[7] != 0.0)
+      bad(where, "OPENCV tangential terms p1, p2 are not zero (docs/science.md §2.4 has radial terms only)");
+  }
+  camera.cx -= 0.5, camera.cy -= 0.5;  // COLMAP: pixel centres at +0.5
+  return {id, camera};
+}
+
+// Every camera of cameras.txt by CAMERA_ID; fails on a repeated id.
+std::map<long, Camera> read_colmap_intrinsics(const std::filesystem::path& cameras_txt) {
+  std::map<long, Camera> intrinsics;
+  std::ifstream in = open_text(cameras_txt);
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    line = trim(line);
+    if (line.empty() || line[0] == '#') continue;
+    const std::string where = fmt::format("{}:{}", cameras_txt.string(), number);
+    const auto [id, camera] = colmap_intrinsics(line, where);
+    if (!intrinsics.emplace(id, camera).second) bad(where, fmt::format("CAMERA_ID {} repeats", id));
+  }
+  return intrinsics;
+}
+
+// One images.txt pose line, IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME, as its camera: the intrinsics
+// of CAMERA_ID, the name from the image's, the world-to-camera rotation and translation. Fails naming
+// `where`.
+Camera colmap_image_camera(const std::string& line, const std::string& where,
+                           const std::map<long, Camera>& intrinsics,
+                           const std::filesystem::path& cameras_txt) {
+  std::istringstream fields(line);
+  long image_id, camera_id;
+  double qw, qx, qy, qz;
+  Vec3d t;
+  std::string name;
+  if (!(fields >> image_id >> qw >> qx >> qy >> qz >> t[0] >> t[1] >> t[2] >> camera_id >> name))
+    bad(where, "expected IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME");
+  const auto found = intrinsics.find(camera_id);
+  if (found == intrinsics.end())
+    bad(where, fmt::format("CAMERA_ID {} is not in {}", camera_id, cameras_txt.string()));
+  if (!(std::hypot(std::hypot(qw, qx), std::hypot(qy, qz)) > 1e-12)) bad(where, "quaternion is zero");
+  Camera camera = found->second;
+  camera.name = camera_name_from_image(name);
+  camera.rotation = quaternion_rotation(qw, qx, qy, qz);
+  camera.translation = t;
+  return camera;
+}
+
+}  // namespace
+
 std::vector<Camera> read_colmap_cameras(const std::filesystem::path& cameras_txt,
                                         const std::filesystem::path& images_txt) {
-  std::map<long, Camera> intrinsics;
-  {
-    std::ifstream in = open_text(cameras_txt);
-    std::string line;
-    int number = 0;
-    while (std::getline(in, line)) {
-      ++number;
-      line = trim(line);
-      if (line.empty() || line[0] == '#') continue;
-      const std::string where = fmt::format("{}:{}", cameras_txt.string(), number);
-      std::istringstream fields(line);
-      long id;
-      std::string model;
-      Camera camera;
-      if (!(fields >> id >> model >> camera.width >> camera.height))
-        bad(where, "expected CAMERA_ID MODEL WIDTH HEIGHT PARAMS…");
-      std::vector<double> p;
-      for (double value; fields >> value;)
-        p.push_back(value);
-      if (!fields.eof()) bad(where, "a parameter is not a number");
-      const std::map<std::string, std::size_t> counts = {
-          {"SIMPLE_PINHOLE", 3}, {"PINHOLE", 4}, {"SIMPLE_RADIAL", 4}, {"RADIAL", 5}, {"OPENCV", 8}};
-      const auto count = counts.find(model);
-      if (count == counts.end()) {
-        bad(where,
-            fmt::format("camera model {} is not supported (expected SIMPLE_PINHOLE, PINHOLE, "
-                        "SIMPLE_RADIAL, RADIAL or OPENCV: the radial K1, K2 model of docs/science.md §2.4)",
-                        model));
-      }
-      if (p.size() != count->second)
-        bad(where, fmt::format("model {} has {} parameters, found {}", model, count->second, p.size()));
-      if (model == "PINHOLE" || model == "OPENCV") {
-        camera.fx = p[0], camera.fy = p[1], camera.cx = p[2], camera.cy = p[3];
-      } else {
-        camera.fx = camera.fy = p[0], camera.cx = p[1], camera.cy = p[2];
-      }
-      if (model == "SIMPLE_RADIAL") camera.k1 = p[3];
-      if (model == "RADIAL") camera.k1 = p[3], camera.k2 = p[4];
-      if (model == "OPENCV") {
-        camera.k1 = p[4], camera.k2 = p[5];
-        if (p[6] != 0.0 || p[7] != 0.0)
-          bad(where,
-              "OPENCV tangential terms p1, p2 are not zero (docs/science.md §2.4 has radial terms only)");
-      }
-      camera.cx -= 0.5, camera.cy -= 0.5;  // COLMAP: pixel centres at +0.5
-      if (!intrinsics.emplace(id, camera).second) bad(where, fmt::format("CAMERA_ID {} repeats", id));
-    }
-  }
+  const std::map<long, Camera> intrinsics = read_colmap_intrinsics(cameras_txt);
+  // images.txt: a pose line per image, each followed by its 2D points line (which may be empty).
   std::vector<Camera> cameras;
   std::ifstream in = open_text(images_txt);
   std::string line;
@@ -224,21 +263,7 @@ std::vector<Camera> read_colmap_cameras(const std::filesystem::path& cameras_txt
     }
     if (trimmed.empty()) continue;
     const std::string where = fmt::format("{}:{}", images_txt.string(), number);
-    std::istringstream fields(trimmed);
-    long image_id, camera_id;
-    double qw, qx, qy, qz;
-    Vec3d t;
-    std::string name;
-    if (!(fields >> image_id >> qw >> qx >> qy >> qz >> t[0] >> t[1] >> t[2] >> camera_id >> name))
-      bad(where, "expected IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME");
-    const auto found = intrinsics.find(camera_id);
-    if (found == intrinsics.end())
-      bad(where, fmt::format("CAMERA_ID {} is not in {}", camera_id, cameras_txt.string()));
-    if (!(std::hypot(std::hypot(qw, qx), std::hypot(qy, qz)) > 1e-12)) bad(where, "quaternion is zero");
-    Camera camera = found->second;
-    camera.name = camera_name_from_image(name);
-    camera.rotation = quaternion_rotation(qw, qx, qy, qz);
-    camera.translation = t;
+    const Camera camera = colmap_image_camera(trimmed, where, intrinsics, cameras_txt);
     for (const Camera& other : cameras) {
       if (other.name == camera.name) bad(where, fmt::format("camera name \"{}\" repeats", camera.name));
     }

@@ -44,7 +44,8 @@ void only_keys(const json& object, const std::set<std::string>& allowed, const s
   }
 }
 
-Session parse_session(const json& doc, const fs::path& folder, const fs::path& manifest) {
+// The manifest is an object of the known keys, its schema perfuse.session at a version this Perfuse reads.
+void check_session_schema(const json& doc, const fs::path& manifest) {
   if (!doc.is_object()) bad(manifest, "expected a JSON object");
   only_keys(doc,
             {"schema", "schema_version", "subject", "uv_resolution", "camera_rig", "calibration",
@@ -65,16 +66,11 @@ Session parse_session(const json& doc, const fs::path& folder, const fs::path& m
     bad(manifest, fmt::format("schema_version {} is newer than this Perfuse reads ({})", version,
                               kSessionSchemaVersion));
   }
-  Session session;
-  session.folder = folder;
-  session.manifest = manifest;
-  if (doc.contains("subject")) session.subject = string_value(doc["subject"], "subject", manifest);
-  const json& resolution = required(doc, "uv_resolution", "", manifest);
-  if (!resolution.is_array() || resolution.size() != 2)
-    bad(manifest, "uv_resolution must be [width, height]");
-  session.uv_width = integer_value(resolution[0], "uv_resolution[0]", 1, 65536, manifest);
-  session.uv_height = integer_value(resolution[1], "uv_resolution[1]", 1, 65536, manifest);
+}
 
+// "camera_rig": {"format": colmap | opencv, "path"} into session.rig_format, rig_path and the cameras read
+// from there.
+void read_session_rig(Session& session, const json& doc, const fs::path& folder, const fs::path& manifest) {
   const json& rig = required(doc, "camera_rig", "", manifest);
   if (!rig.is_object()) bad(manifest, fmt::format("camera_rig must be an object, got {}", rig.type_name()));
   only_keys(rig, {"format", "path"}, "camera_rig", manifest);
@@ -89,44 +85,62 @@ Session parse_session(const json& doc, const fs::path& folder, const fs::path& m
     bad(manifest,
         fmt::format("camera_rig.format is \"{}\", expected \"colmap\" or \"opencv\"", session.rig_format));
   }
+}
+
+// frames[i]: {"id", "mesh", "images": {camera name: image path}}, the id above the previous frame's and
+// every camera one of the rig's.
+SessionFrame parse_session_frame(const json& entry, std::size_t i, const Session& session,
+                                 const fs::path& folder, const fs::path& manifest) {
+  const std::string where = fmt::format("frames[{}]", i);
+  if (!entry.is_object())
+    bad(manifest, fmt::format("{} must be an object, got {}", where, entry.type_name()));
+  only_keys(entry, {"id", "mesh", "images"}, where, manifest);
+  SessionFrame frame;
+  frame.id = detail::integer_at(entry, "id", where, manifest, 0, 1 << 30);
+  if (!session.frames.empty() && frame.id <= session.frames.back().id) {
+    bad(manifest, fmt::format("{}.id is {}, expected ids strictly increasing (previous {})", where, frame.id,
+                              session.frames.back().id));
+  }
+  frame.mesh =
+      confined_path(required(entry, "mesh", where, manifest), key_name(where, "mesh"), folder, manifest);
+  const json& images = required(entry, "images", where, manifest);
+  if (!images.is_object() || images.empty())
+    bad(manifest, fmt::format("{}.images must be an object camera name → image path", where));
+  for (const auto& item : images.items()) {
+    const std::string key = key_name(where, "images." + item.key());
+    if (!session.find_camera(item.key())) {
+      std::string names;
+      for (const Camera& camera : session.cameras)
+        names += (names.empty() ? "" : ", ") + camera.name;
+      bad(manifest,
+          fmt::format("{}: the camera rig has no camera \"{}\" (it has {})", key, item.key(), names));
+    }
+    frame.images[item.key()] = confined_path(item.value(), key, folder, manifest);
+  }
+  return frame;
+}
+
+Session parse_session(const json& doc, const fs::path& folder, const fs::path& manifest) {
+  check_session_schema(doc, manifest);
+  Session session;
+  session.folder = folder;
+  session.manifest = manifest;
+  if (doc.contains("subject")) session.subject = string_value(doc["subject"], "subject", manifest);
+  const json& resolution = required(doc, "uv_resolution", "", manifest);
+  if (!resolution.is_array() || resolution.size() != 2)
+    bad(manifest, "uv_resolution must be [width, height]");
+  session.uv_width = integer_value(resolution[0], "uv_resolution[0]", 1, 65536, manifest);
+  session.uv_height = integer_value(resolution[1], "uv_resolution[1]", 1, 65536, manifest);
+  read_session_rig(session, doc, folder, manifest);
   for (const char* key : {"calibration", "lookup_table"}) {
     if (!doc.contains(key) || doc[key].is_null()) continue;
     (std::string(key) == "calibration" ? session.calibration : session.lookup_table) =
         confined_path(doc[key], key, folder, manifest);
   }
-
   const json& frames = required(doc, "frames", "", manifest);
   if (!frames.is_array() || frames.empty()) bad(manifest, "frames must be a non-empty array");
-  for (std::size_t i = 0; i < frames.size(); ++i) {
-    const std::string where = fmt::format("frames[{}]", i);
-    const json& entry = frames[i];
-    if (!entry.is_object())
-      bad(manifest, fmt::format("{} must be an object, got {}", where, entry.type_name()));
-    only_keys(entry, {"id", "mesh", "images"}, where, manifest);
-    SessionFrame frame;
-    frame.id = detail::integer_at(entry, "id", where, manifest, 0, 1 << 30);
-    if (!session.frames.empty() && frame.id <= session.frames.back().id) {
-      bad(manifest, fmt::format("{}.id is {}, expected ids strictly increasing (previous {})", where,
-                                frame.id, session.frames.back().id));
-    }
-    frame.mesh =
-        confined_path(required(entry, "mesh", where, manifest), key_name(where, "mesh"), folder, manifest);
-    const json& images = required(entry, "images", where, manifest);
-    if (!images.is_object() || images.empty())
-      bad(manifest, fmt::format("{}.images must be an object camera name → image path", where));
-    for (const auto& item : images.items()) {
-      const std::string key = key_name(where, "images." + item.key());
-      if (!session.find_camera(item.key())) {
-        std::string names;
-        for (const Camera& camera : session.cameras)
-          names += (names.empty() ? "" : ", ") + camera.name;
-        bad(manifest,
-            fmt::format("{}: the camera rig has no camera \"{}\" (it has {})", key, item.key(), names));
-      }
-      frame.images[item.key()] = confined_path(item.value(), key, folder, manifest);
-    }
-    session.frames.push_back(std::move(frame));
-  }
+  for (std::size_t i = 0; i < frames.size(); ++i)
+    session.frames.push_back(parse_session_frame(frames[i], i, session, folder, manifest));
   return session;
 }
 
