@@ -402,7 +402,10 @@ static Rig parse_rig_document(const json& doc, const std::string& origin) {
   return rig;
 }
 
-Rig read_rig(const fs::path& folder) {
+namespace {
+
+// The text of the folder's rig.json; fails when the folder or the file is missing or unreadable.
+std::string read_rig_manifest(const fs::path& folder) {
   std::error_code ec;
   if (!fs::exists(folder, ec))
     throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such rig", folder.string()));
@@ -419,7 +422,33 @@ Rig read_rig(const fs::path& folder) {
   text << in.rdbuf();
   if (!in && !in.eof())
     throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot be read", manifest.string()));
-  Rig rig = parse_rig_json(text.str(), manifest.string());
+  return text.str();
+}
+
+// The albedo LUT's R, G, B (melanin count x haemoglobin count, as rig.json's axes say); fails naming the
+// file when a channel is missing or the size differs.
+image::Map read_albedo_lut(const fs::path& folder, const RigAlbedoLut& albedo) {
+  const fs::path path = folder / albedo.file;
+  const image::FileInfo info = image::read_file_info(path);
+  for (const char* channel : {"R", "G", "B"}) {
+    if (std::find(info.channel_names.begin(), info.channel_names.end(), channel) == info.channel_names.end())
+      throw Error(
+          ErrorCode::kChannelNotFound,
+          fmt::format("{}: no channel \"{}\" (the albedo LUT needs R, G, B)", path.string(), channel));
+  }
+  if (info.width != albedo.melanin.count || info.height != albedo.haemoglobin.count) {
+    throw Error(ErrorCode::kFileRead,
+                fmt::format("{}: {} x {}, expected {} x {} (rig.json's albedo_lut axes)", path.string(),
+                            info.width, info.height, albedo.melanin.count, albedo.haemoglobin.count));
+  }
+  image::ReadOptions options;
+  options.channels = {"R", "G", "B"};
+  return image::read_map(path, options);
+}
+
+// Every map rig.json names, from the folder: the neutral ones at full size, the expressions' and states'
+// at the low resolution.
+void read_rig_maps(Rig& rig, const fs::path& folder) {
   const int w = rig.width, h = rig.height, lw = rig.low_width(), lh = rig.low_height();
   rig.neutral_haemoglobin = read_rig_map(folder, rig.neutral_haemoglobin_file, w, h);
   rig.neutral_melanin = read_rig_map(folder, rig.neutral_melanin_file, w, h);
@@ -432,44 +461,31 @@ Rig read_rig(const fs::path& folder) {
   for (auto& state : rig.states)
     state.gain = read_rig_map(folder, state.gain_file, lw, lh);
   if (rig.beta) rig.beta = read_rig_map(folder, rig.beta_file, w, h);
-  if (rig.albedo_lut) {
-    RigAlbedoLut& albedo = *rig.albedo_lut;
-    const fs::path path = folder / albedo.file;
-    const image::FileInfo info = image::read_file_info(path);
-    for (const char* channel : {"R", "G", "B"}) {
-      if (std::find(info.channel_names.begin(), info.channel_names.end(), channel) ==
-          info.channel_names.end())
-        throw Error(
-            ErrorCode::kChannelNotFound,
-            fmt::format("{}: no channel \"{}\" (the albedo LUT needs R, G, B)", path.string(), channel));
+  if (rig.albedo_lut) rig.albedo_lut->lut = read_albedo_lut(folder, *rig.albedo_lut);
+}
+
+// Fails naming the file, channel and pixel where `map` holds NaN or Inf.
+void check_finite(const image::Map& map, const RigFile& file, const fs::path& folder) {
+  for (std::size_t i = 0; i < map.pixel_count() * map.channels(); ++i) {
+    if (!std::isfinite(map.data()[i])) {
+      throw Error(ErrorCode::kFileRead, fmt::format("{}: channel \"{}\" holds NaN or Inf (pixel {}, {})",
+                                                    (folder / file.file).string(), file.channel,
+                                                    i % map.width(), (i / map.width()) % map.height()));
     }
-    if (info.width != albedo.melanin.count || info.height != albedo.haemoglobin.count) {
-      throw Error(ErrorCode::kFileRead,
-                  fmt::format("{}: {} x {}, expected {} x {} (rig.json's albedo_lut axes)", path.string(),
-                              info.width, info.height, albedo.melanin.count, albedo.haemoglobin.count));
-    }
-    image::ReadOptions options;
-    options.channels = {"R", "G", "B"};
-    albedo.lut = image::read_map(path, options);
   }
-  // The evaluated maps must be finite (the build masks non-finite input); the neutral maps may hold NaN.
-  auto check_finite = [&](const image::Map& map, const RigFile& file) {
-    for (std::size_t i = 0; i < map.pixel_count() * map.channels(); ++i) {
-      if (!std::isfinite(map.data()[i])) {
-        throw Error(ErrorCode::kFileRead, fmt::format("{}: channel \"{}\" holds NaN or Inf (pixel {}, {})",
-                                                      (folder / file.file).string(), file.channel,
-                                                      i % map.width(), (i / map.width()) % map.height()));
-      }
-    }
-  };
-  check_finite(rig.h0, rig.h0_file);
-  check_finite(rig.neutral_bias, rig.neutral_bias_file);
+}
+
+// The evaluated maps must be finite (the build masks non-finite input; the neutral maps may hold NaN) and
+// a state's gain >= 0.
+void check_rig_values(const Rig& rig, const fs::path& folder) {
+  check_finite(rig.h0, rig.h0_file, folder);
+  check_finite(rig.neutral_bias, rig.neutral_bias_file, folder);
   for (const auto& e : rig.expressions) {
-    check_finite(e.bias, e.bias_file);
-    check_finite(e.scale, e.scale_file);
+    check_finite(e.bias, e.bias_file, folder);
+    check_finite(e.scale, e.scale_file, folder);
   }
   for (const auto& state : rig.states) {
-    check_finite(state.gain, state.gain_file);
+    check_finite(state.gain, state.gain_file, folder);
     const float* g = state.gain.plane(0);
     for (std::size_t i = 0; i < state.gain.pixel_count(); ++i) {
       if (g[i] < 0) {
@@ -480,12 +496,13 @@ Rig read_rig(const fs::path& folder) {
       }
     }
   }
-  if (rig.beta) check_finite(*rig.beta, rig.beta_file);
-  if (rig.albedo_lut) check_finite(rig.albedo_lut->lut, {rig.albedo_lut->file, "R, G, B"});
-  return rig;
+  if (rig.beta) check_finite(*rig.beta, rig.beta_file, folder);
+  if (rig.albedo_lut) check_finite(rig.albedo_lut->lut, {rig.albedo_lut->file, "R, G, B"}, folder);
 }
 
-void write_rig(const Rig& source, const fs::path& folder, bool overwrite) {
+// Where write_rig puts the rig: the folder as an absolute path, whose parent must exist; fails when it
+// exists and `overwrite` is not set.
+fs::path rig_target(const fs::path& folder, bool overwrite) {
   std::error_code ec;
   const fs::path target = fs::absolute(folder, ec);
   if (target.filename().empty()) {
@@ -501,7 +518,11 @@ void write_rig(const Rig& source, const fs::path& folder, bool overwrite) {
     throw Error(ErrorCode::kFileWrite,
                 fmt::format("{}: already exists (pass --overwrite to replace it)", folder.string()));
   }
-  // Canonical file names; packed: one EXR per expression holding its bias and scale channels.
+  return target;
+}
+
+// The rig with its canonical file names; packed: one EXR per expression holding its bias and scale.
+Rig with_canonical_files(const Rig& source) {
   Rig rig = source;
   rig.neutral_haemoglobin_file = {"neutral_haemoglobin.exr", "haemoglobin"};
   rig.neutral_melanin_file = {"neutral_melanin.exr", "melanin"};
@@ -515,46 +536,67 @@ void write_rig(const Rig& source, const fs::path& folder, bool overwrite) {
     state.gain_file = {"state_" + state.name + ".exr", "gain"};
   if (rig.beta) rig.beta_file = {"beta.exr", "beta"};
   if (rig.albedo_lut) rig.albedo_lut->file = "albedo_lut.exr";
+  return rig;
+}
 
+// Every map (float: the neutral must come back exactly) and rig.json into `temporary`; `folder` names
+// the rig in errors.
+void write_rig_files(const Rig& rig, const fs::path& temporary, const fs::path& folder) {
+  image::WriteOptions options;
+  options.pixel_type = image::PixelType::kFloat;
+  auto write_one = [&](image::Map map, const RigFile& file) {
+    map.set_channel_name(0, file.channel);
+    image::write_map(map, temporary / file.file, options);
+  };
+  write_one(rig.neutral_haemoglobin, rig.neutral_haemoglobin_file);
+  write_one(rig.neutral_melanin, rig.neutral_melanin_file);
+  write_one(rig.h0, rig.h0_file);
+  write_one(rig.neutral_bias, rig.neutral_bias_file);
+  for (const auto& e : rig.expressions) {
+    image::Map packed(e.bias.width(), e.bias.height(), {"bias", "scale"});
+    std::copy(e.bias.plane(0), e.bias.plane(0) + e.bias.pixel_count(), packed.plane(0));
+    std::copy(e.scale.plane(0), e.scale.plane(0) + e.scale.pixel_count(), packed.plane(1));
+    image::write_map(packed, temporary / e.bias_file.file, options);
+  }
+  for (const auto& state : rig.states)
+    write_one(state.gain, state.gain_file);
+  if (rig.beta) write_one(*rig.beta, rig.beta_file);
+  if (rig.albedo_lut) {
+    image::Map lut = rig.albedo_lut->lut;
+    for (int c = 0; c < 3; ++c)
+      lut.set_channel_name(c, std::string(1, "RGB"[c]));
+    image::write_map(lut, temporary / rig.albedo_lut->file, options);
+  }
+  std::ofstream out(temporary / kManifest, std::ios::binary);
+  out << rig_json(rig);
+  out.close();
+  if (!out) throw Error(ErrorCode::kFileWrite, fmt::format("{}: cannot write rig.json", folder.string()));
+}
+
+}  // namespace
+
+Rig read_rig(const fs::path& folder) {
+  Rig rig = parse_rig_json(read_rig_manifest(folder), (folder / kManifest).string());
+  read_rig_maps(rig, folder);
+  check_rig_values(rig, folder);
+  return rig;
+}
+
+// The files go to a fresh folder beside the target, which then replaces it (the old one kept until then,
+// and put back on failure).
+void write_rig(const Rig& source, const fs::path& folder, bool overwrite) {
+  std::error_code ec;
+  const fs::path target = rig_target(folder, overwrite);
+  const Rig rig = with_canonical_files(source);
   // Two fresh hidden names beside the target (perfuse/base/atomic_file.h): the new folder, then the old.
   const fs::path temporary = temporary_path_beside(target);
   const fs::path old = temporary_path_beside(target);
   try {
     if (!fs::create_directory(temporary, ec) || ec) {
       throw Error(ErrorCode::kFileWrite, fmt::format("{}: cannot create a folder in {} ({})", folder.string(),
-                                                     parent.string(), ec.message()));
+                                                     target.parent_path().string(), ec.message()));
     }
-    image::WriteOptions options;
-    options.pixel_type = image::PixelType::kFloat;  // float: the neutral must come back exactly
-    auto write_one = [&](image::Map map, const RigFile& file) {
-      map.set_channel_name(0, file.channel);
-      image::write_map(map, temporary / file.file, options);
-    };
-    write_one(rig.neutral_haemoglobin, rig.neutral_haemoglobin_file);
-    write_one(rig.neutral_melanin, rig.neutral_melanin_file);
-    write_one(rig.h0, rig.h0_file);
-    write_one(rig.neutral_bias, rig.neutral_bias_file);
-    for (const auto& e : rig.expressions) {
-      image::Map packed(e.bias.width(), e.bias.height(), {"bias", "scale"});
-      std::copy(e.bias.plane(0), e.bias.plane(0) + e.bias.pixel_count(), packed.plane(0));
-      std::copy(e.scale.plane(0), e.scale.plane(0) + e.scale.pixel_count(), packed.plane(1));
-      image::write_map(packed, temporary / e.bias_file.file, options);
-    }
-    for (const auto& state : rig.states)
-      write_one(state.gain, state.gain_file);
-    if (rig.beta) write_one(*rig.beta, rig.beta_file);
-    if (rig.albedo_lut) {
-      image::Map lut = rig.albedo_lut->lut;
-      for (int c = 0; c < 3; ++c)
-        lut.set_channel_name(c, std::string(1, "RGB"[c]));
-      image::write_map(lut, temporary / rig.albedo_lut->file, options);
-    }
-    {
-      std::ofstream out(temporary / kManifest, std::ios::binary);
-      out << rig_json(rig);
-      out.close();
-      if (!out) throw Error(ErrorCode::kFileWrite, fmt::format("{}: cannot write rig.json", folder.string()));
-    }
+    write_rig_files(rig, temporary, folder);
     if (fs::exists(target, ec)) fs::rename(target, old);
     fs::rename(temporary, target);
     fs::remove_all(old, ec);

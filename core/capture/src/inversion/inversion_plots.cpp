@@ -168,31 +168,58 @@ image::Map error_heatmap(const image::Map& values, double top, const std::string
   return out;
 }
 
-image::Map metamerism_picture(const SkinInverse& inverse, int panel_size) {
-  const NormalisedSkinTable& table = inverse.table();
-  const int M = table.melanin_count(), H = table.haemoglobin_count();
-  const int pad = 28, S = panel_size;
-  image::Map out = canvas(3 * S + 4 * pad, S + 2 * pad, kWhite);
-  const auto& triangles = inverse.mesh_triangles();
-  const auto& folded = inverse.folded_triangles();
-  const auto& points = table.points();
+namespace {
 
-  // (a) the (melanin, haemoglobin) grid, folded cells magenta.
-  const int ax = pad, ay = pad;
-  for (std::size_t t = 0; t < triangles.size(); ++t) {
+// What the three panels of metamerism_picture draw: the table's M x H grid mesh (triangles of grid
+// point indices p = h M + m, folded per triangle) into `out`, panels S pixels square.
+struct MetamerPanels {
+  image::Map& out;
+  const NormalisedSkinTable& table;
+  const std::vector<std::array<int, 3>>& triangles;
+  const std::vector<bool>& folded;
+  int M, H, S;
+
+  // Points xy scaled uniformly from their box [lx, hx] x [ly, hy] into the panel at (x0, y0), y up.
+  std::vector<std::array<double, 2>> place(const std::vector<std::array<double, 2>>& xy, double lx, double hx,
+                                           double ly, double hy, int x0, int y0) const {
+    const double scale = (S - 8) / std::max({hx - lx, hy - ly, 1e-300});
+    std::vector<std::array<double, 2>> out_xy(xy.size());
+    for (std::size_t p = 0; p < xy.size(); ++p)
+      out_xy[p] = {x0 + 4 + (xy[p][0] - lx) * scale, y0 + S - 4 - (xy[p][1] - ly) * scale};
+    return out_xy;
+  }
+
+  // Every triangle at its grid points' screen positions, coloured by its first point's cell (folded:
+  // magenta); the folded ones last, on top, when `folds_on_top`.
+  void fill(const std::vector<std::array<double, 2>>& screen, bool folds_on_top) const {
+    for (int pass = 0; pass < (folds_on_top ? 2 : 1); ++pass)
+      for (std::size_t t = 0; t < triangles.size(); ++t) {
+        if (folds_on_top && folded[t] != (pass == 1)) continue;
+        const int p = triangles[t][0];
+        fill_triangle(out, {screen[triangles[t][0]], screen[triangles[t][1]], screen[triangles[t][2]]},
+                      folded[t] ? kMagenta : cell_colour(p % M, p / M, M, H));
+      }
+  }
+};
+
+// (a) The (melanin, haemoglobin) grid at (x0, y0), each triangle coloured by its mean cell.
+void draw_grid_panel(const MetamerPanels& panels, int x0, int y0) {
+  const int M = panels.M, H = panels.H, S = panels.S;
+  for (std::size_t t = 0; t < panels.triangles.size(); ++t) {
     std::array<std::array<double, 2>, 3> corners;
     double mean_m = 0, mean_h = 0;
     for (int c = 0; c < 3; ++c) {
-      const int p = triangles[t][c];
-      corners[c] = {ax + (p % M + 0.5) * S / M, ay + S - (p / M + 0.5) * S / H};
+      const int p = panels.triangles[t][c];
+      corners[c] = {x0 + (p % M + 0.5) * S / M, y0 + S - (p / M + 0.5) * S / H};
       mean_m += (p % M) / 3.0, mean_h += (p / M) / 3.0;
     }
-    fill_triangle(out, corners, folded[t] ? kMagenta : cell_colour(mean_m, mean_h, M, H));
+    fill_triangle(panels.out, corners, panels.folded[t] ? kMagenta : cell_colour(mean_m, mean_h, M, H));
   }
-  frame(out, ax, ay, S, "(A) MELANIN X, HAEMOGLOBIN Y");
+  frame(panels.out, x0, y0, S, "(A) MELANIN X, HAEMOGLOBIN Y");
+}
 
-  // (b) the RGB manifold, orthographic view from (1, 0.6, 0.35) with blue up.
-  const int bx = 2 * pad + S, by = pad;
+// (b) The RGB manifold at (x0, y0): an orthographic view from (1, 0.6, 0.35) with blue up.
+void draw_rgb_panel(const MetamerPanels& panels, int x0, int y0) {
   std::array<double, 3> view = {1, 0.6, 0.35};
   const double vl = std::sqrt(view[0] * view[0] + view[1] * view[1] + view[2] * view[2]);
   for (double& v : view)
@@ -206,51 +233,49 @@ image::Map metamerism_picture(const SkinInverse& inverse, int panel_size) {
     v /= ul;
   const std::array<double, 3> w = {view[1] * u[2] - view[2] * u[1], view[2] * u[0] - view[0] * u[2],
                                    view[0] * u[1] - view[1] * u[0]};
-  std::vector<std::array<double, 2>> screen(points.size());
+  const std::size_t count = panels.table.points().size();
+  std::vector<std::array<double, 2>> screen(count);
   double lo_u = INFINITY, hi_u = -INFINITY, lo_w = INFINITY, hi_w = -INFINITY;
-  for (std::size_t p = 0; p < points.size(); ++p) {
-    const auto k = table.rgb(static_cast<double>(p % M), static_cast<double>(p / M));
+  for (std::size_t p = 0; p < count; ++p) {
+    const auto k = panels.table.rgb(static_cast<double>(p % panels.M), static_cast<double>(p / panels.M));
     screen[p] = {k[0] * u[0] + k[1] * u[1] + k[2] * u[2], k[0] * w[0] + k[1] * w[1] + k[2] * w[2]};
     lo_u = std::min(lo_u, screen[p][0]), hi_u = std::max(hi_u, screen[p][0]);
     lo_w = std::min(lo_w, screen[p][1]), hi_w = std::max(hi_w, screen[p][1]);
   }
-  const auto place = [&](const std::vector<std::array<double, 2>>& xy, double lx, double hx, double ly,
-                         double hy, int x0, int y0) {
-    const double scale = (S - 8) / std::max({hx - lx, hy - ly, 1e-300});
-    std::vector<std::array<double, 2>> out_xy(xy.size());
-    for (std::size_t p = 0; p < xy.size(); ++p)
-      out_xy[p] = {x0 + 4 + (xy[p][0] - lx) * scale, y0 + S - 4 - (xy[p][1] - ly) * scale};
-    return out_xy;
-  };
-  const auto rgb_screen = place(screen, lo_u, hi_u, lo_w, hi_w, bx, by);
-  for (std::size_t t = 0; t < triangles.size(); ++t) {
-    const int p = triangles[t][0];
-    fill_triangle(out,
-                  {rgb_screen[triangles[t][0]], rgb_screen[triangles[t][1]], rgb_screen[triangles[t][2]]},
-                  folded[t] ? kMagenta : cell_colour(p % M, p / M, M, H));
-  }
-  frame(out, bx, by, S, "(B) RGB MANIFOLD");
+  panels.fill(panels.place(screen, lo_u, hi_u, lo_w, hi_w, x0, y0), false);
+  frame(panels.out, x0, y0, panels.S, "(B) RGB MANIFOLD");
+}
 
-  // (c) the normalised mesh.
-  const int cx = 3 * pad + 2 * S, cy = pad;
+// (c) The normalised mesh at (x0, y0), folds on top.
+void draw_normalised_panel(const MetamerPanels& panels, int x0, int y0) {
+  const auto& points = panels.table.points();
   double lx = INFINITY, hx = -INFINITY, ly = INFINITY, hy = -INFINITY;
   for (const auto& p : points) {
     lx = std::min(lx, p[0]), hx = std::max(hx, p[0]);
     ly = std::min(ly, p[1]), hy = std::max(hy, p[1]);
   }
-  const auto normalised_screen = place(points, lx, hx, ly, hy, cx, cy);
-  for (int pass = 0; pass < 2; ++pass)  // folds on top
-    for (std::size_t t = 0; t < triangles.size(); ++t) {
-      if (folded[t] != (pass == 1)) continue;
-      const int p = triangles[t][0];
-      fill_triangle(out,
-                    {normalised_screen[triangles[t][0]], normalised_screen[triangles[t][1]],
-                     normalised_screen[triangles[t][2]]},
-                    folded[t] ? kMagenta : cell_colour(p % M, p / M, M, H));
-    }
-  frame(out, cx, cy, S,
-        table.normalisation() == Normalisation::kCotton ? "(C) COTTON G/R, B/R"
-                                                        : "(C) SPHERICAL (TANGENT PLANE)");
+  panels.fill(panels.place(points, lx, hx, ly, hy, x0, y0), true);
+  frame(panels.out, x0, y0, panels.S,
+        panels.table.normalisation() == Normalisation::kCotton ? "(C) COTTON G/R, B/R"
+                                                               : "(C) SPHERICAL (TANGENT PLANE)");
+}
+
+}  // namespace
+
+image::Map metamerism_picture(const SkinInverse& inverse, int panel_size) {
+  const NormalisedSkinTable& table = inverse.table();
+  const int pad = 28, S = panel_size;
+  image::Map out = canvas(3 * S + 4 * pad, S + 2 * pad, kWhite);
+  const MetamerPanels panels{out,
+                             table,
+                             inverse.mesh_triangles(),
+                             inverse.folded_triangles(),
+                             table.melanin_count(),
+                             table.haemoglobin_count(),
+                             S};
+  draw_grid_panel(panels, pad, pad);
+  draw_rgb_panel(panels, 2 * pad + S, pad);
+  draw_normalised_panel(panels, 3 * pad + 2 * S, pad);
   draw_text(out, pad, S + pad + 8, "MAGENTA: FOLDED (METAMERS)", kBlack);
   return out;
 }

@@ -62,6 +62,88 @@ int bayer_site_channel(BayerPattern pattern, int x, int y) {
   return kSites[static_cast<int>(pattern)][y & 1][x & 1];
 }
 
+namespace {
+
+// A W x H mosaic's samples and its pattern's site channels ([y & 1][x & 1]).
+struct MosaicView {
+  const float* samples;
+  int W, H;
+  const int (*sites)[2];
+};
+
+// Channel c at any pixel: its own sample, else the mean of the 3 × 3 neighbours inside the frame that
+// carry the channel (what the border gets).
+float neighbour_mean(const MosaicView& m, int x, int y, int c) {
+  if (m.sites[y & 1][x & 1] == c) return m.samples[std::size_t(y) * m.W + x];
+  double sum = 0;
+  int count = 0;
+  for (int dy = -1; dy <= 1; ++dy)
+    for (int dx = -1; dx <= 1; ++dx) {
+      const int nx = x + dx, ny = y + dy;
+      if (nx < 0 || ny < 0 || nx >= m.W || ny >= m.H || m.sites[ny & 1][nx & 1] != c) continue;
+      sum += m.samples[std::size_t(ny) * m.W + nx], ++count;
+    }
+  return static_cast<float>(count ? sum / count : 0);
+}
+
+// Inside, a channel missing at a site comes from whole classes of neighbours that share a parity: the
+// two horizontal ones, the two vertical ones or the four diagonal ones. Per site parity and channel,
+// which classes: the same sums in double as neighbour_mean (exact for 2–4 floats unless their exponents
+// are more than 29 binary orders apart), so the same bits.
+enum : int { kOwn = 1, kHorizontal = 2, kVertical = 4, kDiagonal = 8 };
+
+struct NeighbourClasses {
+  int of[2][2][3];  // [y & 1][x & 1][channel]
+};
+
+NeighbourClasses neighbour_classes(const int (*sites)[2]) {
+  NeighbourClasses classes;
+  for (int py = 0; py < 2; ++py)
+    for (int px = 0; px < 2; ++px)
+      for (int c = 0; c < 3; ++c)
+        classes.of[py][px][c] = sites[py][px] == c ? kOwn
+                                                   : (sites[py][px ^ 1] == c ? kHorizontal : 0) |
+                                                         (sites[py ^ 1][px] == c ? kVertical : 0) |
+                                                         (sites[py ^ 1][px ^ 1] == c ? kDiagonal : 0);
+  return classes;
+}
+
+// Channel c of interior row y (0 < y < H − 1, W >= 3) into `out` (W values): the two end pixels by
+// neighbour_mean; columns of one parity share their classes, one branch-free loop (stride 2) per parity.
+void demosaic_interior_row(const MosaicView& m, const NeighbourClasses& classes, int y, int c, float* out) {
+  const int W = m.W;
+  const float* up = m.samples + std::size_t(y - 1) * W;
+  const float* row = up + W;
+  const float* down = row + W;
+  out[0] = neighbour_mean(m, 0, y, c);
+  out[W - 1] = neighbour_mean(m, W - 1, y, c);
+  for (int parity = 0; parity < 2; ++parity) {
+    const int k = classes.of[y & 1][parity][c];
+    const int first = parity == 1 ? 1 : 2;
+    if (k == kOwn) {
+      for (int x = first; x < W - 1; x += 2)
+        out[x] = row[x];
+    } else if (k == kDiagonal) {
+      for (int x = first; x < W - 1; x += 2)
+        out[x] = static_cast<float>((double(up[x - 1]) + up[x + 1] + down[x - 1] + down[x + 1]) / 4);
+    } else if (k == kVertical) {
+      for (int x = first; x < W - 1; x += 2)
+        out[x] = static_cast<float>((double(up[x]) + down[x]) / 2);
+    } else if (k == kHorizontal) {
+      for (int x = first; x < W - 1; x += 2)
+        out[x] = static_cast<float>((double(row[x - 1]) + row[x + 1]) / 2);
+    } else if (k == (kHorizontal | kVertical)) {  // green at a red or blue site
+      for (int x = first; x < W - 1; x += 2)
+        out[x] = static_cast<float>((double(up[x]) + down[x] + row[x - 1] + row[x + 1]) / 4);
+    } else {  // no Bayer pattern gives another set; kept general all the same
+      for (int x = first; x < W - 1; x += 2)
+        out[x] = neighbour_mean(m, x, y, c);
+    }
+  }
+}
+
+}  // namespace
+
 image::Map demosaic_bilinear(const image::Map& mosaic, BayerPattern pattern, int nthreads) {
   if (mosaic.channels() != 1) {
     throw Error(ErrorCode::kInvalidArgument,
@@ -73,74 +155,18 @@ image::Map demosaic_bilinear(const image::Map& mosaic, BayerPattern pattern, int
   image::Map rgb = image::Map::uninitialised(W, H, {"R", "G", "B"});  // every pixel is written below
   rgb.set_color_space(mosaic.color_space());
   rgb.metadata() = mosaic.metadata();
-  const float* samples = mosaic.data();
-  const auto& sites = kSites[static_cast<int>(pattern)];
-  // Any pixel: the mean of the 3 × 3 neighbours inside the frame that carry the channel (the border).
-  const auto general = [&](int x, int y, int c) {
-    if (sites[y & 1][x & 1] == c) return samples[std::size_t(y) * W + x];
-    double sum = 0;
-    int count = 0;
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dx = -1; dx <= 1; ++dx) {
-        const int nx = x + dx, ny = y + dy;
-        if (nx < 0 || ny < 0 || nx >= W || ny >= H || sites[ny & 1][nx & 1] != c) continue;
-        sum += samples[std::size_t(ny) * W + nx], ++count;
-      }
-    return static_cast<float>(count ? sum / count : 0);
-  };
-  // Inside, a channel missing at a site comes from whole classes of neighbours that share a parity: the
-  // two horizontal ones, the two vertical ones or the four diagonal ones. Per site parity and channel,
-  // which classes: the same sums in double as `general` (exact for 2–4 floats unless their exponents are
-  // more than 29 binary orders apart), so the same bits.
-  enum : int { kOwn = 1, kHorizontal = 2, kVertical = 4, kDiagonal = 8 };
-  int classes[2][2][3];
-  for (int py = 0; py < 2; ++py)
-    for (int px = 0; px < 2; ++px)
-      for (int c = 0; c < 3; ++c)
-        classes[py][px][c] = sites[py][px] == c ? kOwn
-                                                : (sites[py][px ^ 1] == c ? kHorizontal : 0) |
-                                                      (sites[py ^ 1][px] == c ? kVertical : 0) |
-                                                      (sites[py ^ 1][px ^ 1] == c ? kDiagonal : 0);
+  const MosaicView view{mosaic.data(), W, H, kSites[static_cast<int>(pattern)]};
+  const NeighbourClasses classes = neighbour_classes(view.sites);
   parallel_chunks(H, 16, nthreads, [&](int y0, int y1) {
     for (int y = y0; y < y1; ++y) {
-      if (y == 0 || y == H - 1 || W < 3) {
+      if (y == 0 || y == H - 1 || W < 3) {  // the first and last rows (and narrow frames): all by neighbours
         for (int x = 0; x < W; ++x)
           for (int c = 0; c < 3; ++c)
-            rgb.at(x, y, c) = general(x, y, c);
+            rgb.at(x, y, c) = neighbour_mean(view, x, y, c);
         continue;
       }
-      const float* up = samples + std::size_t(y - 1) * W;
-      const float* row = up + W;
-      const float* down = row + W;
-      for (int c = 0; c < 3; ++c) {
-        float* out = rgb.plane(c) + std::size_t(y) * W;
-        out[0] = general(0, y, c);
-        out[W - 1] = general(W - 1, y, c);
-        // Columns of one parity share their classes: one branch-free loop (stride 2) per parity.
-        for (int parity = 0; parity < 2; ++parity) {
-          const int k = classes[y & 1][parity][c];
-          const int first = parity == 1 ? 1 : 2;
-          if (k == kOwn) {
-            for (int x = first; x < W - 1; x += 2)
-              out[x] = row[x];
-          } else if (k == kDiagonal) {
-            for (int x = first; x < W - 1; x += 2)
-              out[x] = static_cast<float>((double(up[x - 1]) + up[x + 1] + down[x - 1] + down[x + 1]) / 4);
-          } else if (k == kVertical) {
-            for (int x = first; x < W - 1; x += 2)
-              out[x] = static_cast<float>((double(up[x]) + down[x]) / 2);
-          } else if (k == kHorizontal) {
-            for (int x = first; x < W - 1; x += 2)
-              out[x] = static_cast<float>((double(row[x - 1]) + row[x + 1]) / 2);
-          } else if (k == (kHorizontal | kVertical)) {  // green at a red or blue site
-            for (int x = first; x < W - 1; x += 2)
-              out[x] = static_cast<float>((double(up[x]) + down[x] + row[x - 1] + row[x + 1]) / 4);
-          } else {  // no Bayer pattern gives another set; kept general all the same
-            for (int x = first; x < W - 1; x += 2)
-              out[x] = general(x, y, c);
-          }
-        }
-      }
+      for (int c = 0; c < 3; ++c)
+        demosaic_interior_row(view, classes, y, c, rgb.plane(c) + std::size_t(y) * W);
     }
   });
   return rgb;
