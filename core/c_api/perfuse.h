@@ -183,8 +183,8 @@ PERFUSE_API PerfuseError perfuse_divergence_set_uv_layout(PerfuseDivergence dive
                                                           int corner_count, int width, int height,
                                                           int padding);
 /* Per-texel surface divergence of a deformed frame: the per-vertex values interpolated over the UV
- * layout (as `perfuse geo divergence --per texel --method mesh`), a width x height x 1 map named
- * "divergence" (unit "1"); NaN outside the charts and their gutter. */
+ * layout (geometry::texel_divergence, as `perfuse geo divergence --per texel --method mesh`), a
+ * width x height x 1 map named "divergence" (unit "1"); NaN outside the charts and their gutter. */
 PERFUSE_API PerfuseError perfuse_divergence_per_texel(PerfuseDivergence divergence, const float* xyz,
                                                       int vertex_count, PerfuseMap* out_map);
 

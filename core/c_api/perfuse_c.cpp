@@ -14,6 +14,7 @@
 #include "perfuse/base/version.h"
 #include "perfuse/geometry/bake_vertex_values.h"
 #include "perfuse/geometry/divergence_haemoglobin.h"
+#include "perfuse/geometry/texel_divergence.h"
 #include "perfuse/image/io.h"
 #include "perfuse/rig/blend_weights.h"
 #include "perfuse/rig/haemoglobin.h"
@@ -486,10 +487,7 @@ PerfuseError perfuse_divergence_per_texel(PerfuseDivergence divergence, const fl
                   "the divergence has no UV layout: call perfuse_divergence_set_uv_layout first");
     }
     divergence->divergence.apply(xyz, vertex_count, divergence->frame, true);
-    perfuse::image::Map map = perfuse::geometry::bake_vertex_values(
-        *divergence->raster, {divergence->frame.vertex}, {"divergence"});
-    map.set_unit("1");
-    *out_map = new_handle(std::move(map));
+    *out_map = new_handle(perfuse::geometry::texel_divergence(*divergence->raster, divergence->frame.vertex));
   });
 }
 

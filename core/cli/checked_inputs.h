@@ -15,26 +15,14 @@
 #include "perfuse/base/error.h"
 #include "perfuse/base/file_kind.h"
 #include "perfuse/base/input_limits.h"
+#include "perfuse/image/image_kind.h"
 #include "perfuse/image/io.h"
 
 namespace perfuse::cli {
 
-// What an image file says it is, from its header (no pixels read). A file that cannot be opened says
-// nothing here: the reader that follows names the problem.
-inline std::string image_kind(const std::filesystem::path& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) return {};
-  const image::FileInfo info = image::read_file_info(path);
-  const auto kind = info.metadata.find(kKindAttribute);
-  return file_kind_of(kind == info.metadata.end() ? std::string() : kind->second.to_string(),
-                      info.channel_names);
-}
-
-// `path` must be one of `wanted` kinds (or say nothing); `consumer` names the verb and option.
-inline void check_image_kind(const std::string& path, const std::vector<std::string>& wanted,
-                             const std::string& consumer) {
-  check_file_kind(path, image_kind(path), wanted, consumer);
-}
+// image_kind, check_image_kind: perfuse/image/image_kind.h.
+using image::check_image_kind;
+using image::image_kind;
 
 // One quantity of a map (image::read_quantity), after checking that the file is not another quantity's
 // map or another kind of file altogether.

@@ -113,6 +113,26 @@ std::string unknown_argument_message(CLI::App& app) {
   return fmt::format("{}: unexpected argument \"{}\"", where, extras.front());
 }
 
+// Parses the command line: -1 when a verb is to run, else the exit code (help, version, a usage error).
+int parse_command_line(CLI::App& app, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e) == 0 ? kExitOk : kExitUsage;
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e) == 0 ? kExitOk : kExitUsage;
+  } catch (const CLI::CallForVersion& e) {
+    app.exit(e);
+    return kExitOk;
+  } catch (const CLI::ParseError& e) {
+    const std::string unknown = unknown_argument_message(app);
+    std::fprintf(stderr, "perfuse: usage error: %s\n", unknown.empty() ? e.what() : unknown.c_str());
+    std::fprintf(stderr, "Run with --help for more information.\n");
+    return kExitUsage;
+  }
+  return -1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -137,21 +157,7 @@ int main(int argc, char** argv) {
     verbs[app.get_subcommand(verb.name)] = std::move(run);
   }
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e) == 0 ? kExitOk : kExitUsage;
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e) == 0 ? kExitOk : kExitUsage;
-  } catch (const CLI::CallForVersion& e) {
-    app.exit(e);
-    return kExitOk;
-  } catch (const CLI::ParseError& e) {
-    const std::string unknown = unknown_argument_message(app);
-    std::fprintf(stderr, "perfuse: usage error: %s\n", unknown.empty() ? e.what() : unknown.c_str());
-    std::fprintf(stderr, "Run with --help for more information.\n");
-    return kExitUsage;
-  }
+  if (const int exit_code = parse_command_line(app, argc, argv); exit_code >= 0) return exit_code;
 
   try {
     perfuse::Progress::set_quiet(quiet);

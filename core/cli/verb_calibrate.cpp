@@ -53,8 +53,8 @@ std::string camera_csv(const capture::CalibrationResult& result, const capture::
   return text;
 }
 
-void run_calibrate(const CalibrateOptions& options) {
-  Progress progress("calibrating from " + options.samples, 2);
+// The calibration's options from the verb's (usage errors name the option).
+capture::CalibrationOptions calibration_options(const CalibrateOptions& options) {
   capture::CalibrationOptions calibration;
   calibration.grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
   if (options.sigma >= 0) calibration.sigma = options.sigma;
@@ -70,47 +70,36 @@ void run_calibrate(const CalibrateOptions& options) {
   if (options.gamma > 0) calibration.gamma = options.gamma;
   calibration.illumination_model =
       capture::parse_illumination_model(options.illumination_model, "--illumination-model");
-  if (!options.irradiance_png.empty() && std::filesystem::path(options.irradiance_png).extension() != ".png")
-    throw Error(ErrorCode::kInvalidArgument,
-                fmt::format("--irradiance-png '{}': expected a .png file", options.irradiance_png));
-  std::vector<std::filesystem::path> outputs = {options.out};
-  if (!options.irradiance_png.empty()) outputs.push_back(options.irradiance_png);
-  check_outputs(outputs, options.output.policy());
-  const capture::Chart chart = capture::read_chart(options.chart, calibration.grid);
-  check_json_kind(options.samples, {"chart_samples"}, "calibrate --samples");
-  const capture::ChartSamples samples =
-      capture::parse_samples_json(read_text(options.samples), options.samples);
-  progress.advance();
-  const capture::CalibrationResult result = capture::calibrate_camera(chart, samples, calibration);
-  const bool csv = std::filesystem::path(options.out).extension() == ".csv";
-  const std::string text =
-      csv ? camera_csv(result, chart) : capture::calibration_json(result, chart, samples, calibration);
-  write_text_atomically(options.out, text);
-  if (!options.irradiance_png.empty()) {
-    std::vector<bool> neutral(chart.patch_count(), false);
-    for (int p : chart.neutral_patches)
-      neutral[p] = true;
-    const bool surface = !result.irradiance_surface.empty();
-    auto field = [&](double x, double y) {
-      if (surface) return capture::irradiance_at(result, chart.rows, chart.columns, x, y);
-      const int column = std::clamp(static_cast<int>(x), 0, chart.columns - 1);
-      const int row = std::clamp(static_cast<int>(y), 0, chart.rows - 1);
-      return result.irradiance[row * chart.columns + column];
-    };
-    const std::string title = !calibration.correct_illumination
-                                  ? "IRRADIANCE: NOT CORRECTED"
-                                  : fmt::format("IRRADIANCE ({}, NEUTRAL PATCHES OUTLINED)",
-                                                surface ? "QUADRATIC SURFACE" : "SPRING INTERPOLATION");
-    image::WriteOptions write_options;
-    write_options.pixel_type = image::PixelType::kUInt8;
-    image::write_map(capture::plot_chart_field(chart.rows, chart.columns, field, result.irradiance, neutral,
-                                               title, "MEAN OF NEUTRAL = 1"),
-                     options.irradiance_png, write_options);
-  }
-  progress.advance();
-  progress.finish();
-  for (const std::string& warning : result.warnings)
-    std::cerr << "perfuse: warning: " << warning << "\n";
+  return calibration;
+}
+
+// The picture of the chart's irradiance field (--irradiance-png).
+void write_irradiance_png(const CalibrateOptions& options, const capture::Chart& chart,
+                          const capture::CalibrationResult& result,
+                          const capture::CalibrationOptions& calibration) {
+  std::vector<bool> neutral(chart.patch_count(), false);
+  for (int p : chart.neutral_patches)
+    neutral[p] = true;
+  const bool surface = !result.irradiance_surface.empty();
+  auto field = [&](double x, double y) {
+    if (surface) return capture::irradiance_at(result, chart.rows, chart.columns, x, y);
+    const int column = std::clamp(static_cast<int>(x), 0, chart.columns - 1);
+    const int row = std::clamp(static_cast<int>(y), 0, chart.rows - 1);
+    return result.irradiance[row * chart.columns + column];
+  };
+  const std::string title = !calibration.correct_illumination
+                                ? "IRRADIANCE: NOT CORRECTED"
+                                : fmt::format("IRRADIANCE ({}, NEUTRAL PATCHES OUTLINED)",
+                                              surface ? "QUADRATIC SURFACE" : "SPRING INTERPOLATION");
+  image::WriteOptions write_options;
+  write_options.pixel_type = image::PixelType::kUInt8;
+  image::write_map(capture::plot_chart_field(chart.rows, chart.columns, field, result.irradiance, neutral,
+                                             title, "MEAN OF NEUTRAL = 1"),
+                   options.irradiance_png, write_options);
+}
+
+// The summary: --json, or one line.
+void print_calibration(const CalibrateOptions& options, const capture::CalibrationResult& result) {
   if (options.json) {
     nlohmann::json summary = {
         {"out", options.out},
@@ -135,6 +124,33 @@ void run_calibrate(const CalibrateOptions& options) {
         result.sigma_cross_validated ? " (" + result.cross_validation_rule + ")" : " (given)",
         100 * result.residual_rms[0], 100 * result.residual_rms[1], 100 * result.residual_rms[2]);
   }
+}
+
+void run_calibrate(const CalibrateOptions& options) {
+  Progress progress("calibrating from " + options.samples, 2);
+  const capture::CalibrationOptions calibration = calibration_options(options);
+  if (!options.irradiance_png.empty() && std::filesystem::path(options.irradiance_png).extension() != ".png")
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("--irradiance-png '{}': expected a .png file", options.irradiance_png));
+  std::vector<std::filesystem::path> outputs = {options.out};
+  if (!options.irradiance_png.empty()) outputs.push_back(options.irradiance_png);
+  check_outputs(outputs, options.output.policy());
+  const capture::Chart chart = capture::read_chart(options.chart, calibration.grid);
+  check_json_kind(options.samples, {"chart_samples"}, "calibrate --samples");
+  const capture::ChartSamples samples =
+      capture::parse_samples_json(read_text(options.samples), options.samples);
+  progress.advance();
+  const capture::CalibrationResult result = capture::calibrate_camera(chart, samples, calibration);
+  const bool csv = std::filesystem::path(options.out).extension() == ".csv";
+  const std::string text =
+      csv ? camera_csv(result, chart) : capture::calibration_json(result, chart, samples, calibration);
+  write_text_atomically(options.out, text);
+  if (!options.irradiance_png.empty()) write_irradiance_png(options, chart, result, calibration);
+  progress.advance();
+  progress.finish();
+  for (const std::string& warning : result.warnings)
+    std::cerr << "perfuse: warning: " << warning << "\n";
+  print_calibration(options, result);
 }
 
 Run add_calibrate(CLI::App& app) {

@@ -31,6 +31,7 @@
 #include "perfuse/capture/curve_plot.h"
 #include "perfuse/capture/inversion_evaluation.h"
 #include "perfuse/capture/inversion_plots.h"
+#include "perfuse/capture/inversion_study.h"
 #include "perfuse/capture/skin_inversion.h"
 #include "perfuse/capture/spectral_calibration.h"
 #include "perfuse/image/io.h"
@@ -140,6 +141,47 @@ void prepare_report_folder(const std::string& folder, const std::vector<std::fil
   check_outputs(outputs, policy);
 }
 
+// One condition of the thesis' §3.3 experiments: its figure per channel (the RMS over the draws), the first
+// draw's σ, SNR and σ rule.
+struct ConditionErrors {
+  std::array<double, 3> rms{}, sigma{};
+  double snr_db = 0;
+  std::string sigma_rule;
+};
+
+ConditionErrors evaluate_condition(const capture::Chart& chart, const spectral::CameraResponse& truth,
+                                   const capture::CalibrationOptions& calibration, const Condition& condition,
+                                   int draws_wanted, const std::filesystem::path& out_dir) {
+  // A noisy condition is drawn `draws` times (seeds 1…draws) and its figure is the RMS over the draws;
+  // the σ and SNR reported are the first draw's.
+  const int draws = condition.noise_thermal > 0 ? draws_wanted : 1;
+  ConditionErrors outcome;
+  std::array<double, 3> squared{};
+  for (int draw = 0; draw < draws; ++draw) {
+    capture::ChartPhotoOptions photo_options;
+    photo_options.illumination_falloff = 0;  // the thesis' §3.3 experiments isolate the camera effects
+    photo_options.seed = static_cast<std::uint64_t>(draw + 1);
+    if (condition.noise_thermal > 0)
+      photo_options.noise_photon = 0.01, photo_options.noise_thermal = condition.noise_thermal;
+    const capture::ChartPhoto photo = capture::simulate_chart_photo(chart, truth, photo_options);
+    const image::Map seen = degraded(photo.image, condition, out_dir);
+    const capture::ChartSamples samples = capture::sample_chart(seen, chart, photo.corner_centres);
+    const capture::CalibrationResult result = capture::calibrate_camera(chart, samples, calibration);
+    const auto errors = curve_errors(truth, result.response);
+    for (int c = 0; c < 3; ++c)
+      squared[c] += errors[c] * errors[c] / draws;
+    if (draw == 0) {
+      write_plot(truth, result.response, condition.name,
+                 out_dir / fmt::format("curves_{}.png", condition.name));
+      outcome.sigma = result.sigma, outcome.snr_db = photo.snr_db;
+      outcome.sigma_rule = result.cross_validation_rule;
+    }
+  }
+  for (int c = 0; c < 3; ++c)
+    outcome.rms[c] = std::sqrt(squared[c]);
+  return outcome;
+}
+
 void run_evaluate(const EvaluateOptions& options) {
   const std::filesystem::path out_dir(options.out_dir);
   const std::vector<Condition> conditions = thesis_conditions();
@@ -164,38 +206,15 @@ void run_evaluate(const EvaluateOptions& options) {
   std::string sigma_rule;
   std::string csv = "condition,channel,rms_relative,sigma,snr_db\n";
   for (const Condition& condition : conditions) {
-    // A noisy condition is drawn `draws` times (seeds 1…draws) and its figure is the RMS over the draws;
-    // the σ and SNR reported are the first draw's.
-    const int draws = condition.noise_thermal > 0 ? options.draws : 1;
-    std::array<double, 3> squared{};
-    capture::CalibrationResult first;
-    double snr_db = 0;
-    for (int draw = 0; draw < draws; ++draw) {
-      capture::ChartPhotoOptions photo_options;
-      photo_options.illumination_falloff = 0;  // the thesis' §3.3 experiments isolate the camera effects
-      photo_options.seed = static_cast<std::uint64_t>(draw + 1);
-      if (condition.noise_thermal > 0)
-        photo_options.noise_photon = 0.01, photo_options.noise_thermal = condition.noise_thermal;
-      const capture::ChartPhoto photo = capture::simulate_chart_photo(chart, truth, photo_options);
-      const image::Map seen = degraded(photo.image, condition, out_dir);
-      const capture::ChartSamples samples = capture::sample_chart(seen, chart, photo.corner_centres);
-      const capture::CalibrationResult result = capture::calibrate_camera(chart, samples, calibration);
-      const auto errors = curve_errors(truth, result.response);
-      for (int c = 0; c < 3; ++c)
-        squared[c] += errors[c] * errors[c] / draws;
-      if (draw == 0) {
-        write_plot(truth, result.response, condition.name,
-                   out_dir / fmt::format("curves_{}.png", condition.name));
-        first = result, snr_db = photo.snr_db;
-        sigma_rule = result.cross_validation_rule;
-      }
-    }
+    const ConditionErrors outcome =
+        evaluate_condition(chart, truth, calibration, condition, options.draws, out_dir);
+    sigma_rule = outcome.sigma_rule;
     const char* names[3] = {"R", "G", "B"};
     for (int c = 0; c < 3; ++c) {
-      const double error = std::sqrt(squared[c]);
+      const double error = outcome.rms[c];
       summary[condition.name][names[c]] = error;
-      csv += fmt::format("{},{},{:.6f},{:.6g},{}\n", condition.name, names[c], error, first.sigma[c],
-                         std::isfinite(snr_db) ? fmt::format("{:.2f}", snr_db) : "");
+      csv += fmt::format("{},{},{:.6f},{:.6g},{}\n", condition.name, names[c], error, outcome.sigma[c],
+                         std::isfinite(outcome.snr_db) ? fmt::format("{:.2f}", outcome.snr_db) : "");
     }
     progress.advance();
   }
@@ -219,263 +238,43 @@ struct EvaluateInversionOptions {
   OutputFlags output;
 };
 
-std::string lut_metadata(const image::Map& lut, const char* key, const std::string& path) {
-  const auto it = lut.metadata().find(key);
-  if (it == lut.metadata().end())
-    throw Error(ErrorCode::kInvalidArgument,
-                fmt::format("{}: no {} metadata (not from `perfuse lut build`)", path, key));
-  return it->second.to_string();
-}
-
-// "eumelanin_share=0.7 oxygen_saturation=0.75 ..." (SkinParameters::to_string) over the thesis values.
-spectral::SkinParameters parse_skin_parameters(const std::string& text, const std::string& path) {
-  spectral::SkinParameters skin = spectral::SkinParameters::thesis();
-  std::istringstream words(text);
-  std::string word;
-  while (words >> word) {
-    const auto equals = word.find('=');
-    if (equals == std::string::npos) continue;
-    const std::string key = word.substr(0, equals);
-    const double value = std::stod(word.substr(equals + 1));
-    if (key == "eumelanin_share")
-      skin.eumelanin_share = value;
-    else if (key == "oxygen_saturation")
-      skin.oxygen_saturation = value;
-    else if (key == "epidermis_thickness_mm")
-      skin.epidermis_thickness_mm = value;
-    else if (key == "refractive_index")
-      skin.refractive_index = value;
-    else if (key == "anisotropy")
-      skin.anisotropy = value;
-    else if (key == "dermis_scattering_scale")
-      skin.dermis_scattering_scale = value;
-    else if (key == "km_scattering_factor")
-      skin.km_scattering_factor = value;
-    else
-      throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("{}: unknown skin parameter '{}' in perfuse:SkinParameters", path, key));
-  }
-  skin.validate();
-  return skin;
-}
-
-void write_png(const image::Map& rgb, const std::filesystem::path& path) {
-  image::WriteOptions options;
-  options.pixel_type = image::PixelType::kUInt8;
-  image::write_map(rgb, path, options);
-}
-
-std::vector<capture::CameraEffect> inversion_effects() {
-  std::vector<capture::CameraEffect> effects;
-  effects.push_back({"ideal"});
-  effects.push_back({"bits16", 16});
-  effects.push_back({"bits8", 8});
-  for (int q = 50; q <= 100; q += 10) {
-    capture::CameraEffect e{fmt::format("jpeg{}", q)};
-    e.jpeg_quality = q;
-    effects.push_back(e);
-  }
-  for (int d : {-10, -5, 5, 10}) {
-    capture::CameraEffect e{fmt::format("gamma{:+.2f}", d / 100.0)};
-    e.gamma = true, e.gamma_delta = d / 100.0;
-    effects.push_back(e);
-  }
-  for (int k = 0; k < 8; ++k) {  // thesis §3.5.4: σp 0 … 0.01 in 8 steps, σt = 0.0003
-    capture::CameraEffect e{fmt::format("noise{:.4f}", 0.01 * k / 7)};
-    e.noise_photon = 0.01 * k / 7, e.noise_thermal = 0.0003, e.bits = 16;
-    effects.push_back(e);
-  }
-  return effects;
-}
-
-// The normalisation × method pairs of the thesis' §3.4.2 comparison (bilinear works in cotton space only).
-struct Combination {
-  capture::Normalisation normalisation;
-  capture::InversionMethod method;
-};
-
-std::vector<Combination> inversion_combinations() {
-  std::vector<Combination> combinations;
-  for (auto n : {capture::Normalisation::kSpherical, capture::Normalisation::kCotton})
-    for (auto m : {capture::InversionMethod::kMesh, capture::InversionMethod::kNatural,
-                   capture::InversionMethod::kNearest, capture::InversionMethod::kBilinear})
-      if (m != capture::InversionMethod::kBilinear || n == capture::Normalisation::kCotton)
-        combinations.push_back({n, m});
-  return combinations;
-}
-
-// Every file `evaluate inversion` writes into `out_dir`.
-std::vector<std::filesystem::path> inversion_outputs(const std::filesystem::path& out_dir) {
-  std::vector<std::filesystem::path> outputs = {out_dir / "inversion_summary.csv",
-                                                out_dir / "haemoglobin_errors.png"};
-  for (const Combination& c : inversion_combinations()) {
-    outputs.push_back(out_dir / fmt::format("errors_{}_{}.png", capture::normalisation_name(c.normalisation),
-                                            capture::inversion_method_name(c.method)));
-    if (c.method == capture::InversionMethod::kMesh)
-      outputs.push_back(out_dir /
-                        fmt::format("metamerism_{}.png", capture::normalisation_name(c.normalisation)));
-  }
-  const std::vector<capture::CameraEffect> effects = inversion_effects();
-  for (const capture::CameraEffect& effect : effects)
-    if (effect.jpeg_quality > 0) outputs.push_back(out_dir / fmt::format("skin_{}.jpg", effect.name));
-  for (std::size_t row = 0; row * 6 < effects.size(); ++row)
-    outputs.push_back(out_dir / fmt::format("camera_effects_{}.png", row + 1));
-  return outputs;
-}
-
 void run_evaluate_inversion(const EvaluateInversionOptions& options) {
-  namespace fs = std::filesystem;
-  const fs::path out_dir(options.out_dir);
-  prepare_report_folder(options.out_dir, inversion_outputs(out_dir), options.output.policy());
+  const std::filesystem::path out_dir(options.out_dir);
+  prepare_report_folder(options.out_dir, capture::inversion_study_outputs(out_dir), options.output.policy());
   check_image_kind(options.lut, {"skin_table"}, "evaluate inversion --lut");
-  const image::Map lut = image::read_map(options.lut);
-  const spectral::SkinLutAxes axes = spectral::skin_lut_axes(lut, options.lut);
-  const std::string model_text = lut_metadata(lut, "perfuse:Model", options.lut);
-  const spectral::SkinModel model = spectral::parse_skin_model(model_text.substr(0, 2));
-  const spectral::SkinParameters skin =
-      parse_skin_parameters(lut_metadata(lut, "perfuse:SkinParameters", options.lut), options.lut);
-  std::string wavelengths = lut_metadata(lut, "perfuse:Wavelengths", options.lut);
-  wavelengths = wavelengths.substr(0, wavelengths.find(' '));
-  const spectral::WavelengthGrid grid =
-      spectral::WavelengthGrid::parse(wavelengths, options.lut + ": perfuse:Wavelengths");
-  const std::string camera_path =
-      options.camera.empty() ? lut_metadata(lut, "perfuse:Camera", options.lut) : options.camera;
-  const std::string light_name =
-      options.light.empty() ? lut_metadata(lut, "perfuse:Light", options.lut) : options.light;
-  // `lut build` records a calibrated camera.json's light as "none (in the calibrated camera curves)":
-  // its curves hold the light already, so it is flat here too.
-  const bool flat = light_name.rfind("none", 0) == 0;
-  const spectral::CameraResponse filters = spectral::combined_with_light(
-      capture::read_camera(camera_path, grid),
-      flat ? spectral::Spectrum(grid, 1.0) : spectral::light_spectrum(light_name, grid));
-
-  const std::vector<Combination> combinations = inversion_combinations();
-  const std::vector<capture::CameraEffect> effects = inversion_effects();
-  Progress progress("evaluating inversion with " + options.lut,
-                    static_cast<std::int64_t>(3 + combinations.size() + effects.size()));
-
-  // thesis §3.4.2: the supersampled synthetic image, at half exposure (the normalisation must remove it).
-  const capture::SupersampledSkinImage truth =
-      capture::supersampled_skin_image(axes, model, skin, filters, options.supersample);
-  image::Map photo = truth.photo;
-  for (std::size_t i = 0; i < photo.pixel_count() * photo.channels(); ++i)
-    photo.data()[i] *= 0.5f;
-  progress.advance();
-
-  std::string csv =
-      "experiment,normalisation,method,condition,melanin_median,melanin_p95,haemoglobin_median,"
-      "haemoglobin_p95,flagged_fraction,seconds\n";
+  capture::InversionStudyOptions study_options;
+  study_options.lut = options.lut, study_options.out_dir = out_dir;
+  study_options.camera = options.camera, study_options.light = options.light;
+  study_options.method = options.method, study_options.normalise = options.normalise;
+  study_options.supersample = options.supersample, study_options.grid = options.grid;
+  study_options.heatmap_top = options.heatmap_top,
+  study_options.heatmap_top_camera = options.heatmap_top_camera;
+  study_options.progress = [](const std::string& label, std::int64_t total) {
+    return std::make_unique<Progress>(label, total);
+  };
+  const capture::InversionStudy study = capture::evaluate_inversion_study(study_options);
   nlohmann::json summary = nlohmann::json::object();
-  const auto record = [&](const std::string& experiment, capture::Normalisation n, capture::InversionMethod m,
-                          const std::string& condition, const capture::InversionErrors& e, double seconds) {
-    csv += fmt::format("{},{},{},{},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.2f}\n", experiment,
-                       capture::normalisation_name(n), capture::inversion_method_name(m), condition,
-                       e.melanin_median, e.melanin_p95, e.haemoglobin_median, e.haemoglobin_p95,
-                       e.flagged_fraction, seconds);
-    summary[experiment][fmt::format("{}/{}/{}", capture::normalisation_name(n),
-                                    capture::inversion_method_name(m), condition)] = {
+  for (const capture::InversionStudyRow& row : study.rows) {
+    const capture::InversionErrors& e = row.errors;
+    summary[row.experiment][fmt::format("{}/{}/{}", capture::normalisation_name(row.normalisation),
+                                        capture::inversion_method_name(row.method), row.condition)] = {
         {"melanin_median", e.melanin_median},
         {"melanin_p95", e.melanin_p95},
         {"haemoglobin_median", e.haemoglobin_median},
         {"haemoglobin_p95", e.haemoglobin_p95},
         {"flagged_fraction", e.flagged_fraction}};
-  };
-  std::vector<image::Map> haemoglobin_panels;
-  for (const Combination& c : combinations) {
-    const auto start = std::chrono::steady_clock::now();
-    capture::InverseOptions inverse_options;
-    inverse_options.method = c.method;
-    inverse_options.grid_resolution = options.grid;
-    const capture::SkinInverse inverse(capture::NormalisedSkinTable(lut, c.normalisation, options.lut),
-                                       inverse_options);
-    const capture::InversionMaps maps = capture::invert_photo(photo, inverse, nullptr, {});
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const capture::InversionErrors e = capture::inversion_errors(maps, truth.melanin, truth.haemoglobin);
-    record("methods", c.normalisation, c.method, "ideal", e, seconds);
-    const std::string name = fmt::format("{} {}", capture::normalisation_name(c.normalisation),
-                                         capture::inversion_method_name(c.method));
-    write_png(capture::side_by_side(
-                  {capture::error_heatmap(e.melanin, options.heatmap_top, "MELANIN " + name),
-                   capture::error_heatmap(e.haemoglobin, options.heatmap_top, "HAEMOGLOBIN " + name)}),
-              out_dir / fmt::format("errors_{}_{}.png", capture::normalisation_name(c.normalisation),
-                                    capture::inversion_method_name(c.method)));
-    haemoglobin_panels.push_back(capture::error_heatmap(e.haemoglobin, options.heatmap_top, name));
-    if (c.method == capture::InversionMethod::kMesh)
-      write_png(capture::metamerism_picture(inverse),
-                out_dir / fmt::format("metamerism_{}.png", capture::normalisation_name(c.normalisation)));
-    progress.advance();
   }
-  write_png(capture::side_by_side(haemoglobin_panels), out_dir / "haemoglobin_errors.png");
-
-  // The dense inverse grid's resolution: errors against the truth per resolution (0: every pixel exact),
-  // with the build and lookup time, for mesh and natural neighbour in spherical space.
-  for (auto method : {capture::InversionMethod::kMesh, capture::InversionMethod::kNatural})
-    for (int resolution : {0, 256, 512, 1024, 2048}) {
-      const auto start = std::chrono::steady_clock::now();
-      const capture::SkinInverse inverse(
-          capture::NormalisedSkinTable(lut, capture::Normalisation::kSpherical, options.lut),
-          capture::InverseOptions{method, resolution});
-      const capture::InversionMaps maps = capture::invert_photo(photo, inverse, nullptr, {});
-      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      record("grid", capture::Normalisation::kSpherical, method, fmt::format("grid{}", resolution),
-             capture::inversion_errors(maps, truth.melanin, truth.haemoglobin), seconds);
-    }
-  progress.advance();
-
-  // thesis §3.5: camera effects on the same image, through the chosen normalisation and method.
-  capture::InverseOptions inverse_options;
-  inverse_options.method = capture::parse_inversion_method(options.method);
-  inverse_options.grid_resolution = options.grid;
-  const capture::Normalisation normalisation = capture::parse_normalisation(options.normalise);
-  const capture::SkinInverse inverse(capture::NormalisedSkinTable(lut, normalisation, options.lut),
-                                     inverse_options);
-  double brightest = 0;
-  for (std::size_t i = 0; i < truth.photo.pixel_count() * truth.photo.channels(); ++i)
-    brightest = std::max<double>(brightest, truth.photo.data()[i]);
-  const double exposure = 0.9 / std::max(brightest, 1e-12);
-  std::vector<image::Map> effect_panels;
-  std::vector<std::pair<std::string, capture::InversionErrors>> effect_errors;
-  for (const capture::CameraEffect& effect : effects) {
-    const auto start = std::chrono::steady_clock::now();
-    const image::Map seen = capture::apply_camera_effect(
-        truth.photo, effect, exposure, (out_dir / fmt::format("skin_{}.jpg", effect.name)).string());
-    const capture::InversionMaps maps = capture::invert_photo(seen, inverse, nullptr, {});
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const capture::InversionErrors e = capture::inversion_errors(maps, truth.melanin, truth.haemoglobin);
-    record("camera", normalisation, inverse_options.method, effect.name, e, seconds);
-    effect_errors.emplace_back(effect.name, capture::InversionErrors{{},
-                                                                     {},
-                                                                     e.melanin_median,
-                                                                     e.melanin_p95,
-                                                                     e.haemoglobin_median,
-                                                                     e.haemoglobin_p95,
-                                                                     e.flagged_fraction});
-    effect_panels.push_back(capture::error_heatmap(e.haemoglobin, options.heatmap_top_camera, effect.name));
-    progress.advance();
-  }
-  // Rows of six panels.
-  for (std::size_t row = 0; row * 6 < effect_panels.size(); ++row) {
-    std::vector<image::Map> panels(effect_panels.begin() + row * 6,
-                                   effect_panels.begin() + std::min(effect_panels.size(), row * 6 + 6));
-    write_png(capture::side_by_side(panels), out_dir / fmt::format("camera_effects_{}.png", row + 1));
-  }
-  progress.advance();
-  progress.finish();
-  const fs::path csv_path = out_dir / "inversion_summary.csv";
-  write_text_atomically(csv_path, csv);
-  const Verdict verdict =
-      inversion_verdict(effect_errors, options.lut, fmt::format("{} {}", options.normalise, options.method));
+  const Verdict verdict = inversion_verdict(study.camera_effects, options.lut,
+                                            fmt::format("{} {}", options.normalise, options.method));
   summary["verdict"] = verdict.json();
   if (options.json)
     std::cout << summary.dump(2) << "\n";
   else
-    std::cout << csv << "\n" << verdict.text << "\n";
+    std::cout << study.csv << "\n" << verdict.text << "\n";
 }
 
-Run add_evaluate(CLI::App& app) {
-  CLI::App* verb = app.add_subcommand(
-      "evaluate", "Evaluate a camera for calibration (thesis §3.3) or inversion (thesis §3.4–3.5)");
-  verb->require_subcommand(1);
+// `evaluate calibration`: its options.
+Run add_evaluate_calibration(CLI::App* verb) {
   auto options = std::make_shared<EvaluateOptions>();
   CLI::App* calibration =
       verb->add_subcommand("calibration", "Recovered vs true curves under camera effects");
@@ -499,7 +298,13 @@ Run add_evaluate(CLI::App& app) {
       ->capture_default_str();
   calibration->add_flag("--json", options->json, "Summary: RMS per condition and channel");
   add_output_flags(calibration, options->output);
+  return [calibration, options] {
+    if (calibration->parsed()) run_evaluate(*options);
+  };
+}
 
+// `evaluate inversion`: its options.
+Run add_evaluate_inversion(CLI::App* verb) {
   auto inversion_options = std::make_shared<EvaluateInversionOptions>();
   CLI::App* inversion = verb->add_subcommand(
       "inversion",
@@ -532,11 +337,21 @@ Run add_evaluate(CLI::App& app) {
       ->capture_default_str();
   inversion->add_flag("--json", inversion_options->json, "Summary as JSON");
   add_output_flags(inversion, inversion_options->output);
-  const Run folds = add_evaluate_folds(*verb);  // verb_evaluate_folds.cpp
-  return [options, calibration, inversion_options, inversion, folds] {
-    if (calibration->parsed()) run_evaluate(*options);
+  return [inversion, inversion_options] {
     if (inversion->parsed()) run_evaluate_inversion(*inversion_options);
-    folds();
+  };
+}
+
+Run add_evaluate(CLI::App& app) {
+  CLI::App* verb = app.add_subcommand(
+      "evaluate", "Evaluate a camera for calibration (thesis §3.3) or inversion (thesis §3.4–3.5)");
+  verb->require_subcommand(1);
+
+  const std::vector<Run> runs = {add_evaluate_calibration(verb), add_evaluate_inversion(verb),
+                                 add_evaluate_folds(*verb) /* verb_evaluate_folds.cpp */};
+  return [runs] {
+    for (const Run& run : runs)
+      run();
   };
 }
 

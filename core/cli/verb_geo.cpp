@@ -44,6 +44,7 @@
 #include "perfuse/geometry/rasterize_uv.h"
 #include "perfuse/geometry/read_mesh.h"
 #include "perfuse/geometry/surface_divergence.h"
+#include "perfuse/geometry/texel_divergence.h"
 #include "perfuse/image/io.h"
 #include "perfuse/image/map_algo.h"
 #include "perfuse/rig/rig_folder.h"
@@ -182,7 +183,44 @@ struct DivergenceOptions {
   OutputFlags output;
 };
 
-void run_divergence(const DivergenceOptions& options) {
+// The per-vertex or per-face divergence as CSV, or the per-texel bake (perfuse/geometry/texel_divergence.h)
+// as an image with its optional preview; `report` gets the summary.
+void write_divergence(const DivergenceOptions& options, const std::string& per, const LoadedMesh& rest,
+                      const LoadedMesh& frame, const geo::DivergenceFrame& result, nlohmann::json& report,
+                      std::vector<std::string>& warnings, Progress& progress) {
+  if (per == "vertex" || per == "face") {
+    const auto& values = per == "vertex" ? result.vertex : result.face;
+    write_csv(options.out, {"divergence"}, {values});
+    report["divergence"] = summary(values);
+    return;
+  }
+  require_uvs(rest.mesh, options.rest, "--per texel");
+  geo::TexelDivergenceOptions texel;
+  texel.width = texel.height = options.size;
+  texel.method = geo::parse_texel_divergence_method(options.method);
+  texel.padding = options.padding;
+  texel.sigma = options.sigma;
+  const geo::TexelDivergence baked =
+      geo::texel_divergence(rest.mesh, frame.mesh.positions, result.vertex, texel);
+  progress.advance();
+  if (baked.faces_without_uvs > 0) {
+    warnings.push_back(fmt::format("{}: {} faces without UVs left out of the texture", options.rest,
+                                   baked.faces_without_uvs));
+  }
+  if (baked.overlapping_texels > 0) {
+    warnings.push_back(fmt::format("{}: {} texels covered by overlapping UV charts", options.rest,
+                                   baked.overlapping_texels));
+  }
+  image::write_map(baked.map, options.out);
+  if (!options.preview.empty())
+    image::write_map(diverging_preview(baked.map, options.preview_range), options.preview);
+  report["size"] = options.size;
+  report["covered_texels"] = baked.covered_texels;
+  report["divergence"] = summary(map_values(baked.map, 0));
+}
+
+// The output's form follows --per (default: CSV per vertex, an image per texel).
+std::string divergence_per(const DivergenceOptions& options) {
   const std::string per = options.per.empty() ? (is_csv(options.out) ? "vertex" : "texel") : options.per;
   if (per != "texel" && !is_csv(options.out)) {
     throw Error(
@@ -202,6 +240,11 @@ void run_divergence(const DivergenceOptions& options) {
     check_size(options.size, "--size");
     require_float_image(options.out, "--out");
   }
+  return per;
+}
+
+void run_divergence(const DivergenceOptions& options) {
+  const std::string per = divergence_per(options);
   std::vector<std::filesystem::path> outputs = {options.out};
   if (!options.preview.empty() && per == "texel") outputs.push_back(options.preview);
   check_outputs(outputs, options.output.policy());
@@ -225,46 +268,7 @@ void run_divergence(const DivergenceOptions& options) {
                            {"vertices", rest.mesh.vertex_count()},
                            {"faces", rest.mesh.face_count()},
                            {"degenerate_faces_skipped", divergence.degenerate_face_count()}};
-  if (per == "vertex" || per == "face") {
-    const auto& values = per == "vertex" ? result.vertex : result.face;
-    write_csv(options.out, {"divergence"}, {values});
-    report["divergence"] = summary(values);
-  } else {
-    require_uvs(rest.mesh, options.rest, "--per texel");
-    // The geometry-image method differentiates G: it wants the charts without padding (NaN outside, so
-    // the derivatives go one-sided at chart borders), and the result is padded afterwards.
-    const bool image_method = options.method == "image";
-    const geo::UvRaster raster =
-        geo::rasterize_uv(rest.mesh, options.size, options.size, {image_method ? 0 : options.padding});
-    progress.advance();
-    image::Map map;
-    if (options.method == "mesh") {
-      map = geo::bake_vertex_values(raster, {result.vertex}, {"divergence"});
-    } else if (image_method) {
-      map =
-          geo::geometry_image_divergence(geo::geometry_image(raster, rest.mesh.positions),
-                                         geo::geometry_image(raster, frame.mesh.positions), {options.sigma});
-      geo::dilate_map(map, options.padding);
-    } else {
-      throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("--method \"{}\" is not one of mesh, image", options.method));
-    }
-    if (raster.faces_without_uvs > 0) {
-      warnings.push_back(fmt::format("{}: {} faces without UVs left out of the texture", options.rest,
-                                     raster.faces_without_uvs));
-    }
-    if (raster.overlapping_texels > 0) {
-      warnings.push_back(fmt::format("{}: {} texels covered by overlapping UV charts", options.rest,
-                                     raster.overlapping_texels));
-    }
-    map.set_unit("1");
-    image::write_map(map, options.out);
-    if (!options.preview.empty())
-      image::write_map(diverging_preview(map, options.preview_range), options.preview);
-    report["size"] = options.size;
-    report["covered_texels"] = raster.covered_texels;
-    report["divergence"] = summary(map_values(map, 0));
-  }
+  write_divergence(options, per, rest, frame, result, report, warnings, progress);
   progress.advance();
   progress.finish();
   report["warnings"] = warnings;
@@ -282,7 +286,8 @@ struct CurvatureOptions {
   OutputFlags output;
 };
 
-void run_curvature(const CurvatureOptions& options) {
+// The output's form follows --per (default: CSV per vertex, an image per texel).
+std::string curvature_per(const CurvatureOptions& options) {
   const std::string per = options.per.empty() ? (is_csv(options.out) ? "vertex" : "texel") : options.per;
   if (per != "vertex" && per != "texel") {
     throw Error(ErrorCode::kInvalidArgument, fmt::format("--per \"{}\" is not one of vertex, texel", per));
@@ -303,6 +308,46 @@ void run_curvature(const CurvatureOptions& options) {
     check_size(options.size, "--size");
     require_float_image(options.out, "--out");
   }
+  return per;
+}
+
+// Gaussian, mean and the two principal curvatures per vertex (the mesh method; empty for the image one).
+std::vector<std::vector<double>> vertex_curvatures(const CurvatureOptions& options, const geo::Mesh& mesh) {
+  std::vector<std::vector<double>> columns;
+  if (options.method == "mesh") {
+    columns.push_back(geo::gaussian_curvature(mesh));
+    columns.push_back(geo::mean_curvature(mesh));
+    const auto k = geo::principal_curvatures(columns[0], columns[1]);
+    columns.emplace_back(k.size());
+    columns.emplace_back(k.size());
+    for (std::size_t i = 0; i < k.size(); ++i) {
+      columns[2][i] = k[i][0];
+      columns[3][i] = k[i][1];
+    }
+  }
+  return columns;
+}
+
+// The curvatures per texel: the vertex values baked, or the geometry-image method.
+image::Map texel_curvatures(const CurvatureOptions& options, const geo::Mesh& mesh,
+                            const std::vector<std::vector<double>>& columns,
+                            const std::vector<std::string>& names) {
+  require_uvs(mesh, options.mesh, "--per texel");
+  const bool image_method = options.method == "image";
+  const geo::UvRaster raster =
+      geo::rasterize_uv(mesh, options.size, options.size, {image_method ? 0 : options.padding});
+  image::Map map;
+  if (image_method) {
+    map = geo::geometry_image_curvature(geo::geometry_image(raster, mesh.positions), {options.sigma});
+    geo::dilate_map(map, options.padding + 1);  // second differences leave the border texels empty
+  } else {
+    map = geo::bake_vertex_values(raster, columns, names);
+  }
+  return map;
+}
+
+void run_curvature(const CurvatureOptions& options) {
+  const std::string per = curvature_per(options);
   check_output(options.out, options.output.policy());
   Progress progress("curvature of " + options.mesh, 3);
   LoadedMesh loaded = load_mesh(options.mesh);
@@ -315,36 +360,14 @@ void run_curvature(const CurvatureOptions& options) {
                            {"vertices", loaded.mesh.vertex_count()},
                            {"faces", loaded.mesh.face_count()}};
   const std::vector<std::string> names = {"gaussian", "mean", "k1", "k2"};
-  std::vector<std::vector<double>> columns;
-  if (options.method == "mesh") {
-    columns.push_back(geo::gaussian_curvature(loaded.mesh));
-    columns.push_back(geo::mean_curvature(loaded.mesh));
-    const auto k = geo::principal_curvatures(columns[0], columns[1]);
-    columns.emplace_back(k.size());
-    columns.emplace_back(k.size());
-    for (std::size_t i = 0; i < k.size(); ++i) {
-      columns[2][i] = k[i][0];
-      columns[3][i] = k[i][1];
-    }
-  }
+  const std::vector<std::vector<double>> columns = vertex_curvatures(options, loaded.mesh);
   progress.advance();
   if (per == "vertex") {
     write_csv(options.out, names, columns);
     for (std::size_t c = 0; c < names.size(); ++c)
       report[names[c]] = summary(columns[c]);
   } else {
-    require_uvs(loaded.mesh, options.mesh, "--per texel");
-    const bool image_method = options.method == "image";
-    const geo::UvRaster raster =
-        geo::rasterize_uv(loaded.mesh, options.size, options.size, {image_method ? 0 : options.padding});
-    image::Map map;
-    if (image_method) {
-      map =
-          geo::geometry_image_curvature(geo::geometry_image(raster, loaded.mesh.positions), {options.sigma});
-      geo::dilate_map(map, options.padding + 1);  // second differences leave the border texels empty
-    } else {
-      map = geo::bake_vertex_values(raster, columns, names);
-    }
+    const image::Map map = texel_curvatures(options, loaded.mesh, columns, names);
     image::write_map(map, options.out);
     report["size"] = options.size;
     for (int c = 0; c < map.channels(); ++c)
@@ -374,6 +397,21 @@ struct FitOptions {
   bool json = false;
   OutputFlags output;
 };
+
+// The fit's summary as JSON (--json).
+void print_fit(const FitOptions& options, const std::vector<int>& frames, const image::Map& beta,
+               const geo::DivergenceFit& fit) {
+  nlohmann::json out = {{"out", options.out},
+                        {"frames", frames.size()},
+                        {"width", beta.width()},
+                        {"height", beta.height()},
+                        {"fitted_texels", fit.fitted_texels},
+                        {"beta", summary(map_values(fit.beta, 0))},
+                        {"pearson", summary(map_values(fit.pearson, 0))},
+                        {"frame_rms_error", fit.frame_rms_error},
+                        {"frame_rms_change", fit.frame_rms_change}};
+  std::cout << out.dump(2) << "\n";
+}
 
 void run_fit(const FitOptions& options) {
   require_float_image(options.out, "--out");
@@ -426,18 +464,7 @@ void run_fit(const FitOptions& options) {
   }
   progress.advance();
   progress.finish();
-  if (options.json) {
-    nlohmann::json out = {{"out", options.out},
-                          {"frames", frames.size()},
-                          {"width", beta.width()},
-                          {"height", beta.height()},
-                          {"fitted_texels", fit.fitted_texels},
-                          {"beta", summary(map_values(fit.beta, 0))},
-                          {"pearson", summary(map_values(fit.pearson, 0))},
-                          {"frame_rms_error", fit.frame_rms_error},
-                          {"frame_rms_change", fit.frame_rms_change}};
-    std::cout << out.dump(2) << "\n";
-  }
+  if (options.json) print_fit(options, frames, beta, fit);
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -505,11 +532,8 @@ void run_eval(const EvalOptions& options) {
 
 // ---------------------------------------------------------------------------------------------------
 
-Run add_geo(CLI::App& app) {
-  CLI::App* geo_verb =
-      app.add_subcommand("geo", "Geometric model: surface divergence, curvature, fit, evaluation");
-  geo_verb->require_subcommand(1);
-
+// `geo divergence`: its options.
+Run add_geo_divergence(CLI::App* geo_verb) {
   auto div = std::make_shared<DivergenceOptions>();
   CLI::App* d =
       geo_verb->add_subcommand("divergence", "Surface divergence of a mesh relative to a rest mesh");
@@ -530,7 +554,13 @@ Run add_geo(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   d->add_flag("--json", div->json, "Machine-readable summary on stdout");
   add_output_flags(d, div->output);
+  return [d, div] {
+    if (d->parsed()) run_divergence(*div);
+  };
+}
 
+// `geo curvature`: its options.
+Run add_geo_curvature(CLI::App* geo_verb) {
   auto curv = std::make_shared<CurvatureOptions>();
   CLI::App* c = geo_verb->add_subcommand("curvature", "Gaussian, mean and principal curvatures of a mesh");
   c->add_option("--mesh", curv->mesh, "Mesh, .obj or .ply")->required();
@@ -546,7 +576,13 @@ Run add_geo(CLI::App& app) {
   c->add_option("--sigma", curv->sigma, "Geometry-image method: orthogonal smoothing in texels");
   c->add_flag("--json", curv->json, "Machine-readable summary on stdout");
   add_output_flags(c, curv->output);
+  return [c, curv] {
+    if (c->parsed()) run_curvature(*curv);
+  };
+}
 
+// `geo fit`: its options.
+Run add_geo_fit(CLI::App* geo_verb) {
   auto fit = std::make_shared<FitOptions>();
   CLI::App* f =
       geo_verb->add_subcommand("fit", "Per-texel β (haemoglobin per unit divergence) from frame sequences");
@@ -565,7 +601,13 @@ Run add_geo(CLI::App& app) {
   f->add_option("--errors", fit->errors, "Per-frame reconstruction error CSV to write");
   f->add_flag("--json", fit->json, "Machine-readable summary on stdout");
   add_output_flags(f, fit->output);
+  return [f, fit] {
+    if (f->parsed()) run_fit(*fit);
+  };
+}
 
+// `geo eval`: its options.
+Run add_geo_eval(CLI::App* geo_verb) {
   auto eval = std::make_shared<EvalOptions>();
   CLI::App* e =
       geo_verb->add_subcommand("eval", "H = H_neutral + β · divergence of a mesh relative to the neutral");
@@ -579,12 +621,21 @@ Run add_geo(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   e->add_flag("--json", eval->json, "Machine-readable summary on stdout");
   add_output_flags(e, eval->output);
-
-  return [=] {
-    if (d->parsed()) run_divergence(*div);
-    if (c->parsed()) run_curvature(*curv);
-    if (f->parsed()) run_fit(*fit);
+  return [e, eval] {
     if (e->parsed()) run_eval(*eval);
+  };
+}
+
+Run add_geo(CLI::App& app) {
+  CLI::App* geo_verb =
+      app.add_subcommand("geo", "Geometric model: surface divergence, curvature, fit, evaluation");
+  geo_verb->require_subcommand(1);
+
+  const std::vector<Run> runs = {add_geo_divergence(geo_verb), add_geo_curvature(geo_verb),
+                                 add_geo_fit(geo_verb), add_geo_eval(geo_verb)};
+  return [runs] {
+    for (const Run& run : runs)
+      run();
   };
 }
 

@@ -9,6 +9,7 @@
 #include <iostream>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -65,7 +66,8 @@ spectral::AxisSpacing parse_spacing(const std::string& text) {
   throw Error(ErrorCode::kInvalidArgument, fmt::format("--spacing must be log or linear, got \"{}\"", text));
 }
 
-void run_lut_build(const LutBuildOptions& options) {
+// The table's model, wavelengths and axes from the verb's options.
+spectral::SkinLutOptions lut_build_options(const LutBuildOptions& options) {
   spectral::SkinLutOptions lut;
   lut.model = spectral::parse_skin_model(options.model);
   lut.grid = spectral::WavelengthGrid::parse(options.wavelengths, "--wavelengths");
@@ -79,9 +81,14 @@ void run_lut_build(const LutBuildOptions& options) {
   if (options.photons <= 0) {
     throw Error(ErrorCode::kInvalidArgument, fmt::format("--photons must be > 0, got {}", options.photons));
   }
-  const spectral::SkinParameters skin = options.skin();
-  check_output(options.out, options.output.policy());
-  perfuse::check_writable_target(options.out);
+  return lut;
+}
+
+// The camera × light the table is built for: read first, so a bad file fails before the long part, with
+// notes on what was resampled or given twice; `light_description` as the table records it.
+spectral::CameraResponse lut_build_filters(const LutBuildOptions& options,
+                                           const spectral::WavelengthGrid& grid,
+                                           std::string& light_description) {
   // A camera.json from `perfuse calibrate` holds camera × calibration light already: its light is
   // "none" (flat) unless another is asked for.
   const bool calibrated = is_camera_json(options.camera);
@@ -97,13 +104,13 @@ void run_lut_build(const LutBuildOptions& options) {
   }
   // Read the inputs first, so a bad file fails before the long part.
   check_json_kind(options.camera, {"camera_calibration"}, "lut build --camera");
-  const spectral::CameraResponse camera = spectral::read_camera_response(options.camera, lut.grid);
+  const spectral::CameraResponse camera = spectral::read_camera_response(options.camera, grid);
   if (!camera.resampling_note.empty())
     std::fprintf(stderr, "perfuse: note: %s\n", camera.resampling_note.c_str());
   std::string light_note;
   const spectral::Spectrum light = light_name == "none"
-                                       ? spectral::Spectrum(lut.grid, 1.0)
-                                       : spectral::light_spectrum(light_name, lut.grid, &light_note);
+                                       ? spectral::Spectrum(grid, 1.0)
+                                       : spectral::light_spectrum(light_name, grid, &light_note);
   if (!light_note.empty()) std::fprintf(stderr, "perfuse: note: %s\n", light_note.c_str());
   if (calibrated && light_name != "none") {
     std::fprintf(
@@ -111,10 +118,19 @@ void run_lut_build(const LutBuildOptions& options) {
         "perfuse: note: %s holds camera x calibration light already; --light %s multiplies it again\n",
         options.camera.c_str(), light_name.c_str());
   }
-  const std::string light_description =
-      light_name == "none" ? (calibrated ? "none (in the calibrated camera curves)" : "none (flat)")
-                           : light_name;
+  light_description = light_name == "none"
+                          ? (calibrated ? "none (in the calibrated camera curves)" : "none (flat)")
+                          : light_name;
+  return spectral::combined_with_light(camera, light);
+}
 
+void run_lut_build(const LutBuildOptions& options) {
+  spectral::SkinLutOptions lut = lut_build_options(options);
+  const spectral::SkinParameters skin = options.skin();
+  check_output(options.out, options.output.policy());
+  perfuse::check_writable_target(options.out);
+  std::string light_description;
+  const spectral::CameraResponse filters = lut_build_filters(options, lut.grid, light_description);
   const std::int64_t units = lut.model == spectral::SkinModel::kMonteCarlo
                                  ? spectral::monte_carlo_chunks(options.photons) * lut.grid.size()
                                  : 1;
@@ -124,8 +140,7 @@ void run_lut_build(const LutBuildOptions& options) {
   lut.monte_carlo.progress = &progress;
   const spectral::SkinReflectanceTable table = spectral::skin_reflectance_table(skin, lut);
   if (lut.model == spectral::SkinModel::kKubelkaMunk) progress.advance();
-  image::Map map = spectral::skin_lut(table, spectral::combined_with_light(camera, light), options.camera,
-                                      light_description);
+  image::Map map = spectral::skin_lut(table, filters, options.camera, light_description);
   if (lut.model == spectral::SkinModel::kMonteCarlo) {
     map.metadata()["perfuse:Photons"] = image::MetadataValue::from_string(std::to_string(options.photons));
     map.metadata()["perfuse:Seed"] = image::MetadataValue::from_string(std::to_string(options.seed));
@@ -147,9 +162,11 @@ struct LutFoldsOptions {
 };
 
 // Where the skin table of a camera x light folds over the real-skin domain (docs/inversion.md).
-void run_lut_folds(const LutFoldsOptions& options) {
+// The table surveyed: --lut (its camera and light from its metadata), or one built for --camera and
+// --light.
+image::Map folds_table(const LutFoldsOptions& options, std::string& camera_name, std::string& light_name) {
   image::Map map;
-  std::string camera_name = options.camera, light_name = options.light;
+  camera_name = options.camera, light_name = options.light;
   if (!options.lut.empty()) {
     if (!options.camera.empty() || !options.light.empty())
       throw Error(ErrorCode::kInvalidArgument, "lut folds: give --lut, or --camera and --light, not both");
@@ -184,6 +201,12 @@ void run_lut_folds(const LutFoldsOptions& options) {
     map = spectral::skin_lut(spectral::skin_reflectance_table(skin, lut),
                              spectral::combined_with_light(camera, light), options.camera, options.light);
   }
+  return map;
+}
+
+void run_lut_folds(const LutFoldsOptions& options) {
+  std::string camera_name, light_name;
+  const image::Map map = folds_table(options, camera_name, light_name);
   const std::string source =
       options.lut.empty() ? fmt::format("{} x {}", options.camera, options.light) : options.lut;
   const capture::FoldSurvey survey = capture::survey_folds(map, source, options.supersample);
@@ -213,10 +236,9 @@ void run_lut_folds(const LutFoldsOptions& options) {
                                           : std::string("(none)"));
 }
 
-Run add_lut(CLI::App& app) {
+// `lut build`: its options.
+Run add_lut_build(CLI::App* verb) {
   auto options = std::make_shared<LutBuildOptions>();
-  CLI::App* verb = app.add_subcommand("lut", "Skin lookup tables (docs/science.md §3)");
-  verb->require_subcommand(1);
   CLI::App* build =
       verb->add_subcommand("build", "RGB skin lookup table over (melanin, haemoglobin), as EXR");
   build->add_option("--model", options->model, "km (Kubelka-Munk) or mc (white Monte Carlo)")
@@ -251,7 +273,13 @@ Run add_lut(CLI::App& app) {
   options->oxygen_saturation = build->add_option("--oxygen-saturation", options->oxygen_saturation_value,
                                                  "Blood oxygen saturation (overrides --params)");
   add_output_flags(build, options->output);
+  return [build, options] {
+    if (build->parsed()) run_lut_build(*options);
+  };
+}
 
+// `lut folds`: its options.
+Run add_lut_folds(CLI::App* verb) {
   auto folds_options = std::make_shared<LutFoldsOptions>();
   CLI::App* folds = verb->add_subcommand(
       "folds", "Where a camera x light's skin table folds over the real-skin domain (metamers)");
@@ -280,9 +308,19 @@ Run add_lut(CLI::App& app) {
   folds->add_option("--wavelengths", folds_options->wavelengths, "FIRST:LAST:STEP in nm")
       ->capture_default_str();
   folds->add_flag("--json", folds_options->json, "Fractions, onsets and the per-melanin profile as JSON");
-  return [options, build, folds_options, folds] {
-    if (build->parsed()) run_lut_build(*options);
+  return [folds, folds_options] {
     if (folds->parsed()) run_lut_folds(*folds_options);
+  };
+}
+
+Run add_lut(CLI::App& app) {
+  CLI::App* verb = app.add_subcommand("lut", "Skin lookup tables (docs/science.md §3)");
+  verb->require_subcommand(1);
+
+  const std::vector<Run> runs = {add_lut_build(verb), add_lut_folds(verb)};
+  return [runs] {
+    for (const Run& run : runs)
+      run();
   };
 }
 

@@ -36,6 +36,7 @@
 #include "perfuse/image/map_algo.h"
 #include "perfuse/rig/blend_weights.h"
 #include "perfuse/rig/build_rig.h"
+#include "perfuse/rig/build_rig_folder.h"
 #include "perfuse/rig/haemoglobin.h"
 #include "perfuse/rig/rig_folder.h"
 #include "perfuse/rig/rig_graph.h"
@@ -113,84 +114,10 @@ void check_build_usage(BuildOptions& o) {
   o.parsed_states = name_values(o.states, "--state", "NAME=GAIN.exr (a state's gain map)");
 }
 
-void run_build(const BuildOptions& o) {
-  const auto& gains = o.parsed_gains;
-  const auto& angles = o.parsed_angles;
-  const auto& expressions = o.parsed_expressions;
-  check_output(o.out, o.output.policy());
-  const int total = 2 + 2 * int(expressions.size()) + 1 + !o.albedo_lut.empty() + !o.beta.empty() +
-                    int(o.parsed_states.size());
-  Progress progress("building rig " + o.out, total);
-  check_not_swapped(o.melanin, o.neutral, "rig build");
-  if (!o.albedo_lut.empty()) check_image_kind(o.albedo_lut, {"albedo_lut"}, "rig build --albedo-lut");
-  const image::Map neutral = read_checked_quantity(o.neutral, "haemoglobin", "rig build --neutral");
-  progress.advance();
-  const image::Map melanin = read_checked_quantity(o.melanin, "melanin", "rig build --melanin");
-  progress.advance();
-  std::vector<rig::NamedMap> maps;
-  for (const auto& [name, path] : expressions) {
-    maps.push_back(
-        {name, read_checked_quantity(path, "haemoglobin", "rig build --expression " + name), path});
-    progress.advance();
-  }
-  rig::RigBuildOptions options;
-  options.radius = o.radius;
-  options.downsample_factor = o.factor;
-  options.gains = gains;
-  options.angles = angles;
-  options.sigma_floor = o.sigma_floor;
-  options.subject = o.subject;
-  options.blending = o.blending == "additive" ? rig::Blending::kAdditive : rig::Blending::kNormalised;
-  options.progress = &progress;
-  rig::RigBuildReport report;
-  rig::Rig rig = rig::build_rig(neutral, melanin, maps, options, &report);
-  rig.provenance["neutral_haemoglobin"] = o.neutral;
-  rig.provenance["neutral_melanin"] = o.melanin;
-  if (!o.albedo_lut.empty()) {
-    rig.albedo_lut = read_albedo_lut(o.albedo_lut);
-    rig.provenance["albedo_lut"] = o.albedo_lut;
-    progress.advance();
-  }
-  if (!o.beta.empty()) {
-    image::Map beta = read_checked_quantity(o.beta, "beta", "rig build --beta");
-    if (beta.width() != rig.width || beta.height() != rig.height || beta.channels() != 1) {
-      throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("--beta {} is {} x {} x {}, expected the neutral's {} x {} x 1", o.beta,
-                              beta.width(), beta.height(), beta.channels(), rig.width, rig.height));
-    }
-    // Where β was not fitted (NaN) the deformation changes nothing: 0, so hosts never see NaN.
-    std::int64_t unfitted = 0;
-    for (std::size_t p = 0; p < beta.pixel_count(); ++p) {
-      if (!std::isfinite(beta.data()[p])) {
-        beta.data()[p] = 0.0f;
-        ++unfitted;
-      }
-    }
-    if (unfitted > 0) {
-      std::fprintf(stderr, "perfuse: note: %s: %lld texels without a fitted β stored as 0\n", o.beta.c_str(),
-                   (long long)unfitted);
-    }
-    beta.set_channel_name(0, "beta");
-    rig.beta = std::move(beta);
-    rig.provenance["beta"] = o.beta;
-    progress.advance();
-  }
-  for (const auto& [name, path] : o.parsed_states) {
-    const std::string consumer = "rig build --state " + name;
-    check_image_kind(path, {"gain_map"}, consumer);
-    rig::NamedMap gain{name, image::read_quantity(path, "gain"), path};
-    std::int64_t masked = 0;
-    rig.states.push_back(rig::state_from_map(rig, gain, 0, &masked));
-    if (masked > 0) {
-      std::fprintf(stderr, "perfuse: note: %s: %lld NaN or Inf texels stored as gain 1 (no change)\n",
-                   path.c_str(), (long long)masked);
-    }
-    rig.provenance["state_" + name] = path;
-    progress.advance();
-  }
-  rig::write_rig(rig, o.out, o.output.overwrite);
-  progress.finish();
-  for (const auto& [input, count] : report.non_finite) {
+// What the build wrote: the rig's size and the downsampling errors (--json), or one line.
+void print_build(const BuildOptions& o, const rig::RigFolder& folder) {
+  const rig::Rig& rig = folder.rig;
+  for (const auto& [input, count] : folder.report.non_finite) {
     if (count > 0)
       std::fprintf(stderr, "perfuse: warning: %s: %lld NaN or Inf values, masked\n", input.c_str(),
                    (long long)count);
@@ -199,8 +126,8 @@ void run_build(const BuildOptions& o) {
     nlohmann::json out = {{"rig", o.out},
                           {"width", rig.width},
                           {"height", rig.height},
-                          {"guarded_pixels", report.guarded_pixels},
-                          {"non_finite", report.non_finite}};
+                          {"guarded_pixels", folder.report.guarded_pixels},
+                          {"non_finite", folder.report.non_finite}};
     for (const auto& e : rig.expressions)
       out["downsample_error"][e.name] = {{"bias", e.bias_error}, {"scale", e.scale_error}};
     for (const auto& state : rig.states)
@@ -214,6 +141,38 @@ void run_build(const BuildOptions& o) {
                                                               rig.states.size() == 1 ? "" : "s"),
                              rig.width, rig.height, rig.radius, rig.downsample_factor);
   }
+}
+
+void run_build(const BuildOptions& o) {
+  check_output(o.out, o.output.policy());
+  const int total = 2 + 2 * int(o.parsed_expressions.size()) + 1 + !o.albedo_lut.empty() + !o.beta.empty() +
+                    int(o.parsed_states.size());
+  Progress progress("building rig " + o.out, total);
+  check_not_swapped(o.melanin, o.neutral, "rig build");
+  rig::RigFolderOptions options;
+  if (!o.albedo_lut.empty()) {
+    check_image_kind(o.albedo_lut, {"albedo_lut"}, "rig build --albedo-lut");
+    options.albedo_lut = read_albedo_lut(o.albedo_lut);  // the rig knows no spectral axes: read here
+    options.albedo_lut_path = o.albedo_lut;
+  }
+  options.neutral = o.neutral, options.melanin = o.melanin;
+  options.expressions = o.parsed_expressions;
+  options.build.radius = o.radius;
+  options.build.downsample_factor = o.factor;
+  options.build.gains = o.parsed_gains;
+  options.build.angles = o.parsed_angles;
+  options.build.sigma_floor = o.sigma_floor;
+  options.build.subject = o.subject;
+  options.build.blending = o.blending == "additive" ? rig::Blending::kAdditive : rig::Blending::kNormalised;
+  options.beta = o.beta;
+  options.states = o.parsed_states;
+  options.out = o.out;
+  options.overwrite = o.output.overwrite;
+  options.progress = &progress;
+  options.note = [](const std::string& note) { std::fprintf(stderr, "perfuse: note: %s\n", note.c_str()); };
+  const rig::RigFolder folder = rig::build_rig_folder(options);
+  progress.finish();
+  print_build(o, folder);
 }
 
 // ---- info, validate ------------------------------------------------------------------------------
@@ -305,7 +264,8 @@ void check_eval_usage(EvalOptions& o) {
   }
 }
 
-void run_eval(const EvalOptions& o) {
+// The rig with --gain and --neutral applied.
+rig::Rig evaluated_rig(const EvalOptions& o) {
   rig::Rig rig = rig::read_rig(o.rig);
   for (const auto& [name, gain] : o.parsed_gains) {
     const int index = rig.find_expression(name);
@@ -316,10 +276,19 @@ void run_eval(const EvalOptions& o) {
   }
   if (!o.neutral.empty())
     rig = rig::transferred_rig(rig, read_checked_quantity(o.neutral, "haemoglobin", "rig eval --neutral"));
+  return rig;
+}
 
-  // Every frame's weights first: bad input fails before anything is written.
+// Every frame's weights and output, first: bad input fails before anything is written.
+struct EvalFrames {
   std::vector<FrameOutputs> frames;
   std::vector<rig::Weights> weights;
+};
+
+EvalFrames eval_frames(const EvalOptions& o, const rig::Rig& rig) {
+  EvalFrames planned;
+  std::vector<FrameOutputs>& frames = planned.frames;
+  std::vector<rig::Weights>& weights = planned.weights;
   auto validate = [&](const rig::Weights& w) {
     for (const auto& [name, value] : w.expressions) {
       if (rig.find_expression(name) < 0) {
@@ -356,7 +325,11 @@ void run_eval(const EvalOptions& o) {
     weights.push_back(validate(rig::blend_weights(o.parsed_weights, o.clamp_negative, rig.blending)));
     frames.push_back({0, {o.out}});
   }
-  // States: the same intensities in every frame; a name the rig lacks fails before anything is written.
+  return planned;
+}
+
+// States: the same intensities in every frame; a name the rig lacks fails before anything is written.
+void check_eval_states(const EvalOptions& o, const rig::Rig& rig) {
   std::vector<std::string> state_names;
   for (const auto& state : rig.states)
     state_names.push_back(state.name);
@@ -370,6 +343,14 @@ void run_eval(const EvalOptions& o) {
                                                   : fmt::format("{}", fmt::join(state_names, ", "))));
     }
   }
+}
+
+void run_eval(const EvalOptions& o) {
+  const rig::Rig rig = evaluated_rig(o);
+  EvalFrames planned = eval_frames(o, rig);
+  std::vector<FrameOutputs>& frames = planned.frames;
+  std::vector<rig::Weights>& weights = planned.weights;
+  check_eval_states(o, rig);
   for (auto& w : weights)
     w.states = o.parsed_states;
   // --skip-existing: frames whose output is already there are left as they are (reruns, farm retries).
@@ -408,10 +389,8 @@ void run_eval(const EvalOptions& o) {
   report.throw_if_failed();
 }
 
-Run add_rig(CLI::App& app) {
-  CLI::App* verb = app.add_subcommand("rig", "Appearance rigs: build, inspect, validate, evaluate");
-  verb->require_subcommand(1);
-
+// `rig build`: its options.
+Run add_rig_build(CLI::App* verb) {
   auto build = std::make_shared<BuildOptions>();
   CLI::App* b = verb->add_subcommand("build", "Build a rig from neutral and expression haemoglobin maps");
   b->add_option("--neutral", build->neutral, "Neutral haemoglobin map")->required();
@@ -444,16 +423,34 @@ Run add_rig(CLI::App& app) {
   b->add_flag("--json", build->json, "Machine-readable output");
 
   b->callback([build] { check_build_usage(*build); });
+  return [b, build] {
+    if (b->parsed()) run_build(*build);
+  };
+}
 
+// `rig info`.
+Run add_rig_info(CLI::App* verb) {
   auto info = std::make_shared<InfoOptions>();
   CLI::App* i = verb->add_subcommand("info", "What a rig holds");
   i->add_option("rig", info->rig, "Rig folder")->required();
   i->add_flag("--json", info->json, "Machine-readable output (the validated rig.json)");
+  return [i, info] {
+    if (i->parsed()) run_info(*info);
+  };
+}
 
+// `rig validate`.
+Run add_rig_validate(CLI::App* verb) {
   auto validate = std::make_shared<InfoOptions>();
   CLI::App* v = verb->add_subcommand("validate", "Check a rig; names the first problem");
   v->add_option("rig", validate->rig, "Rig folder")->required();
+  return [v, validate] {
+    if (v->parsed()) run_validate(*validate);
+  };
+}
 
+// `rig eval`: its options.
+Run add_rig_eval(CLI::App* verb) {
   auto eval = std::make_shared<EvalOptions>();
   CLI::App* e = verb->add_subcommand("eval", "Haemoglobin for weights, a wheel position or a weights curve");
   e->add_option("rig", eval->rig, "Rig folder")->required();
@@ -477,12 +474,20 @@ Run add_rig(CLI::App& app) {
       ->required();
   add_output_flags(e, eval->existing, true);
   e->callback([eval] { check_eval_usage(*eval); });
-
-  return [=] {
-    if (b->parsed()) run_build(*build);
-    if (i->parsed()) run_info(*info);
-    if (v->parsed()) run_validate(*validate);
+  return [e, eval] {
     if (e->parsed()) run_eval(*eval);
+  };
+}
+
+Run add_rig(CLI::App& app) {
+  CLI::App* verb = app.add_subcommand("rig", "Appearance rigs: build, inspect, validate, evaluate");
+  verb->require_subcommand(1);
+
+  const std::vector<Run> runs = {add_rig_build(verb), add_rig_info(verb), add_rig_validate(verb),
+                                 add_rig_eval(verb)};
+  return [runs] {
+    for (const Run& run : runs)
+      run();
   };
 }
 

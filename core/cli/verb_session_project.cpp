@@ -1,17 +1,16 @@
 // perfuse session project SESSION --frames 1-150 --out-dir D …: every camera into UV space, one EXR
-// per frame (D/frame_NNNN.exr, atomically; --skip-existing keeps what is there).
+// per frame (D/frame_NNNN.exr, atomically; --skip-existing keeps what is there): parsed into
+// capture::project_session (perfuse/capture/project_session.h), which does the work.
 // The verb family's overview: verb_session.cpp.
 #include <cstdio>
 #include <iostream>
-#include <optional>
+#include <string>
+#include <tuple>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "checked_inputs.h"
-#include "perfuse/capture/session_projection.h"
-#include "perfuse/capture/skin_inversion.h"
-#include "perfuse/image/io.h"
+#include "perfuse/capture/project_session.h"
 #include "session_verbs.h"
 
 namespace perfuse::cli {
@@ -23,105 +22,50 @@ using namespace perfuse::capture;
 
 void run_project(const SessionOptions& options) {
   const Session session = read_session(options.session);
-  const std::set<int> wanted = parse_frames(options.frames, session);
-  std::vector<const SessionFrame*> frames;
-  std::vector<int> missing;
-  for (int id : wanted) {
-    const SessionFrame* frame = session.find_frame(id);
-    frame ? frames.push_back(frame) : missing.push_back(id);
-  }
-  if (!missing.empty()) {
-    std::string list;
-    for (std::size_t i = 0; i < missing.size() && i < 20; ++i)
-      list += (i ? ", " : "") + std::to_string(missing[i]);
-    if (missing.size() > 20) list += fmt::format(", … ({} in all)", missing.size());
-    if (!options.allow_missing_frames) {
-      throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("{}: frames not in the session: {} (--allow-missing-frames skips them)",
-                              session.manifest.string(), list));
-    }
-    std::fprintf(stderr, "perfuse: warning: skipping frames not in the session: %s\n", list.c_str());
-  }
-  const fs::path out_dir(options.out_dir);
-  if (!fs::is_directory(out_dir)) fs::create_directories(out_dir);
-  ProjectionOptions projection;
-  projection.width = session.uv_width, projection.height = session.uv_height;
+  ProjectSessionOptions run;
+  run.frames = parse_frames(options.frames, session);
+  run.allow_missing_frames = options.allow_missing_frames;
+  run.out_dir = options.out_dir;
+  SessionProjectionOptions& projection = run.projection;
   if (!options.uv_size.empty())
-    std::tie(projection.width, projection.height) = parse_size(options.uv_size, "--uv-size");
-  projection.max_views = options.views;
-  projection.weight_power = options.power;
+    std::tie(projection.projection.width, projection.projection.height) =
+        parse_size(options.uv_size, "--uv-size");
+  else
+    projection.projection.width = projection.projection.height = 0;  // the session's
+  projection.projection.max_views = options.views;
+  projection.projection.weight_power = options.power;
+  projection.allow_missing_views = options.allow_missing_views;
+  projection.uv = options.uv;
+  projection.facing_camera = options.facing_camera;
+  run.lookup_table = options.lut;
+  run.invert = !options.no_inversion;
+  run.resolve_folds = !options.no_fold_continuity;
+  run.output = options.output.policy();
+  run.warn = [](const std::string& warning) {
+    std::fprintf(stderr, "perfuse: warning: %s\n", warning.c_str());
+  };
+  // One line per frame on stdout (stderr with --json), a failed frame's error on stderr.
   std::FILE* progress = options.json ? stderr : stdout;
-  nlohmann::ordered_json report = nlohmann::ordered_json::array();
-  ProjectionCache cache;  // frames sharing their UV layout reuse one raster
-  SessionProjectionOptions session_projection;
-  session_projection.projection = projection;
-  session_projection.allow_missing_views = options.allow_missing_views;
-  session_projection.uv = options.uv;
-  session_projection.facing_camera = options.facing_camera;
-  // The per-texel chromophore inversion (docs/science.md §3) of the projected colour, when there is a skin
-  // LUT: haemoglobin, melanin, confidence, and the inversion's shading as the irradiance.
-  ProjectedFrameStep invert;
-  std::optional<SkinInverse> inverse;
-  const fs::path lut = !options.lut.empty()   ? fs::path(options.lut)
-                       : session.lookup_table ? *session.lookup_table
-                                              : fs::path();
-  if (!options.no_inversion && !lut.empty()) {
-    if (!fs::exists(lut)) {
-      throw Error(ErrorCode::kFileNotFound,
-                  fmt::format("{}: no such lookup table ({})", lut.string(),
-                              options.lut.empty() ? "the manifest's lookup_table" : "--lut"));
-    }
-    check_image_kind(lut.string(), {"skin_table"},
-                     options.lut.empty() ? "the manifest's lookup_table" : "session project --lut");
-    NormalisedSkinTable table(image::read_map(lut), Normalisation::kSpherical, lut.string());
-    inverse.emplace(std::move(table), InverseOptions{});
-    invert = [&](const ProjectedFrame& projected) {
-      InversionOptions inversion;
-      inversion.resolve_folds = !options.no_fold_continuity;
-      InversionMaps maps =
-          invert_photo(projected.colour, *inverse, nullptr, inversion, "the projected frame");
-      maps.shading.set_channel_name(0, "irradiance");
-      image::Map confidence = maps.confidence.select_channels({"confidence"});
-      return std::vector<image::Map>{std::move(maps.haemoglobin), std::move(maps.melanin),
-                                     std::move(maps.shading), std::move(confidence)};
-    };
-  }
-  std::vector<FrameOutputs> outputs;
-  for (const SessionFrame* frame : frames)
-    outputs.push_back({frame->id, {out_dir / fmt::format("frame_{:04d}.exr", frame->id)}});
-  const std::vector<FrameAction> plan = plan_frames(outputs, options.output.policy());
-  std::vector<ProjectionStats> stats(frames.size());
-  const SequenceReport sequence = run_frames(
-      outputs, plan,
-      [&](std::size_t f) {
-        const SessionFrame* frame = frames[f];
-        stats[f] = project_session_frame(session, *frame, session_projection, invert,
-                                         outputs[f].outputs.front(), &cache);
-        for (std::size_t c = 0; c < stats[f].camera_texels.size(); ++c) {
-          if (stats[f].camera_texels[c] == 0 && frame->images.count(session.cameras[c].name)) {
-            std::fprintf(stderr, "perfuse: warning: frame %d: camera %s sees no texel of the mesh\n",
-                         frame->id, session.cameras[c].name.c_str());
-          }
-        }
-      },
-      [&](const FrameResult& result, std::size_t done, std::size_t total) {
-        if (result.status == FrameStatus::kFailed)
-          std::fprintf(stderr, "perfuse: error: frame %d: %s\n", result.frame, result.message.c_str());
-        std::fprintf(progress, "progress: %zu/%zu frame %d %s %.3f s\n", done, total, result.frame,
-                     frame_status_name(result.status), result.seconds);
-        std::fflush(progress);
-        const ProjectionStats& s = stats[done - 1];
-        report.push_back({{"frame", result.frame},
-                          {"status", frame_status_name(result.status)},
-                          {"file", outputs[done - 1].outputs.front().string()},
-                          {"seconds", result.seconds},
-                          {"texels", s.texels},
-                          {"texels_seen", s.texels_seen},
-                          {"rays", s.rays},
-                          {"message", result.message}});
+  const ProjectSessionResult result = project_session(
+      session, run, [&](const ProjectedSessionFrame& frame, std::size_t done, std::size_t total) {
+        frame_printer(progress)(
+            {frame.frame, frame.status, frame.message, ErrorCode::kInvalidArgument, frame.seconds}, done,
+            total);
       });
-  if (options.json) std::cout << nlohmann::ordered_json{{"frames", report}}.dump(2) << "\n";
-  sequence.throw_if_failed();
+  if (options.json) {
+    nlohmann::ordered_json report = nlohmann::ordered_json::array();
+    for (const ProjectedSessionFrame& frame : result.frames)
+      report.push_back({{"frame", frame.frame},
+                        {"status", frame_status_name(frame.status)},
+                        {"file", frame.file.string()},
+                        {"seconds", frame.seconds},
+                        {"texels", frame.stats.texels},
+                        {"texels_seen", frame.stats.texels_seen},
+                        {"rays", frame.stats.rays},
+                        {"message", frame.message}});
+    std::cout << nlohmann::ordered_json{{"frames", report}}.dump(2) << "\n";
+  }
+  result.report.throw_if_failed();
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // perfuse session track IN_DIR [--frames 1-150] --out-dir D [--channel G]: DIS optical flow between
 // consecutive frame_NNNN.exr, composed to the first frame, written as D/tracked_NNNN.exr.
 // The verb family's overview: verb_session.cpp.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -18,8 +19,8 @@ namespace {
 namespace fs = std::filesystem;
 using namespace perfuse::capture;
 
-void run_track(const SessionOptions& options) {
-  const fs::path in_dir(options.session);
+// The frame ids to track: --frames, or every frame_NNNN.exr in the folder.
+std::set<int> tracked_frame_ids(const SessionOptions& options, const fs::path& in_dir) {
   std::set<int> wanted;
   if (options.frames.empty()) {
     for (const auto& entry : fs::directory_iterator(in_dir)) {
@@ -35,6 +36,50 @@ void run_track(const SessionOptions& options) {
     throw Error(ErrorCode::kFileNotFound,
                 fmt::format("{}: no frame_NNNN.exr (the output of session project)", in_dir.string()));
   }
+  return wanted;
+}
+
+// The flow from the first frame to this one, composed frame to frame; `previous` becomes this frame's
+// tracked channels.
+image::Map composed_flow(const image::Map& frame, const FlowOptions& flow_options, image::Map& previous,
+                         const image::Map& accumulated) {
+  image::Map result;
+  if (flow_options.channel.empty()) {
+    // Track the colour channels (R, G, B where present), not the geometry or bookkeeping ones.
+    image::Map colour =
+        frame.find_channel("R") >= 0 && frame.find_channel("G") >= 0 && frame.find_channel("B") >= 0
+            ? frame.select_channels({"R", "G", "B"})
+            : frame;
+    result = previous.empty() ? image::Map(frame.width(), frame.height(), {"flow_x", "flow_y"}, 0.0f)
+                              : compose_flow(accumulated, optical_flow(previous, colour, flow_options));
+    previous = std::move(colour);
+  } else {
+    result = previous.empty() ? image::Map(frame.width(), frame.height(), {"flow_x", "flow_y"}, 0.0f)
+                              : compose_flow(accumulated, optical_flow(previous, frame, flow_options));
+    previous = frame;
+  }
+  return result;
+}
+
+// Every channel warped onto the first frame's texels, plus flow_x, flow_y.
+void write_tracked(const image::Map& frame, const image::Map& accumulated, int first,
+                   const fs::path& target) {
+  image::Map warped = warp_by_flow(frame, accumulated);
+  std::vector<std::string> names = warped.channel_names();
+  names.push_back("flow_x"), names.push_back("flow_y");
+  image::Map out(frame.width(), frame.height(), names);
+  out.set_color_space(frame.color_space());
+  const std::size_t plane = out.pixel_count();
+  std::copy(warped.data(), warped.data() + plane * warped.channels(), out.data());
+  std::copy(accumulated.data(), accumulated.data() + 2 * plane, out.data() + plane * warped.channels());
+  out.metadata() = frame.metadata();
+  out.metadata()["perfuse:TrackedTo"] = image::MetadataValue::from_int(first);
+  image::write_map(out, target);
+}
+
+void run_track(const SessionOptions& options) {
+  const fs::path in_dir(options.session);
+  const std::set<int> wanted = tracked_frame_ids(options, in_dir);
   const fs::path out_dir(options.out_dir);
   if (!fs::is_directory(out_dir)) fs::create_directories(out_dir);
   // Tracking composes the flow frame to frame, so every frame is read; the policy decides what is written.
@@ -54,42 +99,13 @@ void run_track(const SessionOptions& options) {
                   fmt::format("{}: no such file (tracking needs every frame of the range, in order)",
                               source.string()));
     }
-    image::Map frame = image::read_map(source);
-    if (flow_options.channel.empty()) {
-      // Track the colour channels (R, G, B where present), not the geometry or bookkeeping ones.
-      image::Map colour =
-          frame.find_channel("R") >= 0 && frame.find_channel("G") >= 0 && frame.find_channel("B") >= 0
-              ? frame.select_channels({"R", "G", "B"})
-              : frame;
-      accumulated = previous.empty()
-                        ? image::Map(frame.width(), frame.height(), {"flow_x", "flow_y"}, 0.0f)
-                        : compose_flow(accumulated, optical_flow(previous, colour, flow_options));
-      previous = std::move(colour);
-    } else {
-      accumulated = previous.empty() ? image::Map(frame.width(), frame.height(), {"flow_x", "flow_y"}, 0.0f)
-                                     : compose_flow(accumulated, optical_flow(previous, frame, flow_options));
-      previous = frame;
-    }
-    const fs::path target = outputs[done].outputs.front();
-    std::string status = "written";
-    if (plan[done] == FrameAction::kSkip) {
-      status = "skipped";
-    } else {
-      image::Map warped = warp_by_flow(frame, accumulated);
-      std::vector<std::string> names = warped.channel_names();
-      names.push_back("flow_x"), names.push_back("flow_y");
-      image::Map out(frame.width(), frame.height(), names);
-      out.set_color_space(frame.color_space());
-      const std::size_t plane = out.pixel_count();
-      std::copy(warped.data(), warped.data() + plane * warped.channels(), out.data());
-      std::copy(accumulated.data(), accumulated.data() + 2 * plane, out.data() + plane * warped.channels());
-      out.metadata() = frame.metadata();
-      out.metadata()["perfuse:TrackedTo"] = image::MetadataValue::from_int(*wanted.begin());
-      image::write_map(out, target);
-    }
+    const image::Map frame = image::read_map(source);
+    accumulated = composed_flow(frame, flow_options, previous, accumulated);
+    const bool skip = plan[done] == FrameAction::kSkip;
+    if (!skip) write_tracked(frame, accumulated, *wanted.begin(), outputs[done].outputs.front());
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    std::fprintf(stdout, "progress: %zu/%zu frame %d %s %.3f s\n", ++done, wanted.size(), id, status.c_str(),
-                 seconds);
+    std::fprintf(stdout, "progress: %zu/%zu frame %d %s %.3f s\n", ++done, wanted.size(), id,
+                 skip ? "skipped" : "written", seconds);
     std::fflush(stdout);
   }
 }

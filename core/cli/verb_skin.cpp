@@ -209,7 +209,8 @@ struct SkinFitCliOptions {
   OutputFlags output;
 };
 
-void run_skin_fit(const SkinFitCliOptions& cli) {
+// The fit's options from the verb's (usage errors name the option).
+spectral::SkinFitOptions skin_fit_options(const SkinFitCliOptions& cli) {
   spectral::SkinFitOptions options;
   options.model = spectral::parse_skin_model(cli.model);
   options.grid = spectral::WavelengthGrid::parse(cli.wavelengths, "--wavelengths");
@@ -231,25 +232,12 @@ void run_skin_fit(const SkinFitCliOptions& cli) {
   }
   options.monte_carlo.photons = cli.photons;
   options.monte_carlo.seed = cli.seed;
-  const spectral::SkinParameters start = spectral::skin_parameters_from(cli.params, "--params");
-  std::vector<std::filesystem::path> outputs = {cli.out};
-  if (!cli.plot_dir.empty()) outputs.push_back(std::filesystem::path(cli.plot_dir) / "fit_spectra.png");
-  if (!cli.plot_dir.empty()) std::filesystem::create_directories(cli.plot_dir);
-  check_outputs(outputs, cli.output.policy());
-  perfuse::check_writable_target(cli.out);
-  const spectral::SpectralTable measured = spectral::read_measured_spectra(cli.spectra);
-  // A bar for the white Monte Carlo runs (the long part) of a fit without --free; an outer fit repeats
-  // them an unknown number of times, so it gets none.
-  const std::int64_t runs = options.model == spectral::SkinModel::kMonteCarlo
-                                ? spectral::monte_carlo_chunks(cli.photons) * options.grid.size()
-                                : 0;
-  Progress progress("fitting skin spectra (white Monte Carlo)", std::max<std::int64_t>(runs, 1),
-                    options.model == spectral::SkinModel::kMonteCarlo && options.free.empty());
-  if (options.model == spectral::SkinModel::kMonteCarlo && options.free.empty())
-    options.monte_carlo.progress = &progress;
-  const spectral::SkinFitResult fit = spectral::fit_skin_spectra(measured, start, options);
-  progress.finish();
+  return options;
+}
 
+// The output JSON: what was fitted how, the summary and one entry per spectrum.
+nlohmann::ordered_json skin_fit_json(const SkinFitCliOptions& cli, const spectral::SkinFitOptions& options,
+                                     const spectral::SkinFitResult& fit) {
   nlohmann::ordered_json out;
   out["source"] = cli.spectra;
   out["model"] = cli.model;
@@ -287,16 +275,12 @@ void run_skin_fit(const SkinFitCliOptions& cli) {
                                                                     : nlohmann::ordered_json()}});
   }
   out["spectra"] = spectra;
-  const std::string text = out.dump(2) + "\n";
-  write_text_atomically(cli.out, text);
-  if (!cli.plot_dir.empty()) {
-    std::filesystem::create_directories(cli.plot_dir);
-    write_fit_plot(fit, (std::filesystem::path(cli.plot_dir) / "fit_spectra.png").string());
-  }
-  if (cli.json) {
-    std::cout << text;
-    return;
-  }
+  return out;
+}
+
+// The fit as text: a header, one CSV row per spectrum, the RMS summary.
+void print_skin_fit(const SkinFitCliOptions& cli, const spectral::SkinFitOptions& options,
+                    const spectral::SkinFitResult& fit) {
   std::cout << fmt::format("# {} fit of {} spectra from {} over {} nm (gain {})\n", cli.model,
                            fit.spectra.size(), cli.spectra, options.grid.to_string(),
                            cli.gain_range == "free" ? "free, removed" : "within " + cli.gain_range);
@@ -312,11 +296,44 @@ void run_skin_fit(const SkinFitCliOptions& cli) {
                            fit.median_rms, fit.p90_rms, fit.mean_rms, fit.max_rms);
 }
 
-Run add_skin(CLI::App& app) {
+void run_skin_fit(const SkinFitCliOptions& cli) {
+  spectral::SkinFitOptions options = skin_fit_options(cli);
+  const spectral::SkinParameters start = spectral::skin_parameters_from(cli.params, "--params");
+  std::vector<std::filesystem::path> outputs = {cli.out};
+  if (!cli.plot_dir.empty()) outputs.push_back(std::filesystem::path(cli.plot_dir) / "fit_spectra.png");
+  if (!cli.plot_dir.empty()) std::filesystem::create_directories(cli.plot_dir);
+  check_outputs(outputs, cli.output.policy());
+  perfuse::check_writable_target(cli.out);
+  const spectral::SpectralTable measured = spectral::read_measured_spectra(cli.spectra);
+  // A bar for the white Monte Carlo runs (the long part) of a fit without --free; an outer fit repeats
+  // them an unknown number of times, so it gets none.
+  const std::int64_t runs = options.model == spectral::SkinModel::kMonteCarlo
+                                ? spectral::monte_carlo_chunks(cli.photons) * options.grid.size()
+                                : 0;
+  Progress progress("fitting skin spectra (white Monte Carlo)", std::max<std::int64_t>(runs, 1),
+                    options.model == spectral::SkinModel::kMonteCarlo && options.free.empty());
+  if (options.model == spectral::SkinModel::kMonteCarlo && options.free.empty())
+    options.monte_carlo.progress = &progress;
+  const spectral::SkinFitResult fit = spectral::fit_skin_spectra(measured, start, options);
+  progress.finish();
+
+  const nlohmann::ordered_json out = skin_fit_json(cli, options, fit);
+  const std::string text = out.dump(2) + "\n";
+  write_text_atomically(cli.out, text);
+  if (!cli.plot_dir.empty()) {
+    std::filesystem::create_directories(cli.plot_dir);
+    write_fit_plot(fit, (std::filesystem::path(cli.plot_dir) / "fit_spectra.png").string());
+  }
+  if (cli.json) {
+    std::cout << text;
+    return;
+  }
+  print_skin_fit(cli, options, fit);
+}
+
+// `skin spectrum`: its options.
+Run add_skin_spectrum(CLI::App* verb) {
   auto options = std::make_shared<SkinSpectrumOptions>();
-  auto fit = std::make_shared<SkinFitCliOptions>();
-  CLI::App* verb = app.add_subcommand("skin", "The spectral skin model (docs/science.md §1)");
-  verb->require_subcommand(1);
   CLI::App* spectrum = verb->add_subcommand("spectrum", "Diffuse reflectance of skin (specular excluded)");
   spectrum->add_option("--model", options->model, "km (Kubelka-Munk) or mc (Monte Carlo)")
       ->capture_default_str();
@@ -342,7 +359,14 @@ Run add_skin(CLI::App& app) {
   spectrum->add_flag("--json", options->json, "Machine-readable output: wavelength_nm and reflectance lists");
   spectrum->add_option("--plot", options->plot, "Also draw the spectrum into this PNG");
   add_output_flags(spectrum, options->output);
+  return [spectrum, options] {
+    if (spectrum->parsed()) run_skin_spectrum(*options);
+  };
+}
 
+// `skin fit`: its options.
+Run add_skin_fit(CLI::App* verb) {
+  auto fit = std::make_shared<SkinFitCliOptions>();
   CLI::App* fit_command = verb->add_subcommand(
       "fit", "Fit the model to measured skin spectra (melanin, haemoglobin per spectrum)");
   fit_command
@@ -370,9 +394,19 @@ Run add_skin(CLI::App& app) {
       ->capture_default_str();
   fit_command->add_flag("--json", fit->json, "Print the output JSON on stdout");
   add_output_flags(fit_command, fit->output);
-  return [options, fit, spectrum, fit_command] {
-    if (spectrum->parsed()) run_skin_spectrum(*options);
+  return [fit_command, fit] {
     if (fit_command->parsed()) run_skin_fit(*fit);
+  };
+}
+
+Run add_skin(CLI::App& app) {
+  CLI::App* verb = app.add_subcommand("skin", "The spectral skin model (docs/science.md §1)");
+  verb->require_subcommand(1);
+
+  const std::vector<Run> runs = {add_skin_spectrum(verb), add_skin_fit(verb)};
+  return [runs] {
+    for (const Run& run : runs)
+      run();
   };
 }
 

@@ -6,4 +6,5 @@ perfuse_add_gtest(geometry_test
   geometry_image_test.cpp
   limit_surface_test.cpp
   divergence_fit_test.cpp
+  texel_divergence_test.cpp
   ict_face_test.cpp)

@@ -11,8 +11,10 @@ target_sources(perfuse_capture PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/normalised_skin_table.cpp
   ${CMAKE_CURRENT_LIST_DIR}/skin_inverse.cpp
   ${CMAKE_CURRENT_LIST_DIR}/invert_photo.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/invert_sequence.cpp
   ${CMAKE_CURRENT_LIST_DIR}/inversion_outputs.cpp
   ${CMAKE_CURRENT_LIST_DIR}/fold_resolution.cpp
   ${CMAKE_CURRENT_LIST_DIR}/inversion_plots.cpp
   ${CMAKE_CURRENT_LIST_DIR}/inversion_evaluation.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/inversion_study.cpp
   ${CMAKE_CURRENT_LIST_DIR}/fold_survey.cpp)

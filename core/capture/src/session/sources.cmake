@@ -11,6 +11,7 @@ target_sources(perfuse_capture PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/manifest_json.cpp
   ${CMAKE_CURRENT_LIST_DIR}/session_manifest.cpp
   ${CMAKE_CURRENT_LIST_DIR}/recorded_take.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/project_session.cpp
   ${CMAKE_CURRENT_LIST_DIR}/session_projection.cpp
   ${CMAKE_CURRENT_LIST_DIR}/session_simulation.cpp
   ${CMAKE_CURRENT_LIST_DIR}/take_session.cpp
