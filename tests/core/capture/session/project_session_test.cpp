@@ -35,7 +35,7 @@ Session small_session(const fs::path& folder) {
 TEST(ProjectSession, EveryFrameAsProjectSessionFrameWritesIt) {
   testing::ScratchFolder scratch;
   const Session session = small_session(scratch / "session");
-  ProjectSessionOptions options;
+  ProjectSessionOptions options;  // the session's UV size (32²)
   options.out_dir = scratch / "out";
   std::vector<std::size_t> done;
   const ProjectSessionResult result =
@@ -56,7 +56,7 @@ TEST(ProjectSession, EveryFrameAsProjectSessionFrameWritesIt) {
     const fs::path single = scratch / ("single_" + std::to_string(frame.frame) + ".exr");
     const ProjectionStats stats = project_session_frame(session, session.frames[f], one, {}, single);
     EXPECT_EQ(stats.texels_seen, frame.stats.texels_seen);
-    EXPECT_EQ(bytes(frame.file), bytes(single)) << frame.file;
+    EXPECT_TRUE(bytes(frame.file) == bytes(single)) << frame.file << " differs from " << single;
   }
   result.report.throw_if_failed();
 }

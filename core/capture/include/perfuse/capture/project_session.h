@@ -25,10 +25,11 @@
 namespace perfuse::capture {
 
 struct ProjectSessionOptions {
+  ProjectSessionOptions() { projection.projection.width = projection.projection.height = 0; }
   std::set<int> frames;               // frame ids; empty: every frame of the session
   bool allow_missing_frames = false;  // skip ids the session lacks (with a warning) instead of failing
   std::filesystem::path out_dir;      // made when missing
-  // The projection; projection.width, projection.height 0: the session's UV size.
+  // The projection; projection.width, projection.height 0 (the default here): the session's UV size.
   SessionProjectionOptions projection;
   // The skin LUT of the per-texel inversion; empty: the manifest's lookup_table (none: colour only).
   std::filesystem::path lookup_table;
