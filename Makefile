@@ -10,9 +10,10 @@ CMAKE_FLAGS ?=
 
 SANITIZE_BUILD ?= build-sanitize
 FUZZ_SECONDS ?= 600
-# Reports abort with a stack; leaks are checked at exit; only third-party leaks are suppressed.
+# Reports abort with a stack; leaks are checked at exit; only third-party code is suppressed
+# (tests/sanitizers/*.supp, each line with its reason).
 SANITIZER_ENV = ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1 \
-                UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+                UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:suppressions=$(CURDIR)/tests/sanitizers/ubsan.supp \
                 LSAN_OPTIONS=suppressions=$(CURDIR)/tests/sanitizers/lsan.supp:print_suppressions=0
 
 .PHONY: all deps configure build demo test bench format clean sanitize-build sanitize fuzz

@@ -123,7 +123,9 @@ target_compile_options(perfuse PRIVATE -Wall -Wextra)
 # The host runtime. The same sources as perfuse_core's runtime part, compiled again with header-only fmt,
 # linked with tinyexr (compiled in, core/src/image/io_exr.cpp), a static zlib, a static libstdc++ and
 # libgcc; only perfuse_* symbols exported (c_api/perfuse_runtime.map). tests/core/runtime checks its
-# NEEDED list and its exports.
+# NEEDED list and its exports. -z nodelete: dlclose leaves it loaded, as no host unloads it (ctypes never
+# does); unloading a library with its own libstdc++ would drop that libstdc++'s 72 704-byte exception
+# pool, malloc'ed when it loads, on every load and close (LeakSanitizer's report in the HostRuntime tests).
 find_path(PERFUSE_TINYEXR_INCLUDE_DIR tinyexr.h)
 find_library(PERFUSE_ZLIB_STATIC NAMES libz.a)
 if(NOT PERFUSE_TINYEXR_INCLUDE_DIR OR NOT PERFUSE_ZLIB_STATIC)
@@ -144,7 +146,7 @@ target_compile_definitions(perfuse_runtime PRIVATE PERFUSE_HOST_RUNTIME=1)
 target_link_libraries(perfuse_runtime PRIVATE fmt::fmt-header-only nlohmann_json::nlohmann_json
                                               ${PERFUSE_ZLIB_STATIC} Threads::Threads)
 target_link_options(perfuse_runtime PRIVATE -static-libstdc++ -static-libgcc -Wl,--no-undefined
-                    -Wl,--exclude-libs,ALL -Wl,--as-needed
+                    -Wl,--exclude-libs,ALL -Wl,--as-needed -Wl,-z,nodelete
                     -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/c_api/perfuse_runtime.map)
 target_compile_options(perfuse_runtime PRIVATE -Wall -Wextra)
 

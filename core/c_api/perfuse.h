@@ -241,9 +241,10 @@ typedef enum PerfuseFrameAction { PERFUSE_FRAME_WRITE = 0, PERFUSE_FRAME_SKIP = 
  *              whole; a frame with no outputs is WRITE.
  * Every output of a frame to write must go into a folder that exists (FILE_WRITE naming both otherwise).
  * overwrite_hint and skip_hint are how the refusal names the ways out: NULL for the CLI's "--overwrite",
- * and for no skip offered. */
+ * and for no skip offered. `existing` is a PerfuseExistingOutput passed as int, so that any other value a
+ * caller (ctypes, a host) sends is INVALID_ARGUMENT rather than an out-of-range enum. */
 PERFUSE_API PerfuseError perfuse_sequence_plan(const int* frames, int frame_count, const int* output_counts,
-                                               const char* const* outputs, PerfuseExistingOutput existing,
+                                               const char* const* outputs, int existing,
                                                const char* overwrite_hint, const char* skip_hint,
                                                int* out_actions);
 

@@ -77,8 +77,8 @@ PerfuseError perfuse_padded_frame(int frame, int digits, const char** out_text) 
 }
 
 PerfuseError perfuse_sequence_plan(const int* frames, int frame_count, const int* output_counts,
-                                   const char* const* outputs, PerfuseExistingOutput existing,
-                                   const char* overwrite_hint, const char* skip_hint, int* out_actions) {
+                                   const char* const* outputs, int existing, const char* overwrite_hint,
+                                   const char* skip_hint, int* out_actions) {
   return guarded([&] {
     require(frame_count >= 0, "frame_count must not be negative");
     require(frame_count == 0 || (frames != nullptr && output_counts != nullptr && out_actions != nullptr),
@@ -95,7 +95,9 @@ PerfuseError perfuse_sequence_plan(const int* frames, int frame_count, const int
         policy.existing = perfuse::ExistingOutput::kSkip;
         break;
       default:
-        throw Error(ErrorCode::kInvalidArgument, "existing is not a PerfuseExistingOutput");
+        throw Error(ErrorCode::kInvalidArgument,
+                    "existing is " + std::to_string(existing) +
+                        ", not a PerfuseExistingOutput (0 refuse, 1 overwrite, 2 skip)");
     }
     if (overwrite_hint) policy.overwrite_flag = overwrite_hint;
     policy.offers_skip = skip_hint != nullptr;

@@ -1,6 +1,7 @@
 # The modules' layering, enforced by the build (core/CMakeLists.txt) and checked here:
 # - layers_upward_include: a file compiled with the image module's include path includes a rig header;
-#   the build of that probe must fail for the reason "no such file" (an upward include does not compile);
+#   the build of that probe must fail for the reason "no such file" (an upward include does not compile;
+#   GCC says "perfuse/rig/rig.h: No such file or directory", clang "'perfuse/rig/rig.h' file not found");
 # - layers_downward_include: the control, rig's include path with rig's own and lower headers, compiles;
 # - module_layers: docs/architecture.md's "Layers" picture against the targets' declared dependencies
 #   (<build>/core/module_graph.txt, written from the targets), and no module's sources reach another
@@ -13,7 +14,8 @@ target_include_directories(layers_probe_downward PRIVATE $<TARGET_PROPERTY:perfu
 add_test(NAME layers_upward_include
          COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target layers_probe_upward)
 set_tests_properties(layers_upward_include PROPERTIES
-                     PASS_REGULAR_EXPRESSION "perfuse/rig/rig\\.h: No such file or directory" LABELS cpp)
+                     PASS_REGULAR_EXPRESSION "perfuse/rig/rig\\.h(: No such file or directory|' file not found)"
+                     LABELS cpp)
 add_test(NAME layers_downward_include
          COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target layers_probe_downward)
 set_tests_properties(layers_downward_include PROPERTIES LABELS cpp)

@@ -14,7 +14,12 @@ foreach(name ${PERFUSE_FUZZ_TARGETS})
   add_executable(${name}_fuzz ${name}_fuzz.cpp)
   target_link_libraries(${name}_fuzz PRIVATE perfuse::core perfuse::capture)
   target_include_directories(${name}_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_options(${name}_fuzz PRIVATE -fsanitize=fuzzer)
+  # -fsanitize=fuzzer makes clang put -lstdc++ (for libFuzzer) ahead of the shared ASan runtime on the
+  # link line, so libstdc++ would load first and the target would stop at start with "ASan runtime does
+  # not come first in initial library list". -nostdlib++ drops the driver's -lstdc++; the one linked
+  # here comes after the runtime (readelf -d: libclang_rt.asan first among NEEDED).
+  target_link_options(${name}_fuzz PRIVATE -fsanitize=fuzzer -nostdlib++)
+  target_link_libraries(${name}_fuzz PRIVATE stdc++)
   set_target_properties(${name}_fuzz PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz)
   add_dependencies(perfuse_fuzz_targets ${name}_fuzz)
   add_test(NAME fuzz_${name}

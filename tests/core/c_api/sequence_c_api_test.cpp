@@ -214,8 +214,7 @@ struct Batch {
     for (const fs::path& file : files)
       paths.push_back(file.string());
   }
-  PerfuseError plan(PerfuseExistingOutput existing, const char* overwrite, const char* skip,
-                    std::vector<int>* actions) {
+  PerfuseError plan(int existing, const char* overwrite, const char* skip, std::vector<int>* actions) {
     outputs.clear();
     for (const std::string& path : paths)
       outputs.push_back(path.c_str());
@@ -315,8 +314,12 @@ TEST(CApiSequence, PlansWrittenOutByHand) {
             (scratch / "H.0001.exr").string() +
                 " already exists (and 2 more outputs of this run): pass --overwrite to replace it");
   // Bad arguments: errors, not crashes.
-  EXPECT_EQ(batch.plan(static_cast<PerfuseExistingOutput>(7), nullptr, nullptr, &actions),
-            PERFUSE_ERROR_INVALID_ARGUMENT);
+  // `existing` is the C API's int: a value outside PerfuseExistingOutput is refused by name (an enum
+  // object holding 7 would itself be undefined behaviour, which the sanitizer build reports).
+  EXPECT_EQ(batch.plan(7, nullptr, nullptr, &actions), PERFUSE_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(std::string(perfuse_last_error_message()),
+            "existing is 7, not a PerfuseExistingOutput (0 refuse, 1 overwrite, 2 skip)");
+  EXPECT_EQ(batch.plan(-1, nullptr, nullptr, &actions), PERFUSE_ERROR_INVALID_ARGUMENT);
   const int frame = 1, negative = -1;
   int action = -1;
   EXPECT_EQ(

@@ -167,6 +167,18 @@ TEST(HostRuntime, LeavesOutOnlyTheColourFunctions) {
   EXPECT_STREQ(RT(rt, perfuse_version_string)(), PERFUSE_VERSION_STRING);
 }
 
+// The runtime is linked -z nodelete: dlclose leaves it mapped, so its own static libstdc++ (and the
+// exception pool that libstdc++ allocates at load) lives as long as the process, as in a host.
+TEST(HostRuntime, StaysLoadedAfterItsLastDlclose) {
+  {
+    Runtime rt;
+    ASSERT_TRUE(rt.loaded());
+  }
+  void* still_loaded = dlopen(PERFUSE_RUNTIME_LIBRARY, RTLD_NOW | RTLD_NOLOAD);
+  EXPECT_NE(still_loaded, nullptr) << PERFUSE_RUNTIME_LIBRARY << " was unloaded by dlclose";
+  if (still_loaded) dlclose(still_loaded);
+}
+
 TEST(HostRuntime, RigStatesEqualTheCoreBitForBit) {
   perfuse::testing::ScratchFolder scratch;
   const fs::path folder = small_rig(scratch.path(), true);
@@ -309,8 +321,12 @@ TEST(HostRuntime, RigEvaluationEqualsTheCoreBitForBit) {
       perfuse::geometry::divergence_haemoglobin(core_rig.neutral_haemoglobin, beta_map, divergence);
   expect_same_pixels(pixels_of(rt, geometric), expected_geometric);
   EXPECT_EQ(pixels_of(rt, geometric).values[17], core_rig.neutral_haemoglobin.data()[17]);
-  EXPECT_EQ(RT(rt, perfuse_geometric_haemoglobin)(neutral, beta, nullptr, &geometric),
+  // A failed call sets its output to NULL (perfuse.h), so it gets a variable of its own: passing
+  // &geometric again would lose the handle above (LeakSanitizer found that here).
+  PerfuseMap refused = geometric;
+  EXPECT_EQ(RT(rt, perfuse_geometric_haemoglobin)(neutral, beta, nullptr, &refused),
             PERFUSE_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(refused, nullptr);
   for (PerfuseMap m : {neutral, beta, divergence_handle, geometric})
     RT(rt, perfuse_map_release)(m);
   RT(rt, perfuse_rig_release)(rig);
