@@ -54,8 +54,11 @@ struct LimitSurface::Impl {
       primvar.Interpolate(level, src, dst);
       src = dst;
     }
+    // The local points' stencils are double, as the patches (SetPatchPrecision<double>): through
+    // their own table, not PatchTable::ComputeLocalPointValues, which reads them as float (UBSan's vptr
+    // check found that: a StencilTableReal<double> called as StencilTableReal<float>).
     if (patches->GetNumLocalPoints() > 0)
-      patches->ComputeLocalPointValues(points.data(), points.data() + total);
+      patches->GetLocalPointStencilTable<double>()->UpdateValues(points.data(), points.data() + total);
   }
 };
 

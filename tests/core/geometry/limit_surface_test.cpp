@@ -117,6 +117,25 @@ TEST(LimitSurface, CubeLimitIsInsideTheCageAndSymmetric) {
   EXPECT_NEAR(limit.evaluate(1, 0.5, 0.5).position[2], 3 * centre.position[2], 1e-12);
 }
 
+TEST(LimitSurface, CubeCornersAreTheCatmullClarkLimitPositions) {
+  // Every cube vertex has valence 3, so its patches are Gregory end caps built from local points. The
+  // limit position of a valence-n vertex v of a quad mesh (Halstead, Kass & DeRose 1993) is
+  //   (n² v + 4 Σ edge neighbours + Σ face-diagonal neighbours) / (n (n + 5)),
+  // for the corner (1, 1, 1) of this cube (9 + 4 − 1) / 24 = 1/2 on each axis; every corner likewise.
+  // (Regression: the local points were once computed from their double stencils read as float.)
+  const Mesh cage = cube();
+  LimitSurface limit(cage);
+  const double corner_uv[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  for (int f = 0; f < cage.face_count(); ++f) {
+    for (int corner = 0; corner < 4; ++corner) {
+      const Vec3& v = cage.positions[cage.vertex(f, corner)];
+      const auto p = limit.evaluate(f, corner_uv[corner][0], corner_uv[corner][1]);
+      for (int k = 0; k < 3; ++k)
+        EXPECT_NEAR(p.position[k], 0.5 * v[k], 1e-12) << "face " << f << " corner " << corner;
+    }
+  }
+}
+
 TEST(LimitSurface, BadArgumentsAreErrors) {
   LimitSurface limit(cube());
   EXPECT_THROW(limit.evaluate(6, 0.5, 0.5), perfuse::Error);
