@@ -17,13 +17,15 @@
 // there with --skip-existing (perfuse/base/sequence.h).
 //   perfuse session from-take TAKE --rig RIG --meshes PATTERN [--out-dir D] [--camera REC=RIG ...]
 //       [--dark REC=DARK.exr ...] [--frames RANGE] [--lut LUT.exr] [--calibration camera.json]
-//       [--uv-size N] [--overwrite] [--json]
+//       [--uv-size N] [--frames-in-flight N] [--chunk | --merge] [--overwrite] [--json]
 //
 // `from-take` makes a recorder take (session.json, raw TIFFs) into a session: every raw frame developed
 // (dark model, data numbers scaled, bilinear demosaicing) into images/RIG_CAMERA/NNNN.exr, the rig and
 // meshes copied in, a contact sheet, perfuse_session.json written last (take_session.h); one progress
 // line per frame group on stderr. A raw frame that cannot be developed is left out, listed, and makes
-// the exit code 1.
+// the exit code 1. Frames are developed --frames-in-flight at a time; over a farm, each task runs
+// `--chunk --frames RANGE` (no manifest: a chunk record under chunks/), then one `--merge` with the same
+// options writes the contact sheet and the manifest, the same bytes as one run (take_session.h).
 //
 // `project` writes one EXR per frame, D/frame_NNNN.exr, atomically; frames already there are kept with
 // --skip-existing (a farm task that is retried redoes only what is missing). It prints one line per frame,
@@ -111,6 +113,8 @@ struct SessionOptions {
   std::vector<std::string> camera_names, darks;
   // --camera and --dark split in the parse callback (a malformed one is a usage error, exit 2).
   std::vector<std::pair<std::string, std::string>> parsed_cameras, parsed_darks;
+  int frames_in_flight = 0;
+  bool chunk = false, merge = false;
 };
 
 // "1-150", "7", "1-10,20,30-40x2" (perfuse/base/frame_list.h) → the sorted set of ids.
@@ -572,8 +576,9 @@ void throw_if_views_failed(const TakeSessionReport& report) {
   }
 }
 
-void run_from_take(const SessionOptions& options) {
-  TakeSessionOptions conversion;  // the options' syntax first (usage errors), then the take
+// The options of from-take as the core takes them: their syntax first (usage errors), then the files.
+TakeSessionOptions take_session_options(const SessionOptions& options) {
+  TakeSessionOptions conversion;
   conversion.rig = options.rig_path;
   conversion.meshes = options.meshes;
   conversion.out_dir = options.out_dir;
@@ -598,6 +603,75 @@ void run_from_take(const SessionOptions& options) {
   if (!options.uv_size.empty())
     std::tie(conversion.uv_width, conversion.uv_height) = parse_size(options.uv_size, "--uv-size");
   conversion.overwrite = options.output.overwrite;
+  conversion.frames_in_flight = options.frames_in_flight;
+  conversion.step = options.chunk   ? TakeSessionStep::kChunk
+                    : options.merge ? TakeSessionStep::kMerge
+                                    : TakeSessionStep::kWhole;
+  return conversion;
+}
+
+void print_take_json(const RecordedTake& take, const TakeSessionReport& report) {
+  nlohmann::ordered_json doc;
+  doc["session"] = report.session.manifest.string();
+  doc["take"] = take.manifest.string();
+  doc["cameras"] = report.camera_names;
+  doc["frames"] = report.session.frames.size();
+  doc["images_written"] = report.images_written;
+  doc["contact_sheet"] = report.contact_sheet.string();
+  if (!report.chunk_record.empty()) doc["chunk_record"] = report.chunk_record.string();
+  if (!report.chunks_merged.empty()) {
+    doc["chunks_merged"] = nlohmann::ordered_json::array();
+    for (const fs::path& record : report.chunks_merged)
+      doc["chunks_merged"].push_back(record.string());
+  }
+  doc["missing_views"] = nlohmann::ordered_json::array();
+  doc["skipped_frames"] = nlohmann::ordered_json::array();
+  doc["failed_views"] = nlohmann::ordered_json::array();
+  for (const TakeFrameReport& frame : report.frames) {
+    if (frame.skipped) {
+      doc["skipped_frames"].push_back(frame.id);
+    } else if (!frame.missing_cameras.empty()) {
+      doc["missing_views"].push_back({{"frame", frame.id}, {"cameras", frame.missing_cameras}});
+    }
+    for (const auto& [camera, error] : frame.failed_cameras)
+      doc["failed_views"].push_back({{"frame", frame.id}, {"camera", camera}, {"error", error}});
+  }
+  std::cout << doc.dump(2) << "\n";
+}
+
+void print_take_text(const TakeSessionReport& report) {
+  std::string cameras;
+  for (const auto& [take_name, rig_name] : report.camera_names)
+    cameras += fmt::format("{}{} → {}", cameras.empty() ? "" : ", ", take_name, rig_name);
+  std::cout << fmt::format("wrote {}: {} frames, {} images developed; cameras {}\n",
+                           report.chunk_record.empty() ? report.session.manifest.string()
+                                                       : "chunk record " + report.chunk_record.string(),
+                           report.session.frames.size(), report.images_written, cameras);
+  if (!report.chunks_merged.empty())
+    std::cout << fmt::format("merged {} chunk records\n", report.chunks_merged.size());
+  if (!report.contact_sheet.empty())
+    std::cout << fmt::format("contact sheet (first frame of each camera, one exposure): {}\n",
+                             report.contact_sheet.string());
+  for (const TakeFrameReport& frame : report.frames) {
+    if (frame.skipped || frame.missing_cameras.empty()) continue;
+    std::string list;
+    for (const std::string& name : frame.missing_cameras)
+      list += (list.empty() ? "" : ", ") + name;
+    std::cout << fmt::format("frame {}: lost by {}, left out (project with --allow-missing-views)\n",
+                             frame.id, list);
+  }
+  for (const TakeFrameReport& frame : report.frames)
+    for (const auto& [camera, error] : frame.failed_cameras)
+      std::cout << fmt::format("frame {}: camera {} left out, its raw frame could not be developed: {}\n",
+                               frame.id, camera, error);
+  for (const TakeFrameReport& frame : report.frames)
+    if (frame.skipped)
+      std::cout << fmt::format("frame {}: skipped, no camera's frame was written or could be developed\n",
+                               frame.id);
+}
+
+void run_from_take(const SessionOptions& options) {
+  const TakeSessionOptions conversion = take_session_options(options);
   const RecordedTake take = read_recorded_take(options.session);
   const TakeSessionReport report = session_from_take(
       take, conversion, [](const TakeFrameReport& frame, std::size_t done, std::size_t total) {
@@ -605,56 +679,7 @@ void run_from_take(const SessionOptions& options) {
                      frame.skipped ? "skipped" : "written", frame.seconds);
         std::fflush(stderr);
       });
-  std::vector<int> skipped;
-  std::vector<const TakeFrameReport*> partial;
-  for (const TakeFrameReport& frame : report.frames) {
-    if (frame.skipped) {
-      skipped.push_back(frame.id);
-    } else if (!frame.missing_cameras.empty()) {
-      partial.push_back(&frame);
-    }
-  }
-  if (options.json) {
-    nlohmann::ordered_json doc;
-    doc["session"] = report.session.manifest.string();
-    doc["take"] = take.manifest.string();
-    doc["cameras"] = report.camera_names;
-    doc["frames"] = report.session.frames.size();
-    doc["images_written"] = report.images_written;
-    doc["contact_sheet"] = report.contact_sheet.string();
-    doc["missing_views"] = nlohmann::ordered_json::array();
-    for (const TakeFrameReport* frame : partial)
-      doc["missing_views"].push_back({{"frame", frame->id}, {"cameras", frame->missing_cameras}});
-    doc["skipped_frames"] = skipped;
-    doc["failed_views"] = nlohmann::ordered_json::array();
-    for (const TakeFrameReport& frame : report.frames)
-      for (const auto& [camera, error] : frame.failed_cameras)
-        doc["failed_views"].push_back({{"frame", frame.id}, {"camera", camera}, {"error", error}});
-    std::cout << doc.dump(2) << "\n";
-    throw_if_views_failed(report);
-    return;
-  }
-  std::string cameras;
-  for (const auto& [take_name, rig_name] : report.camera_names)
-    cameras += fmt::format("{}{} → {}", cameras.empty() ? "" : ", ", take_name, rig_name);
-  std::cout << fmt::format("wrote {}: {} frames, {} images developed; cameras {}\n",
-                           report.session.manifest.string(), report.session.frames.size(),
-                           report.images_written, cameras);
-  std::cout << fmt::format("contact sheet (first frame of each camera, one exposure): {}\n",
-                           report.contact_sheet.string());
-  for (const TakeFrameReport* frame : partial) {
-    std::string list;
-    for (const std::string& name : frame->missing_cameras)
-      list += (list.empty() ? "" : ", ") + name;
-    std::cout << fmt::format("frame {}: lost by {}, left out (project with --allow-missing-views)\n",
-                             frame->id, list);
-  }
-  for (const TakeFrameReport& frame : report.frames)
-    for (const auto& [camera, error] : frame.failed_cameras)
-      std::cout << fmt::format("frame {}: camera {} left out, its raw frame could not be developed: {}\n",
-                               frame.id, camera, error);
-  for (int id : skipped)
-    std::cout << fmt::format("frame {}: skipped, no camera's frame was written or could be developed\n", id);
+  options.json ? print_take_json(take, report) : print_take_text(report);
   throw_if_views_failed(report);
 }
 
@@ -801,6 +826,19 @@ Run add_session(CLI::App& app) {
   from_take->add_flag("--overwrite", take_options->output.overwrite,
                       "Replace an existing perfuse_session.json, developed images and copies");
   from_take->add_flag("--json", take_options->json, "Machine-readable summary on stdout");
+  from_take
+      ->add_option("--frames-in-flight", take_options->frames_in_flight,
+                   "Raw frames developed at once, each on one thread (default: --threads; 1: one after "
+                   "another)")
+      ->check(CLI::NonNegativeNumber);
+  CLI::Option* chunk_flag = from_take->add_flag(
+      "--chunk", take_options->chunk,
+      "A farm task: develop --frames and write chunks/from_take_FIRST-LAST.json, not the manifest");
+  from_take
+      ->add_flag("--merge", take_options->merge,
+                 "After the chunks: read chunks/*.json, write the contact sheet and perfuse_session.json "
+                 "(same options as the chunks)")
+      ->excludes(chunk_flag);
   from_take->parse_complete_callback([take_options] {
     take_options->parsed_cameras =
         name_values(take_options->camera_names, "--camera", "REC=RIG (a recorder camera = a rig camera)");

@@ -13,6 +13,7 @@ target_sources(perfuse_capture PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/recorded_take.cpp
   ${CMAKE_CURRENT_LIST_DIR}/session_projection.cpp
   ${CMAKE_CURRENT_LIST_DIR}/session_simulation.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/take_chunks.cpp
   ${CMAKE_CURRENT_LIST_DIR}/take_session.cpp
   ${CMAKE_CURRENT_LIST_DIR}/time_multiplex.cpp
   ${CMAKE_CURRENT_LIST_DIR}/uv_flow.cpp)

@@ -2,22 +2,34 @@
 #include "perfuse/capture/take_session.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <ctime>
+#include <exception>
+#include <fstream>
+#include <iterator>
+#include <mutex>
+#include <optional>
 #include <tuple>
+
+#include <sys/stat.h>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
 #include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
+#include "perfuse/base/parallel.h"
 #include "perfuse/base/quantile.h"
 #include "perfuse/base/sequence.h"
+#include "perfuse/base/threads.h"
 #include "perfuse/capture/curve_plot.h"
 #include "perfuse/capture/raw_development.h"
 #include "perfuse/color/color_config.h"
 #include "perfuse/image/io.h"
 #include "perfuse/image/map_algo.h"
+#include "take_chunks.h"
 
 namespace perfuse::capture {
 
@@ -43,6 +55,17 @@ void copy_atomically(const fs::path& source, const fs::path& target) {
 bool same_file(const fs::path& a, const fs::path& b) {
   std::error_code error;
   return fs::exists(a) && fs::exists(b) && fs::equivalent(a, b, error);
+}
+
+// Whether both files exist and hold the same bytes.
+bool same_bytes(const fs::path& a, const fs::path& b) {
+  std::error_code error;
+  if (!fs::is_regular_file(a) || !fs::is_regular_file(b) ||
+      fs::file_size(a, error) != fs::file_size(b, error))
+    return false;
+  std::ifstream in_a(a, std::ios::binary), in_b(b, std::ios::binary);
+  return std::equal(std::istreambuf_iterator<char>(in_a), std::istreambuf_iterator<char>(),
+                    std::istreambuf_iterator<char>(in_b), std::istreambuf_iterator<char>());
 }
 
 }  // namespace
@@ -298,26 +321,6 @@ void write_contact_sheet(const std::vector<Camera>& cameras,
   image::write_map(sheet, target, png);
 }
 
-// Nothing that exists is replaced without --overwrite: every target is checked before anything is written.
-void check_nothing_exists(const Session& session, const std::vector<std::pair<fs::path, fs::path>>& copies,
-                          const fs::path& contact_sheet) {
-  std::vector<fs::path> existing;
-  if (fs::exists(session.manifest)) existing.push_back(session.manifest);
-  if (fs::exists(contact_sheet)) existing.push_back(contact_sheet);
-  for (const auto& [source, target] : copies)
-    if (fs::exists(target) && !same_file(source, target)) existing.push_back(target);
-  for (const SessionFrame& frame : session.frames)
-    for (const auto& [camera, image] : frame.images)
-      if (fs::exists(image)) existing.push_back(image);
-  if (!existing.empty()) {
-    throw Error(ErrorCode::kFileWrite,
-                fmt::format("{} exists{} (--overwrite replaces)", existing.front().string(),
-                            existing.size() > 1
-                                ? fmt::format(", and {} more of the files to write", existing.size() - 1)
-                                : std::string()));
-  }
-}
-
 // One camera's raw frame developed and written to `target` with its provenance; returns it.
 image::Map develop_frame(const RecordedTake& take, const TakeCamera& camera, const TakeFrame& raw_frame,
                          int frame_id, const image::Map* dark, const fs::path& dark_path, int nthreads,
@@ -361,6 +364,15 @@ image::Map develop_frame(const RecordedTake& take, const TakeCamera& camera, con
         image::MetadataValue::from_float(static_cast<float>(*raw_frame.temperature_c));
   if (dark)
     metadata["perfuse:DarkModel"] = image::MetadataValue::from_string(fs::absolute(dark_path).string());
+  // DateTime: when the raw frame was written, not when it was developed, so a rerun or a farm chunk writes
+  // the same bytes (as session_projection.cpp stamps the manifest's time).
+  struct stat status {};
+  const std::time_t seconds = ::stat(source.c_str(), &status) == 0 ? status.st_mtime : 0;
+  std::tm utc{};
+  gmtime_r(&seconds, &utc);
+  char date[32];
+  std::strftime(date, sizeof date, "%Y:%m:%d %H:%M:%S", &utc);
+  metadata["DateTime"] = image::MetadataValue::from_string(date);
   image::WriteOptions write_options;
   write_options.pixel_type = image::PixelType::kFloat;
   fs::create_directories(target.parent_path());
@@ -388,6 +400,7 @@ void check_raw_folders(const RecordedTake& take, const fs::path& out) {
 struct TakePlan {
   Session session;
   std::vector<std::pair<fs::path, fs::path>> copies;
+  std::size_t shared_copies = 0;  // the first copies: rig, calibration, LUT (then the meshes)
   TakeSessionReport report;
 };
 
@@ -413,6 +426,7 @@ TakePlan plan_session(const RecordedTake& take, const TakeSessionOptions& option
     plan.copies.emplace_back(*source, target);
     (std::string(key) == "calibration" ? session.calibration : session.lookup_table) = target;
   }
+  plan.shared_copies = plan.copies.size();
   for (const TakeGroup* group : groups) {
     TakeFrameReport frame_report;
     frame_report.id = group->index;
@@ -445,40 +459,257 @@ TakePlan plan_session(const RecordedTake& take, const TakeSessionOptions& option
   return plan;
 }
 
-// Develops every camera's raw frame of a planned frame into its session image; a raw frame that cannot
-// be read or developed is bad input, not the end of the take: the view is left out of the frame, like a
-// lost one, and reported. Failing to write (a full disk) ends it.
-void develop_session_frame(const RecordedTake& take, const TakeSessionOptions& options,
-                           const std::map<std::string, std::string>& names,
-                           const std::map<std::string, image::Map>& darks, SessionFrame& frame,
-                           TakeFrameReport& frame_report, TakeSessionReport& report,
-                           std::map<std::string, image::Map>& thumbnails) {
-  for (const TakeCamera& camera : take.cameras) {
-    const auto member = take.frames[frame.id].cameras.find(camera.name);
-    if (member == take.frames[frame.id].cameras.end() || !member->second.image) continue;
-    const auto dark = darks.find(camera.name);
-    const std::string& rig_name = names.at(camera.name);
-    try {
-      const image::Map developed =
-          develop_frame(take, camera, member->second, frame.id, dark == darks.end() ? nullptr : &dark->second,
-                        dark == darks.end() ? fs::path() : options.dark.at(camera.name), options.nthreads,
-                        frame.images.at(rig_name));
-      ++report.images_written;
-      if (!thumbnails.count(rig_name)) thumbnails.emplace(rig_name, contact_thumbnail(developed));
-    } catch (const Error& error) {
-      if (error.code() == ErrorCode::kFileWrite) throw;
-      frame_report.failed_cameras.emplace_back(camera.name, error.what());
-      frame.images.erase(rig_name);
+// One camera's raw frame of a planned frame, and what became of it.
+struct View {
+  std::size_t group = 0;  // index into report.frames
+  SessionFrame* frame = nullptr;
+  const TakeCamera* camera = nullptr;
+  const TakeFrame* raw = nullptr;
+  std::string error;  // set when the raw frame could not be read or developed
+};
+
+using Progress = std::function<void(const TakeFrameReport&, std::size_t, std::size_t)>;
+
+// Develops every planned view into its session image, options.frames_in_flight at a time, each view read,
+// demosaiced and written by one worker (a bounded pool: at most that many raw and developed frames in
+// memory). A raw frame that cannot be read or developed is bad input, not the end of the take: the view is
+// left out of its frame, like a lost one, and reported. Failing to write (a full disk) ends it. The
+// progress calls are made in frame order, under a lock, by whichever worker completes the next group;
+// thumbnails get each rig camera's first developed frame in id order, whatever order the workers ran.
+void develop_views(const RecordedTake& take, const TakeSessionOptions& options,
+                   const std::map<std::string, std::string>& names,
+                   const std::map<std::string, image::Map>& darks, Session& session,
+                   TakeSessionReport& report, std::map<std::string, image::Map>& thumbnails,
+                   const Progress& progress) {
+  using Clock = std::chrono::steady_clock;
+  std::vector<View> views;
+  std::vector<std::size_t> first_view(report.frames.size() + 1);
+  auto next_frame = session.frames.begin();
+  for (std::size_t g = 0; g < report.frames.size(); ++g) {
+    first_view[g] = views.size();
+    if (report.frames[g].skipped) continue;
+    SessionFrame& frame = *next_frame++;
+    for (const TakeCamera& camera : take.cameras) {
+      const auto member = take.frames[frame.id].cameras.find(camera.name);
+      if (member != take.frames[frame.id].cameras.end() && member->second.image)
+        views.push_back({g, &frame, &camera, &member->second, {}});
     }
   }
-  if (frame.images.empty()) frame_report.skipped = true;
+  first_view.back() = views.size();
+  const int threads = options.nthreads > 0 ? options.nthreads : default_threads();
+  const int workers =
+      std::max(1, std::min<int>(options.frames_in_flight > 0 ? options.frames_in_flight : threads,
+                                static_cast<int>(views.size())));
+  const int threads_per_view = workers == 1 ? options.nthreads : 1;
+
+  std::mutex mutex;  // guards everything below it, and the progress calls
+  std::vector<std::size_t> views_left(report.frames.size());
+  std::vector<Clock::time_point> started(report.frames.size());
+  std::vector<bool> has_started(report.frames.size(), false);
+  for (std::size_t g = 0; g < report.frames.size(); ++g)
+    views_left[g] = first_view[g + 1] - first_view[g];
+  std::map<std::string, int> thumbnail_frame;  // rig camera → the frame id of its thumbnail
+  std::size_t reported = 0;
+  std::exception_ptr failure;
+  std::atomic<std::size_t> next_view{0};
+  std::atomic<bool> stop{false};
+
+  // Under the lock: every group from `reported` on whose views are all done, reported in order.
+  const auto report_done_groups = [&] {
+    while (reported < report.frames.size() && views_left[reported] == 0) {
+      TakeFrameReport& frame_report = report.frames[reported];
+      if (!frame_report.skipped) {
+        for (std::size_t v = first_view[reported]; v < first_view[reported + 1]; ++v) {
+          if (views[v].error.empty()) continue;
+          frame_report.failed_cameras.emplace_back(views[v].camera->name, views[v].error);
+          views[v].frame->images.erase(names.at(views[v].camera->name));
+        }
+        if (views[first_view[reported]].frame->images.empty()) frame_report.skipped = true;
+        frame_report.seconds = has_started[reported]
+                                   ? std::chrono::duration<double>(Clock::now() - started[reported]).count()
+                                   : 0;
+      }
+      ++reported;
+      if (progress) progress(frame_report, reported, report.frames.size());
+    }
+  };
+  const auto work = [&](int, int) {
+    while (!stop) {
+      const std::size_t v = next_view++;
+      if (v >= views.size()) return;
+      View& view = views[v];
+      {
+        const std::lock_guard<std::mutex> lock(mutex);
+        if (!has_started[view.group]) has_started[view.group] = true, started[view.group] = Clock::now();
+      }
+      try {
+        const auto dark = darks.find(view.camera->name);
+        const std::string& rig_name = names.at(view.camera->name);
+        std::optional<image::Map> developed;
+        try {
+          developed = develop_frame(take, *view.camera, *view.raw, view.frame->id,
+                                    dark == darks.end() ? nullptr : &dark->second,
+                                    dark == darks.end() ? fs::path() : options.dark.at(view.camera->name),
+                                    threads_per_view, view.frame->images.at(rig_name));
+        } catch (const Error& error) {
+          if (error.code() == ErrorCode::kFileWrite) throw;
+          view.error = error.what();
+        }
+        bool wants_thumbnail = false;
+        if (developed) {
+          const std::lock_guard<std::mutex> lock(mutex);
+          const auto best = thumbnail_frame.find(rig_name);
+          wants_thumbnail = best == thumbnail_frame.end() || view.frame->id < best->second;
+        }
+        std::optional<image::Map> thumbnail;
+        if (wants_thumbnail) thumbnail = contact_thumbnail(*developed);
+        const std::lock_guard<std::mutex> lock(mutex);
+        if (developed) ++report.images_written;
+        if (thumbnail) {
+          const auto best = thumbnail_frame.find(rig_name);
+          if (best == thumbnail_frame.end() || view.frame->id < best->second) {
+            thumbnail_frame[rig_name] = view.frame->id;
+            thumbnails.insert_or_assign(rig_name, std::move(*thumbnail));
+          }
+        }
+        --views_left[view.group];
+        report_done_groups();
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(mutex);
+        if (!failure) failure = std::current_exception();
+        stop = true;
+        return;
+      }
+    }
+  };
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    report_done_groups();  // skipped groups before the first view
+  }
+  parallel_chunks(workers, 1, workers, work);
+  if (failure) std::rethrow_exception(failure);
+}
+
+// Nothing that exists is replaced without --overwrite: every target is checked before anything is written.
+// A chunk (`record`: its chunk record) writes no manifest and no contact sheet, and keeps the shared copies
+// (the first `shared_copies`: rig, calibration, LUT) that another chunk wrote with the same bytes.
+void check_nothing_exists(const TakePlan& plan, const fs::path& contact_sheet, const fs::path& record) {
+  std::vector<fs::path> existing;
+  const Session& session = plan.session;
+  for (const fs::path& path :
+       record.empty() ? std::vector{session.manifest, contact_sheet} : std::vector{record})
+    if (fs::exists(path)) existing.push_back(path);
+  for (std::size_t c = 0; c < plan.copies.size(); ++c) {
+    const auto& [source, target] = plan.copies[c];
+    if (fs::exists(target) && !same_file(source, target) &&
+        !(!record.empty() && c < plan.shared_copies && same_bytes(source, target)))
+      existing.push_back(target);
+  }
+  for (const SessionFrame& frame : session.frames)
+    for (const auto& [camera, image] : frame.images)
+      if (fs::exists(image)) existing.push_back(image);
+  if (!existing.empty()) {
+    throw Error(ErrorCode::kFileWrite,
+                fmt::format("{} exists{} (--overwrite replaces)", existing.front().string(),
+                            existing.size() > 1
+                                ? fmt::format(", and {} more of the files to write", existing.size() - 1)
+                                : std::string()));
+  }
+}
+
+// kChunk: what happened to each group the chunk developed (not those no camera wrote a frame of), for
+// the merge.
+void write_chunk(const RecordedTake& take, const TakePlan& plan,
+                 const std::map<std::string, std::string>& names, const fs::path& record_path) {
+  detail::ChunkRecord record;
+  record.path = record_path;
+  record.take = take.manifest;
+  record.camera_names = names;
+  for (const TakeFrameReport& frame_report : plan.report.frames) {
+    if (frame_report.skipped && frame_report.failed_cameras.empty()) continue;  // nothing to develop
+    detail::ChunkFrame chunk_frame{frame_report.id, {}, frame_report.failed_cameras, frame_report.seconds};
+    for (const SessionFrame& frame : plan.session.frames)
+      if (frame.id == frame_report.id)
+        for (const auto& [camera, image] : frame.images)
+          chunk_frame.written.push_back(camera);
+    record.frames.push_back(std::move(chunk_frame));
+  }
+  detail::write_chunk_record(record);
+}
+
+// kMerge: the planned session's frames as the chunk records say they were developed; the thumbnails read
+// back from each rig camera's first developed image (a float EXR: the same values the whole run kept).
+void merge_chunks(const RecordedTake& take, const std::map<std::string, std::string>& names, TakePlan& plan,
+                  const fs::path& out, std::map<std::string, image::Map>& thumbnails,
+                  const Progress& progress) {
+  const std::vector<detail::ChunkRecord> records = detail::read_chunk_records(out);
+  std::map<int, std::pair<const detail::ChunkFrame*, const detail::ChunkRecord*>> developed;
+  for (const detail::ChunkRecord& record : records) {
+    if (fs::path(record.take) != take.manifest)
+      throw Error(ErrorCode::kInvalidArgument,
+                  fmt::format("{}: a chunk of take {}, not of {}", record.path.string(), record.take.string(),
+                              take.manifest.string()));
+    if (record.camera_names != names)
+      throw Error(ErrorCode::kInvalidArgument,
+                  fmt::format("{}: its cameras were matched otherwise than this merge's (--camera, --rig)",
+                              record.path.string()));
+    for (const detail::ChunkFrame& frame : record.frames) {
+      const auto [at, inserted] = developed.emplace(frame.id, std::pair{&frame, &record});
+      if (!inserted)
+        throw Error(ErrorCode::kInvalidArgument,
+                    fmt::format("frame {} is in two chunk records: {} and {} (remove the stale one)",
+                                frame.id, at->second.second->path.string(), record.path.string()));
+    }
+  }
+  std::vector<int> uncovered;
+  auto frame = plan.session.frames.begin();
+  std::size_t done = 0;
+  for (TakeFrameReport& frame_report : plan.report.frames) {
+    if (!frame_report.skipped) {
+      SessionFrame& session_frame = *frame++;
+      const auto chunk = developed.find(frame_report.id);
+      if (chunk == developed.end()) {
+        uncovered.push_back(frame_report.id);
+        continue;
+      }
+      const auto& [chunk_frame, record] = chunk->second;
+      frame_report.failed_cameras = chunk_frame->failed_cameras;
+      frame_report.seconds = chunk_frame->seconds;
+      std::map<std::string, fs::path> images;
+      for (const std::string& camera : chunk_frame->written) {
+        const auto image = session_frame.images.find(camera);
+        if (image == session_frame.images.end() || !fs::is_regular_file(image->second))
+          throw Error(
+              ErrorCode::kFileNotFound,
+              fmt::format("{}: frame {} camera {}: {} is not there", record->path.string(), frame_report.id,
+                          camera,
+                          image == session_frame.images.end() ? "its image" : image->second.string()));
+        images.insert(*image);
+        ++plan.report.images_written;
+        if (!thumbnails.count(camera))
+          thumbnails.emplace(camera, contact_thumbnail(image::read_map(image->second)));
+      }
+      session_frame.images = std::move(images);
+      if (session_frame.images.empty()) frame_report.skipped = true;
+    }
+    if (progress) progress(frame_report, ++done, plan.report.frames.size());
+  }
+  if (!uncovered.empty()) {
+    std::string list;
+    for (std::size_t i = 0; i < uncovered.size() && i < 20; ++i)
+      list += (i ? ", " : "") + std::to_string(uncovered[i]);
+    throw Error(ErrorCode::kInvalidArgument,
+                fmt::format("{}: no chunk record covers frame(s) {}{} (run from-take --chunk on them first)",
+                            (out / kTakeChunkFolder).string(), list, uncovered.size() > 20 ? ", …" : ""));
+  }
+  for (const detail::ChunkRecord& record : records)
+    plan.report.chunks_merged.push_back(record.path);
 }
 
 }  // namespace
 
-TakeSessionReport session_from_take(
-    const RecordedTake& take, const TakeSessionOptions& options,
-    const std::function<void(const TakeFrameReport&, std::size_t, std::size_t)>& progress) {
+TakeSessionReport session_from_take(const RecordedTake& take, const TakeSessionOptions& options,
+                                    const Progress& progress) {
   const fs::path out =
       fs::absolute(options.out_dir.empty() ? take.folder : options.out_dir).lexically_normal();
   RigCopy rig = read_rig(options.rig, out);
@@ -492,25 +723,39 @@ TakeSessionReport session_from_take(
   Session& session = plan.session;
   TakeSessionReport& report = plan.report;
   const fs::path contact_sheet = out / "previews" / "contact_sheet.png";
-  if (!options.overwrite) check_nothing_exists(session, plan.copies, contact_sheet);
-
-  // Write: the copies, the developed frames group by group, the manifest last.
-  fs::create_directories(out);
-  for (const auto& [source, target] : plan.copies)
-    copy_atomically(source, target);
-  std::size_t done = 0;
+  std::vector<int> ids;
+  for (const TakeGroup* group : groups)
+    ids.push_back(group->index);
+  const bool chunk = options.step == TakeSessionStep::kChunk;
+  const fs::path record = chunk ? detail::chunk_record_path(out, ids) : fs::path();
   std::map<std::string, image::Map> thumbnails;  // rig camera → its first developed frame, for the sheet
-  auto next_frame = session.frames.begin();
-  for (TakeFrameReport& frame_report : report.frames) {
-    const auto start = std::chrono::steady_clock::now();
-    if (!frame_report.skipped)
-      develop_session_frame(take, options, names, darks, *next_frame++, frame_report, report, thumbnails);
-    frame_report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (progress) progress(frame_report, ++done, report.frames.size());
+  if (options.step == TakeSessionStep::kMerge) {
+    if (!options.overwrite) {
+      for (const fs::path& path : {session.manifest, contact_sheet})
+        if (fs::exists(path))
+          throw Error(ErrorCode::kFileWrite, fmt::format("{} exists (--overwrite replaces)", path.string()));
+    }
+    merge_chunks(take, names, plan, out, thumbnails, progress);
+  } else {
+    if (!options.overwrite) check_nothing_exists(plan, contact_sheet, record);
+    // Write: the copies, the developed frames, the manifest (or the chunk record) last.
+    fs::create_directories(out);
+    for (std::size_t c = 0; c < plan.copies.size(); ++c) {
+      const auto& [source, target] = plan.copies[c];
+      if (!(chunk && c < plan.shared_copies && same_bytes(source, target))) copy_atomically(source, target);
+    }
+    develop_views(take, options, names, darks, session, report, thumbnails, progress);
   }
   session.frames.erase(std::remove_if(session.frames.begin(), session.frames.end(),
                                       [](const SessionFrame& frame) { return frame.images.empty(); }),
                        session.frames.end());
+  report.camera_names = names;
+  if (chunk) {
+    write_chunk(take, plan, names, record);
+    report.chunk_record = record;
+    report.session = session;
+    return report;
+  }
   if (session.frames.empty())
     throw Error(ErrorCode::kInvalidArgument,
                 fmt::format("{}: no raw frame of the range could be developed (the first: {})",
@@ -519,7 +764,6 @@ TakeSessionReport session_from_take(
   report.contact_sheet = contact_sheet;
   write_session(session);
   report.session = read_session(session.manifest);
-  report.camera_names = names;
   return report;
 }
 

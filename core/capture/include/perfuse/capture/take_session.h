@@ -9,6 +9,13 @@
 // the rig, the meshes (and the calibration and LUT when given) into the output folder, so every path of
 // the manifest stays inside it, and writes the manifest atomically last. Frame ids are the take's frame
 // group indices. The take's own files (raw frames, index.csv, session.json) are never written.
+//
+// Threads: the raw frames are developed `frames_in_flight` at a time (each read, demosaiced and written on
+// one thread; at most that many raw and developed frames in memory). A farm splits a take into frame
+// ranges instead: each task runs the kChunk step on its range (developed images, meshes, the shared copies
+// and one chunk record, chunks/from_take_FIRST-LAST.json, no manifest), then one kMerge step reads the
+// records and writes the contact sheet and perfuse_session.json. Chunks + merge write the same bytes as
+// one kWhole run of the same frames (tests/core/capture/session/take_session_test.cpp).
 #pragma once
 
 #include <cstdint>
@@ -82,6 +89,16 @@ std::map<std::string, std::string> match_take_cameras(
     const std::vector<TakeCamera>& take, const std::vector<Camera>& rig,
     const std::map<std::string, std::string>& explicit_names);
 
+// Which part of the work a call does (see the top of this header).
+enum class TakeSessionStep {
+  kWhole,  // develop, copy, write the contact sheet and the manifest
+  kChunk,  // develop and copy options.frames; write chunks/from_take_FIRST-LAST.json, not the manifest
+  kMerge,  // develop nothing: the chunk records of the frames, then the contact sheet and the manifest
+};
+
+inline constexpr const char* kTakeChunkFolder = "chunks";
+inline constexpr const char* kTakeChunkSchema = "perfuse.take_chunk";
+
 struct TakeSessionOptions {
   std::filesystem::path rig;      // COLMAP text folder (cameras.txt, images.txt) or OpenCV YAML/XML file
   std::string meshes;             // mesh path pattern, see expand_frame_pattern
@@ -93,7 +110,11 @@ struct TakeSessionOptions {
   std::string subject;  // empty: the take folder's name
   int uv_width = 2048, uv_height = 2048;
   bool overwrite = false;
-  int nthreads = 0;
+  int nthreads = 0;  // threads in all: 0 the process default (perfuse/base/threads.h)
+  // Raw frames developed at once, each on one thread; 0: nthreads' count; 1: one after another, each
+  // frame's demosaicing split over nthreads (the order of the progress calls is the same either way).
+  int frames_in_flight = 0;
+  TakeSessionStep step = TakeSessionStep::kWhole;
 };
 
 // What happened to one frame group.
@@ -116,23 +137,34 @@ struct TakeSessionReport {
   // previews/contact_sheet.png under the output folder: one developed frame per camera (the first it
   // delivered), side by side in the rig's camera order, under one exposure, sRGB — to see at a glance
   // that every camera framed the subject and how their exposures compare.
-  std::filesystem::path contact_sheet;
+  std::filesystem::path contact_sheet;               // empty for a kChunk step
+  std::filesystem::path chunk_record;                // kChunk: the record written; kMerge: empty
+  std::vector<std::filesystem::path> chunks_merged;  // kMerge: the records read, in name order
 
   std::size_t failures() const;       // raw frames that could not be developed, over all frames
   std::string first_failure() const;  // the first one's error ("" when none)
 };
 
-// Makes the session (see the top of this header). `progress` is called after each frame group with
-// its report, the groups done and the total. Writes, under the output folder: rig/ (the rig's files),
-// meshes/NNNN.EXT, images/RIG_CAMERA/NNNN.exr (float R, G, B or Y; metadata perfuse:RawFrame,
-// perfuse:Take, perfuse:Camera, perfuse:ExposureUs, perfuse:Gain, perfuse:TemperatureC, perfuse:DarkModel),
-// calibration/ and lookup_table/ (copies), previews/contact_sheet.png, and perfuse_session.json last. Every
-// file is written atomically; none that exists is replaced unless options.overwrite (checked for all of them
-// before anything is written). Throws perfuse::Error naming the file, camera or option for anything wrong:
-// unmatched cameras, a camera whose frame size differs from its rig camera's, a missing mesh, a frame id
-// not in the take, a dark model of another size, no raw frame of the range that could be developed. A
-// single raw frame that cannot be read or developed is reported in its frame's failed_cameras and left
-// out of the session, like a lost one (the CLI then exits 1).
+// Makes the session (see the top of this header), or its options.step part. `progress` is called after
+// each frame group with its report, the groups done and the total: in id order, one call at a time, from
+// the worker that finished the group (kMerge: once per group, as read from its chunk record). Writes, under
+// the output folder: rig/ (the rig's files), meshes/NNNN.EXT, images/RIG_CAMERA/NNNN.exr (float R, G, B or Y;
+// metadata perfuse:RawFrame, perfuse:Take, perfuse:Camera, perfuse:ExposureUs, perfuse:Gain,
+// perfuse:TemperatureC, perfuse:DarkModel), calibration/ and lookup_table/ (copies),
+// previews/contact_sheet.png, and perfuse_session.json last. Every file is written atomically; none that
+// exists is replaced unless options.overwrite (checked for all of them before anything is written). Throws
+// perfuse::Error naming the file, camera or option for anything wrong: unmatched cameras, a camera whose
+// frame size differs from its rig camera's, a missing mesh, a frame id not in the take, a dark model of
+// another size, no raw frame of the range that could be developed. A single raw frame that cannot be read or
+// developed is reported in its frame's failed_cameras and left out of the session, like a lost one (the CLI
+// then exits 1).
+//
+// kChunk: every file above but the contact sheet and the manifest, and the chunk record (refused when it
+// exists, unless options.overwrite); the rig, calibration and LUT copies that another chunk already wrote
+// with the same bytes are kept. report.session is the chunk's part, not read back. kMerge: the same
+// options as the chunks (options.frames: the whole range); reads every chunks/*.json of the output
+// folder and throws Error naming the frames no record covers, a frame two records cover, a record of
+// another take or camera matching, or a developed image a record lists that is not there.
 TakeSessionReport session_from_take(
     const RecordedTake& take, const TakeSessionOptions& options,
     const std::function<void(const TakeFrameReport&, std::size_t done, std::size_t total)>& progress = {});
