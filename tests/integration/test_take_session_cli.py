@@ -260,3 +260,70 @@ def test_unmatched_cameras_list_both_sets(recorded, tmp_path):
                      tmp_path / "none_####.obj", "--out-dir", tmp_path / "t", check_rc=1)
     assert re.search(r"--meshes \S+none_####\.obj: frame \d+: \S+none_\d{4}\.obj: no such file", result.stderr), \
         result.stderr
+
+
+def session_bytes(folder):
+    """Every file of a session folder but the chunk records, by relative path."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*")
+            if p.is_file() and "chunks" not in p.relative_to(folder).parts}
+
+
+def test_parallel_and_chunked_runs_write_the_same_bytes_as_one_run(recorded, tmp_path):
+    """The independent expectation is the one-process run, frames one after another: frames developed in
+    parallel, and two farm chunks (--chunk) merged by a final step (--merge), must write every file of
+    the session byte for byte the same — the developed EXRs, copies, contact sheet and manifest — with a
+    raw frame that cannot be developed carried through the chunk records like in one run."""
+    take = tmp_path / "take"
+    shutil.copytree(recorded["take"], take, ignore=shutil.ignore_patterns("perfuse_session.json", "images", "meshes",
+                                                                          "rig", "previews", "chunks"))
+    bad = recorded["complete"][0]
+    raw = take / recorded["manifest"]["frames"][bad]["cameras"]["fake_R"]["image"]
+    raw.write_bytes(raw.read_bytes()[:100])
+    groups = len(recorded["manifest"]["frames"])
+    assert groups >= 2
+    common = ["--rig", recorded["rig"], "--meshes", recorded["meshes"], "--uv-size", 32, "--json"]
+    one = perfuse("session", "from-take", take, *common, "--out-dir", tmp_path / "one", "--frames-in-flight", 1,
+                  check_rc=1)
+    parallel = perfuse("session", "from-take", take, *common, "--out-dir", tmp_path / "parallel",
+                       "--frames-in-flight", 3, check_rc=1)
+    lines = [PROGRESS.match(line).groups() for line in parallel.stderr.splitlines() if line.startswith("progress:")]
+    assert [int(f) for _, _, f, _, _ in lines] == list(range(groups))  # in id order, whatever ran first
+
+    chunked = tmp_path / "chunked"
+    half = groups // 2
+    for frames in (f"0-{half - 1}", f"{half}-{groups - 1}"):
+        first, last = map(int, frames.split("-"))
+        result = perfuse("session", "from-take", take, *common, "--out-dir", chunked, "--frames", frames, "--chunk",
+                         check_rc=1 if first <= bad <= last else 0)
+        assert json.loads(result.stdout)["chunk_record"] == str(chunked / "chunks" /
+                                                                 f"from_take_{first:04d}-{last:04d}.json")
+        assert not (chunked / "perfuse_session.json").exists()  # only the merge writes the manifest
+    merged = perfuse("session", "from-take", take, *common, "--out-dir", chunked, "--merge", check_rc=1)
+
+    expected = session_bytes(tmp_path / "one")
+    assert {"perfuse_session.json", "previews/contact_sheet.png", "rig/rig.yml", f"images/rig_L/{bad:04d}.exr"} <= \
+        set(expected) and f"images/rig_R/{bad:04d}.exr" not in expected
+    assert session_bytes(tmp_path / "parallel") == expected
+    assert session_bytes(chunked) == expected
+    summary, merged_summary = json.loads(one.stdout), json.loads(merged.stdout)
+    for key in ("frames", "images_written", "failed_views", "missing_views", "skipped_frames"):
+        assert merged_summary[key] == summary[key], key
+    assert [v["frame"] for v in merged_summary["failed_views"]] == [bad]
+    assert len(merged_summary["chunks_merged"]) == 2
+
+
+def test_a_merge_names_the_frames_no_chunk_developed(recorded, tmp_path):
+    common = ["--rig", recorded["rig"], "--meshes", recorded["meshes"], "--uv-size", 32, "--out-dir", tmp_path / "s"]
+    groups = len(recorded["manifest"]["frames"])
+    perfuse("session", "from-take", recorded["take"], *common, "--frames", 0, "--chunk", check_rc=0)
+    result = perfuse("session", "from-take", recorded["take"], *common, "--merge", check_rc=1)
+    expected = ", ".join(str(f) for f in range(1, groups)
+                         if any((c or {}).get("image") for c in recorded["manifest"]["frames"][f]["cameras"].values()))
+    assert f"no chunk record covers frame(s) {expected}" in result.stderr, result.stderr
+    assert not (tmp_path / "s" / "perfuse_session.json").exists()
+    # A second chunk keeps the rig the first one copied (same bytes), but refuses to redo the first's frames.
+    perfuse("session", "from-take", recorded["take"], *common, "--frames", f"1-{groups - 1}", "--chunk", check_rc=0)
+    again = perfuse("session", "from-take", recorded["take"], *common, "--frames", 0, "--chunk", check_rc=1)
+    assert "from_take_0000-0000.json exists" in again.stderr and "--overwrite" in again.stderr, again.stderr
+    perfuse("session", "from-take", recorded["take"], *common, "--merge", check_rc=0)
+    perfuse("session", "validate", tmp_path / "s", check_rc=0)
