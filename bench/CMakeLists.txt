@@ -20,3 +20,10 @@ if(TARGET inversion_bench)
     target_compile_definitions(inversion_bench PRIVATE PERFUSE_HAVE_CGAL)
   endif()
 endif()
+
+# blend_bench's disc statistics peer: cv::filter2D in the same binary (OpenCV is the capture suite's
+# dependency already; a bench peer only).
+if(TARGET blend_bench)
+  target_include_directories(blend_bench SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(blend_bench PRIVATE opencv_core opencv_imgproc)
+endif()

@@ -1,7 +1,10 @@
 // The wheel blend's hot paths (SPEC §4): rig evaluation against a memcpy of the same bytes, disc
 // statistics at several radii, and the references (exact histogram matching, rig build), reported.
-// The OpenCV / numpy peers run from bench/blend_peers.py, side by side with this binary.
+// The OpenCV / numpy peers run from bench/blend_peers.py, side by side with this binary; the disc's
+// OpenCV peer (cv::filter2D twice, as blend_peers.py calls it) is also here, in the same binary.
 #include <benchmark/benchmark.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <tbb/parallel_for.h>
 
@@ -166,6 +169,32 @@ void disc_perfuse(benchmark::State& state) {
   set_pixels(state);
 }
 
+// The peer: the same statistics with cv::filter2D (H and H², the normalised disc of disc_half_width,
+// BORDER_REFLECT: OpenCV's DFT path at these kernel sizes), then sqrt(max(0, E[H²] − E[H]²)).
+void disc_peer_opencv(benchmark::State& state) {
+  const auto& map = neutral_map();
+  const int radius = static_cast<int>(state.range(0));
+  cv::Mat kernel = cv::Mat::zeros(2 * radius + 1, 2 * radius + 1, CV_32F);
+  for (int dy = -radius; dy <= radius; ++dy) {
+    const int h = perfuse::blend::disc_half_width(radius, dy);
+    for (int dx = -h; dx <= h; ++dx)
+      kernel.at<float>(dy + radius, dx + radius) = 1.0f / float(perfuse::blend::disc_area(radius));
+  }
+  const cv::Mat h(kSize, kSize, CV_32F, const_cast<float*>(map.plane(0)));
+  cv::Mat squares, mean, mean_squares, stddev;
+  for (auto _ : state) {
+    cv::multiply(h, h, squares);
+    cv::filter2D(h, mean, CV_32F, kernel, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
+    cv::filter2D(squares, mean_squares, CV_32F, kernel, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
+    cv::multiply(mean, mean, stddev);
+    cv::subtract(mean_squares, stddev, stddev);
+    cv::max(stddev, 0.0, stddev);
+    cv::sqrt(stddev, stddev);
+    benchmark::ClobberMemory();
+  }
+  set_pixels(state);
+}
+
 void histogram_perfuse(benchmark::State& state) {
   const int size = static_cast<int>(state.range(0));
   const Map source = haemoglobin_map(1, 0.05f, 0.005f, size);
@@ -319,6 +348,15 @@ BENCHMARK(disc_perfuse)
     ->ArgName("r")
     ->Arg(8)
     ->Arg(16)
+    ->Arg(32)
+    ->Arg(64)
+    ->Arg(128)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(disc_peer_opencv)
+    ->Name("BM_disc_statistics_4096/peer_opencv")
+    ->ArgName("r")
+    ->Arg(8)
     ->Arg(32)
     ->Arg(64)
     ->Arg(128)

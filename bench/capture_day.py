@@ -14,23 +14,72 @@ libraries with no processing and no compression, measured in the same run (build
 --floor: each input file read by OpenImageIO in its own pixel type, each output file written again
 uncompressed in its own format and pixel types). Ratios above 1 are how far a stage is from its floor.
 
+`--only from-take --repeat 3` times `session from-take` alone, alternating its peers in the same run: the
+frames developed in parallel (the default, --frames-in-flight = --threads), one after another
+(--frames-in-flight 1, each frame's demosaicing threaded), two farm chunks run one after the other and
+merged (--chunk, --merge), and with --baseline an older build's perfuse; medians of wall and CPU seconds.
+
     /usr/bin/python3 bench/capture_day.py --build build --small
     /usr/bin/python3 bench/capture_day.py --build build            # the full take (hours of disk: ~40 GB)
+    /usr/bin/python3 bench/capture_day.py --build build --small --only from-take --repeat 3 \
+        --baseline ../main/build/bin/perfuse
 """
 import argparse
 import json
 import os
+import resource
 import shutil
+import statistics
 import subprocess
 import tempfile
 import time
 from pathlib import Path
 
 
-def run(command, **kwargs):
-    start = time.perf_counter()
+def cpu_seconds():
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def run(command, timed=None, **kwargs):
+    """(wall seconds, stdout); with `timed` (a list), appends (wall, CPU) seconds to it."""
+    start, cpu = time.perf_counter(), cpu_seconds()
     out = subprocess.run([str(c) for c in command], check=True, capture_output=True, text=True, **kwargs)
-    return time.perf_counter() - start, out.stdout
+    wall = time.perf_counter() - start
+    if timed is not None:
+        timed.append((wall, cpu_seconds() - cpu))
+    return wall, out.stdout
+
+
+def from_take_peers(args, cli, take, common, frames):
+    """`session from-take` alone, its peers alternated --repeat times: a table of medians."""
+    threads = ["--threads", args.threads]
+    half = frames // 2
+    peers = {f"parallel (--frames-in-flight {args.threads}, the default)": [[cli, *threads, *common]],
+             "one after another (--frames-in-flight 1)": [[cli, *threads, *common, "--frames-in-flight", 1]],
+             "two chunks one after the other + merge": [
+                 [cli, *threads, *common, "--chunk", "--frames", f"0-{half - 1}"],
+                 [cli, *threads, *common, "--chunk", "--frames", f"{half}-{frames - 1}"],
+                 [cli, *threads, *common, "--merge"]]}
+    if args.baseline:
+        peers[f"baseline {args.baseline}"] = [[Path(args.baseline).resolve(), *threads, *common]]
+    times = {name: [] for name in peers}
+    for _ in range(args.repeat):
+        for name, commands in peers.items():
+            shutil.rmtree(take / "chunks", ignore_errors=True)
+            timed = []
+            for command in commands:
+                run(command, timed)
+            times[name].append((sum(t[0] for t in timed), sum(t[1] for t in timed)))
+    first = next(iter(times.values()))
+    reference = statistics.median(t[0] for t in first)
+    print(f"\n`session from-take`, {frames} frames, --threads {args.threads}, medians of {args.repeat} alternated "
+          f"runs, load average {os.getloadavg()[0]:.1f}\n")
+    print("| peer | wall s | CPU s | frames / min | wall / parallel |")
+    print("|---|---|---|---|---|")
+    for name, runs in times.items():
+        wall, cpu = statistics.median(t[0] for t in runs), statistics.median(t[1] for t in runs)
+        print(f"| {name} | {wall:.1f} | {cpu:.1f} | {60 * frames / wall:.1f} | {wall / reference:.2f} |")
 
 
 def floor(bench, reads, writes, threads):
@@ -55,6 +104,9 @@ def main():
     parser.add_argument("--uv-size", type=int, help="UV map side (default 2048; --small 1024)")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--keep", help="work in this folder and keep it (default: a temporary folder)")
+    parser.add_argument("--only", choices=["from-take"], help="time this stage alone, beside its peers")
+    parser.add_argument("--repeat", type=int, default=3, help="--only: alternated runs of each peer")
+    parser.add_argument("--baseline", help="--only: an older perfuse to run beside (e.g. main's build)")
     args = parser.parse_args()
     size = args.size or (1024 if args.small else 2048)
     frames = args.frames or (8 if args.small else 150)
@@ -90,9 +142,13 @@ def main():
         raws = [take / entry["image"] for group in manifest["frames"] for entry in group["cameras"].values()
                 if entry and entry.get("image")]
 
+        common = ["session", "from-take", take, "--rig", rig, "--meshes", meshes / "head_####.obj", "--uv-size", uv,
+                  "--lut", lut, "--json", "--overwrite"]
+        if args.only == "from-take":
+            from_take_peers(args, cli, take, common, len(manifest["frames"]))
+            return
         rows = []
-        seconds, out = run([cli, *threads, "session", "from-take", take, "--rig", rig, "--meshes",
-                            meshes / "head_####.obj", "--uv-size", uv, "--lut", lut, "--json", "--overwrite"])
+        seconds, out = run([cli, *threads, *common])
         session = json.loads((take / "perfuse_session.json").read_text())
         developed = [take / path for frame in session["frames"] for path in frame["images"].values()]
         floor_seconds, floor_bytes = floor(bench, raws, developed, args.threads)

@@ -17,6 +17,7 @@
 #include <nanoflann.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -164,6 +165,73 @@ void BM_invert_folds(benchmark::State& state, bool continuity) {
   state.counters["fold_fraction"] = double(maps.counts.fold) / photo.pixel_count();
   state.counters["unresolved_fraction"] = double(maps.counts.fold_unresolved) / photo.pixel_count();
   state.counters["megapixels"] = photo.pixel_count() / 1e6;
+}
+
+// The lookup's cost per pixel by the kind of cell a pixel falls in (issue 25 item 5: folds and gamut
+// edges at no more than 2x the clean-cell cost). The fold photo's pixels are sorted by what the lookup did
+// with them: "clean" went through the dense grid (a clean cell), "fold" carries kFlagFold (solved
+// exactly, several table solutions), "edge" was solved exactly without a fold (a cell touching the
+// gamut's edge or a fold's border, out-of-gamut pixels included). Each class is then a photo of the
+// same kPixelClassCount pixels (its pixels in image order, repeated), inverted with the fold choice off
+// (the dominant sheet: the cost of the lookup itself) or on (continuity). Same pixel count, same run:
+// the ratio of the times is the ratio of the per-pixel costs.
+constexpr int kPixelClassWidth = 1000, kPixelClassHeight = 1000;
+enum PixelClass { kClean = 0, kFold = 1, kEdge = 2 };
+
+const image::Map& pixel_class_photo(PixelClass wanted) {
+  static const std::array<image::Map, 3> photos = [] {
+    const image::Map& photo = fold_photo();
+    const capture::SkinInverse inverse(capture::NormalisedSkinTable(fixture().table),
+                                       capture::InverseOptions{capture::InversionMethod::kMesh, 1024, 2});
+    capture::InversionOptions invert;
+    invert.resolve_folds = false;
+    const capture::InversionMaps maps = capture::invert_photo(photo, inverse, nullptr, invert);
+    const int flags_channel = maps.confidence.channel("flags");
+    const auto workspace = inverse.workspace();
+    std::array<std::vector<std::size_t>, 3> members;
+    for (std::size_t i = 0; i < photo.pixel_count(); ++i) {
+      const int flags = static_cast<int>(maps.confidence.plane(flags_channel)[i]);
+      double x = 0, y = 0;
+      if (!fixture().table.normalise(photo.plane(0)[i], photo.plane(1)[i], photo.plane(2)[i], &x, &y))
+        continue;
+      bool exact = false;
+      inverse.lookup(x, y, *workspace, &exact);
+      members[(flags & capture::kFlagFold) ? kFold : exact ? kEdge : kClean].push_back(i);
+    }
+    std::array<image::Map, 3> out;
+    for (int c = 0; c < 3; ++c) {
+      out[c] = image::Map(kPixelClassWidth, kPixelClassHeight, {"R", "G", "B"});
+      const std::vector<std::size_t>& from = members[c];
+      std::fprintf(stderr, "inversion_bench: pixel class %d: %zu of %zu fold-photo pixels\n", c, from.size(),
+                   photo.pixel_count());
+      for (std::size_t i = 0; i < out[c].pixel_count() && !from.empty(); ++i)
+        for (int k = 0; k < 3; ++k)
+          out[c].plane(k)[i] = photo.plane(k)[from[i % from.size()]];
+    }
+    return out;
+  }();
+  return photos[wanted];
+}
+
+void BM_invert_pixel_class(benchmark::State& state, PixelClass pixel_class, bool continuity) {
+  const image::Map& photo = pixel_class_photo(pixel_class);
+  const int threads = static_cast<int>(state.range(0));
+  const capture::SkinInverse inverse(capture::NormalisedSkinTable(fixture().table),
+                                     capture::InverseOptions{capture::InversionMethod::kMesh, 1024, threads});
+  capture::InversionOptions invert;
+  invert.nthreads = threads;
+  invert.resolve_folds = continuity;
+  capture::InversionMaps maps;
+  capture::invert_photo(maps, photo, inverse, nullptr, invert);
+  for (auto _ : state) {
+    capture::invert_photo(maps, photo, inverse, nullptr, invert);
+    benchmark::DoNotOptimize(maps.melanin.data());
+  }
+  state.counters["exact_fraction"] = double(maps.counts.exact) / photo.pixel_count();
+  state.counters["fold_fraction"] = double(maps.counts.fold) / photo.pixel_count();
+  state.counters["ns_per_pixel"] =
+      benchmark::Counter(double(photo.pixel_count()) * state.iterations(),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 void BM_invert_grid_build(benchmark::State& state, capture::InversionMethod method) {
@@ -412,6 +480,26 @@ BENCHMARK_CAPTURE(BM_invert_folds, continuity / perfuse, true)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->Iterations(3);
+BENCHMARK_CAPTURE(BM_invert_pixel_class, clean / perfuse, kClean, false)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(5);
+BENCHMARK_CAPTURE(BM_invert_pixel_class, edge / perfuse, kEdge, false)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(5);
+BENCHMARK_CAPTURE(BM_invert_pixel_class, fold / perfuse, kFold, false)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(5);
+BENCHMARK_CAPTURE(BM_invert_pixel_class, fold_continuity / perfuse, kFold, true)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(5);
 BENCHMARK_CAPTURE(BM_invert_lookup, natural_grid1024 / perfuse, perfuse::capture::InversionMethod::kNatural,
                   1024)
     ->Arg(2)

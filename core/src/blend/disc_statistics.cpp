@@ -22,7 +22,8 @@ using image::Roi;
 
 constexpr int kTileWidth = 512;
 constexpr int kTileHeight = 64;
-constexpr int kFloatRadius = 8;  // from this radius on, float running sums (see tile_statistics)
+constexpr int kLargeTileRadius = 64;  // from this radius on, tiles of 2 kTileWidth × 2 kTileHeight
+constexpr int kFloatRadius = 8;       // from this radius on, float running sums (see tile_statistics)
 
 // acc[i] = Σ_p (base[plus_p + i] − base[minus_p + i]): the disc's sum as signed pairs of lookups into
 // the running-sum planes (see tile_statistics). The hot loop: for groups of kPairGroup pairs (few
@@ -406,8 +407,13 @@ std::int64_t disc_statistics(Map& mean, Map& stddev, const Map& src, const DiscS
     half[dy] = disc_half_width(radius, dy);
 
   std::int64_t excluded_total = 0;
-  const int tiles_x = (region.width() + kTileWidth - 1) / kTileWidth;
-  const int tiles_y = (region.height() + kTileHeight - 1) / kTileHeight;
+  // From r = 64 on, tiles twice as wide and high: the running sums cover the tile and r around it, so
+  // at r = 128 a 512 × 64 tile builds 7.5 times its area of them, a 1024 × 128 one 3.75 times (27 % of
+  // the time at r = 128 was those planes; docs/blend.md measures the change).
+  const int tile_width = radius >= kLargeTileRadius ? 2 * kTileWidth : kTileWidth;
+  const int tile_height = radius >= kLargeTileRadius ? 2 * kTileHeight : kTileHeight;
+  const int tiles_x = (region.width() + tile_width - 1) / tile_width;
+  const int tiles_y = (region.height() + tile_height - 1) / tile_height;
   for (int c = 0; c < src.channels(); ++c) {
     ChannelPlan plan;
     plan.values = src.plane(c);
@@ -426,9 +432,9 @@ std::int64_t disc_statistics(Map& mean, Map& stddev, const Map& src, const DiscS
     float* stddev_plane = stddev_out.plane(c);
     detail::parallel_chunks(tiles_x * tiles_y, 1, nthreads, [&](int begin, int end) {
       for (int t = begin; t < end; ++t) {
-        const int x0 = region.x_begin + (t % tiles_x) * kTileWidth;
-        const int y0 = region.y_begin + (t / tiles_x) * kTileHeight;
-        const int x1 = std::min(x0 + kTileWidth, region.x_end), y1 = std::min(y0 + kTileHeight, region.y_end);
+        const int x0 = region.x_begin + (t % tiles_x) * tile_width;
+        const int y0 = region.y_begin + (t / tiles_x) * tile_height;
+        const int x1 = std::min(x0 + tile_width, region.x_end), y1 = std::min(y0 + tile_height, region.y_end);
         if (radius >= kFloatRadius) {
           tile_statistics<float>(plan, src.width(), src.height(), radius, half, x0, x1, y0, y1, mean_plane,
                                  stddev_plane);

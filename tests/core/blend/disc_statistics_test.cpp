@@ -128,6 +128,24 @@ TEST(DiscStatistics, RegionAndThreadsGiveTheSameValues) {
   }
 }
 
+TEST(DiscStatistics, LargeRadiiTileSeamsAgainstADirectSum) {
+  // From r = 64 on the tiles are 1024 × 128: a map of several of them in both directions, checked
+  // against the direct double-precision sum across every seam (x = 1024, 2048; y = 128, 256), the borders
+  // and inside, at r = 32 (512 × 64 tiles), 64 and 128.
+  const Map map = random_map(2100, 300, 1, 11);
+  for (int r : {32, 64, 128}) {
+    DiscStatisticsOptions options;
+    options.radius = r;
+    const auto stats = disc_statistics(map, options, 2);
+    for (int y : {0, 1, 63, 64, 127, 128, 129, 200, 255, 256, 299})
+      for (int x : {0, 511, 512, 700, 1023, 1024, 1025, 1536, 2047, 2048, 2099}) {
+        const Direct d = direct(map, nullptr, 0, x, y, r);
+        ASSERT_NEAR(stats.mean.at(x, y, 0), d.mean, 2e-6) << r << " " << x << "," << y;
+        ASSERT_NEAR(stats.stddev.at(x, y, 0), d.stddev, 2e-6) << r << " " << x << "," << y;
+      }
+  }
+}
+
 TEST(DiscStatistics, MaskAndNonFiniteValuesAreExcluded) {
   Map map = random_map(64, 48, 1, 11);
   Map mask(64, 48, {"mask"}, 1.0f);
