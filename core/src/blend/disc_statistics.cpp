@@ -408,10 +408,11 @@ std::int64_t disc_statistics(Map& mean, Map& stddev, const Map& src, const DiscS
 
   std::int64_t excluded_total = 0;
   // From r = 64 on, tiles twice as wide and high: the running sums cover the tile and r around it, so
-  // at r = 128 a 512 × 64 tile builds 7.5 times its area of them, a 1024 × 128 one 3.75 times (27 % of
+  // at r = 128 a 512 × 64 tile builds 7.5 times its area of them, a 1024 × 128 one 3.75 times (about 30 % of
   // the time at r = 128 was those planes; docs/blend.md measures the change).
-  const int tile_width = radius >= kLargeTileRadius ? 2 * kTileWidth : kTileWidth;
-  const int tile_height = radius >= kLargeTileRadius ? 2 * kTileHeight : kTileHeight;
+  const bool large_tiles = radius >= kLargeTileRadius;
+  const int tile_width = large_tiles ? 2 * kTileWidth : kTileWidth;
+  const int tile_height = large_tiles ? 2 * kTileHeight : kTileHeight;
   const int tiles_x = (region.width() + tile_width - 1) / tile_width;
   const int tiles_y = (region.height() + tile_height - 1) / tile_height;
   for (int c = 0; c < src.channels(); ++c) {

@@ -150,14 +150,14 @@ struct TakeSessionReport {
 // the worker that finished the group (kMerge: once per group, as read from its chunk record). Writes, under
 // the output folder: rig/ (the rig's files), meshes/NNNN.EXT, images/RIG_CAMERA/NNNN.exr (float R, G, B or Y;
 // metadata perfuse:RawFrame, perfuse:Take, perfuse:Camera, perfuse:ExposureUs, perfuse:Gain,
-// perfuse:TemperatureC, perfuse:DarkModel), calibration/ and lookup_table/ (copies),
-// previews/contact_sheet.png, and perfuse_session.json last. Every file is written atomically; none that
-// exists is replaced unless options.overwrite (checked for all of them before anything is written). Throws
-// perfuse::Error naming the file, camera or option for anything wrong: unmatched cameras, a camera whose
-// frame size differs from its rig camera's, a missing mesh, a frame id not in the take, a dark model of
-// another size, no raw frame of the range that could be developed. A single raw frame that cannot be read or
-// developed is reported in its frame's failed_cameras and left out of the session, like a lost one (the CLI
-// then exits 1).
+// perfuse:TemperatureC, perfuse:DarkModel; DateTime: the raw file's time, so a rerun or a chunk writes the
+// same bytes), calibration/ and lookup_table/ (copies), previews/contact_sheet.png, and perfuse_session.json
+// last. Every file is written atomically; none that exists is replaced unless options.overwrite (checked for
+// all of them before anything is written). Throws perfuse::Error naming the file, camera or option for
+// anything wrong: unmatched cameras, a camera whose frame size differs from its rig camera's, a missing mesh,
+// a frame id not in the take, a dark model of another size, no raw frame of the range that could be
+// developed. A single raw frame that cannot be read or developed is reported in its frame's failed_cameras
+// and left out of the session, like a lost one (the CLI then exits 1).
 //
 // kChunk: every file above but the contact sheet and the manifest, and the chunk record (refused when it
 // exists, unless options.overwrite); the rig, calibration and LUT copies that another chunk already wrote
