@@ -54,6 +54,11 @@ struct SkinInverse::Impl {
   double min_x = 0, min_y = 0, max_x = 0, max_y = 0, bucket_scale_x = 1, bucket_scale_y = 1;
   int buckets_x = 1, buckets_y = 1;
   std::vector<int> bucket_start, bucket_items;
+  // A bucket holding more than kSplitBucket triangles (where the table's colours crowd: folds, the gamut's
+  // high-melanin end) is split again into its own sub_side² grid: sub_first[b] is its first cell in
+  // sub_start (-1: not split), each cell listing, in the bucket's order, the bucket's triangles whose box
+  // (widened by the barycentric tolerance) overlaps it. locate() then sees the same hits in the same order.
+  std::vector<int> sub_first, sub_side, sub_start, sub_items;
   PointCloud cloud;
   std::unique_ptr<KdTree> kdtree;
   std::unique_ptr<DelaunayTriangulation> delaunay;
@@ -136,6 +141,53 @@ struct SkinInverse::Impl {
           }
       }
     }
+    split_crowded_buckets();
+  }
+
+  // The cell of (x, y) in bucket (bx, by)'s sub-grid of `n` per side (clamped, so the bucket's own
+  // clamped edge rows and columns are covered). Monotone in x and y: a box's corners bound its points.
+  void sub_cell(double x, double y, int bx, int by, int n, int* sx, int* sy) const {
+    *sx = std::clamp(static_cast<int>(((x - min_x) * bucket_scale_x - bx) * n), 0, n - 1);
+    *sy = std::clamp(static_cast<int>(((y - min_y) * bucket_scale_y - by) * n), 0, n - 1);
+  }
+
+  void split_crowded_buckets() {
+    constexpr int kSplitBucket = 24, kMaxSubSide = 64;
+    const auto& p = table->points();
+    sub_first.assign(std::size_t(buckets_x) * buckets_y, -1);
+    sub_side.assign(sub_first.size(), 0);
+    sub_start.assign(1, 0);
+    sub_items.clear();
+    std::vector<std::vector<int>> cells;
+    for (std::size_t b = 0; b < sub_first.size(); ++b) {
+      const int items = bucket_start[b + 1] - bucket_start[b];
+      if (items <= kSplitBucket) continue;
+      const int n = std::clamp(static_cast<int>(std::ceil(std::sqrt(items / 2.0))), 2, kMaxSubSide);
+      const int bx = static_cast<int>(b % buckets_x), by = static_cast<int>(b / buckets_x);
+      cells.assign(std::size_t(n) * n, {});
+      for (int k = bucket_start[b]; k < bucket_start[b + 1]; ++k) {
+        const int t = bucket_items[k];
+        double lx = INFINITY, hx = -INFINITY, ly = INFINITY, hy = -INFINITY;
+        for (int v : triangles[t]) {
+          lx = std::min(lx, p[v][0]), hx = std::max(hx, p[v][0]);
+          ly = std::min(ly, p[v][1]), hy = std::max(hy, p[v][1]);
+        }
+        // A hit may lie outside the triangle by the barycentric tolerance times its size.
+        const double margin = 10 * kBarycentricTolerance * std::max(hx - lx, hy - ly);
+        int x0, y0, x1, y1;
+        sub_cell(lx - margin, ly - margin, bx, by, n, &x0, &y0);
+        sub_cell(hx + margin, hy + margin, bx, by, n, &x1, &y1);
+        for (int y = y0; y <= y1; ++y)
+          for (int x = x0; x <= x1; ++x)
+            cells[std::size_t(y) * n + x].push_back(t);
+      }
+      sub_first[b] = static_cast<int>(sub_start.size()) - 1;
+      sub_side[b] = n;
+      for (const std::vector<int>& cell : cells) {
+        sub_items.insert(sub_items.end(), cell.begin(), cell.end());
+        sub_start.push_back(static_cast<int>(sub_items.size()));
+      }
+    }
   }
 
   // Every triangle holding (x, y), with its barycentric inverse.
@@ -146,8 +198,17 @@ struct SkinInverse::Impl {
     const int by = std::min(static_cast<int>((y - min_y) * bucket_scale_y), buckets_y - 1);
     const std::size_t b = std::size_t(by) * buckets_x + bx;
     const auto& p = table->points();
-    for (int k = bucket_start[b]; k < bucket_start[b + 1]; ++k) {
-      const int t = bucket_items[k];
+    const int* items = bucket_items.data() + bucket_start[b];
+    const int* items_end = bucket_items.data() + bucket_start[b + 1];
+    if (sub_first[b] >= 0) {  // a crowded bucket: only its sub-cell's triangles
+      int sx, sy;
+      sub_cell(x, y, bx, by, sub_side[b], &sx, &sy);
+      const int cell = sub_first[b] + sy * sub_side[b] + sx;
+      items = sub_items.data() + sub_start[cell];
+      items_end = sub_items.data() + sub_start[cell + 1];
+    }
+    for (const int* item = items; item != items_end; ++item) {
+      const int t = *item;
       const auto& a = p[triangles[t][0]];
       const auto& u = p[triangles[t][1]];
       const auto& v = p[triangles[t][2]];

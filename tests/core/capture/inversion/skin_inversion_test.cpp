@@ -314,6 +314,73 @@ TEST(SkinInversionFolds, MeshSolutionsAreTheRootsOfTheCubic) {
   EXPECT_EQ(inverse.mesh_solutions(1.5, 3 + 1.0).size(), 1u);  // g = 1: s ≈ 1.23 only
 }
 
+// The mesh search (uniform buckets, crowded ones split again) against a search of every triangle: the
+// same distinct solutions in the same order, dominant-orientation sheet first, at points where the
+// table's colours crowd (each a table point moved by a fraction of a cell) and at random points.
+TEST(SkinInversionFolds, MeshSolutionsEqualASearchOfEveryTriangle) {
+  const SkinInverse inverse(NormalisedSkinTable(km_lut(96), Normalisation::kSpherical, "LUT"),
+                            InverseOptions{InversionMethod::kMesh, 0});
+  const auto& points = inverse.table().points();
+  const int M = inverse.table().melanin_count();
+  const auto& triangles = inverse.mesh_triangles();
+  const auto& folded = inverse.folded_triangles();
+  const auto brute_force = [&](double x, double y) {
+    std::vector<std::array<double, 2>> hits[2];  // dominant, folded; in triangle order
+    for (std::size_t t = 0; t < triangles.size(); ++t) {
+      const auto& a = points[triangles[t][0]];
+      const auto& u = points[triangles[t][1]];
+      const auto& v = points[triangles[t][2]];
+      const double det = (u[0] - a[0]) * (v[1] - a[1]) - (u[1] - a[1]) * (v[0] - a[0]);
+      if (!(std::abs(det) > 0)) continue;
+      const double l1 = ((x - a[0]) * (v[1] - a[1]) - (y - a[1]) * (v[0] - a[0])) / det;
+      const double l2 = ((u[0] - a[0]) * (y - a[1]) - (u[1] - a[1]) * (x - a[0])) / det;
+      const double l[3] = {1 - l1 - l2, l1, l2};
+      if (l[0] < -1e-9 || l[1] < -1e-9 || l[2] < -1e-9) continue;
+      std::array<double, 2> mh{0, 0};
+      for (int c = 0; c < 3; ++c)
+        mh[0] += l[c] * (triangles[t][c] % M), mh[1] += l[c] * (triangles[t][c] / M);
+      hits[folded[t] ? 1 : 0].push_back(mh);
+    }
+    std::vector<std::array<double, 2>> distinct;
+    for (const auto& sheet : hits)
+      for (const auto& hit : sheet) {
+        bool known = false;
+        for (const auto& s : distinct)
+          known = known || std::hypot(s[0] - hit[0], s[1] - hit[1]) < 1.0;
+        if (!known) distinct.push_back(hit);
+      }
+    return distinct;
+  };
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  double lx = INFINITY, hx = -INFINITY, ly = INFINITY, hy = -INFINITY;
+  for (const auto& q : points)
+    lx = std::min(lx, q[0]), hx = std::max(hx, q[0]), ly = std::min(ly, q[1]), hy = std::max(hy, q[1]);
+  const auto workspace = inverse.workspace();
+  std::vector<std::array<double, 2>> solutions;
+  int folds = 0;
+  for (int i = 0; i < 3000; ++i) {
+    double x, y;
+    if (i % 3 == 0) {
+      x = lx + (hx - lx) * unit(rng), y = ly + (hy - ly) * unit(rng);
+    } else {  // near a table point: between it and its next point along the melanin axis
+      const int k = std::uniform_int_distribution<int>(0, int(points.size()) - 2)(rng);
+      const double f = unit(rng);
+      x = points[k][0] + f * (points[k + 1][0] - points[k][0]) + 1e-7 * (unit(rng) - 0.5);
+      y = points[k][1] + f * (points[k + 1][1] - points[k][1]) + 1e-7 * (unit(rng) - 0.5);
+    }
+    inverse.mesh_solutions(x, y, *workspace, &solutions, 1.0);
+    const auto expected = brute_force(x, y);
+    folds += expected.size() > 1;
+    ASSERT_EQ(solutions.size(), expected.size()) << i << " at " << x << ", " << y;
+    for (std::size_t s = 0; s < expected.size(); ++s) {
+      EXPECT_NEAR(solutions[s][0], expected[s][0], 1e-9) << i;
+      EXPECT_NEAR(solutions[s][1], expected[s][1], 1e-9) << i;
+    }
+  }
+  EXPECT_GT(folds, 100) << "the queries reach the table's folds";
+}
+
 TEST(SkinInversionFolds, FlaggedPixelsCoverTheFoldRegion) {
   const int M = 61, H = 21;
   const image::Map lut = folded_lut(M, H);
