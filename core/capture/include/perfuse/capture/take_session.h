@@ -15,7 +15,7 @@
 // ranges instead: each task runs the kChunk step on its range (developed images, meshes, the shared copies
 // and one chunk record, chunks/from_take_FIRST-LAST.json, no manifest), then one kMerge step reads the
 // records and writes the contact sheet and perfuse_session.json. Chunks + merge write the same bytes as
-// one kWhole run of the same frames (tests/core/capture/session/take_session_test.cpp).
+// one kWhole run of the same frames (tests/integration/test_take_session_cli.py).
 #pragma once
 
 #include <cstdint>
