@@ -683,6 +683,60 @@ void run_from_take(const SessionOptions& options) {
   throw_if_views_failed(report);
 }
 
+// session from-take's options (run_from_take).
+CLI::App* add_from_take(CLI::App* session, const std::shared_ptr<SessionOptions>& take_options) {
+  CLI::App* from_take = session->add_subcommand(
+      "from-take", "Make a recorder take a session: develop its raw frames, copy in the rig and meshes");
+  from_take
+      ->add_option("TAKE", take_options->session, "Take folder (perfuse capture record) or its session.json")
+      ->required();
+  from_take
+      ->add_option("--rig", take_options->rig_path,
+                   "Camera rig: a COLMAP text folder or an OpenCV YAML/XML file (copied into rig/)")
+      ->required();
+  from_take
+      ->add_option("--meshes", take_options->meshes,
+                   "Mesh per frame: a pattern with #### (zero-padded frame id) or %04d (copied into meshes/)")
+      ->required();
+  from_take->add_option("--out-dir", take_options->out_dir, "Session folder (default: the take folder)");
+  from_take->add_option("--camera", take_options->camera_names,
+                        "REC=RIG: recorder camera REC is rig camera RIG (repeat; default: equal names, then "
+                        "the rig camera whose name contains the serial)");
+  from_take->add_option("--dark", take_options->darks,
+                        "REC=DARK.exr: subtract this 'perfuse dark fit' model from camera REC's frames at "
+                        "each frame's temperature (repeat)");
+  from_take->add_option("--frames", take_options->frames,
+                        "Frame groups (ids: the take's group indices): 0-99, 7, 0-9,20 (default all)");
+  from_take->add_option("--lut", take_options->lut, "Skin LUT, copied in as the session's lookup_table");
+  from_take->add_option("--calibration", take_options->calibration,
+                        "camera.json of 'perfuse calibrate', copied in as the session's calibration");
+  from_take->add_option("--uv-size", take_options->uv_size,
+                        "The session's UV map size N or WxH (default 2048)");
+  from_take->add_flag("--overwrite", take_options->output.overwrite,
+                      "Replace an existing perfuse_session.json, developed images and copies");
+  from_take->add_flag("--json", take_options->json, "Machine-readable summary on stdout");
+  from_take
+      ->add_option("--frames-in-flight", take_options->frames_in_flight,
+                   "Raw frames developed at once, each on one thread (default: --threads; 1: one after "
+                   "another)")
+      ->check(CLI::NonNegativeNumber);
+  CLI::Option* chunk_flag = from_take->add_flag(
+      "--chunk", take_options->chunk,
+      "A farm task: develop --frames and write chunks/from_take_FIRST-LAST.json, not the manifest");
+  from_take
+      ->add_flag("--merge", take_options->merge,
+                 "After the chunks: read chunks/*.json, write the contact sheet and perfuse_session.json "
+                 "(same options as the chunks)")
+      ->excludes(chunk_flag);
+  from_take->parse_complete_callback([take_options] {
+    take_options->parsed_cameras =
+        name_values(take_options->camera_names, "--camera", "REC=RIG (a recorder camera = a rig camera)");
+    take_options->parsed_darks =
+        name_values(take_options->darks, "--dark", "REC=DARK.exr (a recorder camera = its dark model)");
+  });
+  return from_take;
+}
+
 Run add_session(CLI::App& app) {
   auto validate_options = std::make_shared<SessionOptions>();
   auto project_options = std::make_shared<SessionOptions>();
@@ -796,55 +850,7 @@ Run add_session(CLI::App& app) {
       ->check(CLI::IsMember({"colmap", "opencv"}));
   simulate->add_flag("--json", simulate_options->json, "Machine-readable output");
 
-  CLI::App* from_take = session->add_subcommand(
-      "from-take", "Make a recorder take a session: develop its raw frames, copy in the rig and meshes");
-  from_take
-      ->add_option("TAKE", take_options->session, "Take folder (perfuse capture record) or its session.json")
-      ->required();
-  from_take
-      ->add_option("--rig", take_options->rig_path,
-                   "Camera rig: a COLMAP text folder or an OpenCV YAML/XML file (copied into rig/)")
-      ->required();
-  from_take
-      ->add_option("--meshes", take_options->meshes,
-                   "Mesh per frame: a pattern with #### (zero-padded frame id) or %04d (copied into meshes/)")
-      ->required();
-  from_take->add_option("--out-dir", take_options->out_dir, "Session folder (default: the take folder)");
-  from_take->add_option("--camera", take_options->camera_names,
-                        "REC=RIG: recorder camera REC is rig camera RIG (repeat; default: equal names, then "
-                        "the rig camera whose name contains the serial)");
-  from_take->add_option("--dark", take_options->darks,
-                        "REC=DARK.exr: subtract this 'perfuse dark fit' model from camera REC's frames at "
-                        "each frame's temperature (repeat)");
-  from_take->add_option("--frames", take_options->frames,
-                        "Frame groups (ids: the take's group indices): 0-99, 7, 0-9,20 (default all)");
-  from_take->add_option("--lut", take_options->lut, "Skin LUT, copied in as the session's lookup_table");
-  from_take->add_option("--calibration", take_options->calibration,
-                        "camera.json of 'perfuse calibrate', copied in as the session's calibration");
-  from_take->add_option("--uv-size", take_options->uv_size,
-                        "The session's UV map size N or WxH (default 2048)");
-  from_take->add_flag("--overwrite", take_options->output.overwrite,
-                      "Replace an existing perfuse_session.json, developed images and copies");
-  from_take->add_flag("--json", take_options->json, "Machine-readable summary on stdout");
-  from_take
-      ->add_option("--frames-in-flight", take_options->frames_in_flight,
-                   "Raw frames developed at once, each on one thread (default: --threads; 1: one after "
-                   "another)")
-      ->check(CLI::NonNegativeNumber);
-  CLI::Option* chunk_flag = from_take->add_flag(
-      "--chunk", take_options->chunk,
-      "A farm task: develop --frames and write chunks/from_take_FIRST-LAST.json, not the manifest");
-  from_take
-      ->add_flag("--merge", take_options->merge,
-                 "After the chunks: read chunks/*.json, write the contact sheet and perfuse_session.json "
-                 "(same options as the chunks)")
-      ->excludes(chunk_flag);
-  from_take->parse_complete_callback([take_options] {
-    take_options->parsed_cameras =
-        name_values(take_options->camera_names, "--camera", "REC=RIG (a recorder camera = a rig camera)");
-    take_options->parsed_darks =
-        name_values(take_options->darks, "--dark", "REC=DARK.exr (a recorder camera = its dark model)");
-  });
+  CLI::App* from_take = add_from_take(session, take_options);
 
   return [=] {
     if (validate->parsed()) run_validate(*validate_options);

@@ -476,38 +476,22 @@ using Progress = std::function<void(const TakeFrameReport&, std::size_t, std::si
 // left out of its frame, like a lost one, and reported. Failing to write (a full disk) ends it. The
 // progress calls are made in frame order, under a lock, by whichever worker completes the next group;
 // thumbnails get each rig camera's first developed frame in id order, whatever order the workers ran.
-void develop_views(const RecordedTake& take, const TakeSessionOptions& options,
-                   const std::map<std::string, std::string>& names,
-                   const std::map<std::string, image::Map>& darks, Session& session,
-                   TakeSessionReport& report, std::map<std::string, image::Map>& thumbnails,
-                   const Progress& progress) {
+struct ViewPool {
   using Clock = std::chrono::steady_clock;
+  const RecordedTake& take;
+  const TakeSessionOptions& options;
+  const std::map<std::string, std::string>& names;
+  const std::map<std::string, image::Map>& darks;
+  TakeSessionReport& report;
+  std::map<std::string, image::Map>& thumbnails;
+  const Progress& progress;
   std::vector<View> views;
-  std::vector<std::size_t> first_view(report.frames.size() + 1);
-  auto next_frame = session.frames.begin();
-  for (std::size_t g = 0; g < report.frames.size(); ++g) {
-    first_view[g] = views.size();
-    if (report.frames[g].skipped) continue;
-    SessionFrame& frame = *next_frame++;
-    for (const TakeCamera& camera : take.cameras) {
-      const auto member = take.frames[frame.id].cameras.find(camera.name);
-      if (member != take.frames[frame.id].cameras.end() && member->second.image)
-        views.push_back({g, &frame, &camera, &member->second, {}});
-    }
-  }
-  first_view.back() = views.size();
-  const int threads = options.nthreads > 0 ? options.nthreads : default_threads();
-  const int workers =
-      std::max(1, std::min<int>(options.frames_in_flight > 0 ? options.frames_in_flight : threads,
-                                static_cast<int>(views.size())));
-  const int threads_per_view = workers == 1 ? options.nthreads : 1;
-
+  std::vector<std::size_t> first_view;  // per group, its first view; one past the last at the end
+  int threads_per_view = 0;
   std::mutex mutex;  // guards everything below it, and the progress calls
-  std::vector<std::size_t> views_left(report.frames.size());
-  std::vector<Clock::time_point> started(report.frames.size());
-  std::vector<bool> has_started(report.frames.size(), false);
-  for (std::size_t g = 0; g < report.frames.size(); ++g)
-    views_left[g] = first_view[g + 1] - first_view[g];
+  std::vector<std::size_t> views_left;
+  std::vector<Clock::time_point> started;
+  std::vector<bool> has_started;
   std::map<std::string, int> thumbnail_frame;  // rig camera → the frame id of its thumbnail
   std::size_t reported = 0;
   std::exception_ptr failure;
@@ -515,7 +499,7 @@ void develop_views(const RecordedTake& take, const TakeSessionOptions& options,
   std::atomic<bool> stop{false};
 
   // Under the lock: every group from `reported` on whose views are all done, reported in order.
-  const auto report_done_groups = [&] {
+  void report_done_groups() {
     while (reported < report.frames.size() && views_left[reported] == 0) {
       TakeFrameReport& frame_report = report.frames[reported];
       if (!frame_report.skipped) {
@@ -532,48 +516,55 @@ void develop_views(const RecordedTake& take, const TakeSessionOptions& options,
       ++reported;
       if (progress) progress(frame_report, reported, report.frames.size());
     }
-  };
-  const auto work = [&](int, int) {
+  }
+
+  // One view read, developed and written; its thumbnail kept when it is its camera's first so far.
+  void develop(View& view) {
+    const auto dark = darks.find(view.camera->name);
+    const std::string& rig_name = names.at(view.camera->name);
+    std::optional<image::Map> developed;
+    try {
+      developed = develop_frame(take, *view.camera, *view.raw, view.frame->id,
+                                dark == darks.end() ? nullptr : &dark->second,
+                                dark == darks.end() ? fs::path() : options.dark.at(view.camera->name),
+                                threads_per_view, view.frame->images.at(rig_name));
+    } catch (const Error& error) {
+      if (error.code() == ErrorCode::kFileWrite) throw;
+      view.error = error.what();
+    }
+    const auto is_first = [&] {
+      const auto best = thumbnail_frame.find(rig_name);
+      return best == thumbnail_frame.end() || view.frame->id < best->second;
+    };
+    bool wants_thumbnail = false;
+    if (developed) {
+      const std::lock_guard<std::mutex> lock(mutex);
+      wants_thumbnail = is_first();
+    }
+    std::optional<image::Map> thumbnail;
+    if (wants_thumbnail) thumbnail = contact_thumbnail(*developed);
+    const std::lock_guard<std::mutex> lock(mutex);
+    if (developed) ++report.images_written;
+    if (thumbnail && is_first()) {
+      thumbnail_frame[rig_name] = view.frame->id;
+      thumbnails.insert_or_assign(rig_name, std::move(*thumbnail));
+    }
+    --views_left[view.group];
+    report_done_groups();
+  }
+
+  // A worker: the next view until none is left or another worker failed.
+  void work() {
     while (!stop) {
       const std::size_t v = next_view++;
       if (v >= views.size()) return;
-      View& view = views[v];
       {
         const std::lock_guard<std::mutex> lock(mutex);
-        if (!has_started[view.group]) has_started[view.group] = true, started[view.group] = Clock::now();
+        if (!has_started[views[v].group])
+          has_started[views[v].group] = true, started[views[v].group] = Clock::now();
       }
       try {
-        const auto dark = darks.find(view.camera->name);
-        const std::string& rig_name = names.at(view.camera->name);
-        std::optional<image::Map> developed;
-        try {
-          developed = develop_frame(take, *view.camera, *view.raw, view.frame->id,
-                                    dark == darks.end() ? nullptr : &dark->second,
-                                    dark == darks.end() ? fs::path() : options.dark.at(view.camera->name),
-                                    threads_per_view, view.frame->images.at(rig_name));
-        } catch (const Error& error) {
-          if (error.code() == ErrorCode::kFileWrite) throw;
-          view.error = error.what();
-        }
-        bool wants_thumbnail = false;
-        if (developed) {
-          const std::lock_guard<std::mutex> lock(mutex);
-          const auto best = thumbnail_frame.find(rig_name);
-          wants_thumbnail = best == thumbnail_frame.end() || view.frame->id < best->second;
-        }
-        std::optional<image::Map> thumbnail;
-        if (wants_thumbnail) thumbnail = contact_thumbnail(*developed);
-        const std::lock_guard<std::mutex> lock(mutex);
-        if (developed) ++report.images_written;
-        if (thumbnail) {
-          const auto best = thumbnail_frame.find(rig_name);
-          if (best == thumbnail_frame.end() || view.frame->id < best->second) {
-            thumbnail_frame[rig_name] = view.frame->id;
-            thumbnails.insert_or_assign(rig_name, std::move(*thumbnail));
-          }
-        }
-        --views_left[view.group];
-        report_done_groups();
+        develop(views[v]);
       } catch (...) {
         const std::lock_guard<std::mutex> lock(mutex);
         if (!failure) failure = std::current_exception();
@@ -581,13 +572,45 @@ void develop_views(const RecordedTake& take, const TakeSessionOptions& options,
         return;
       }
     }
-  };
-  {
-    const std::lock_guard<std::mutex> lock(mutex);
-    report_done_groups();  // skipped groups before the first view
   }
-  parallel_chunks(workers, 1, workers, work);
-  if (failure) std::rethrow_exception(failure);
+};
+
+void develop_views(const RecordedTake& take, const TakeSessionOptions& options,
+                   const std::map<std::string, std::string>& names,
+                   const std::map<std::string, image::Map>& darks, Session& session,
+                   TakeSessionReport& report, std::map<std::string, image::Map>& thumbnails,
+                   const Progress& progress) {
+  ViewPool pool{take, options, names, darks, report, thumbnails, progress};
+  const std::size_t groups = report.frames.size();
+  pool.first_view.resize(groups + 1);
+  auto next_frame = session.frames.begin();
+  for (std::size_t g = 0; g < groups; ++g) {
+    pool.first_view[g] = pool.views.size();
+    if (report.frames[g].skipped) continue;
+    SessionFrame& frame = *next_frame++;
+    for (const TakeCamera& camera : take.cameras) {
+      const auto member = take.frames[frame.id].cameras.find(camera.name);
+      if (member != take.frames[frame.id].cameras.end() && member->second.image)
+        pool.views.push_back({g, &frame, &camera, &member->second, {}});
+    }
+  }
+  pool.first_view.back() = pool.views.size();
+  pool.views_left.resize(groups);
+  for (std::size_t g = 0; g < groups; ++g)
+    pool.views_left[g] = pool.first_view[g + 1] - pool.first_view[g];
+  pool.started.resize(groups);
+  pool.has_started.assign(groups, false);
+  const int threads = options.nthreads > 0 ? options.nthreads : default_threads();
+  const int workers =
+      std::max(1, std::min<int>(options.frames_in_flight > 0 ? options.frames_in_flight : threads,
+                                static_cast<int>(pool.views.size())));
+  pool.threads_per_view = workers == 1 ? options.nthreads : 1;
+  {
+    const std::lock_guard<std::mutex> lock(pool.mutex);
+    pool.report_done_groups();  // skipped groups before the first view
+  }
+  parallel_chunks(workers, 1, workers, [&](int, int) { pool.work(); });
+  if (pool.failure) std::rethrow_exception(pool.failure);
 }
 
 // Nothing that exists is replaced without --overwrite: every target is checked before anything is written.
