@@ -50,6 +50,8 @@ struct SessionOptions {
   std::vector<std::string> camera_names, darks;
   // --camera and --dark split in the parse callback (a malformed one is a usage error, exit 2).
   std::vector<std::pair<std::string, std::string>> parsed_cameras, parsed_darks;
+  int frames_in_flight = 0;
+  bool chunk = false, merge = false;
 };
 
 // "1-150", "7", "1-10,20,30-40x2" (perfuse/base/frame_list.h) → the sorted set of ids.

@@ -17,23 +17,26 @@
 // there with --skip-existing (perfuse/base/sequence.h).
 //   perfuse session from-take TAKE --rig RIG --meshes PATTERN [--out-dir D] [--camera REC=RIG ...]
 //       [--dark REC=DARK.exr ...] [--frames RANGE] [--lut LUT.exr] [--calibration camera.json]
-//       [--uv-size N] [--overwrite] [--json]
+//       [--uv-size N] [--frames-in-flight N] [--chunk | --merge] [--overwrite] [--json]
 //
 // `from-take` makes a recorder take (session.json, raw TIFFs) into a session: every raw frame developed
 // (dark model, data numbers scaled, bilinear demosaicing) into images/RIG_CAMERA/NNNN.exr, the rig and
 // meshes copied in, a contact sheet, perfuse_session.json written last (take_session.h); one progress
 // line per frame group on stderr. A raw frame that cannot be developed is left out, listed, and makes
-// the exit code 1.
+// the exit code 1. Frames are developed --frames-in-flight at a time; over a farm, each task runs
+// `--chunk --frames RANGE` (no manifest: a chunk record under chunks/), then one `--merge` with the same
+// options writes the contact sheet and the manifest, the same bytes as one run (take_session.h).
 //
 // `project` writes one EXR per frame, D/frame_NNNN.exr, atomically; frames already there are kept with
 // --skip-existing (a farm task that is retried redoes only what is missing). It prints one line per frame,
 //   progress: DONE/TOTAL frame ID written|skipped|failed SECONDS s
 // (stdout, or stderr with --json), goes on past a failed frame and exits 1 when any frame failed.
 // `align` writes D/align_NNNN.json per frame: the rigid transform (point-to-plane ICP) taking that frame's
-// mesh onto the first frame's. `track` reads `project`'s frame_NNNN.exr, computes DIS optical flow between
-// `refine` writes D/refined_NNNN.obj: the frame's mesh after photometric refinement (docs/science.md §5,
-// Eq 7.2–7.5). `track` reads `project`'s frame_NNNN.exr, computes DIS optical flow between consecutive
-// frames, composes it to the first frame of the range and writes D/tracked_NNNN.exr: every channel warped
+// mesh onto the first frame's. `refine` writes D/refined_NNNN.obj: the frame's mesh after photometric
+// refinement (docs/science.md §5, Eq 7.2–7.5). `track` reads `project`'s frame_NNNN.exr, computes DIS
+// optical flow between consecutive frames, composes it to the first frame of the range and writes
+// D/tracked_NNNN.exr: every channel warped onto the first frame's texels, plus flow_x, flow_y
+// (sequential: one task per range). Each verb is in its own file, verb_session_VERB.cpp.
 #include <vector>
 
 #include "session_verbs.h"
