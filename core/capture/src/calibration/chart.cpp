@@ -176,6 +176,12 @@ CgatsFile read_cgats(std::string_view text, const std::string& origin) {
     while (fields >> word)
       words.push_back(word);
     if (state == kHeader) {
+      // One format block, before the data: a second one would give the rows read before it fewer values
+      // than the fields (a heap overflow found by the 10-minute chart_cgats_fuzz run).
+      if (words[0] == "BEGIN_DATA_FORMAT" && (!file.format.empty() || !file.rows.empty()))
+        throw Error(ErrorCode::kInvalidArgument,
+                    fmt::format("{}: line {}: a second BEGIN_DATA_FORMAT (expected one, before BEGIN_DATA)",
+                                origin, line_number));
       if (words[0] == "BEGIN_DATA_FORMAT")
         state = kFormat;
       else if (words[0] == "BEGIN_DATA")

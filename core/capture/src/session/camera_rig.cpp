@@ -308,6 +308,20 @@ cv::Mat required_matrix(const cv::FileNode& node, const char* key, int rows, int
                         const std::string& where) {
   const cv::FileNode value = node[key];
   if (value.empty()) bad(where, fmt::format("missing key \"{}\"", key));
+  // The declared size first: OpenCV allocates rows × cols before it reads the data, so a "rows" it reads
+  // as a huge number (a repeated or non-numeric key) cost minutes and gigabytes (the 10-minute
+  // opencv_rig_fuzz run). A camera's matrices are at most 16 × 16.
+  constexpr int kLargest = 16;
+  const cv::FileNode declared_rows = value["rows"], declared_cols = value["cols"], data = value["data"];
+  if (!value.isMap() || !declared_rows.isInt() || !declared_cols.isInt() || !data.isSeq() ||
+      static_cast<int>(declared_rows) < 1 || static_cast<int>(declared_rows) > kLargest ||
+      static_cast<int>(declared_cols) < 1 || static_cast<int>(declared_cols) > kLargest ||
+      data.size() !=
+          static_cast<std::size_t>(static_cast<int>(declared_rows) * static_cast<int>(declared_cols)))
+    bad(where,
+        fmt::format("key \"{}\" is not an opencv-matrix of integer rows and cols 1 … {} with rows × cols "
+                    "data values",
+                    key, kLargest));
   cv::Mat matrix;
   try {
     value >> matrix;

@@ -80,6 +80,19 @@ TEST(Chart, CgatsSpectralFile) {
   std::string short_row = text;
   short_row.replace(short_row.find("2 A2 50.0"), 9, "2 A2");
   EXPECT_THROW(parse_chart_cgats(short_row, "chart.txt", WavelengthGrid()), Error);
+  // Regression from the 10-minute chart_cgats_fuzz run (issue 26): a second format block after the data
+  // widened the fields past the rows already read (a heap overflow). Refused, naming the line.
+  const std::string second_format =
+      text +
+      "BEGIN_DATA_FORMAT\nSAMPLE_ID SAMPLE_NAME SPECTRAL_NM400 SPECTRAL_NM550 SPECTRAL_NM700 "
+      "SPECTRAL_NM715\nEND_DATA_FORMAT\n";
+  try {
+    parse_chart_cgats(second_format, "chart.txt", WavelengthGrid(400, 700, 50));
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "chart.txt: line 12: a second BEGIN_DATA_FORMAT (expected one, before BEGIN_DATA)");
+  }
 }
 
 TEST(Chart, MissingFileAndDefaultLayout) {

@@ -251,6 +251,28 @@ TEST(CameraRig, OpenCvParserErrorsNameTheFile) {
               std::string::npos)
         << e.what();
   }
+  // A matrix whose "rows" is given twice, once not a number (the 10-minute opencv_rig_fuzz run): OpenCV
+  // allocated a huge matrix before reading its three values (minutes, gigabytes). Its declared size is
+  // checked first now; so is a size over 16 and data of another length.
+  for (const std::string& rows :
+       {std::string("rows: x\n   rows: 3"), std::string("rows: 100000"), std::string("rows: 2")}) {
+    std::ofstream(folder / "rows.yaml")
+        << "%YAML:1.0\n---\nname: cam0\nimage_width: 64\nimage_height: 48\n"
+           "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+           "   data: [ 50., 0., 32., 0., 50., 24., 0., 0., 1. ]\n"
+           "distortion_coefficients: !!opencv-matrix\n   "
+        << rows << "\n   cols: 1\n   dt: d\n   data: [ 0., 0., 1. ]\n";
+    try {
+      read_opencv_cameras(folder / "rows.yaml");
+      ADD_FAILURE() << rows << ": no error";
+    } catch (const Error& e) {
+      EXPECT_NE(
+          std::string(e.what()).find(
+              "key \"distortion_coefficients\" is not an opencv-matrix of integer rows and cols 1 … 16"),
+          std::string::npos)
+          << rows << ": " << e.what();
+    }
+  }
   std::filesystem::remove_all(folder);
 }
 
