@@ -6,6 +6,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <iostream>
 #include <iterator>
 #include <string>
 #include <vector>
@@ -76,6 +77,17 @@ inline void print_warnings(const std::vector<std::string>& warnings, bool json) 
   if (json) return;
   for (const std::string& warning : warnings)
     std::fprintf(stderr, "perfuse: warning: %s\n", warning.c_str());
+}
+
+// The end of a geo verb that reports: the last progress step, the warnings (in the JSON report with
+// --json, on stderr otherwise) and the report printed with --json.
+inline void finish_report(Progress& progress, nlohmann::json& report,
+                          const std::vector<std::string>& warnings, bool json) {
+  progress.advance();
+  progress.finish();
+  report["warnings"] = warnings;
+  print_warnings(warnings, json);
+  if (json) std::cout << report.dump(2) << "\n";
 }
 
 inline void require_uvs(const geo::Mesh& mesh, const std::string& path, const char* what) {

@@ -111,11 +111,7 @@ void run_curvature(const CurvatureOptions& options) {
     for (int c = 0; c < map.channels(); ++c)
       report[names[c]] = summary(map_values(map, c));
   }
-  progress.advance();
-  progress.finish();
-  report["warnings"] = warnings;
-  print_warnings(warnings, options.json);
-  if (options.json) std::cout << report.dump(2) << "\n";
+  finish_report(progress, report, warnings, options.json);
 }
 
 }  // namespace

@@ -104,11 +104,7 @@ void run_divergence(const DivergenceOptions& options) {
                            {"faces", rest.mesh.face_count()},
                            {"degenerate_faces_skipped", divergence.degenerate_face_count()}};
   write_divergence(options, per, rest, frame, result, report, warnings, progress);
-  progress.advance();
-  progress.finish();
-  report["warnings"] = warnings;
-  print_warnings(warnings, options.json);
-  if (options.json) std::cout << report.dump(2) << "\n";
+  finish_report(progress, report, warnings, options.json);
 }
 
 }  // namespace
