@@ -159,6 +159,13 @@ Map read_map(const fs::path& path, const ReadOptions& options) {
   const FileInfo info = info_of(path, *input);
   const std::vector<int> indices = channel_indices(path, info, options.channels);
   check_image_size(path.string(), info.width, info.height, std::int64_t(info.channel_names.size()));
+  // OpenImageIO decodes a TIFF a whole strip at a time and allocates the strip as declared, so a strip
+  // taller than the image is bounded as an image of its own (the 10-minute raw_tiff_fuzz run: a 213 × 2
+  // TIFF declaring 1 296 911 618 rows per strip made it ask for 552 GB).
+  const int rows_per_strip = input->spec().get_int_attribute("tiff:RowsPerStrip", 0);
+  if (rows_per_strip > info.height)
+    check_image_size(fmt::format("{} (TIFF strips of {} rows)", path.string(), rows_per_strip), info.width,
+                     rows_per_strip, std::int64_t(info.channel_names.size()));
 
   // Read every channel interleaved in one pass (a compressed EXR decodes once), then split into planes.
   const int nchannels = static_cast<int>(info.channel_names.size());
