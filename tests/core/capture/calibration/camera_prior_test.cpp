@@ -118,7 +118,9 @@ std::array<double, 3> curve_errors(const CameraResponse& truth, const CameraResp
   return errors;
 }
 
-class MeasuredCameraDegraded : public ::testing::TestWithParam<std::tuple<const char*, int>> {};
+// The camera by name (a std::string, so the test's name shows it, not a pointer) and the JPEG quality (0:
+// 8-bit PNG).
+class MeasuredCameraDegraded : public ::testing::TestWithParam<std::tuple<std::string, int>> {};
 
 // Issue 23's targets (8 bit ≤ 7 %, JPEG q80 ≤ 8 % RMS of the peak per channel) on the two measured cameras
 // the smoothness prior misses them on (today 7.5 / 8.8 % and 7.7 / 12.3 %, the red), with the prior learned
@@ -155,7 +157,8 @@ TEST_P(MeasuredCameraDegraded, WithinTheTargetsWithALearnedPrior) {
 }
 
 INSTANTIATE_TEST_SUITE_P(SonyAndPanasonic, MeasuredCameraDegraded,
-                         ::testing::Combine(::testing::Values("Sony_ILCE-7M3", "Panasonic_DC-GX9"),
+                         ::testing::Combine(::testing::Values(std::string("Sony_ILCE-7M3"),
+                                                              std::string("Panasonic_DC-GX9")),
                                             ::testing::Values(0, 80)));
 
 // "Ideal unchanged": on a camera unlike the measured ones (the analytic camera's dual-peaked red and narrow
