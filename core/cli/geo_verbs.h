@@ -159,6 +159,19 @@ inline void check_size(int size, const char* option) {
   }
 }
 
+// The checks a per-texel output shares (geo divergence, geo curvature): the geometry-image method only
+// per texel, and a per-texel output's --size and float image format.
+inline void check_texel_output(const std::string& per, const std::string& method, int size,
+                               const std::string& out) {
+  if (method == "image" && per != "texel") {
+    throw Error(ErrorCode::kInvalidArgument, "--method image (the geometry-image method) needs --per texel");
+  }
+  if (per == "texel") {
+    check_size(size, "--size");
+    require_float_image(out, "--out");
+  }
+}
+
 // Each verb of the family adds its subcommand to `geo` and returns what runs it when chosen.
 Run add_geo_divergence(CLI::App* geo_verb);
 Run add_geo_curvature(CLI::App* geo_verb);

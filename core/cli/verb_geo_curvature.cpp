@@ -39,13 +39,7 @@ std::string curvature_per(const CurvatureOptions& options) {
     throw Error(ErrorCode::kInvalidArgument,
                 fmt::format("--method \"{}\" is not one of mesh, image", options.method));
   }
-  if (options.method == "image" && per != "texel") {
-    throw Error(ErrorCode::kInvalidArgument, "--method image (the geometry-image method) needs --per texel");
-  }
-  if (per == "texel") {
-    check_size(options.size, "--size");
-    require_float_image(options.out, "--out");
-  }
+  check_texel_output(per, options.method, options.size, options.out);
   return per;
 }
 

@@ -68,13 +68,7 @@ std::string divergence_per(const DivergenceOptions& options) {
         ErrorCode::kInvalidArgument,
         fmt::format("--out {}: per-texel divergence is an image (.exr, .tif, ...), not CSV", options.out));
   }
-  if (options.method == "image" && per != "texel") {
-    throw Error(ErrorCode::kInvalidArgument, "--method image (the geometry-image method) needs --per texel");
-  }
-  if (per == "texel") {
-    check_size(options.size, "--size");
-    require_float_image(options.out, "--out");
-  }
+  check_texel_output(per, options.method, options.size, options.out);
   return per;
 }
 
