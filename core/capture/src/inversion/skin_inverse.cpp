@@ -38,6 +38,12 @@ double cross(double ax, double ay, double bx, double by) {
 // Two mesh solutions closer than this (in table cells) are one (the same sheet seen from two triangles).
 constexpr double kDistinctCells = 1.0;
 constexpr double kBarycentricTolerance = 1e-9;
+// A colour is known to float rounding only (the photo's float RGB, and the table's own float RGB behind its
+// points): a colour this many float steps (2⁻²⁴ relative per channel) of the table's largest normalised
+// coordinate from a triangle counts as in it. Without it a table node's own colour times a shading, rounded
+// to float, can fall just outside its own sheet where the table's boundary (first / last row or column) lies
+// over another sheet, and come back as that sheet's point with no fold flag (docs/inversion.md, Method).
+constexpr double kColourRoundingSteps = 8;
 // A natural neighbour answer further than this (in cells, on either axis) from the mesh inverse's is
 // flagged as a fold.
 constexpr double kNaturalNeighbourCells = 1.0;
@@ -50,6 +56,11 @@ struct SkinInverse::Impl {
   std::vector<std::array<int, 3>> triangles;
   std::vector<bool> folded;
   std::vector<bool> degenerate;
+  // Per triangle and vertex: the barycentric slack of the edge opposite it, max(kBarycentricTolerance,
+  // colour_tolerance / the vertex's height over that edge), i.e. colour_tolerance in the normalised plane
+  // from that edge's line (a necessary condition for lying within colour_tolerance of the triangle).
+  std::vector<std::array<double, 3>> slack;
+  double colour_tolerance = 0;
   // Uniform buckets over the table's bounding box, each listing the triangles whose box overlaps it.
   double min_x = 0, min_y = 0, max_x = 0, max_y = 0, bucket_scale_x = 1, bucket_scale_y = 1;
   int buckets_x = 1, buckets_y = 1;
@@ -104,6 +115,21 @@ struct SkinInverse::Impl {
       degenerate[t] = std::abs(area[t]) <= tiny;
       folded[t] = !degenerate[t] && (area[t] > 0) != (total > 0);
     }
+    double largest = 1;
+    for (const auto& q : p)
+      largest = std::max({largest, std::abs(q[0]), std::abs(q[1])});
+    colour_tolerance = kColourRoundingSteps * std::ldexp(largest, -24);
+    slack.resize(triangles.size());
+    for (std::size_t t = 0; t < triangles.size(); ++t)
+      for (int c = 0; c < 3; ++c) {
+        // The height of vertex c over the opposite edge: twice the area over that edge's length.
+        const auto& u = p[triangles[t][(c + 1) % 3]];
+        const auto& v = p[triangles[t][(c + 2) % 3]];
+        const double edge = std::hypot(v[0] - u[0], v[1] - u[1]);
+        const double height = edge > 0 ? std::abs(area[t]) / edge : 0;
+        slack[t][c] =
+            height > 0 ? std::max(kBarycentricTolerance, colour_tolerance / height) : kBarycentricTolerance;
+      }
     // Buckets: about two triangles per bucket.
     const int side = std::clamp(static_cast<int>(std::sqrt(triangles.size() / 2.0)), 1, 2048);
     buckets_x = buckets_y = side;
@@ -116,10 +142,12 @@ struct SkinInverse::Impl {
         lx = std::min(lx, p[v][0]), hx = std::max(hx, p[v][0]);
         ly = std::min(ly, p[v][1]), hy = std::max(hy, p[v][1]);
       }
-      *x0 = std::clamp(static_cast<int>((lx - min_x) * bucket_scale_x), 0, side - 1);
-      *x1 = std::clamp(static_cast<int>((hx - min_x) * bucket_scale_x), 0, side - 1);
-      *y0 = std::clamp(static_cast<int>((ly - min_y) * bucket_scale_y), 0, side - 1);
-      *y1 = std::clamp(static_cast<int>((hy - min_y) * bucket_scale_y), 0, side - 1);
+      // Widened by the colour tolerance: a hit may lie that far outside the triangle.
+      lx -= colour_tolerance, hx += colour_tolerance, ly -= colour_tolerance, hy += colour_tolerance;
+      *x0 = std::clamp(static_cast<int>(std::floor((lx - min_x) * bucket_scale_x)), 0, side - 1);
+      *x1 = std::clamp(static_cast<int>(std::floor((hx - min_x) * bucket_scale_x)), 0, side - 1);
+      *y0 = std::clamp(static_cast<int>(std::floor((ly - min_y) * bucket_scale_y)), 0, side - 1);
+      *y1 = std::clamp(static_cast<int>(std::floor((hy - min_y) * bucket_scale_y)), 0, side - 1);
     };
     for (int pass = 0; pass < 2; ++pass) {
       if (pass == 1) {
@@ -173,7 +201,7 @@ struct SkinInverse::Impl {
           ly = std::min(ly, p[v][1]), hy = std::max(hy, p[v][1]);
         }
         // A hit may lie outside the triangle by the barycentric tolerance times its size.
-        const double margin = 10 * kBarycentricTolerance * std::max(hx - lx, hy - ly);
+        const double margin = 10 * kBarycentricTolerance * std::max(hx - lx, hy - ly) + 2 * colour_tolerance;
         int x0, y0, x1, y1;
         sub_cell(lx - margin, ly - margin, bx, by, n, &x0, &y0);
         sub_cell(hx + margin, hy + margin, bx, by, n, &x1, &y1);
@@ -190,12 +218,17 @@ struct SkinInverse::Impl {
     }
   }
 
-  // Every triangle holding (x, y), with its barycentric inverse.
+  // Every triangle holding (x, y), with its barycentric inverse: first those that hold it within the
+  // barycentric tolerance (the answers as before the colour tolerance), then those within the colour
+  // tolerance only (clamped onto the triangle), each in bucket order; distinct() keeps the first of each
+  // solution, so a strict hit stands for its solution wherever there is one.
   void locate(double x, double y, std::vector<Workspace::Hit>* hits) const {
     hits->clear();
-    if (!(x >= min_x && x <= max_x && y >= min_y && y <= max_y)) return;
-    const int bx = std::min(static_cast<int>((x - min_x) * bucket_scale_x), buckets_x - 1);
-    const int by = std::min(static_cast<int>((y - min_y) * bucket_scale_y), buckets_y - 1);
+    if (!(x >= min_x - colour_tolerance && x <= max_x + colour_tolerance && y >= min_y - colour_tolerance &&
+          y <= max_y + colour_tolerance))
+      return;
+    const int bx = std::clamp(static_cast<int>(std::floor((x - min_x) * bucket_scale_x)), 0, buckets_x - 1);
+    const int by = std::clamp(static_cast<int>(std::floor((y - min_y) * bucket_scale_y)), 0, buckets_y - 1);
     const std::size_t b = std::size_t(by) * buckets_x + bx;
     const auto& p = table->points();
     const int* items = bucket_items.data() + bucket_start[b];
@@ -207,6 +240,8 @@ struct SkinInverse::Impl {
       items = sub_items.data() + sub_start[cell];
       items_end = sub_items.data() + sub_start[cell + 1];
     }
+    thread_local std::vector<Workspace::Hit> slack_hits;  // the near misses, appended after the loop
+    slack_hits.clear();
     for (const int* item = items; item != items_end; ++item) {
       const int t = *item;
       const auto& a = p[triangles[t][0]];
@@ -216,16 +251,44 @@ struct SkinInverse::Impl {
       const double l1 = cross(x - a[0], y - a[1], v[0] - a[0], v[1] - a[1]) / det;
       const double l2 = cross(u[0] - a[0], u[1] - a[1], x - a[0], y - a[1]) / det;
       const double l0 = 1 - l1 - l2;
-      if (l0 < -kBarycentricTolerance || l1 < -kBarycentricTolerance || l2 < -kBarycentricTolerance) continue;
+      const auto& e = slack[t];
+      if (l0 < -e[0] || l1 < -e[1] || l2 < -e[2]) continue;
       double m = 0, h = 0;
-      const double weights[3] = {l0, l1, l2};
+      double weights[3] = {l0, l1, l2};
+      const bool strict =
+          l0 >= -kBarycentricTolerance && l1 >= -kBarycentricTolerance && l2 >= -kBarycentricTolerance;
+      // Outside but within the slack of each edge's line: a hit only if the triangle's nearest point
+      // (on one of its edges) is within the colour tolerance, and then that point is the answer.
+      if (!strict && !nearest_on_triangle(t, x, y, weights)) continue;
       for (int c = 0; c < 3; ++c) {
         double mc, hc;
         index_of(triangles[t][c], &mc, &hc);
         m += weights[c] * mc, h += weights[c] * hc;
       }
-      hits->push_back({t, m, h});
+      (strict ? *hits : slack_hits).push_back({t, m, h});
     }
+    hits->insert(hits->end(), slack_hits.begin(), slack_hits.end());
+  }
+
+  // Whether (x, y), outside triangle t, lies within colour_tolerance of it; if so `weights` are the
+  // barycentric coordinates of the triangle's nearest point (on an edge).
+  bool nearest_on_triangle(int t, double x, double y, double weights[3]) const {
+    const auto& p = table->points();
+    double best = INFINITY;
+    for (int c = 0; c < 3; ++c) {
+      const int i = (c + 1) % 3, j = (c + 2) % 3;  // the edge opposite vertex c
+      const auto& a = p[triangles[t][i]];
+      const auto& b = p[triangles[t][j]];
+      const double ex = b[0] - a[0], ey = b[1] - a[1], length2 = ex * ex + ey * ey;
+      const double along =
+          length2 > 0 ? std::clamp(((x - a[0]) * ex + (y - a[1]) * ey) / length2, 0.0, 1.0) : 0.0;
+      const double distance = std::hypot(a[0] + along * ex - x, a[1] + along * ey - y);
+      if (distance < best) {
+        best = distance;
+        weights[c] = 0, weights[i] = 1 - along, weights[j] = along;
+      }
+    }
+    return best <= colour_tolerance;
   }
 
   // Distinct solutions among the hits; the first is the chosen one (dominant orientation preferred).
@@ -252,8 +315,13 @@ struct SkinInverse::Impl {
     return static_cast<int>(index);
   }
 
-  // Inverse of the bilinear map of cell (i, j) at (x, y): (s, t) in [0, 1]², false when none.
-  bool inverse_bilinear(int i, int j, double x, double y, double* s, double* t) const {
+  // Inverse of the bilinear map of cell (i, j) at (x, y): the root (s, t) nearest (near_s, near_t), the
+  // mesh inverse's answer in the cell, clamped to [0, 1]²; returns its distance from there (in cells),
+  // infinity when none. Where the cell's bilinear map is not one-to-one (a non-convex cell: the table's
+  // compressed corners can be) both roots may lie in the cell, and the colour of a node rounded to float
+  // can put the node's own root just outside it; the nearer root is the mesh's sheet either way.
+  double inverse_bilinear(int i, int j, double x, double y, double near_s, double near_t, double* s,
+                          double* t) const {
     const auto& p = table->points();
     const auto& a = p[j * M + i];
     const auto& b = p[j * M + i + 1];
@@ -269,28 +337,28 @@ struct SkinInverse::Impl {
     int count = 0;
     const double scale = std::abs(k1) + std::abs(k0) + 1e-300;
     if (std::abs(k2) < 1e-12 * scale) {
-      if (k1 == 0) return false;
+      if (k1 == 0) return INFINITY;
       roots[count++] = -k0 / k1;
     } else {
       const double w = k1 * k1 - 4 * k0 * k2;
-      if (w < 0) return false;
+      if (w < 0) return INFINITY;
       const double root = std::sqrt(w);
       // The numerically stable pair.
       const double q = -0.5 * (k1 + std::copysign(root, k1));
       roots[count++] = q / k2;
       if (q != 0) roots[count++] = k0 / q;
     }
-    constexpr double tolerance = 1e-7;
+    double best = INFINITY;
     for (int r = 0; r < count; ++r) {
       const double v = roots[r];
-      if (v < -tolerance || v > 1 + tolerance) continue;
       const double dx = ex + gx * v, dy = ey + gy * v;
       const double u = std::abs(dx) > std::abs(dy) ? (hx - fx * v) / dx : (hy - fy * v) / dy;
-      if (u < -tolerance || u > 1 + tolerance) continue;
-      *s = std::clamp(u, 0.0, 1.0), *t = std::clamp(v, 0.0, 1.0);
-      return true;
+      if (!std::isfinite(u) || !std::isfinite(v)) continue;
+      const double cu = std::clamp(u, 0.0, 1.0), cv = std::clamp(v, 0.0, 1.0);
+      const double distance = std::hypot(u - near_s, v - near_t);
+      if (distance < best) best = distance, *s = cu, *t = cv;
     }
-    return false;
+    return best;
   }
 };
 
@@ -463,7 +531,10 @@ InverseSample SkinInverse::solve(double x, double y, Workspace& w) const {
       const int cell = chosen.triangle / 2;
       const int i = cell % (impl_->M - 1), j = cell / (impl_->M - 1);
       double s, t;
-      if (impl_->inverse_bilinear(i, j, x, y, &s, &t))
+      // A root further than this from the mesh inverse's answer is another sheet of the cell (or none).
+      constexpr double kBilinearSheetCells = 0.5;
+      if (impl_->inverse_bilinear(i, j, x, y, chosen.melanin_index - i, chosen.haemoglobin_index - j, &s,
+                                  &t) <= kBilinearSheetCells)
         sample.melanin_index = i + s, sample.haemoglobin_index = j + t;
       break;
     }

@@ -315,8 +315,11 @@ TEST(SkinInversionFolds, MeshSolutionsAreTheRootsOfTheCubic) {
 }
 
 // The mesh search (uniform buckets, crowded ones split again) against a search of every triangle: the
-// same distinct solutions in the same order, dominant-orientation sheet first, at points where the
-// table's colours crowd (each a table point moved by a fraction of a cell) and at random points.
+// same distinct solutions in the same order, dominant-orientation sheet first and within each sheet the
+// triangles holding the point within barycentric 1e-9 before those within the colour tolerance only
+// (8 float steps of the largest normalised coordinate, the answer clamped onto the triangle:
+// docs/inversion.md), at points where the table's colours crowd (each a table point moved by a fraction
+// of a cell) and at random points.
 TEST(SkinInversionFolds, MeshSolutionsEqualASearchOfEveryTriangle) {
   const SkinInverse inverse(NormalisedSkinTable(km_lut(96), Normalisation::kSpherical, "LUT"),
                             InverseOptions{InversionMethod::kMesh, 0});
@@ -324,22 +327,48 @@ TEST(SkinInversionFolds, MeshSolutionsEqualASearchOfEveryTriangle) {
   const int M = inverse.table().melanin_count();
   const auto& triangles = inverse.mesh_triangles();
   const auto& folded = inverse.folded_triangles();
+  double largest = 1;
+  for (const auto& q : points)
+    largest = std::max({largest, std::abs(q[0]), std::abs(q[1])});
+  const double colour_tolerance = 8 * largest / (1 << 24);
+  // Triangles of no more than 1e-20 extent² area (extent: the points' box's longer side) are holes.
+  double box[4] = {INFINITY, -INFINITY, INFINITY, -INFINITY};
+  for (const auto& q : points)
+    box[0] = std::min(box[0], q[0]), box[1] = std::max(box[1], q[0]), box[2] = std::min(box[2], q[1]),
+    box[3] = std::max(box[3], q[1]);
+  const double extent = std::max(box[1] - box[0], box[3] - box[2]);
   const auto brute_force = [&](double x, double y) {
-    std::vector<std::array<double, 2>> hits[2];  // dominant, folded; in triangle order
+    // dominant strict, dominant within the colour tolerance, folded strict, folded within it; each in
+    // triangle order
+    std::vector<std::array<double, 2>> hits[4];
     for (std::size_t t = 0; t < triangles.size(); ++t) {
       const auto& a = points[triangles[t][0]];
       const auto& u = points[triangles[t][1]];
       const auto& v = points[triangles[t][2]];
       const double det = (u[0] - a[0]) * (v[1] - a[1]) - (u[1] - a[1]) * (v[0] - a[0]);
-      if (!(std::abs(det) > 0)) continue;
+      if (!(std::abs(det) > 1e-20 * extent * extent)) continue;
       const double l1 = ((x - a[0]) * (v[1] - a[1]) - (y - a[1]) * (v[0] - a[0])) / det;
       const double l2 = ((u[0] - a[0]) * (y - a[1]) - (u[1] - a[1]) * (x - a[0])) / det;
-      const double l[3] = {1 - l1 - l2, l1, l2};
-      if (l[0] < -1e-9 || l[1] < -1e-9 || l[2] < -1e-9) continue;
+      double l[3] = {1 - l1 - l2, l1, l2};
+      const bool strict = l[0] >= -1e-9 && l[1] >= -1e-9 && l[2] >= -1e-9;
+      if (!strict) {  // the triangle's nearest point (on an edge), if within the colour tolerance
+        double best = INFINITY;
+        for (int c = 0; c < 3; ++c) {
+          const int i = (c + 1) % 3, j = (c + 2) % 3;
+          const auto& p = points[triangles[t][i]];
+          const auto& q = points[triangles[t][j]];
+          const double ex = q[0] - p[0], ey = q[1] - p[1];
+          const double along =
+              std::clamp(((x - p[0]) * ex + (y - p[1]) * ey) / (ex * ex + ey * ey), 0.0, 1.0);
+          const double distance = std::hypot(p[0] + along * ex - x, p[1] + along * ey - y);
+          if (distance < best) best = distance, l[c] = 0, l[i] = 1 - along, l[j] = along;
+        }
+        if (best > colour_tolerance) continue;
+      }
       std::array<double, 2> mh{0, 0};
       for (int c = 0; c < 3; ++c)
         mh[0] += l[c] * (triangles[t][c] % M), mh[1] += l[c] * (triangles[t][c] / M);
-      hits[folded[t] ? 1 : 0].push_back(mh);
+      hits[(folded[t] ? 2 : 0) + (strict ? 0 : 1)].push_back(mh);
     }
     std::vector<std::array<double, 2>> distinct;
     for (const auto& sheet : hits)
