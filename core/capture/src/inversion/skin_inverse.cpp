@@ -220,8 +220,8 @@ struct SkinInverse::Impl {
 
   // Every triangle holding (x, y), with its barycentric inverse: first those that hold it within the
   // barycentric tolerance (the answers as before the colour tolerance), then those within the colour
-  // tolerance only (clamped onto the triangle), each in bucket order; distinct() keeps the first of each
-  // solution, so a strict hit stands for its solution wherever there is one.
+  // tolerance only (answering the triangle's nearest point), each in bucket order; distinct() keeps the first
+  // of each solution, so a strict hit stands for its solution wherever there is one.
   void locate(double x, double y, std::vector<Workspace::Hit>* hits) const {
     hits->clear();
     if (!(x >= min_x - colour_tolerance && x <= max_x + colour_tolerance && y >= min_y - colour_tolerance &&

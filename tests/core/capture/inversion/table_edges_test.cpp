@@ -223,11 +223,15 @@ image::Map node_photo(const image::Map& lut) {
 
 class SkinInversionTableEdges : public ::testing::TestWithParam<TableSize> {};
 
-// Each node's pixel: its own (m, h) and shading when the colour has one solution (the reference search
-// at the pixel's own normalised colour), within the float rounding of the photo and the maps, carried
-// through the mesh inverse's slope there (plus, through the dense grid, one grid cell of that slope);
-// a fold flagged, with confidence < 1 and one of the fold's solutions; out of gamut (a hull node
-// rounded outwards) flagged with confidence 0 and the nearest node, i.e. itself.
+// Each node's pixel, at shadings 1, 0.37 and 2.5 (the last two round the colour to float), with and
+// without the fold choice: when the reference search finds one solution, clean (no fold, in gamut, one
+// solution) and its own (m, h) and shading, within the float rounding of the photo and the maps and the
+// search's colour tolerance, carried through the mesh inverse's slope there (plus, through the dense
+// grid, one grid cell of that slope); when it finds several (the default ranges' high-melanin fold),
+// flagged a fold with confidence < 1 and one of the fold's solutions or the node itself; none, out of
+// gamut with confidence 0 and the nearest node, i.e. itself. The unfolded tables must have no folds at
+// their nodes. Before the colour tolerance, 12 of the 23 last-row / last-column nodes of the folded
+// 12 x 12 table at shading 0.37 came back as another sheet's point, unflagged, confidence 1.
 TEST_P(SkinInversionTableEdges, EveryNodeComesBackAsItself) {
   const image::Map lut = km_lut(GetParam());
   const int melanin_count = GetParam().melanin_count, haemoglobin_count = GetParam().haemoglobin_count;
@@ -327,6 +331,7 @@ TEST_P(SkinInversionTableEdges, EveryNodeComesBackAsItself) {
   }
   std::printf("%d x %d: %d fold node pixels, %d edge node pixels checked\n", M, H, folds, edge_nodes_checked);
   EXPECT_GT(edge_nodes_checked, 0);
+  if (GetParam().melanin_last <= 0.03) EXPECT_EQ(folds, 0) << "the unfolded table folds";
 }
 
 // Just inside and just outside each boundary edge of the table (its midpoint moved a thousandth of the
