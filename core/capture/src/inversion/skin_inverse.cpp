@@ -282,13 +282,14 @@ struct SkinInverse::Impl {
       const double ex = b[0] - a[0], ey = b[1] - a[1], length2 = ex * ex + ey * ey;
       const double along =
           length2 > 0 ? std::clamp(((x - a[0]) * ex + (y - a[1]) * ey) / length2, 0.0, 1.0) : 0.0;
-      const double distance = std::hypot(a[0] + along * ex - x, a[1] + along * ey - y);
-      if (distance < best) {
-        best = distance;
+      const double dx = a[0] + along * ex - x, dy = a[1] + along * ey - y;
+      const double distance2 = dx * dx + dy * dy;
+      if (distance2 < best) {
+        best = distance2;
         weights[c] = 0, weights[i] = 1 - along, weights[j] = along;
       }
     }
-    return best <= colour_tolerance;
+    return best <= colour_tolerance * colour_tolerance;
   }
 
   // Distinct solutions among the hits; the first is the chosen one (dominant orientation preferred).
