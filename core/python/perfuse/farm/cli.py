@@ -5,7 +5,8 @@
                  KIND KIND-OPTIONS... [-- ARGUMENTS FOR THE VERB]
 
 Kinds (perfuse.farm.kinds): rig-eval RIG --curve C --out H.%04d.exr; invert PHOTO --lut L --out-dir D;
-session-project SESSION --out-dir D; each --output d.%04d.csv -- VERB ARGS (%04d: the frame).
+session-project SESSION --out-dir D; from-take TAKE --rig R --meshes M --out-dir D (chunks, then one
+merge after all of them); each --output d.%04d.csv -- VERB ARGS (%04d: the frame).
 A line per finished task on stderr, the summary on stdout (--json: machine-readable). Exit 0 when every
 frame was written or skipped, 1 when a task failed (the rest still complete) or the batch could not
 start, 2 on a usage error.
@@ -66,6 +67,8 @@ def print_task(task, finished, total):
     elif task.state == "split":
         line = f"[{finished}/{total}] {task.frames} failed as a chunk, rerunning frame by frame: " \
                f"{first_line(task.error)}"
+    elif task.state == "not run":
+        line = f"[{finished}/{total}] {task.frames} not run: {task.error}"
     else:
         line = f"[{finished}/{total}] {task.frames} FAILED: {first_line(task.error)}"
     print(f"perfuse-farm: {line}", file=sys.stderr, flush=True)

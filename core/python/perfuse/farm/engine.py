@@ -11,6 +11,11 @@ the task `retries` times; a chunk that still fails is rerun frame by frame, so t
 frames that fail and those that do not are written. Every output is written by the verb itself,
 atomically, with the same SOURCE_DATE_EPOCH on every task, so outputs are byte-identical to a
 single-machine run with that SOURCE_DATE_EPOCH, whichever worker wrote them and however often.
+
+A kind with a merge step (from-take) has one more task, submitted with every chunk task's future as an
+argument: Dask's task graph runs it only after all of them succeeded. When a chunk still fails after its
+retries, the merge is never run (the report says so, naming the chunk), so its outputs — the session
+manifest — are not written; such kinds are not split frame by frame.
 """
 
 import os
@@ -72,7 +77,8 @@ class TaskReport:
     key: str
     first: int
     last: int
-    state: str = "pending"           # done, failed, split (failed as a chunk, rerun frame by frame)
+    state: str = "pending"           # done, failed, split (failed as a chunk, rerun frame by frame), not run
+    merge: bool = False              # the kind's final task after every chunk (first, last: all frames)
     worker: str = ""
     seconds: float = 0.0
     written: List[int] = field(default_factory=list)
@@ -84,7 +90,7 @@ class TaskReport:
 
     @property
     def frames(self):
-        return frame_text(self.first, self.last)
+        return "merge" if self.merge else frame_text(self.first, self.last)
 
     @property
     def retried(self):
@@ -118,8 +124,17 @@ class BatchReport:
     def _final(self):
         return [t for t in self.tasks if t.state != "split"]
 
+    def _chunks(self):
+        return [t for t in self._final() if not t.merge]
+
+    @property
+    def merge(self):
+        """The merge task's report, or None for a kind without one."""
+        return next((t for t in self.tasks if t.merge), None)
+
     @property
     def failed(self):
+        """Failed tasks: chunks, and the merge when it ran and failed (not when it was not run)."""
         return [t for t in self._final() if t.state == "failed"]
 
     @property
@@ -130,10 +145,13 @@ class BatchReport:
 
     @property
     def ok(self):
-        return not self.failed
+        return not self.failed and not (self.merge and self.merge.state != "done")
 
     def count(self, what):
-        return sum(len(getattr(t, what)) for t in self._final())
+        return sum(len(getattr(t, what)) for t in self._chunks())
+
+    def failed_frames(self):
+        return [f for t in self.failed if not t.merge for f in range(t.first, t.last + 1)]
 
     def summary(self):
         """The lines a TD reads: totals, then every retried and every failed task with its error."""
@@ -144,9 +162,14 @@ class BatchReport:
                  f"{self.count('written')} written, {self.count('skipped')} skipped")
         if self.count("done"):
             first += f", {self.count('done')} done"
-        failed_frames = sum(t.last - t.first + 1 for t in self.failed)
+        failed_frames = len(self.failed_frames())
         first += f", {failed_frames} failed; {self.seconds:.2f} s"
+        if self.merge is not None:
+            first += {"done": f"; merged on {self.merge.worker}", "failed": "; merge FAILED",
+                      "not run": "; merge not run"}.get(self.merge.state, f"; merge {self.merge.state}")
         lines = [first]
+        if self.merge is not None and self.merge.state == "not run":
+            lines.append(f"merge not run: {self.merge.error}")
         if self.retried:
             lines.append(f"retried {len(self.retried)} task{'s' if len(self.retried) != 1 else ''}:")
             lines += [f"  {t.retry_text()}" for t in self.retried]
@@ -166,9 +189,11 @@ class BatchReport:
             "threads": self.threads, "source_date_epoch": self.source_date_epoch, "seconds": self.seconds,
             "ok": self.ok,
             "written": self.count("written"), "skipped": self.count("skipped"), "done": self.count("done"),
-            "failed_frames": [f for t in self.failed for f in range(t.first, t.last + 1)],
+            "failed_frames": self.failed_frames(),
+            "merge": None if self.merge is None else self.merge.state,
             "retried": [t.key for t in self.retried],
             "tasks": [{"key": t.key, "first": t.first, "last": t.last, "state": t.state, "worker": t.worker,
+                       "merge": t.merge,
                        "seconds": t.seconds, "written": t.written, "skipped": t.skipped, "done": t.done,
                        "error": t.error, "failed_attempts": t.failed_attempts, "lost_workers": t.lost_workers}
                       for t in self.tasks],
@@ -297,21 +322,31 @@ def run_batch(batch: Batch, scheduler: Optional[str] = None, workers: Optional[i
         start = time.perf_counter()
         pending = {}
 
-        def submit(first, last, suffix=""):
+        def submit(first, last, suffix="", steps=None, after=(), merge=False):
             key = f"perfuse-farm-{kind.name}-{token}-{first}-{last}{suffix}"
-            steps = kind.steps(batch.params, first, last)
+            steps = steps if steps is not None else kind.steps(batch.params, first, last)
             spec = task_spec(key, steps, perfuse, cwd, env, timeout, global_options)
-            future = client.submit(task_module.run_task, spec, key=key, retries=retries, pure=False)
-            task = TaskReport(key, first, last)
+            future = client.submit(task_module.run_task, spec, *after, key=key, retries=retries, pure=False)
+            task = TaskReport(key, first, last, merge=merge)
             report.tasks.append(task)
             pending[future.key] = task
             return future
 
-        queue = as_completed([submit(first, last) for first, last in chunks(batch.frames, batch.chunk)])
+        futures = [submit(first, last) for first, last in chunks(batch.frames, batch.chunk)]
+        if kind.merge is not None:
+            # The task graph: the merge takes every chunk's future, so it runs after all of them succeed.
+            futures.append(submit(batch.frames[0], batch.frames[-1], "-merge",
+                                  kind.merge(batch.params, batch.frames), futures, merge=True))
+        queue = as_completed(futures)
+        del futures
         finished = 0
+        merge_error = None
         for future in queue:
             task = pending.pop(future.key)
-            if future.status == "finished":
+            if task.merge and future.status != "finished":
+                # A failed chunk errs its dependants too: whether the merge ran is decided after the loop.
+                merge_error = future.exception()
+            elif future.status == "finished":
                 result = future.result()
                 task.state, task.worker, task.seconds = "done", result["worker"], result["seconds"]
                 task.written, task.skipped, task.done = result["written"], result["skipped"], result["done"]
@@ -322,7 +357,7 @@ def run_batch(batch: Batch, scheduler: Optional[str] = None, workers: Optional[i
                 # A verb that failed or ran out of time may do so for one frame only: rerun frame by frame.
                 # A missing binary or folder, or a task that killed its workers, would fail every frame.
                 frame_error = isinstance(error, (subprocess.CalledProcessError, subprocess.TimeoutExpired))
-                if split_failed and frame_error and task.last > task.first:
+                if split_failed and kind.splits and frame_error and task.last > task.first:
                     task.state = "split"
                     for frame in range(task.first, task.last + 1):
                         queue.add(submit(frame, frame, "-alone"))
@@ -332,8 +367,13 @@ def run_batch(batch: Batch, scheduler: Optional[str] = None, workers: Optional[i
             future.release()
             del future
             finished += 1
-            if on_task:
+            if on_task and not task.merge:
                 on_task(task, finished, len(report.tasks))
+        merge = report.merge
+        if merge is not None:
+            _settle_merge(merge, merge_error, [t for t in report.tasks if not t.merge and t.state == "failed"])
+            if on_task:
+                on_task(merge, finished, len(report.tasks))
         report.seconds = time.perf_counter() - start
         _attach_history(client, report)
         return report
@@ -341,6 +381,21 @@ def run_batch(batch: Batch, scheduler: Optional[str] = None, workers: Optional[i
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _settle_merge(merge, error, failed_chunks):
+    """The merge task's state once every chunk is settled: not run when a chunk failed (Dask erred it with
+    that chunk's exception without running it), failed when it ran and its verb failed."""
+    if error is None:
+        return
+    if failed_chunks:
+        merge.state = "not run"
+        merge.error = (f"{', '.join(t.frames for t in failed_chunks)} failed, so nothing was merged "
+                       f"(no manifest written); fix and rerun: finished chunks are skipped")
+    else:
+        merge.state = "failed"
+        merge.error = error_text(error)
+        merge.worker = getattr(error, "worker", "") or ""
 
 
 def _attach_history(client, report):

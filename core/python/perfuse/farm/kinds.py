@@ -7,6 +7,10 @@ the per-frame outputs when their names are known), so the farm never needs to kn
     rig-eval          perfuse rig eval RIG --curve C --frames A-B --out H.%04d.exr --skip-existing
     invert            perfuse invert PHOTO --lut L --frames A-B --out-dir D --skip-existing   (issue 5)
     session-project   perfuse session project SESSION --frames A-B --out-dir D --skip-existing (issue 8)
+    from-take         perfuse session from-take TAKE --rig R --meshes M --out-dir D --chunk --frames A-B
+                      --overwrite per chunk, then one task after all of them: ... --merge --frames ALL
+                      --overwrite (issue 25; a chunk whose record is there and lists no failed raw frame
+                      is skipped by the farm, so --overwrite only replaces an interrupted attempt's files)
     each              any per-frame verb, once per frame, the frame tokens in its arguments replaced by the
                       frame (geo divergence, convert, ...); the farm skips frames whose --output exists and
                       passes --overwrite for the others (a retry of a frame that wrote only part of its
@@ -15,6 +19,10 @@ the per-frame outputs when their names are known), so the farm never needs to kn
 Frame tokens are the CLI's, read by the core itself (perfuse.sequence over perfuse/base/sequence.h): %d,
 %0Nd (zero-padded to N), a run of N '#' (zero-padded to N; a single # as %d), $F / $FN (Houdini); %% is a
 literal %.
+
+A kind with `merge` has one more task, after every chunk task and depending on all of them (Dask runs it
+only when every chunk succeeded): `merge(params, frames)` gives its steps. Such a kind is not rerun frame by
+frame after a failure (`splits`: a split chunk's records would overlap the failed one's).
 
 `verb` names the CLI subcommand path; a kind whose verb the built `perfuse` lacks is refused before
 anything is submitted (see `verb_available`). New kinds: `register(BatchKind(...))`.
@@ -51,10 +59,13 @@ class Step:
     argv: List[str]
     outputs: Optional[List[List[str]]] = None
     farm_skips: bool = False
+    # With farm_skips: the outputs are from-take chunk records (JSON, schema "perfuse.take_chunk"), and the
+    # step is skipped only when each lists no raw frame that failed (a failed chunk must fail again).
+    clean_records: bool = False
 
     def as_dict(self):
         return {"frames": list(self.frames), "argv": list(self.argv), "outputs": self.outputs,
-                "farm_skips": self.farm_skips}
+                "farm_skips": self.farm_skips, "clean_records": self.clean_records}
 
 
 @dataclass(frozen=True)
@@ -80,6 +91,9 @@ class BatchKind:
     origin: str = ""                      # where the verb's command line is specified
     accepts_extra: bool = True            # extra arguments after `--` go to the verb as they are
     validate: Optional[Callable[[Dict], None]] = field(default=None, compare=False)
+    # The steps of one final task after every chunk task, (params, all frames) -> steps; None: no such task.
+    merge: Optional[Callable[[Dict, List[int]], List[Step]]] = field(default=None, compare=False)
+    splits: bool = True                   # a failed chunk is rerun frame by frame (unless --no-split)
 
 
 KINDS: Dict[str, BatchKind] = {}
@@ -180,6 +194,64 @@ register(BatchKind(
     options=(Option("session", "Session folder", positional=True),
              Option("--out-dir", "Output folder")),
     steps=_session_project_steps, origin="issue 8, item 8"))
+
+
+# ---- a recorder take made a session, over a farm (issue 25) -----------------------------------------------
+
+def frame_list_text(frames):
+    """The core's frame-list text for sorted, unique `frames`: "0-9,20,22-23"."""
+    ranges = []
+    for frame in frames:
+        if ranges and frame == ranges[-1][1] + 1:
+            ranges[-1][1] = frame
+        else:
+            ranges.append([frame, frame])
+    return ",".join(str(a) if a == b else f"{a}-{b}" for a, b in ranges)
+
+
+def from_take_record(params, first, last):
+    """The chunk record `session from-take --chunk --frames FIRST-LAST` writes (core/capture/src/session/
+    take_chunks.cpp: OUT/chunks/from_take_FIRST-LAST.json, the ids zero-padded to 4)."""
+    return f"{params['out_dir']}/chunks/from_take_{first:04d}-{last:04d}.json"
+
+
+def _from_take_common(params):
+    policy = [] if "--overwrite" in params.get("extra", []) else ["--overwrite"]
+    return ["session", "from-take", params["take"], "--rig", params["rig"], "--meshes", params["meshes"],
+            "--out-dir", params["out_dir"], *policy, *params.get("extra", [])]
+
+
+def _from_take_validate(params):
+    refused = {"--chunk", "--merge", "--frames", "--out-dir", "--skip-existing"} & set(params.get("extra", []))
+    if refused:
+        raise ValueError(f"from-take: {', '.join(sorted(refused))} after -- : the farm sets --chunk, --merge, "
+                         f"--frames and --out-dir itself (from-take has no --skip-existing)")
+
+
+def _from_take_steps(params, first, last):
+    frames = list(range(first, last + 1))
+    argv = _from_take_common(params) + ["--chunk", "--frames", _range(first, last)]
+    # --overwrite: the farm runs a chunk only when its record is missing (or lists a failed raw frame), so
+    # what is there of its frames is the remains of an interrupted attempt, replaced with the same bytes.
+    record = from_take_record(params, first, last)
+    return [Step(frames, argv, [[record] for _ in frames], farm_skips=True, clean_records=True)]
+
+
+def _from_take_merge(params, frames):
+    # Always run (cheap: records, thumbnails, the manifest), so a rerun reports a failed raw frame again.
+    argv = _from_take_common(params) + ["--merge", "--frames", frame_list_text(frames)]
+    return [Step(list(frames), argv)]
+
+
+register(BatchKind(
+    name="from-take", help="perfuse session from-take TAKE over a farm: frame-range chunks, then one merge",
+    verb=("session", "from-take"),
+    options=(Option("take", "Take folder (perfuse capture record) or its session.json", positional=True),
+             Option("--rig", "Camera rig: a COLMAP text folder or an OpenCV YAML/XML file"),
+             Option("--meshes", "Mesh per frame: a pattern with #### or %04d"),
+             Option("--out-dir", "Session folder")),
+    steps=_from_take_steps, origin="issue 25, item 3", validate=_from_take_validate, merge=_from_take_merge,
+    splits=False))
 
 
 # ---- any per-frame verb ----------------------------------------------------------------------------------

@@ -12,10 +12,13 @@ It returns {"key", "worker", "host", "seconds", "written", "skipped", "done"} (f
   subprocess.TimeoutExpired       the verb ran past the task timeout
   FileNotFoundError               no `perfuse` binary or no working folder on this worker
 Builtin exception types on purpose: they unpickle on the client without this module on the worker.
+A kind's merge task gets its chunk tasks' results as further arguments (`after`): Dask runs it only when
+they all succeeded, which is all it needs of them.
 Outputs are written by the verbs themselves, atomically (write beside, then rename), so a task that is
 killed, retried or run twice never leaves a half-written or different file.
 """
 
+import json
 import os
 import shutil
 import socket
@@ -49,7 +52,21 @@ def _all_exist(paths, cwd):
     return all(os.path.isfile(os.path.join(cwd, path)) for path in paths)
 
 
-def run_task(spec):
+def _clean_record(path, cwd):
+    """Whether a from-take chunk record lists no raw frame that failed (an unreadable one: not clean)."""
+    try:
+        with open(os.path.join(cwd, path), encoding="utf-8") as record:
+            frames = json.load(record)["frames"]
+        return all(not frame.get("failed") for frame in frames)
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return False
+
+
+def _finished(paths, cwd, clean_records):
+    return _all_exist(paths, cwd) and (not clean_records or all(_clean_record(p, cwd) for p in paths))
+
+
+def run_task(spec, *after):
     """Runs the task's steps in order; see the module docstring for the spec, the result and the errors."""
     start = time.perf_counter()
     worker = _worker()
@@ -68,7 +85,8 @@ def run_task(spec):
     written, skipped, done = [], [], []
     for step in spec["steps"]:
         frames, outputs = step["frames"], step.get("outputs")
-        existing = [frame for frame, paths in zip(frames, outputs or []) if _all_exist(paths, cwd)]
+        clean_records = step.get("clean_records", False)
+        existing = [frame for frame, paths in zip(frames, outputs or []) if _finished(paths, cwd, clean_records)]
         if step.get("farm_skips") and outputs is not None and len(existing) == len(frames):
             skipped += frames
             continue
