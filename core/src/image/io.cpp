@@ -281,6 +281,18 @@ void add_date_time(OIIO::ImageSpec& spec, const fs::path& path) {
   spec.attribute("DateTime", std::string(stamp));
 }
 
+// OpenImageIO's PNG writer reads "compression" as zlib's strategy and takes any other name as the default:
+// refused here instead, so a misspelt strategy is not silently slower.
+void check_png_strategy(const std::string& strategy, const fs::path& path) {
+  for (const char* known : {"default", "filtered", "huffman", "rle", "fixed"})
+    if (strategy == known) return;
+  throw Error(
+      ErrorCode::kInvalidArgument,
+      fmt::format("{}: PNG compression \"{}\", expected a zlib strategy: default, filtered, huffman, rle "
+                  "or fixed",
+                  path.string(), strategy));
+}
+
 // The compression attributes for `format`: JPEG quality, the compression asked for (checked for EXR) or
 // EXR's default zip, PNG's level (0 to 9).
 void add_compression(OIIO::ImageSpec& spec, const std::string& format, const fs::path& path,
@@ -293,6 +305,7 @@ void add_compression(OIIO::ImageSpec& spec, const std::string& format, const fs:
     spec.attribute("CompressionQuality", options.jpeg_quality);
   } else if (!options.compression.empty()) {
     if (format == "openexr") check_exr_compression(options.compression, path.string(), false);
+    if (format == "png") check_png_strategy(options.compression, path);
     spec.attribute("compression", options.compression);
   } else if (format == "openexr") {
     spec.attribute("compression", "zip");

@@ -38,6 +38,10 @@ class IoTest : public ::testing::Test {
     return map;
   }
   int entries(const fs::path&) const { return scratch_.entries(); }
+  static std::string read_bytes(const fs::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
   static ErrorCode code_of(const std::function<void()>& body, std::string* message = nullptr) {
     try {
       body();
@@ -153,6 +157,36 @@ TEST_F(IoTest, PngCompressionLevelChangesTheBytesNotThePixels) {
   EXPECT_NE(message.find("bad.png"), std::string::npos) << message;
 }
 
+TEST_F(IoTest, PngStrategyChangesTheBytesNotThePixels) {
+  // Rows of runs and of noise, as in a false-colour preview: every strategy must decode to the same bytes.
+  Map map = random_map(96, 64, {"R", "G", "B"});
+  for (std::size_t i = 0; i < map.pixel_count() * 3; ++i)
+    map.data()[i] = (i / 288) % 2 ? 0.5f : std::clamp(map.data()[i] / 5.0f, 0.0f, 1.0f);
+  perfuse::image::WriteOptions fast;
+  fast.png_compression_level = 1;
+  perfuse::image::write_map(map, folder_ / "default.png", fast);
+  const Map reference = perfuse::image::read_map(folder_ / "default.png");
+  const std::string default_bytes = read_bytes(folder_ / "default.png");
+  for (const char* strategy : {"rle", "huffman", "filtered", "fixed"}) {
+    perfuse::image::WriteOptions options = fast;
+    options.compression = strategy;
+    const fs::path path = folder_ / (std::string(strategy) + ".png");
+    perfuse::image::write_map(map, path, options);
+    const Map back = perfuse::image::read_map(path);
+    for (std::size_t i = 0; i < map.pixel_count() * 3; ++i)
+      ASSERT_EQ(back.data()[i], reference.data()[i]) << strategy << " value " << i;
+    // The strategy reached zlib (OpenImageIO takes an unknown name as the default): other deflate bytes.
+    if (std::string(strategy) != "filtered") EXPECT_NE(read_bytes(path), default_bytes) << strategy;
+  }
+  perfuse::image::WriteOptions bad = fast;
+  bad.compression = "zip";
+  std::string message;
+  EXPECT_EQ(code_of([&] { perfuse::image::write_map(map, folder_ / "bad.png", bad); }, &message),
+            ErrorCode::kInvalidArgument);
+  EXPECT_NE(message.find("bad.png"), std::string::npos) << message;
+  EXPECT_NE(message.find("rle"), std::string::npos) << message;
+  EXPECT_FALSE(fs::exists(folder_ / "bad.png"));
+}
 TEST_F(IoTest, UnknownExrCompressionIsRefusedNamingTheFile) {
   perfuse::image::WriteOptions options;
   options.compression = "lzma";

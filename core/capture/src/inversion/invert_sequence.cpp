@@ -114,6 +114,7 @@ void write_png(const image::Map& rgb, const fs::path& path) {
   image::WriteOptions options;
   options.pixel_type = image::PixelType::kUInt8;
   options.png_compression_level = capture::kPreviewPngLevel;
+  options.compression = capture::kPreviewPngStrategy;
   image::write_map(rgb, path, options);
 }
 

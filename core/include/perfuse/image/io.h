@@ -45,7 +45,9 @@ struct WriteOptions {
   std::optional<PixelType> pixel_type;
   // OpenImageIO compression name; empty: the format's default (EXR: zip). EXR takes none, rle, zips, zip,
   // piz (lossless), pxr24, b44, b44a, dwaa, dwab (lossy), zip / zips / dwaa / dwab with ":LEVEL"; any
-  // other name is refused (check_exr_compression).
+  // other name is refused (check_exr_compression). PNG takes zlib's strategy: default, filtered, huffman,
+  // rle, fixed (all lossless; any other name is refused); rle writes a noisy preview faster than default
+  // at the same level (docs/inversion.md, "Outputs").
   std::string compression;
   int jpeg_quality = 95;
   // PNG: zlib's level, 0 (stored) to 9; -1: libpng's default (6). Level 1 writes a noisy 24-MP preview
