@@ -29,9 +29,10 @@ std::string inversion_compression(const std::string& channel);
 // Previews (PNG, 8-bit): zlib level 1, about half the time of libpng's default 6 on a noisy 24-MP preview
 // for a file a few per cent larger.
 inline constexpr int kPreviewPngLevel = 1;
-// ... with zlib's run-length strategy (Z_RLE): the deflate of a noisy false-colour preview finds few
-// matches, so its hash-chain search is mostly wasted; the pixels are the same (lossless), the file larger.
-inline constexpr const char* kPreviewPngStrategy = "rle";
+// ... with zlib's default strategy: its run-length one (Z_RLE, image::WriteOptions::compression "rle") was
+// measured on the whole verb at 0.97 of the CPU time for 8 % more bytes (docs/inversion.md, "Outputs"),
+// not enough to keep.
+inline constexpr const char* kPreviewPngStrategy = "default";
 
 // The largest |error| half-float storage gives a confidence value in [0, 1] (half its ulp at 0.5..1).
 inline constexpr double kConfidenceHalfError = 1.0 / 4096;
