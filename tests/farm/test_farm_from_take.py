@@ -141,7 +141,8 @@ def test_a_failing_chunk_is_named_and_the_merge_does_not_run(cluster, recorded, 
     assert report["merge"] == "not run" and report["failed_frames"] == [3, 4, 5], report
     failed = [t for t in report["tasks"] if t["state"] == "failed"]
     assert [(t["first"], t["last"]) for t in failed] == [(3, 5)]
-    assert "perfuse exited 1" in failed[0]["error"] and "could not be developed" in failed[0]["error"], failed[0]["error"]
+    error = failed[0]["error"]
+    assert "perfuse exited 1" in error and "could not be developed" in error, error
     assert len(failed[0]["failed_attempts"]) == 2  # --retries 1: the retry ran the verb again
     merge = next(t for t in report["tasks"] if t["merge"])
     assert merge["state"] == "not run" and "frames 3-5 failed" in merge["error"], merge

@@ -2,8 +2,9 @@
 
 A batch is a CLI verb that takes a frame range and writes one output per frame (`rig eval` over a shot,
 `invert` over a photo sequence, `session project`, any per-frame verb; `session from-take` in chunks and
-then one merge task that depends on all of them): split into one Dask task per frame chunk, each task running the same `perfuse` command a single machine would, on a scheduler given
-by address or on a local cluster. Outputs are written by the verbs, atomically and idempotently
+then one merge task that depends on all of them): split into one Dask task per frame chunk, each task
+running the same `perfuse` command a single machine would, on a scheduler given by address or on a local
+cluster. Outputs are written by the verbs, atomically and idempotently
 (--skip-existing), with one SOURCE_DATE_EPOCH for the batch, so they are byte-identical to a
 single-machine run. The command is `perfuse-farm` (perfuse.farm.cli); from Python:
 
