@@ -7,9 +7,8 @@
 //   perfuse rig eval RIG (--weights anger=0.3,joy=0.7 | --wheel X,Y | --curve FILE [--frames A-B])
 //                    [--state exercise=0.8,…] [--output haemoglobin|albedo|melanin] [--skip-existing |
 //                    --overwrite] --out H.exr|H.%04d.exr
-// Frame patterns and the output policy: perfuse/base/sequence.h. A sequence goes on past a frame that
-// fails to write, lists it and exits 1.
-#include <algorithm>
+// The evaluation: perfuse/rig/evaluate_sequence.h (frame patterns and the output policy:
+// perfuse/base/sequence.h). A sequence goes on past a frame that fails to write, lists it and exits 1.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -26,7 +25,6 @@
 #include "checked_inputs.h"
 #include "name_values.h"
 #include "output_flags.h"
-#include "perfuse/base/atomic_file.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/frame_list.h"
 #include "perfuse/base/progress.h"
@@ -34,14 +32,11 @@
 #include "perfuse/base/text.h"
 #include "perfuse/image/io.h"
 #include "perfuse/image/map_algo.h"
-#include "perfuse/rig/blend_weights.h"
 #include "perfuse/rig/build_rig.h"
 #include "perfuse/rig/build_rig_folder.h"
+#include "perfuse/rig/evaluate_sequence.h"
 #include "perfuse/rig/haemoglobin.h"
 #include "perfuse/rig/rig_folder.h"
-#include "perfuse/rig/rig_graph.h"
-#include "perfuse/rig/weights_curve.h"
-#include "perfuse/rig/wheel_weights.h"
 #include "perfuse/spectral/skin_lut.h"
 #include "verbs.h"
 
@@ -279,114 +274,29 @@ rig::Rig evaluated_rig(const EvalOptions& o) {
   return rig;
 }
 
-// Every frame's weights and output, first: bad input fails before anything is written.
-struct EvalFrames {
-  std::vector<FrameOutputs> frames;
-  std::vector<rig::Weights> weights;
-};
-
-EvalFrames eval_frames(const EvalOptions& o, const rig::Rig& rig) {
-  EvalFrames planned;
-  std::vector<FrameOutputs>& frames = planned.frames;
-  std::vector<rig::Weights>& weights = planned.weights;
-  auto validate = [&](const rig::Weights& w) {
-    for (const auto& [name, value] : w.expressions) {
-      if (rig.find_expression(name) < 0) {
-        std::string known;
-        for (const auto& e : rig.expressions)
-          known += (known.empty() ? "" : ", ") + e.name;
-        throw Error(ErrorCode::kInvalidArgument,
-                    fmt::format("{}: no expression \"{}\" (it has: {})", o.rig, name, known));
-      }
-    }
-    return w;
-  };
-  if (!o.curve.empty()) {
-    const rig::WeightsCurve curve = rig::read_weights_curve(o.curve);
-    std::vector<int> wanted = o.frame_list;
-    if (wanted.empty())
-      for (int frame = curve.frames.front(); frame <= curve.frames.back(); ++frame)
-        wanted.push_back(frame);
-    for (int frame : wanted) {
-      try {
-        weights.push_back(validate(rig::blend_weights(curve.at(frame), o.clamp_negative, rig.blending)));
-        frames.push_back({frame, {o.out_pattern.path(frame)}});
-      } catch (const Error& e) {  // name the frame: a shot has hundreds
-        throw Error(e.code(), fmt::format("{}: frame {}: {}", o.curve, frame, e.what()));
-      }
-    }
-  } else if (!o.wheel.empty()) {
-    std::vector<rig::WheelSpoke> wheel;
-    for (const auto& e : rig.expressions)
-      if (e.wheel_angle_degrees) wheel.push_back({e.name, *e.wheel_angle_degrees});
-    weights.push_back(validate(rig::wheel_weights(wheel, o.wheel_x, o.wheel_y)));
-    frames.push_back({0, {o.out}});
-  } else {
-    weights.push_back(validate(rig::blend_weights(o.parsed_weights, o.clamp_negative, rig.blending)));
-    frames.push_back({0, {o.out}});
-  }
-  return planned;
-}
-
-// States: the same intensities in every frame; a name the rig lacks fails before anything is written.
-void check_eval_states(const EvalOptions& o, const rig::Rig& rig) {
-  std::vector<std::string> state_names;
-  for (const auto& state : rig.states)
-    state_names.push_back(state.name);
-  for (const auto& [name, w] : o.parsed_states) {
-    if (rig.find_state(name) < 0) {
-      const std::string guess = nearest_name(name, state_names);
-      throw Error(ErrorCode::kInvalidArgument,
-                  fmt::format("--state: {} has no state \"{}\"{} (it has: {})", o.rig, name,
-                              guess.empty() ? "" : fmt::format("; did you mean {}?", guess),
-                              state_names.empty() ? "none; add one with rig build --state NAME=GAIN.exr"
-                                                  : fmt::format("{}", fmt::join(state_names, ", "))));
-    }
-  }
-}
-
 void run_eval(const EvalOptions& o) {
   const rig::Rig rig = evaluated_rig(o);
-  EvalFrames planned = eval_frames(o, rig);
-  std::vector<FrameOutputs>& frames = planned.frames;
-  std::vector<rig::Weights>& weights = planned.weights;
-  check_eval_states(o, rig);
-  for (auto& w : weights)
-    w.states = o.parsed_states;
-  // --skip-existing: frames whose output is already there are left as they are (reruns, farm retries).
-  const std::vector<FrameAction> plan = plan_frames(frames, o.existing.policy());
-  for (std::size_t f = 0; f < frames.size(); ++f)
-    if (plan[f] == FrameAction::kWrite) check_writable_target(frames[f].outputs.front());
-  const auto skipped_count = std::count(plan.begin(), plan.end(), FrameAction::kSkip);
-  if (o.output != "haemoglobin" && o.output != "albedo" && o.output != "melanin") {
-    throw Error(ErrorCode::kInvalidArgument,
-                fmt::format("--output is \"{}\", expected haemoglobin, albedo or melanin", o.output));
-  }
-  if (o.output == "albedo" && !rig.albedo_lut) {
-    throw Error(ErrorCode::kInvalidArgument,
-                fmt::format("--output albedo: {} has no albedo LUT (build it with --albedo-lut)", o.rig));
-  }
-  const rig::RigGraph graph = rig::rig_graph(rig);
-  Progress progress(fmt::format("evaluating {}", o.rig), std::int64_t(frames.size() - skipped_count));
-  image::Map h;
-  const SequenceReport report = run_frames(frames, plan, [&](std::size_t f) {
-    if (o.output == "haemoglobin") {
-      rig::haemoglobin(h, rig, weights[f]);
-    } else {  // the graph, fed the normalised weights (the graph's own normalisation leaves them as they are)
-      std::map<std::string, double> inputs = weights[f].expressions;
-      inputs.insert(weights[f].states.begin(), weights[f].states.end());
-      h = rig::interpret_graph(graph, rig, inputs, o.output);
-      if (o.output == "albedo") h.set_color_space(rig.albedo_lut->working_space);
-    }
-    image::write_map(h, frames[f].outputs.front());
-    progress.advance();
-  });
-  progress.finish();
+  rig::EvalSequenceOptions options;
+  options.rig_name = o.rig;
+  options.curve = o.curve;
+  options.frames = o.frame_list;
+  if (!o.wheel.empty()) options.wheel = rig::WheelPosition{o.wheel_x, o.wheel_y};
+  options.weights = o.parsed_weights;
+  options.clamp_negative = o.clamp_negative;
+  options.states = o.parsed_states;
+  options.output = o.output;
+  options.out = o.out_pattern;
+  options.policy = o.existing.policy();
+  options.progress = [](const std::string& label, std::int64_t total) {
+    return std::make_unique<Progress>(label, total);
+  };
+  const rig::EvalSequenceResult result = rig::evaluate_sequence(rig, options);
   if (o.existing.skip_existing) {
     std::cout << fmt::format("{}: {} written, {} skipped (already there)\n", o.out,
-                             report.count(FrameStatus::kWritten), report.count(FrameStatus::kSkipped));
+                             result.report.count(FrameStatus::kWritten),
+                             result.report.count(FrameStatus::kSkipped));
   }
-  report.throw_if_failed();
+  result.report.throw_if_failed();
 }
 
 // `rig build`: its options.

@@ -7,5 +7,6 @@ perfuse_module_sources(
           ${CMAKE_CURRENT_LIST_DIR}/rig_graph.cpp
           ${CMAKE_CURRENT_LIST_DIR}/weights_curve.cpp
   CORE_ONLY ${CMAKE_CURRENT_LIST_DIR}/build_rig.cpp
-            ${CMAKE_CURRENT_LIST_DIR}/build_rig_folder.cpp)
+            ${CMAKE_CURRENT_LIST_DIR}/build_rig_folder.cpp
+            ${CMAKE_CURRENT_LIST_DIR}/evaluate_sequence.cpp)
 target_link_libraries(${PERFUSE_MODULE_TARGET} PRIVATE nlohmann_json::nlohmann_json)

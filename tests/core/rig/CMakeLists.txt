@@ -1,5 +1,6 @@
 perfuse_add_gtest(rig_test weights_test.cpp build_rig_test.cpp rig_folder_test.cpp rig_graph_test.cpp
-                  rig_states_test.cpp rig_blending_test.cpp build_rig_folder_test.cpp)
+                  rig_states_test.cpp rig_blending_test.cpp build_rig_folder_test.cpp
+                  evaluate_sequence_test.cpp)
 # The evaluation's baseline (SSE2) kernels, which AVX2 machines otherwise never run: the whole suite again.
 add_test(NAME rig_test_baseline_kernels COMMAND rig_test)
 set_tests_properties(rig_test_baseline_kernels PROPERTIES ENVIRONMENT "PERFUSE_SIMD=sse" LABELS cpp)
