@@ -24,6 +24,7 @@
 #include "perfuse/geometry/mesh.h"
 #include "perfuse/geometry/mesh_report.h"
 #include "perfuse/geometry/read_mesh.h"
+#include "perfuse/geometry/texel_bake.h"
 #include "perfuse/image/io.h"
 #include "verbs.h"
 
@@ -170,6 +171,17 @@ inline void check_texel_output(const std::string& per, const std::string& method
     check_size(size, "--size");
     require_float_image(out, "--out");
   }
+}
+
+// A per-texel bake's options (perfuse/geometry/texel_bake.h) from a verb's --size, --method, --padding and
+// --sigma.
+inline geo::TexelBakeOptions texel_options(int size, const std::string& method, int padding, double sigma) {
+  geo::TexelBakeOptions texel;
+  texel.width = texel.height = size;
+  texel.method = geo::parse_texel_method(method);
+  texel.padding = padding;
+  texel.sigma = sigma;
+  return texel;
 }
 
 // Each verb of the family adds its subcommand to `geo` and returns what runs it when chosen.

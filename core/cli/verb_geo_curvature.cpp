@@ -1,16 +1,10 @@
-// perfuse geo curvature — Gaussian, mean and principal curvatures of a mesh, per vertex or texel.
+// perfuse geo curvature — Gaussian, mean and principal curvatures of a mesh, per vertex or texel
+// (perfuse/geometry/texel_curvature.h).
 // The family's overview: verb_geo.cpp.
 #include <iostream>
 
 #include "geo_verbs.h"
-#include "perfuse/geometry/bake_vertex_values.h"
-#include "perfuse/geometry/dilate_map.h"
-#include "perfuse/geometry/gaussian_curvature.h"
-#include "perfuse/geometry/geometry_image.h"
-#include "perfuse/geometry/geometry_image_curvature.h"
-#include "perfuse/geometry/mean_curvature.h"
-#include "perfuse/geometry/principal_curvatures.h"
-#include "perfuse/geometry/rasterize_uv.h"
+#include "perfuse/geometry/texel_curvature.h"
 
 namespace perfuse::cli {
 
@@ -43,41 +37,6 @@ std::string curvature_per(const CurvatureOptions& options) {
   return per;
 }
 
-// Gaussian, mean and the two principal curvatures per vertex (the mesh method; empty for the image one).
-std::vector<std::vector<double>> vertex_curvatures(const CurvatureOptions& options, const geo::Mesh& mesh) {
-  std::vector<std::vector<double>> columns;
-  if (options.method == "mesh") {
-    columns.push_back(geo::gaussian_curvature(mesh));
-    columns.push_back(geo::mean_curvature(mesh));
-    const auto k = geo::principal_curvatures(columns[0], columns[1]);
-    columns.emplace_back(k.size());
-    columns.emplace_back(k.size());
-    for (std::size_t i = 0; i < k.size(); ++i) {
-      columns[2][i] = k[i][0];
-      columns[3][i] = k[i][1];
-    }
-  }
-  return columns;
-}
-
-// The curvatures per texel: the vertex values baked, or the geometry-image method.
-image::Map texel_curvatures(const CurvatureOptions& options, const geo::Mesh& mesh,
-                            const std::vector<std::vector<double>>& columns,
-                            const std::vector<std::string>& names) {
-  require_uvs(mesh, options.mesh, "--per texel");
-  const bool image_method = options.method == "image";
-  const geo::UvRaster raster =
-      geo::rasterize_uv(mesh, options.size, options.size, {image_method ? 0 : options.padding});
-  image::Map map;
-  if (image_method) {
-    map = geo::geometry_image_curvature(geo::geometry_image(raster, mesh.positions), {options.sigma});
-    geo::dilate_map(map, options.padding + 1);  // second differences leave the border texels empty
-  } else {
-    map = geo::bake_vertex_values(raster, columns, names);
-  }
-  return map;
-}
-
 void run_curvature(const CurvatureOptions& options) {
   const std::string per = curvature_per(options);
   check_output(options.out, options.output.policy());
@@ -91,15 +50,20 @@ void run_curvature(const CurvatureOptions& options) {
                            {"method", options.method},
                            {"vertices", loaded.mesh.vertex_count()},
                            {"faces", loaded.mesh.face_count()}};
-  const std::vector<std::string> names = {"gaussian", "mean", "k1", "k2"};
-  const std::vector<std::vector<double>> columns = vertex_curvatures(options, loaded.mesh);
+  const std::vector<std::string>& names = geo::kCurvatureNames;
+  // The mesh method's per-vertex curvatures (the image method's come from the geometry image).
+  const std::vector<std::vector<double>> columns =
+      options.method == "mesh" ? geo::vertex_curvatures(loaded.mesh) : std::vector<std::vector<double>>{};
   progress.advance();
   if (per == "vertex") {
     write_csv(options.out, names, columns);
     for (std::size_t c = 0; c < names.size(); ++c)
       report[names[c]] = summary(columns[c]);
   } else {
-    const image::Map map = texel_curvatures(options, loaded.mesh, columns, names);
+    require_uvs(loaded.mesh, options.mesh, "--per texel");
+    const geo::TexelBakeOptions texel =
+        texel_options(options.size, options.method, options.padding, options.sigma);
+    const image::Map map = geo::texel_curvature(loaded.mesh, texel, columns).map;
     image::write_map(map, options.out);
     report["size"] = options.size;
     for (int c = 0; c < map.channels(); ++c)

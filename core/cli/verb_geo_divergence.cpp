@@ -30,11 +30,8 @@ void write_divergence(const DivergenceOptions& options, const std::string& per, 
     return;
   }
   require_uvs(rest.mesh, options.rest, "--per texel");
-  geo::TexelDivergenceOptions texel;
-  texel.width = texel.height = options.size;
-  texel.method = geo::parse_texel_divergence_method(options.method);
-  texel.padding = options.padding;
-  texel.sigma = options.sigma;
+  const geo::TexelBakeOptions texel =
+      texel_options(options.size, options.method, options.padding, options.sigma);
   const geo::TexelDivergence baked =
       geo::texel_divergence(rest.mesh, frame.mesh.positions, result.vertex, texel);
   progress.advance();

@@ -16,7 +16,9 @@ perfuse_module_sources(
             ${CMAKE_CURRENT_LIST_DIR}/geometry_image_scale_space.cpp
             ${CMAKE_CURRENT_LIST_DIR}/limit_surface.cpp
             ${CMAKE_CURRENT_LIST_DIR}/divergence_fit.cpp
-            ${CMAKE_CURRENT_LIST_DIR}/texel_divergence.cpp)
+            ${CMAKE_CURRENT_LIST_DIR}/texel_bake.cpp
+            ${CMAKE_CURRENT_LIST_DIR}/texel_divergence.cpp
+            ${CMAKE_CURRENT_LIST_DIR}/texel_curvature.cpp)
 # OpenSubdiv (Far) stays private: its headers never appear in Perfuse's. perfuse_opensubdiv is not in
 # the export set, so the library and include folder it names are linked by path (a static perfuse_core
 # hands the path on to whoever links it, installed or not).

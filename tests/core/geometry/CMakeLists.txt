@@ -7,4 +7,5 @@ perfuse_add_gtest(geometry_test
   limit_surface_test.cpp
   divergence_fit_test.cpp
   texel_divergence_test.cpp
+  texel_curvature_test.cpp
   ict_face_test.cpp)

@@ -2,7 +2,7 @@
 // mesh (docs/science.md §5, §6), per texel of the rest mesh's UV layout: the bake behind `perfuse geo
 // divergence --per texel` and the C API's perfuse_divergence_per_texel.
 //
-// Two methods:
+// Two methods, on the rest mesh's raster (texel_bake.h):
 //   kMesh   the per-vertex divergence (surface_divergence.h) interpolated over the UV raster
 //           (bake_vertex_values.h): NaN outside the charts and their gutter.
 //   kImage  the geometry-image method (geometry_image_divergence.h): the rest and frame positions
@@ -18,30 +18,22 @@
 #include "perfuse/geometry/bake_vertex_values.h"
 #include "perfuse/geometry/mesh.h"
 #include "perfuse/geometry/rasterize_uv.h"
+#include "perfuse/geometry/texel_bake.h"
 #include "perfuse/image/map.h"
 
 namespace perfuse::geometry {
 
-enum class TexelDivergenceMethod { kMesh, kImage };
+using TexelDivergenceMethod = TexelMethod;  // the bake's methods (texel_bake.h)
 
-// "mesh" or "image"; else Error(kInvalidArgument) naming `option`.
-TexelDivergenceMethod parse_texel_divergence_method(const std::string& text,
-                                                    const std::string& option = "--method");
+// "mesh" or "image"; else Error(kInvalidArgument) naming `option` (parse_texel_method).
+inline TexelDivergenceMethod parse_texel_divergence_method(const std::string& text,
+                                                           const std::string& option = "--method") {
+  return parse_texel_method(text, option);
+}
 
-struct TexelDivergenceOptions {
-  int width = 2048, height = 2048;  // texels
-  TexelDivergenceMethod method = TexelDivergenceMethod::kMesh;
-  int padding = 2;     // gutter around each chart, texels
-  double sigma = 1.0;  // kImage: the derivative's scale, texels
-};
-
-struct TexelDivergence {
-  image::Map map;  // width × height × 1 "divergence", unit "1"
-  // Of the rest mesh's UV raster (rasterize_uv.h): texels inside a chart, texels covered by more than one
-  // chart, faces without UVs (left out).
-  std::int64_t covered_texels = 0, overlapping_texels = 0;
-  int faces_without_uvs = 0;
-};
+// The bake's options and result (texel_bake.h); the map is width × height × 1 "divergence", unit "1".
+using TexelDivergenceOptions = TexelBakeOptions;
+using TexelDivergence = TexelBake;
 
 // Inputs: `rest` (#V vertices, with UVs), `frame_positions` (#V by 3, the rest's topology) and
 // `vertex_divergence` (#V, DivergenceOperator::apply of the frame; used by kMesh). Output: the map and the
