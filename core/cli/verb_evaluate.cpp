@@ -370,12 +370,8 @@ Run add_evaluate(CLI::App& app) {
       "evaluate", "Evaluate a camera for calibration (thesis §3.3) or inversion (thesis §3.4–3.5)");
   verb->require_subcommand(1);
 
-  const std::vector<Run> runs = {add_evaluate_calibration(verb), add_evaluate_inversion(verb),
-                                 add_evaluate_folds(*verb) /* verb_evaluate_folds.cpp */};
-  return [runs] {
-    for (const Run& run : runs)
-      run();
-  };
+  return run_chosen({add_evaluate_calibration(verb), add_evaluate_inversion(verb),
+                     add_evaluate_folds(*verb) /* verb_evaluate_folds.cpp */});
 }
 
 const VerbRegistration registration("evaluate", 64, add_evaluate);

@@ -23,12 +23,8 @@ Run add_geo(CLI::App& app) {
       app.add_subcommand("geo", "Geometric model: surface divergence, curvature, fit, evaluation");
   geo_verb->require_subcommand(1);
 
-  const std::vector<Run> runs = {add_geo_divergence(geo_verb), add_geo_curvature(geo_verb),
-                                 add_geo_fit(geo_verb), add_geo_eval(geo_verb)};
-  return [runs] {
-    for (const Run& run : runs)
-      run();
-  };
+  return run_chosen({add_geo_divergence(geo_verb), add_geo_curvature(geo_verb), add_geo_fit(geo_verb),
+                     add_geo_eval(geo_verb)});
 }
 
 const VerbRegistration registration("geo", 40, add_geo);

@@ -317,11 +317,7 @@ Run add_lut(CLI::App& app) {
   CLI::App* verb = app.add_subcommand("lut", "Skin lookup tables (docs/science.md §3)");
   verb->require_subcommand(1);
 
-  const std::vector<Run> runs = {add_lut_build(verb), add_lut_folds(verb)};
-  return [runs] {
-    for (const Run& run : runs)
-      run();
-  };
+  return run_chosen({add_lut_build(verb), add_lut_folds(verb)});
 }
 
 const VerbRegistration registration("lut", 42, add_lut);

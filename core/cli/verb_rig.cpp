@@ -393,12 +393,7 @@ Run add_rig(CLI::App& app) {
   CLI::App* verb = app.add_subcommand("rig", "Appearance rigs: build, inspect, validate, evaluate");
   verb->require_subcommand(1);
 
-  const std::vector<Run> runs = {add_rig_build(verb), add_rig_info(verb), add_rig_validate(verb),
-                                 add_rig_eval(verb)};
-  return [runs] {
-    for (const Run& run : runs)
-      run();
-  };
+  return run_chosen({add_rig_build(verb), add_rig_info(verb), add_rig_validate(verb), add_rig_eval(verb)});
 }
 
 const VerbRegistration registration("rig", 40, add_rig);

@@ -37,6 +37,7 @@
 // optical flow between consecutive frames, composes it to the first frame of the range and writes
 // D/tracked_NNNN.exr: every channel warped onto the first frame's texels, plus flow_x, flow_y
 // (sequential: one task per range). Each verb is in its own file, verb_session_VERB.cpp.
+#include <utility>
 #include <vector>
 
 #include "session_verbs.h"
@@ -55,10 +56,7 @@ Run add_session(CLI::App& app) {
        {add_session_validate, add_session_project, add_session_align, add_session_track, add_session_refine,
         add_session_multiplex, add_session_simulate, add_session_from_take})
     runs.push_back(add(session));
-  return [runs] {
-    for (const Run& run : runs)
-      run();
-  };
+  return run_chosen(std::move(runs));
 }
 
 const VerbRegistration registration("session", 65, add_session);

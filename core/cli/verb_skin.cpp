@@ -403,11 +403,7 @@ Run add_skin(CLI::App& app) {
   CLI::App* verb = app.add_subcommand("skin", "The spectral skin model (docs/science.md §1)");
   verb->require_subcommand(1);
 
-  const std::vector<Run> runs = {add_skin_spectrum(verb), add_skin_fit(verb)};
-  return [runs] {
-    for (const Run& run : runs)
-      run();
-  };
+  return run_chosen({add_skin_spectrum(verb), add_skin_fit(verb)});
 }
 
 const VerbRegistration registration("skin", 40, add_skin);

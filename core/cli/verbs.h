@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 
 #include <functional>
+#include <utility>
 #include <vector>
 
 namespace perfuse::cli {
@@ -16,6 +17,15 @@ namespace perfuse::cli {
 // A verb adds its subcommand to the app and returns the function to run when it was chosen.
 using Run = std::function<void()>;
 using AddVerb = Run (*)(CLI::App& app);
+
+// A verb family's run (rig, geo, session, …): every subcommand's run in turn, each of which works only when
+// its own subcommand was chosen. `runs` in --help's order (braced lists are evaluated left to right).
+inline Run run_chosen(std::vector<Run> runs) {
+  return [runs = std::move(runs)] {
+    for (const Run& run : runs)
+      run();
+  };
+}
 
 // Verbs register themselves from their own file (verb_<name>.cpp), so a new verb touches nothing else:
 //   static const perfuse::cli::VerbRegistration registration("info", 10, add_info);

@@ -127,24 +127,23 @@ std::vector<double> reweighted_reflectance(const PathLengthHistogram& histogram,
     }
     return E;
   };
-  const Eigen::Map<const RowMatrix> W(histogram.weight.data(), n1, n2);
-  const RowMatrix E1 = attenuation(top_absorption_mm_inv, histogram.top_absorption_mm_inv,
-                                   histogram.top_path_mm, "top-layer", 1.0);
-  const RowMatrix E2 = attenuation(bottom_absorption_mm_inv, histogram.bottom_absorption_mm_inv,
-                                   histogram.bottom_path_mm, "bottom-layer", 1.0);
-  // R (A × B) = E1 · W · E2ᵀ; stored transposed (b major).
-  const RowMatrix R = (E1 * W) * E2.transpose();
+  // R (A × B) = E1 · W · E2ᵀ, with the attenuations at `power`: 1 and the weights give the reflectance; 2
+  // and the squared weights its second moment, for the standard error.
+  const auto reweighted = [&](const std::vector<double>& weights, double power) -> RowMatrix {
+    const Eigen::Map<const RowMatrix> W(weights.data(), n1, n2);
+    const RowMatrix E1 = attenuation(top_absorption_mm_inv, histogram.top_absorption_mm_inv,
+                                     histogram.top_path_mm, "top-layer", power);
+    const RowMatrix E2 = attenuation(bottom_absorption_mm_inv, histogram.bottom_absorption_mm_inv,
+                                     histogram.bottom_path_mm, "bottom-layer", power);
+    return (E1 * W) * E2.transpose();
+  };
+  const RowMatrix R = reweighted(histogram.weight, 1.0);  // stored transposed (b major)
   std::vector<double> out(std::size_t(A) * B);
   for (int b = 0; b < B; ++b)
     for (int a = 0; a < A; ++a)
       out[std::size_t(b) * A + a] = R(a, b);
   if (stderr_out) {
-    const Eigen::Map<const RowMatrix> W2(histogram.weight_squared.data(), n1, n2);
-    const RowMatrix F1 = attenuation(top_absorption_mm_inv, histogram.top_absorption_mm_inv,
-                                     histogram.top_path_mm, "top-layer", 2.0);
-    const RowMatrix F2 = attenuation(bottom_absorption_mm_inv, histogram.bottom_absorption_mm_inv,
-                                     histogram.bottom_path_mm, "bottom-layer", 2.0);
-    const RowMatrix R2 = (F1 * W2) * F2.transpose();
+    const RowMatrix R2 = reweighted(histogram.weight_squared, 2.0);
     const double n = static_cast<double>(histogram.photons);
     stderr_out->resize(out.size());
     for (int b = 0; b < B; ++b)

@@ -31,6 +31,26 @@ json read_manifest_json(const fs::path& manifest) {
   }
 }
 
+fs::path find_manifest(const fs::path& path, const std::string& name,
+                       const std::function<std::string()>& why) {
+  const fs::path manifest = fs::is_directory(path) ? path / name : path;
+  if (!fs::exists(manifest))
+    throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such file {}", manifest.string(), why()));
+  return fs::absolute(manifest).lexically_normal();
+}
+
+void check_schema(const json& doc, const fs::path& manifest, const std::string& schema, int version,
+                  const std::function<std::string(const std::string& found)>& note) {
+  const std::string found = string_at(doc, "schema", "", manifest);
+  if (found != schema)
+    bad(manifest, fmt::format("schema is \"{}\", expected \"{}\"{}", found, schema, note(found)));
+  const auto found_version = integer_at(doc, "schema_version", "", manifest, 1, 1 << 30);
+  if (found_version > version) {
+    bad(manifest,
+        fmt::format("schema_version {} is newer than this Perfuse reads ({})", found_version, version));
+  }
+}
+
 std::string key_name(const std::string& where, const std::string& key) {
   return where.empty() ? key : where + "." + key;
 }

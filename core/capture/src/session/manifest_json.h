@@ -5,8 +5,10 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 namespace perfuse::capture::detail {
@@ -18,6 +20,29 @@ using json = nlohmann::json;
 
 // The JSON document in `manifest`; an unreadable file or invalid JSON is an error naming it.
 json read_manifest_json(const std::filesystem::path& manifest);
+
+// The manifest file of `path`: path / name where `path` is a folder, else `path` itself; absolute and
+// normalised. A missing one is Error(kFileNotFound) "MANIFEST: no such file WHY", `why` saying in
+// parentheses what should be there.
+std::filesystem::path find_manifest(const std::filesystem::path& path, const std::string& name,
+                                    const std::function<std::string()>& why);
+
+// parse(doc, folder, manifest) of the document in `manifest` (read_manifest_json): content of a shape the
+// parser did not expect (the JSON library's exceptions) is "MANIFEST: unexpected content: …".
+template <class Parse>
+auto parse_manifest(const std::filesystem::path& manifest, Parse parse) {
+  const json doc = read_manifest_json(manifest);
+  try {
+    return parse(doc, manifest.parent_path(), manifest);
+  } catch (const json::exception& e) {
+    bad(manifest, fmt::format("unexpected content: {}", e.what()));
+  }
+}
+
+// The document's "schema" is `schema` (else "schema is \"FOUND\", expected \"SCHEMA\"" and note(FOUND))
+// and its "schema_version" at most `version` (else "… is newer than this Perfuse reads (VERSION)").
+void check_schema(const json& doc, const std::filesystem::path& manifest, const std::string& schema,
+                  int version, const std::function<std::string(const std::string& found)>& note);
 
 // "where.key", or "key" at the top level (where empty).
 std::string key_name(const std::string& where, const std::string& key);

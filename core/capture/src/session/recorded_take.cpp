@@ -79,15 +79,10 @@ TakeFrame parse_frame(const json& entry, const std::string& where, const fs::pat
 
 RecordedTake parse_take(const json& doc, const fs::path& folder, const fs::path& manifest) {
   if (!doc.is_object()) bad(manifest, "expected a JSON object");
-  const std::string schema = detail::string_at(doc, "schema", "", manifest);
-  if (schema != kTakeSchema) {
-    bad(manifest,
-        fmt::format("schema is \"{}\", expected \"{}\" (a take written by perfuse capture record){}", schema,
-                    kTakeSchema, schema == kSessionSchema ? ": this is already a session manifest" : ""));
-  }
-  const auto version = integer_at(doc, "schema_version", "", manifest, 1, 1 << 30);
-  if (version > 1)
-    bad(manifest, fmt::format("schema_version {} is newer than this Perfuse reads (1)", version));
+  detail::check_schema(doc, manifest, kTakeSchema, 1, [](const std::string& found) {
+    return std::string(" (a take written by perfuse capture record)") +
+           (found == kSessionSchema ? ": this is already a session manifest" : "");
+  });
   RecordedTake take;
   take.folder = folder, take.manifest = manifest;
   take.kind = detail::string_at(doc, "kind", "", manifest);
@@ -140,23 +135,14 @@ const TakeCamera* RecordedTake::find_camera(const std::string& name) const {
 }
 
 RecordedTake read_recorded_take(const fs::path& path) {
-  fs::path manifest = fs::is_directory(path) ? path / kTakeManifestName : path;
-  if (!fs::exists(manifest)) {
+  const fs::path manifest = detail::find_manifest(path, kTakeManifestName, [&] {
     const bool session = fs::is_directory(path) && fs::exists(path / kSessionManifestName);
-    throw Error(ErrorCode::kFileNotFound,
-                fmt::format("{}: no such file (a take is the folder perfuse capture record wrote, with {}){}",
-                            manifest.string(), kTakeManifestName,
-                            session ? fmt::format("; {} holds a {}: it is a session already", path.string(),
-                                                  kSessionManifestName)
-                                    : ""));
-  }
-  manifest = fs::absolute(manifest).lexically_normal();
-  const json doc = detail::read_manifest_json(manifest);
-  try {
-    return parse_take(doc, manifest.parent_path(), manifest);
-  } catch (const json::exception& e) {
-    bad(manifest, fmt::format("unexpected content: {}", e.what()));
-  }
+    return fmt::format(
+        "(a take is the folder perfuse capture record wrote, with {}){}", kTakeManifestName,
+        session ? fmt::format("; {} holds a {}: it is a session already", path.string(), kSessionManifestName)
+                : "");
+  });
+  return detail::parse_manifest(manifest, parse_take);
 }
 
 }  // namespace perfuse::capture

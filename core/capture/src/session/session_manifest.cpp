@@ -51,21 +51,12 @@ void check_session_schema(const json& doc, const fs::path& manifest) {
             {"schema", "schema_version", "subject", "uv_resolution", "camera_rig", "calibration",
              "lookup_table", "frames"},
             "", manifest);
-  const std::string schema = detail::string_at(doc, "schema", "", manifest);
-  if (schema != kSessionSchema) {
-    bad(manifest,
-        fmt::format(
-            "schema is \"{}\", expected \"{}\"{}", schema, kSessionSchema,
-            schema == "perfuse.capture.session"
-                ? " (this is the recorder's raw capture manifest, not a session to process: make it one with "
-                  "perfuse session from-take)"
-                : ""));
-  }
-  const int version = detail::integer_at(doc, "schema_version", "", manifest, 1, 1 << 30);
-  if (version > kSessionSchemaVersion) {
-    bad(manifest, fmt::format("schema_version {} is newer than this Perfuse reads ({})", version,
-                              kSessionSchemaVersion));
-  }
+  detail::check_schema(doc, manifest, kSessionSchema, kSessionSchemaVersion, [](const std::string& found) {
+    return found == "perfuse.capture.session"
+               ? " (this is the recorder's raw capture manifest, not a session to process: make it one with "
+                 "perfuse session from-take)"
+               : "";
+  });
 }
 
 // "camera_rig": {"format": colmap | opencv, "path"} into session.rig_format, rig_path and the cameras read
@@ -165,18 +156,10 @@ const Camera* Session::find_camera(const std::string& name) const {
 }
 
 Session read_session(const fs::path& path) {
-  fs::path manifest = fs::is_directory(path) ? path / kSessionManifestName : path;
-  if (!fs::exists(manifest)) {
-    throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such file (a session is a folder with {})",
-                                                      manifest.string(), kSessionManifestName));
-  }
-  manifest = fs::absolute(manifest).lexically_normal();
-  const json doc = detail::read_manifest_json(manifest);
-  try {
-    return parse_session(doc, manifest.parent_path(), manifest);
-  } catch (const json::exception& e) {
-    bad(manifest, fmt::format("unexpected content: {}", e.what()));
-  }
+  const fs::path manifest = detail::find_manifest(path, kSessionManifestName, [] {
+    return fmt::format("(a session is a folder with {})", kSessionManifestName);
+  });
+  return detail::parse_manifest(manifest, parse_session);
 }
 
 void write_session(const Session& session) {
