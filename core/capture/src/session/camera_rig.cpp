@@ -5,6 +5,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -16,6 +17,7 @@
 #include "perfuse/base/input_limits.h"
 #include "perfuse/base/parallel.h"
 #include "perfuse/base/text.h"
+#include "perfuse/capture/opencv_yaml.h"
 #include "sampling.h"
 
 namespace perfuse::capture {
@@ -304,51 +306,65 @@ void write_colmap_cameras(const std::vector<Camera>& cameras, const std::filesys
 
 namespace {
 
-cv::Mat required_matrix(const cv::FileNode& node, const char* key, int rows, int cols,
-                        const std::string& where) {
-  const cv::FileNode value = node[key];
-  if (value.empty()) bad(where, fmt::format("missing key \"{}\"", key));
-  // The declared size first: OpenCV allocates rows × cols before it reads the data, so a "rows" it reads
-  // as a huge number (a repeated or non-numeric key) cost minutes and gigabytes (the 10-minute
-  // opencv_rig_fuzz run). A camera's matrices are at most 16 × 16.
+OpencvYamlNode required(const OpencvYamlNode& map, const char* key, const std::string& where) {
+  const auto value = map.find(key);
+  if (!value) bad(where, fmt::format("missing key \"{}\"", key));
+  return *value;
+}
+
+// The matrix `key` of `map` as rows × cols doubles (rows = 0: any shape). The declared size first: a
+// camera's matrices are at most 16 × 16, and before our own parser OpenCV allocated what a mangled
+// "rows" declared (the 10-minute opencv_rig_fuzz run).
+std::vector<double> required_matrix(const OpencvYamlNode& map, const char* key, int rows, int cols,
+                                    const std::string& where) {
+  const OpencvYamlNode value = required(map, key, where);
   constexpr int kLargest = 16;
-  const cv::FileNode declared_rows = value["rows"], declared_cols = value["cols"], data = value["data"];
-  if (!value.isMap() || !declared_rows.isInt() || !declared_cols.isInt() || !data.isSeq() ||
-      static_cast<int>(declared_rows) < 1 || static_cast<int>(declared_rows) > kLargest ||
-      static_cast<int>(declared_cols) < 1 || static_cast<int>(declared_cols) > kLargest ||
-      data.size() !=
-          static_cast<std::size_t>(static_cast<int>(declared_rows) * static_cast<int>(declared_cols)))
-    bad(where,
+  const auto declared = [&](const char* name) -> std::int64_t {
+    const auto node = value.find(name);
+    const auto number = node ? node->integer() : std::nullopt;
+    return number ? *number : -1;
+  };
+  const std::int64_t declared_rows = declared("rows"), declared_cols = declared("cols");
+  const auto data = value.find("data");
+  if (!value.is_map() || declared_rows < 1 || declared_rows > kLargest || declared_cols < 1 ||
+      declared_cols > kLargest || !data || data->size() != std::size_t(declared_rows * declared_cols))
+    bad(value.where(),
         fmt::format("key \"{}\" is not an opencv-matrix of integer rows and cols 1 … {} with rows × cols "
                     "data values",
                     key, kLargest));
-  cv::Mat matrix;
-  try {
-    value >> matrix;
-  } catch (const cv::Exception&) {
-    bad(where, fmt::format("key \"{}\" is not an opencv-matrix", key));
-  }
-  if (matrix.empty()) bad(where, fmt::format("key \"{}\" is not an opencv-matrix", key));
-  matrix.convertTo(matrix, CV_64F);
+  const OpencvMatrix matrix = value.matrix();
   if (rows > 0 && (matrix.rows * matrix.cols != rows * cols)) {
-    bad(where,
+    bad(value.where(),
         fmt::format("key \"{}\" is {} × {}, expected {} × {}", key, matrix.rows, matrix.cols, rows, cols));
   }
-  return matrix;
+  return matrix.values;
 }
 
-int required_int(const cv::FileNode& node, const char* key, const std::string& where) {
-  const cv::FileNode value = node[key];
-  if (value.empty() || !value.isInt()) bad(where, fmt::format("key \"{}\" must be an integer", key));
-  return static_cast<int>(value);
+int required_int(const OpencvYamlNode& map, const char* key, const std::string& where) {
+  const auto value = map.find(key);
+  const auto number = value ? value->integer() : std::nullopt;
+  if (!number || *number < std::numeric_limits<int>::min() || *number > std::numeric_limits<int>::max())
+    bad(value ? value->where() : where, fmt::format("key \"{}\" must be an integer", key));
+  return static_cast<int>(*number);
 }
 
-Camera opencv_camera(const cv::FileNode& node, const std::string& where, const std::string& default_name) {
+// The rotation matrix of a Rodrigues vector (axis × angle), as cv::Rodrigues computes it.
+Mat3d rodrigues_rotation(const std::vector<double>& rvec) {
+  cv::Mat r;
+  cv::Rodrigues(cv::Mat(3, 1, CV_64F, const_cast<double*>(rvec.data())), r);
+  Mat3d rotation;
+  for (int i = 0; i < 9; ++i)
+    rotation[i] = r.at<double>(i / 3, i % 3);
+  return rotation;
+}
+
+Camera opencv_camera(const OpencvYamlNode& node, const std::string& where, const std::string& default_name) {
   Camera camera;
-  const cv::FileNode name = node["name"];
-  if (!name.empty()) {
-    if (!name.isString()) bad(where, "key \"name\" must be a string");
-    camera.name = static_cast<std::string>(name);
+  if (const auto name = node.find("name")) {
+    const auto text = name->text();
+    if (!text || text->empty() || name->number())
+      bad(name->where(), "key \"name\" must be a string (quote a name that reads as a number: \"0\")");
+    camera.name = *text;
   } else if (default_name.empty()) {
     bad(where, "missing key \"name\"");
   } else {
@@ -356,35 +372,33 @@ Camera opencv_camera(const cv::FileNode& node, const std::string& where, const s
   }
   camera.width = required_int(node, "image_width", where);
   camera.height = required_int(node, "image_height", where);
-  const cv::Mat k = required_matrix(node, "camera_matrix", 3, 3, where).reshape(1, 3);
-  if (std::abs(k.at<double>(0, 1)) > 1e-9 || k.at<double>(1, 0) != 0 || k.at<double>(2, 0) != 0 ||
-      k.at<double>(2, 1) != 0 || k.at<double>(2, 2) != 1) {
-    bad(where, "camera_matrix must be [fx 0 cx; 0 fy cy; 0 0 1] (zero skew, docs/science.md §2.4)");
+  const std::vector<double> k = required_matrix(node, "camera_matrix", 3, 3, where);
+  if (std::abs(k[1]) > 1e-9 || k[3] != 0 || k[6] != 0 || k[7] != 0 || k[8] != 1) {
+    bad(node.find("camera_matrix")->where(),
+        "camera_matrix must be [fx 0 cx; 0 fy cy; 0 0 1] (zero skew, docs/science.md §2.4)");
   }
-  camera.fx = k.at<double>(0, 0), camera.fy = k.at<double>(1, 1);
-  camera.cx = k.at<double>(0, 2), camera.cy = k.at<double>(1, 2);
-  const cv::Mat d = required_matrix(node, "distortion_coefficients", 0, 0, where).reshape(1, 1);
-  if (d.cols < 2) bad(where, "distortion_coefficients needs at least k1, k2");
-  camera.k1 = d.at<double>(0, 0), camera.k2 = d.at<double>(0, 1);
-  for (int i = 2; i < d.cols; ++i) {
-    if (d.at<double>(0, i) != 0.0)
-      bad(where,
+  camera.fx = k[0], camera.fy = k[4];
+  camera.cx = k[2], camera.cy = k[5];
+  const std::vector<double> d = required_matrix(node, "distortion_coefficients", 0, 0, where);
+  const std::string d_where = node.find("distortion_coefficients")->where();
+  if (d.size() < 2) bad(d_where, "distortion_coefficients needs at least k1, k2");
+  camera.k1 = d[0], camera.k2 = d[1];
+  for (std::size_t i = 2; i < d.size(); ++i) {
+    if (d[i] != 0.0)
+      bad(d_where,
           fmt::format("distortion_coefficients[{}] is {}, expected 0 (docs/science.md §2.4: K1, K2 only)", i,
-                      d.at<double>(0, i)));
+                      d[i]));
   }
-  cv::Mat r;
-  if (!node["rotation_matrix"].empty()) {
-    r = required_matrix(node, "rotation_matrix", 3, 3, where).reshape(1, 3);
-  } else if (!node["rvec"].empty()) {
-    cv::Rodrigues(required_matrix(node, "rvec", 3, 1, where).reshape(1, 3), r);
+  if (node.find("rotation_matrix")) {
+    const std::vector<double> r = required_matrix(node, "rotation_matrix", 3, 3, where);
+    std::copy(r.begin(), r.end(), camera.rotation.begin());
+  } else if (node.find("rvec")) {
+    camera.rotation = rodrigues_rotation(required_matrix(node, "rvec", 3, 1, where));
   } else {
     bad(where, "missing key \"rotation_matrix\" (or \"rvec\")");
   }
-  for (int i = 0; i < 9; ++i)
-    camera.rotation[i] = r.at<double>(i / 3, i % 3);
-  const cv::Mat t = required_matrix(node, "tvec", 3, 1, where).reshape(1, 3);
-  for (int i = 0; i < 3; ++i)
-    camera.translation[i] = t.at<double>(i, 0);
+  const std::vector<double> t = required_matrix(node, "tvec", 3, 1, where);
+  std::copy(t.begin(), t.end(), camera.translation.begin());
   check_camera(camera, where);
   return camera;
 }
@@ -392,44 +406,25 @@ Camera opencv_camera(const cv::FileNode& node, const std::string& where, const s
 }  // namespace
 
 std::vector<Camera> read_opencv_cameras(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path)) {
-    throw Error(ErrorCode::kFileNotFound, fmt::format("{}: no such file", path.string()));
-  }
-  check_text_file_size(path);
-  cv::FileStorage storage;
-  try {
-    storage.open(path.string(), cv::FileStorage::READ);
-  } catch (const cv::Exception& e) {
-    throw Error(ErrorCode::kFileRead,
-                fmt::format("{}: not an OpenCV YAML/XML file ({})", path.string(), e.msg));
-  } catch (
-      const std::exception& e) {  // cv::FileStorage also lets std::length_error out (tests/fuzz/opencv_rig)
-    throw Error(ErrorCode::kFileRead,
-                fmt::format("{}: not an OpenCV YAML/XML file ({})", path.string(), e.what()));
-  }
-  if (!storage.isOpened()) {
-    throw Error(ErrorCode::kFileRead, fmt::format("{}: not an OpenCV YAML/XML file", path.string()));
-  }
+  // Our own parser (opencv_yaml.h): cv::FileStorage hung 14 s on a mangled header (issue 26).
+  const OpencvYamlDocument document = read_opencv_yaml(path);
+  const OpencvYamlNode root = document.root();
   std::vector<Camera> cameras;
-  // cv::FileNode asserts (cv::Exception) on a document that is not a map: an error naming the file.
-  try {
-    const cv::FileNode list = storage["cameras"];
-    if (list.empty()) {
-      cameras.push_back(opencv_camera(storage.root(), path.string(), path.stem().string()));
-    } else {
-      if (!list.isSeq()) bad(path.string(), "key \"cameras\" must be a sequence");
-      for (std::size_t i = 0; i < list.size(); ++i) {
-        cameras.push_back(
-            opencv_camera(list[static_cast<int>(i)], fmt::format("{}: cameras[{}]", path.string(), i), ""));
-        for (std::size_t j = 0; j < i; ++j) {
-          if (cameras[j].name == cameras[i].name)
-            bad(path.string(), fmt::format("camera name \"{}\" repeats", cameras[i].name));
-        }
-      }
-    }
-  } catch (const cv::Exception& e) {
-    throw Error(ErrorCode::kFileRead,
-                fmt::format("{}: not an OpenCV YAML/XML camera rig ({})", path.string(), e.msg));
+  const auto list = root.find("cameras");
+  if (!list) {
+    cameras.push_back(opencv_camera(root, root.where(), path.stem().string()));
+    return cameras;
+  }
+  if (!list->is_sequence() || list->children().empty())
+    bad(list->where(), "key \"cameras\" must be a sequence of cameras, one \"-\" item each");
+  const std::vector<OpencvYamlNode> items = list->children();
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    const std::string where = fmt::format("{}: cameras[{}]", items[i].where(), i);
+    if (!items[i].is_map()) bad(where, "expected a camera's keys (name, image_width, …) below its \"-\"");
+    cameras.push_back(opencv_camera(items[i], where, ""));
+    if (!names.insert(cameras.back().name).second)
+      bad(where, fmt::format("camera name \"{}\" repeats", cameras.back().name));
   }
   return cameras;
 }

@@ -8,6 +8,7 @@ target_sources(perfuse_capture PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/embree_scene.cpp
   ${CMAKE_CURRENT_LIST_DIR}/mesh_icp.cpp
   ${CMAKE_CURRENT_LIST_DIR}/mesh_refinement.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/opencv_yaml.cpp
   ${CMAKE_CURRENT_LIST_DIR}/manifest_json.cpp
   ${CMAKE_CURRENT_LIST_DIR}/session_manifest.cpp
   ${CMAKE_CURRENT_LIST_DIR}/recorded_take.cpp

@@ -216,13 +216,24 @@ TEST(CameraRig, UndistortImageStraightensAnalyticImage) {
   EXPECT_LT(worst, 1e-4);  // bilinear interpolation of a smooth field, pixel spacing 1 / fx ≈ 1.2e-3
 }
 
-// Regression from tests/fuzz/opencv_rig_fuzz (issue 26): cv::FileStorage lets std::length_error out of
-// open() for this mangled matrix (":daat[" for "data:"); it escaped as an uncaught exception. Now an
-// Error naming the file.
+// Regressions from tests/fuzz/opencv_rig_fuzz (issue 26), found while cv::FileStorage parsed rigs: a
+// mangled matrix (":daat[" for "data:") let std::length_error out of open(); a document that is not a map
+// let cv::Exception out of cv::FileNode; a "rows" given twice, once not a number, had OpenCV allocate a
+// huge matrix before reading its three values (minutes, gigabytes). Our own parser (opencv_yaml.h) refuses
+// each naming the file and the line; a camera's matrices are still checked at most 16 × 16, rows × cols
+// values, before they are read.
 TEST(CameraRig, OpenCvParserErrorsNameTheFile) {
   const auto folder =
       std::filesystem::temp_directory_path() / ("perfuse_rig_fuzz_" + std::to_string(::getpid()));
   std::filesystem::create_directories(folder);
+  const auto expect_error = [&](const std::string& name, const std::string& expected) {
+    try {
+      read_opencv_cameras(folder / name);
+      ADD_FAILURE() << name << ": no error";
+    } catch (const Error& e) {
+      EXPECT_EQ(std::string(e.what()).rfind((folder / name).string() + expected, 0), 0u) << e.what();
+    }
+  };
   std::ofstream(folder / "mangled.yaml")
       << "%YAML:1.0\n---\nname: cam0\nimage_width: 64\nimage_height: 48\n"
          "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
@@ -231,48 +242,43 @@ TEST(CameraRig, OpenCvParserErrorsNameTheFile) {
          "   data: [ 0.01, 0.001, 0., 0., 0. ]\n"
          "rvec: !!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n   data: [ 0., 0.1, 0. ]\n"
          "tvec: !!opencv-matrix\n   vows: 3\n   cols: 1\n   dt: d\n   :daat[  0., 0., 1. ]\n";
-  try {
-    read_opencv_cameras(folder / "mangled.yaml");
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    EXPECT_NE(
-        std::string(e.what()).find((folder / "mangled.yaml").string() + ": not an OpenCV YAML/XML file"),
-        std::string::npos)
-        << e.what();
-  }
-  // And a document that is not a map ("%YAML:1.0%" then a scalar): cv::FileNode's assertion escaped as
-  // cv::Exception (tests/fuzz/opencv_rig_fuzz).
+  expect_error("mangled.yaml", ":25: expected key: value");
   std::ofstream(folder / "scalar.yaml") << "%YAML:1.0%\n--Y";
-  try {
-    read_opencv_cameras(folder / "scalar.yaml");
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find((folder / "scalar.yaml").string() + ": not an OpenCV YAML/XML"),
-              std::string::npos)
-        << e.what();
-  }
-  // A matrix whose "rows" is given twice, once not a number (the 10-minute opencv_rig_fuzz run): OpenCV
-  // allocated a huge matrix before reading its three values (minutes, gigabytes). Its declared size is
-  // checked first now; so is a size over 16 and data of another length.
-  for (const std::string& rows :
-       {std::string("rows: x\n   rows: 3"), std::string("rows: 100000"), std::string("rows: 2")}) {
+  expect_error("scalar.yaml", ":1: expected the header %YAML:1.0");
+  const auto write_rows = [&](const std::string& rows) {
     std::ofstream(folder / "rows.yaml")
         << "%YAML:1.0\n---\nname: cam0\nimage_width: 64\nimage_height: 48\n"
            "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
            "   data: [ 50., 0., 32., 0., 50., 24., 0., 0., 1. ]\n"
            "distortion_coefficients: !!opencv-matrix\n   "
         << rows << "\n   cols: 1\n   dt: d\n   data: [ 0., 0., 1. ]\n";
-    try {
-      read_opencv_cameras(folder / "rows.yaml");
-      ADD_FAILURE() << rows << ": no error";
-    } catch (const Error& e) {
-      EXPECT_NE(
-          std::string(e.what()).find(
-              "key \"distortion_coefficients\" is not an opencv-matrix of integer rows and cols 1 … 16"),
-          std::string::npos)
-          << rows << ": " << e.what();
-    }
+  };
+  write_rows("rows: x\n   rows: 3");
+  expect_error("rows.yaml", ":13: key \"rows\" repeats in the same map");
+  for (const std::string& rows :
+       {std::string("rows: 100000"), std::string("rows: 2"), std::string("rows: 0")}) {
+    write_rows(rows);
+    expect_error(
+        "rows.yaml",
+        ":11: key \"distortion_coefficients\" is not an opencv-matrix of integer rows and cols 1 … 16 "
+        "with rows × cols data values");
   }
+  // The camera's own checks name the line of what they refuse.
+  write_rows("rows: 3");
+  std::ofstream(folder / "skew.yaml") << "%YAML:1.0\nname: cam0\nimage_width: 64\nimage_height: 48\n"
+                                         "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+                                         "   data: [ 50., 1., 32., 0., 50., 24., 0., 0., 1. ]\n";
+  expect_error("skew.yaml", ":5: camera_matrix must be [fx 0 cx; 0 fy cy; 0 0 1]");
+  std::ofstream(folder / "width.yaml") << "%YAML:1.0\nname: cam0\nimage_width: 64.\n";
+  expect_error("width.yaml", ":3: key \"image_width\" must be an integer");
+  std::ofstream(folder / "name.yaml") << "%YAML:1.0\nname: 7\n";
+  expect_error("name.yaml", ":2: key \"name\" must be a string");
+  std::ofstream(folder / "list.yaml") << "%YAML:1.0\ncameras: [ 1, 2 ]\n";
+  expect_error("list.yaml", ":2: key \"cameras\" must be a sequence of cameras");
+  std::ofstream(folder / "item.yaml") << "%YAML:1.0\ncameras:\n  - 1\n";
+  expect_error("item.yaml", ":3: cameras[0]: expected a camera's keys");
+  std::ofstream(folder / "missing.yaml") << "%YAML:1.0\ncameras:\n  - image_width: 3\n";
+  expect_error("missing.yaml", ":3: cameras[0]: missing key \"name\"");
   std::filesystem::remove_all(folder);
 }
 
