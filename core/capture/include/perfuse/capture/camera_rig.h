@@ -7,8 +7,9 @@
 // convention of OpenCV and COLMAP). Pixel coordinates follow OpenCV: pixel (0, 0) has its centre at
 // (0, 0); COLMAP's principal point (pixel centre at 0.5) is shifted by −0.5 on import.
 //
-// Imports: COLMAP's text model (cameras.txt, images.txt; one image per rig camera) and OpenCV YAML as
-// cv::FileStorage reads and writes it. Every error names the file, the line or key, and what was expected.
+// Imports: COLMAP's text model (cameras.txt, images.txt; one image per rig camera) and OpenCV's
+// calibration YAML (read by Perfuse's own parser, opencv_yaml.h; written by cv::FileStorage). Every error
+// names the file, the line or key, and what was expected.
 #pragma once
 
 #include <array>
@@ -60,11 +61,13 @@ std::vector<Camera> read_colmap_cameras(const std::filesystem::path& cameras_txt
 // Writes the same model (PINHOLE-free: always model RADIAL when fx = fy, else OPENCV with p1 = p2 = 0).
 void write_colmap_cameras(const std::vector<Camera>& cameras, const std::filesystem::path& folder);
 
-// OpenCV YAML / XML through cv::FileStorage. Either one camera at the top level or a sequence `cameras`
-// of them; each has `name` (a string; optional for a single top-level camera: the file's stem),
-// `image_width`, `image_height`, `camera_matrix` (3 × 3), `distortion_coefficients` (1 × 2, 4, 5 or
-// 8: k1, k2[, p1, p2[, k3, …]], every term after k2 zero), the rotation as `rotation_matrix` (3 × 3) or
-// `rvec` (Rodrigues, 3 × 1), and the translation as `tvec` (3 × 1).
+// OpenCV calibration YAML (the subset opencv_yaml.h reads; OpenCV's XML form is refused, naming it).
+// Either one camera at the top level or a sequence `cameras` of them (at least one); each has `name` (a
+// string; optional for a single top-level camera: the file's stem), `image_width`, `image_height`,
+// `camera_matrix` (3 × 3), `distortion_coefficients` (1 × 2, 4, 5 or 8: k1, k2[, p1, p2[, k3, …]], every
+// term after k2 zero), the rotation as `rotation_matrix` (3 × 3) or `rvec` (Rodrigues, 3 × 1), and the
+// translation as `tvec` (3 × 1); each matrix at most 16 × 16. Other keys are read past. The writer is
+// cv::FileStorage's (its output is what the reader is tested against).
 std::vector<Camera> read_opencv_cameras(const std::filesystem::path& path);
 void write_opencv_cameras(const std::vector<Camera>& cameras, const std::filesystem::path& path);
 
