@@ -194,8 +194,16 @@ std::size_t scan_flow_sequence(std::string_view text, std::size_t open, int& lin
              fmt::format("a value in [ … ] starts with '{}' (anchors, tags and the like are not read)", c));
       const std::size_t begin = p;
       while (p < text.size() && text[p] != ',' && text[p] != ']' && text[p] != '\n' && text[p] != '\r' &&
-             !(text[p] == '#' && is_blank(text[p - 1])))
+             !(text[p] == '#' && is_blank(text[p - 1]))) {
+        // A plain value in [ … ] holds no brackets or braces and no "key: value" (YAML's flow rules).
+        if (text[p] == '[' || text[p] == '{' || text[p] == '}')
+          fail(line,
+               fmt::format("'{}' inside a value in [ … ] (nested sequences and maps are not read)", text[p]));
+        if (text[p] == ':' && (p + 1 == text.size() ||
+                               std::string_view(" \t\r\n,]").find(text[p + 1]) != std::string_view::npos))
+          fail(line, "a key: value in [ … ] (flow maps are not read; values only)");
         ++p;
+      }
       std::size_t end = p;
       while (end > begin && is_blank(text[end - 1]))
         --end;
@@ -552,8 +560,14 @@ OpencvYamlDocument read_opencv_yaml(const std::filesystem::path& path) {
   check_text_file_size(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot be read", path.string()));
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // Read whole into a string of the file's size (the file once in memory, no growth by doubling).
+  std::error_code error;
+  const std::uintmax_t size = std::filesystem::file_size(path, error);
+  if (error) throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot be read", path.string()));
+  std::string text(static_cast<std::size_t>(size), '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
   if (in.bad()) throw Error(ErrorCode::kFileRead, fmt::format("{}: cannot be read", path.string()));
+  text.resize(static_cast<std::size_t>(in.gcount()));
   return OpencvYamlDocument(std::move(text), path.string());
 }
 

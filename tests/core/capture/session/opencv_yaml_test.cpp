@@ -193,6 +193,11 @@ TEST(OpencvYamlParser, EveryRefusalNamesTheFileAndLine) {
       {header + "a: [ 1 2 ]\n", ""},  // "1 2" is one plain value, as in YAML
       {header + "a: [ , 1 ]\n", "rig.yaml:3: expected a value before ','"},
       {header + "a: [ [1] ]\n", "rig.yaml:3: nested sequences and maps in [ … ] are not read"},
+      {header + "a: [ 1,\n  b: [ 2 ] ]\n", "rig.yaml:4: a key: value in [ … ] (flow maps are not read"},
+      {header + "a: [ 1, x[2] ]\n", "rig.yaml:3: '[' inside a value in [ … ]"},
+      {header + "a: [ 1, x} ]\n", "rig.yaml:3: '}' inside a value in [ … ]"},
+      {header + "a: [ 1, b:c, \"d: e\" ]\n", ""},  // no blank after ':', or quoted: a value
+      {header + "a: 1\t\n", ""},                   // trailing tabs and spaces are blanks
       {header + "a: [ 1 ] b\n", "rig.yaml:3: expected the end of the line after ']'"},
       {header + "a: \"open\n", "rig.yaml:3: expected the closing \" on the same line"},
       {header + "a: \"\\q\"\n", "rig.yaml:3: an escape other than"},
@@ -217,6 +222,20 @@ TEST(OpencvYamlParser, EveryRefusalNamesTheFileAndLine) {
       EXPECT_EQ(message.substr(0, expected.size()), expected) << text;
     }
   }
+}
+
+// The parse tree is bounded by the text limit: 32 bytes a node, so PERFUSE_MAX_TEXT_BYTES=1K holds 32.
+TEST(OpencvYamlParser, NodesBoundedByTheTextLimit) {
+  std::string text = "%YAML:1.0\n";
+  for (int i = 0; i < 40; ++i)
+    text += "k" + std::to_string(i) + ": " + std::to_string(i) + "\n";
+  ::setenv("PERFUSE_MAX_TEXT_BYTES", "1K", 1);
+  const std::string message = refusal(text);
+  ::unsetenv("PERFUSE_MAX_TEXT_BYTES");
+  // The root is node 0; keys k0 … k30 are nodes 1 … 31; k31 on line 33 is the 33rd.
+  EXPECT_EQ(message.rfind("rig.yaml:33: more than 32 keys, items and values", 0), 0u) << message;
+  EXPECT_NE(message.find("PERFUSE_MAX_TEXT_BYTES"), std::string::npos) << message;
+  EXPECT_EQ(refusal(text), "");  // under the default limit
 }
 
 // The input that held cv::FileStorage::open 14 s in Impl::bufferStart (tests/fuzz/opencv_rig, issue 26;
