@@ -146,7 +146,7 @@ Run add_session_from_take(CLI::App* session) {
       ->required();
   from_take
       ->add_option("--rig", options->rig_path,
-                   "Camera rig: a COLMAP text folder or an OpenCV YAML/XML file (copied into rig/)")
+                   "Camera rig: a COLMAP text folder or an OpenCV calibration YAML file (copied into rig/)")
       ->required();
   from_take
       ->add_option("--meshes", options->meshes,

@@ -159,7 +159,7 @@ RigCopy read_rig(const fs::path& rig, const fs::path& out) {
   if (!fs::exists(rig))
     throw Error(ErrorCode::kFileNotFound,
                 fmt::format("--rig {}: no such file or folder (expected a COLMAP text folder or an OpenCV "
-                            "YAML/XML file)",
+                            "calibration YAML file)",
                             rig.string()));
   RigCopy copy;
   copy.colmap = fs::is_directory(rig);
@@ -167,7 +167,7 @@ RigCopy read_rig(const fs::path& rig, const fs::path& out) {
     throw Error(
         ErrorCode::kFileNotFound,
         fmt::format("--rig {}: a folder without cameras.txt and images.txt (expected a COLMAP text model "
-                    "folder, or an OpenCV YAML/XML file)",
+                    "folder, or an OpenCV calibration YAML file)",
                     rig.string()));
   copy.cameras =
       copy.colmap ? read_colmap_cameras(rig / "cameras.txt", rig / "images.txt") : read_opencv_cameras(rig);

@@ -247,7 +247,7 @@ register(BatchKind(
     name="from-take", help="perfuse session from-take TAKE over a farm: frame-range chunks, then one merge",
     verb=("session", "from-take"),
     options=(Option("take", "Take folder (perfuse capture record) or its session.json", positional=True),
-             Option("--rig", "Camera rig: a COLMAP text folder or an OpenCV YAML/XML file"),
+             Option("--rig", "Camera rig: a COLMAP text folder or an OpenCV calibration YAML file"),
              Option("--meshes", "Mesh per frame: a pattern with #### or %04d"),
              Option("--out-dir", "Session folder")),
     steps=_from_take_steps, origin="issue 25, item 3", validate=_from_take_validate, merge=_from_take_merge,

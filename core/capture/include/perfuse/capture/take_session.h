@@ -100,7 +100,7 @@ inline constexpr const char* kTakeChunkFolder = "chunks";
 inline constexpr const char* kTakeChunkSchema = "perfuse.take_chunk";
 
 struct TakeSessionOptions {
-  std::filesystem::path rig;      // COLMAP text folder (cameras.txt, images.txt) or OpenCV YAML/XML file
+  std::filesystem::path rig;      // COLMAP text folder (cameras.txt, images.txt) or OpenCV calibration YAML file
   std::string meshes;             // mesh path pattern, see expand_frame_pattern
   std::filesystem::path out_dir;  // empty: the take folder itself
   std::map<std::string, std::string> camera_names;    // recorder camera → rig camera
