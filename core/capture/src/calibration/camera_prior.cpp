@@ -14,6 +14,45 @@
 
 namespace perfuse::capture {
 
+namespace {
+
+// The mean and first k principal directions (columns) of the rows of `curves`.
+struct PrincipalBasis {
+  Eigen::RowVectorXd mean;
+  Eigen::MatrixXd directions;  // #grid by k
+  Eigen::VectorXd singular_values;
+};
+
+PrincipalBasis principal_basis(const Eigen::MatrixXd& curves, int k) {
+  PrincipalBasis basis;
+  basis.mean = curves.colwise().mean();
+  const Eigen::MatrixXd centred = curves.rowwise() - basis.mean;
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(centred, Eigen::ComputeThinV);
+  const int kept = std::min<int>(k, static_cast<int>(svd.singularValues().size()));
+  basis.directions = svd.matrixV().leftCols(kept);
+  basis.singular_values = svd.singularValues().head(kept);
+  return basis;
+}
+
+// Row i of `curves` minus its least-squares reconstruction by [mean, directions] of the other rows.
+Eigen::MatrixXd held_out_residuals(const Eigen::MatrixXd& curves, int k) {
+  const int count = static_cast<int>(curves.rows()), l = static_cast<int>(curves.cols());
+  Eigen::MatrixXd residuals(count, l);
+  for (int i = 0; i < count; ++i) {
+    Eigen::MatrixXd others(count - 1, l);
+    for (int j = 0, row = 0; j < count; ++j)
+      if (j != i) others.row(row++) = curves.row(j);
+    const PrincipalBasis basis = principal_basis(others, std::min(k, count - 2));
+    Eigen::MatrixXd span(l, basis.directions.cols() + 1);
+    span << basis.mean.transpose(), basis.directions;
+    const Eigen::VectorXd curve = curves.row(i).transpose();
+    residuals.row(i) = (curve - span * span.colPivHouseholderQr().solve(curve)).transpose();
+  }
+  return residuals;
+}
+
+}  // namespace
+
 CameraPrior camera_prior(const std::vector<spectral::CameraResponse>& cameras,
                          const spectral::Spectrum& light, int components) {
   const int count = static_cast<int>(cameras.size());
@@ -46,15 +85,18 @@ CameraPrior camera_prior(const std::vector<spectral::CameraResponse>& cameras,
       for (int j = 0; j < l; ++j)
         curves(i, j) = curve[j] * light[j] / peak;
     }
-    const Eigen::RowVectorXd mean = curves.colwise().mean();
-    const Eigen::MatrixXd centred = curves.rowwise() - mean;
-    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(centred, Eigen::ComputeThinV);
-    prior.mean[c].assign(mean.data(), mean.data() + l);
-    for (int m = 0; m < k && m < svd.singularValues().size(); ++m) {
-      const Eigen::VectorXd direction = svd.matrixV().col(m);
+    const PrincipalBasis basis = principal_basis(curves, k);
+    prior.mean[c].assign(basis.mean.data(), basis.mean.data() + l);
+    for (int m = 0; m < basis.directions.cols(); ++m) {
+      const Eigen::VectorXd direction = basis.directions.col(m);
       prior.components[c].emplace_back(direction.data(), direction.data() + l);
       prior.variances[c].push_back(
-          std::max(svd.singularValues()[m] * svd.singularValues()[m] / count, 1e-300));
+          std::max(basis.singular_values[m] * basis.singular_values[m] / count, 1e-300));
+    }
+    const Eigen::MatrixXd residuals = held_out_residuals(curves, k);
+    for (int i = 0; i < count; ++i) {
+      const Eigen::VectorXd residual = residuals.row(i).transpose();
+      prior.held_out_residuals[c].emplace_back(residual.data(), residual.data() + l);
     }
   }
   prior.description = fmt::format("{} cameras, {} components", count, k);

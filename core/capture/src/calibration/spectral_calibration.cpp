@@ -165,58 +165,6 @@ LearnedFit learned_prior_fit(const Eigen::MatrixXd& X, const Eigen::VectorXd& b,
   return best;
 }
 
-// Each used patch's uncertainty in channel c over its irradiance, at least `uncertainty_floor` of the mean
-// observation (as SigmaChoice::chi_squared weighs the patches).
-std::vector<double> patch_uncertainties(const ChartSamples& samples, const CalibrationResult& result, int c,
-                                        const CalibrationOptions& options) {
-  double mean = 0;
-  for (int p : result.used_patches)
-    mean += std::abs(samples.patches[p].rgb[c] / result.irradiance[p]) / result.used_patches.size();
-  std::vector<double> uncertainty;
-  for (int p : result.used_patches)
-    uncertainty.push_back(std::max(samples.patches[p].uncertainty[c] / result.irradiance[p],
-                                   options.uncertainty_floor * std::max(mean, 1e-300)));
-  return uncertainty;
-}
-
-// CalibrationOptions::prior for channel c: the learned prior against the smoothness prior at its chosen σ,
-// both in dimensionless units (docs/calibration.md, "A prior learned from measured cameras"); `curve` (the
-// smoothness prior's) is replaced where the learned prior's evidence is larger, unless the learned curve
-// misfits the patches (χ² per patch over CalibrationOptions::prior_chi_squared_limit and over
-// prior_chi_squared_ratio times the smoothness curve's: a camera unlike the measured ones).
-void choose_learned_prior(const Eigen::MatrixXd& D, const Eigen::VectorXd& P, const ChartSamples& samples,
-                          CalibrationResult& result, const CalibrationOptions& options, int c,
-                          double row_norm, double mean_observation, Eigen::VectorXd& curve) {
-  const std::vector<int>& rows = result.used_patches;
-  const std::vector<double> uncertainty = patch_uncertainties(samples, result, c, options);
-  const double sigma = result.sigma[c];
-  SigmaChoice& choice = result.sigma_choice[c];
-  const int n = static_cast<int>(rows.size());
-  Eigen::MatrixXd X(n, D.cols());
-  Eigen::VectorXd b(n);
-  std::vector<int> all(n);
-  for (int i = 0; i < n; ++i) {
-    X.row(i) = D.row(rows[i]) / row_norm;
-    b[i] = P[rows[i]] / mean_observation;
-    all[i] = i;
-  }
-  const double smooth =
-      evidence_score(X, b, all, sigma, options.alpha, options.free_ends[c], 1.0).minus_two_log;
-  const LearnedFit learned = learned_prior_fit(X, b, *options.prior, c);
-  choice.prior_lambda = learned.lambda;
-  choice.prior_evidence_margin = smooth - learned.minus_two_log;
-  const Eigen::VectorXd learned_curve = learned.curve * (mean_observation / row_norm);
-  double chi = 0;
-  for (int i = 0; i < n; ++i)
-    chi += std::pow((D.row(rows[i]).dot(learned_curve) - P[rows[i]]) / uncertainty[i], 2) / n;
-  choice.prior_chi_squared = chi;
-  const double smooth_chi = choice.chi_squared.empty() ? 0 : choice.chi_squared[choice.chosen];
-  choice.prior_misfit =
-      chi > options.prior_chi_squared_limit && chi > options.prior_chi_squared_ratio * smooth_chi;
-  choice.learned_prior = choice.prior_evidence_margin > 0 && !choice.prior_misfit;
-  if (choice.learned_prior) curve = learned_curve;
-}
-
 std::vector<double> default_sigma_candidates() {
   std::vector<double> candidates;
   for (int k = -16; k <= 4; ++k)
@@ -444,30 +392,95 @@ ChannelObservations channel_observations(const LinearProblem& problem, const Cal
   return observations;
 }
 
-// Per used patch of channel c the χ² weight 1 / u² (#patches, u the uncertainty over the irradiance, at
-// least uncertainty_floor of the mean); and in `choice` the measured noise (RMS u at least
-// noise_check_floor, relative to the mean; 0 when no uncertainty was measured: no misfit check).
+// Each used patch's uncertainty u in channel c (in the order of result.used_patches): its sampled
+// uncertainty over its irradiance, at least `floor` times the mean observation (SigmaChoice::chi_squared
+// with CalibrationOptions::uncertainty_floor; the misfit check's measured noise with noise_check_floor).
+std::vector<double> patch_uncertainties(const LinearProblem& problem, const CalibrationResult& result, int c,
+                                        const ChannelObservations& observed, double floor) {
+  std::vector<double> uncertainty;
+  for (int p : result.used_patches)
+    uncertainty.push_back(
+        std::max(problem.samples.patches[p].uncertainty[c] / result.irradiance[p], floor * observed.mean));
+  return uncertainty;
+}
+
+// Per used patch of channel c the χ² weight 1 / u² (#patches, patch_uncertainties); and in `choice` the
+// measured noise (RMS u at least noise_check_floor, relative to the mean; 0 when no uncertainty was
+// measured: no misfit check).
 std::vector<double> patch_weights(const LinearProblem& problem, const CalibrationResult& result, int c,
                                   const ChannelObservations& observed, SigmaChoice& choice) {
   const CalibrationOptions& options = problem.options;
-  const int n = problem.n;
-  std::vector<double> weight(problem.chart.patch_count(), 0.0);
-  double measured_variance = 0;
   bool measured = false;
-  for (int p : result.used_patches) {
+  for (int p : result.used_patches)
     measured |= problem.samples.patches[p].uncertainty[c] > 0;
-    const double u = std::max(problem.samples.patches[p].uncertainty[c] / result.irradiance[p],
-                              options.noise_check_floor * observed.mean);
-    measured_variance += u * u / n;
-  }
+  double measured_variance = 0;
+  for (double u : patch_uncertainties(problem, result, c, observed, options.noise_check_floor))
+    measured_variance += u * u / problem.n;
   // No uncertainty measured at all (samples made by hand): no misfit check.
   choice.measured_noise = measured ? std::sqrt(measured_variance) / observed.mean : 0;
-  for (int p : result.used_patches) {
-    const double u = std::max(problem.samples.patches[p].uncertainty[c] / result.irradiance[p],
-                              options.uncertainty_floor * observed.mean);
-    weight[p] = 1 / (u * u);
-  }
+  std::vector<double> weight(problem.chart.patch_count(), 0.0);
+  const std::vector<double> uncertainty =
+      patch_uncertainties(problem, result, c, observed, options.uncertainty_floor);
+  for (int i = 0; i < problem.n; ++i)
+    weight[result.used_patches[i]] = 1 / (uncertainty[i] * uncertainty[i]);
   return weight;
+}
+
+// The learned prior's own representation error seen by used patch i of channel c, as a variance in the
+// patch values' units: peak² · mean over the training cameras of (D_p r)², r a camera's leave-one-out
+// residual (CameraPrior::held_out_residuals, unit peak) and peak the learned curve's.
+std::vector<double> representation_variances(const LinearProblem& problem, const CalibrationResult& result,
+                                             const CameraPrior& prior, int c, double peak) {
+  std::vector<double> variance(problem.n, 0.0);
+  const auto& residuals = prior.held_out_residuals[c];
+  for (const std::vector<double>& residual : residuals) {
+    const Eigen::Map<const Eigen::VectorXd> r(residual.data(), static_cast<Eigen::Index>(residual.size()));
+    for (int i = 0; i < problem.n; ++i)
+      variance[i] += std::pow(peak * problem.D.row(result.used_patches[i]).dot(r), 2) / residuals.size();
+  }
+  return variance;
+}
+
+// CalibrationOptions::prior for channel c: the learned prior against the smoothness prior at its chosen σ
+// (whose evidence choose_sigma computed in the same dimensionless units; docs/calibration.md, "A prior
+// learned from measured cameras"); `curve` (the smoothness prior's) is replaced where the learned prior's
+// evidence is larger, unless the learned curve misfits the patches: its χ² per patch, against each patch's
+// uncertainty with the prior's own representation error added (CalibrationOptions::
+// prior_representation_error), over prior_chi_squared_limit and over prior_chi_squared_ratio times the
+// smoothness curve's — a camera unlike the measured ones.
+void choose_learned_prior(const LinearProblem& problem, const ChannelObservations& observed,
+                          CalibrationResult& result, int c, Eigen::VectorXd& curve) {
+  const CalibrationOptions& options = problem.options;
+  const std::vector<int>& rows = result.used_patches;
+  SigmaChoice& choice = result.sigma_choice[c];
+  const int n = problem.n;
+  Eigen::MatrixXd X(n, problem.l);
+  Eigen::VectorXd b(n);
+  for (int i = 0; i < n; ++i) {
+    X.row(i) = problem.D.row(rows[i]) / problem.row_norm;
+    b[i] = observed.P[rows[i]] / observed.mean;
+  }
+  const double smooth = choice.evidence[choice.chosen] + choice.evidence_minimum;
+  const LearnedFit learned = learned_prior_fit(X, b, *options.prior, c);
+  choice.prior_lambda = learned.lambda;
+  choice.prior_evidence_margin = smooth - learned.minus_two_log;
+  const Eigen::VectorXd learned_curve = learned.curve * (observed.mean / problem.row_norm);
+  const std::vector<double> uncertainty =
+      patch_uncertainties(problem, result, c, observed, options.uncertainty_floor);
+  const std::vector<double> representation =
+      options.prior_representation_error
+          ? representation_variances(problem, result, *options.prior, c, learned_curve.maxCoeff())
+          : std::vector<double>(n, 0.0);
+  double chi = 0;
+  for (int i = 0; i < n; ++i)
+    chi += std::pow(problem.D.row(rows[i]).dot(learned_curve) - observed.P[rows[i]], 2) /
+           (uncertainty[i] * uncertainty[i] + representation[i]) / n;
+  choice.prior_chi_squared = chi;
+  const double smooth_chi = choice.chi_squared.empty() ? 0 : choice.chi_squared[choice.chosen];
+  choice.prior_misfit =
+      chi > options.prior_chi_squared_limit && chi > options.prior_chi_squared_ratio * smooth_chi;
+  choice.learned_prior = choice.prior_evidence_margin > 0 && !choice.prior_misfit;
+  if (choice.learned_prior) curve = learned_curve;
 }
 
 // Every candidate σ's scores for channel c into `choice`: χ² and the evidence of the fit on all used
@@ -480,6 +493,10 @@ void score_sigma_candidates(const LinearProblem& problem, const CalibrationResul
   const Eigen::VectorXd& P = observed.P;
   const std::vector<int>& used = result.used_patches;
   const int n = problem.n;
+  // The evidence in dimensionless units (D over its RMS row norm, P over its mean), so that it compares
+  // with the learned prior's (choose_learned_prior); a constant per channel against D and P themselves.
+  const Eigen::MatrixXd X = D / problem.row_norm;
+  const Eigen::VectorXd b = P / observed.mean;
   for (double sigma : problem.candidates) {
     {
       const ChannelSystem system =
@@ -489,10 +506,9 @@ void score_sigma_candidates(const LinearProblem& problem, const CalibrationResul
       for (int p : used)
         chi += std::pow(D.row(p).dot(f) - P[p], 2) * weight[p];
       choice.chi_squared.push_back(chi / n);
-      const Evidence evidence =
-          evidence_score(D, P, used, sigma, options.alpha, options.free_ends[c], problem.row_norm);
+      const Evidence evidence = evidence_score(X, b, used, sigma, options.alpha, options.free_ends[c], 1.0);
       choice.evidence.push_back(evidence.minus_two_log);
-      choice.profiled_noise.push_back(std::sqrt(evidence.noise_variance) / observed.mean);
+      choice.profiled_noise.push_back(std::sqrt(evidence.noise_variance));
     }
     double squared = 0;
     for (int fold = 0; fold < problem.folds; ++fold) {
@@ -525,6 +541,7 @@ void pick_sigma(const CalibrationOptions& options, SigmaChoice& choice) {
   const double least_evidence = *std::min_element(choice.evidence.begin(), choice.evidence.end());
   for (double& e : choice.evidence)
     e -= least_evidence;
+  choice.evidence_minimum = least_evidence;
   choice.by_evidence = static_cast<int>(std::min_element(choice.evidence.begin(), choice.evidence.end()) -
                                         choice.evidence.begin());
   switch (options.sigma_rule) {
@@ -578,9 +595,7 @@ void solve_channel(const LinearProblem& problem, CalibrationResult& result, int 
   const ChannelSystem system = channel_system(problem.D, P, result.used_patches, result.sigma[c],
                                               options.alpha, options.free_ends[c], problem.row_norm);
   Eigen::VectorXd f = nnls(system.A, system.b);
-  if (choose && options.prior)
-    choose_learned_prior(problem.D, P, problem.samples, result, options, c, problem.row_norm, observed.mean,
-                         f);
+  if (choose && options.prior) choose_learned_prior(problem, observed, result, c, f);
   result.response.curves[c] =
       spectral::Spectrum(problem.chart.grid(), std::vector<double>(f.data(), f.data() + problem.l));
   double squared = 0;

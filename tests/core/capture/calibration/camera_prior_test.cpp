@@ -9,6 +9,7 @@
 #include <fstream>
 #include <limits>
 
+#include "calibration_fixture.h"
 #include "perfuse/base/error.h"
 #include "perfuse/capture/chart_simulation.h"
 #include "perfuse/capture/spectral_calibration.h"
@@ -21,9 +22,8 @@ namespace {
 using spectral::CameraResponse;
 using spectral::WavelengthGrid;
 
-double gaussian(double nm, double centre, double width) {
-  return std::exp(-0.5 * std::pow((nm - centre) / width, 2));
-}
+using testing::curve_errors;
+using testing::gaussian;
 
 // Gaussian channels whose centres move with `shift` nm.
 CameraResponse shifted_camera(const WavelengthGrid& grid, double shift) {
@@ -106,18 +106,6 @@ TEST(CameraPrior, FolderLeavesOutByPrefixAndRefusesTooFew) {
   EXPECT_TRUE(split_prefixes("").empty());
 }
 
-std::array<double, 3> curve_errors(const CameraResponse& truth, const CameraResponse& recovered) {
-  const double scale = truth.curves[1].max_value() / recovered.curves[1].max_value();
-  std::array<double, 3> errors{};
-  for (int c = 0; c < 3; ++c) {
-    double squared = 0;
-    for (int k = 0; k < truth.curves[c].size(); ++k)
-      squared += std::pow(scale * recovered.curves[c][k] - truth.curves[c][k], 2);
-    errors[c] = std::sqrt(squared / truth.curves[c].size()) / truth.curves[c].max_value();
-  }
-  return errors;
-}
-
 // The camera by name (a std::string, so the test's name shows it, not a pointer) and the JPEG quality (0:
 // 8-bit PNG).
 class MeasuredCameraDegraded : public ::testing::TestWithParam<std::tuple<std::string, int>> {};
@@ -128,26 +116,21 @@ class MeasuredCameraDegraded : public ::testing::TestWithParam<std::tuple<std::s
 // curves × A. Skipped without ../shared/data.
 TEST_P(MeasuredCameraDegraded, WithinTheTargetsWithALearnedPrior) {
   const auto [name, quality] = GetParam();
-  const std::filesystem::path folder = std::filesystem::path(PERFUSE_SHARED_DATA_DIR) / "cameras/ampas";
+  const std::filesystem::path folder = testing::measured_cameras_folder();
   const std::filesystem::path file = folder / (std::string(name) + "_380_780_5.csv");
   if (!std::filesystem::exists(file)) GTEST_SKIP() << "skipped: camera curves " << file << " are absent";
   const testing::ScratchFolder scratch;
   const WavelengthGrid grid;
   const Chart chart = read_chart("colorchecker24", grid);
   const spectral::Spectrum light = spectral::light_spectrum("A", grid);
-  const CameraResponse truth =
-      spectral::combined_with_light(spectral::read_camera_response(file, grid), light);
-  ChartPhotoOptions photo_options;
-  photo_options.illumination_falloff = 0;
-  const ChartPhoto photo = simulate_chart_photo(chart, truth, photo_options);
-  const image::Map seen = degrade_chart_photo(photo.image, {8, quality}, scratch.path() / "chart.jpg");
+  const CameraResponse truth = testing::camera_under(file, "A", grid);
+  const ChartSamples samples = testing::degraded_chart_samples(chart, truth, 8, quality, scratch.path());
   CalibrationOptions options;
   options.grid = grid;
   options.free_ends = parse_free_ends("R:long,B:short");
   const std::string brand = std::string(name).substr(0, std::string(name).find('_') + 1);
   options.prior = camera_prior(read_prior_cameras(folder.string(), grid, {brand}), light);
-  const CalibrationResult result =
-      calibrate_camera(chart, sample_chart(seen, chart, photo.corner_centres), options);
+  const CalibrationResult result = calibrate_camera(chart, samples, options);
   const auto errors = curve_errors(truth, result.response);
   const double target = quality > 0 ? 0.08 : 0.07;
   for (int c = 0; c < 3; ++c)
@@ -165,20 +148,14 @@ INSTANTIATE_TEST_SUITE_P(SonyAndPanasonic, MeasuredCameraDegraded,
 // blue, 16 bit, 3150 K) the evidence keeps the smoothness prior in every channel, so the curves are the
 // smoothness prior's exactly. Skipped without ../shared/data.
 TEST(CameraPrior, AnalyticCameraKeepsTheSmoothnessPriorWhenIdeal) {
-  const std::filesystem::path folder = std::filesystem::path(PERFUSE_SHARED_DATA_DIR) / "cameras/ampas";
+  const std::filesystem::path folder = testing::measured_cameras_folder();
   if (!std::filesystem::exists(folder)) GTEST_SKIP() << "skipped: camera curves " << folder << " are absent";
+  const testing::ScratchFolder scratch;
   const WavelengthGrid grid;
   const Chart chart = read_chart("colorchecker24", grid);
   const spectral::Spectrum light = spectral::light_spectrum("blackbody:3150", grid);
-  const CameraResponse truth = spectral::combined_with_light(
-      spectral::read_camera_response(
-          std::filesystem::path(PERFUSE_SOURCE_DIR) / "core/data/cameras/analytic_dual_peak_380_780_5.csv",
-          grid),
-      light);
-  ChartPhotoOptions photo_options;
-  photo_options.illumination_falloff = 0;
-  const ChartPhoto photo = simulate_chart_photo(chart, truth, photo_options);
-  const ChartSamples samples = sample_chart(photo.image, chart, photo.corner_centres);
+  const CameraResponse truth = testing::camera_under(testing::analytic_camera_file(), "blackbody:3150", grid);
+  const ChartSamples samples = testing::degraded_chart_samples(chart, truth, 0, 0, scratch.path());
   CalibrationOptions options;
   options.grid = grid;
   options.free_ends = parse_free_ends("R:long,B:short");
@@ -202,22 +179,14 @@ TEST(CameraPrior, AnalyticCameraKeepsTheSmoothnessPriorWhenIdeal) {
 // the channel keeps the smoothness prior and its curve equals the calibration's without the prior (measured
 // in the replay: χ² 10.5 against 1.1; the check off, blue's error grows). Skipped without ../shared/data.
 TEST(CameraPrior, MisfitCheckKeepsTheSmoothnessPriorForAnUnlikeCamera) {
-  const std::filesystem::path folder = std::filesystem::path(PERFUSE_SHARED_DATA_DIR) / "cameras/ampas";
+  const std::filesystem::path folder = testing::measured_cameras_folder();
   if (!std::filesystem::exists(folder)) GTEST_SKIP() << "skipped: camera curves " << folder << " are absent";
   const testing::ScratchFolder scratch;
   const WavelengthGrid grid;
   const Chart chart = read_chart("colorchecker24", grid);
   const spectral::Spectrum light = spectral::light_spectrum("blackbody:3150", grid);
-  const CameraResponse truth = spectral::combined_with_light(
-      spectral::read_camera_response(
-          std::filesystem::path(PERFUSE_SOURCE_DIR) / "core/data/cameras/analytic_dual_peak_380_780_5.csv",
-          grid),
-      light);
-  ChartPhotoOptions photo_options;
-  photo_options.illumination_falloff = 0;
-  const ChartPhoto photo = simulate_chart_photo(chart, truth, photo_options);
-  const ChartSamples samples = sample_chart(
-      degrade_chart_photo(photo.image, {8, 0}, scratch.path() / "chart.jpg"), chart, photo.corner_centres);
+  const CameraResponse truth = testing::camera_under(testing::analytic_camera_file(), "blackbody:3150", grid);
+  const ChartSamples samples = testing::degraded_chart_samples(chart, truth, 8, 0, scratch.path());
   CalibrationOptions options;
   options.grid = grid;
   options.free_ends = parse_free_ends("R:long,B:short");

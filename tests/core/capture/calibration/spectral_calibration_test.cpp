@@ -12,6 +12,7 @@
 #include <fstream>
 #include <string>
 
+#include "calibration_fixture.h"
 #include "perfuse/base/error.h"
 #include "perfuse/capture/chart_simulation.h"
 #include "perfuse/capture/curve_plot.h"
@@ -36,18 +37,7 @@ CameraResponse gaussian_camera(const WavelengthGrid& grid) {
   return camera;
 }
 
-// RMS error per channel relative to the true curve's peak, after one scale that matches the green peaks.
-std::array<double, 3> curve_errors(const CameraResponse& truth, const CameraResponse& recovered) {
-  const double scale = truth.curves[1].max_value() / recovered.curves[1].max_value();
-  std::array<double, 3> errors{};
-  for (int c = 0; c < 3; ++c) {
-    double squared = 0;
-    for (int k = 0; k < truth.curves[c].size(); ++k)
-      squared += std::pow(scale * recovered.curves[c][k] - truth.curves[c][k], 2);
-    errors[c] = std::sqrt(squared / truth.curves[c].size()) / truth.curves[c].max_value();
-  }
-  return errors;
-}
+using testing::curve_errors;
 
 std::filesystem::path temporary_file(const std::string& name) {
   return std::filesystem::temp_directory_path() / ("perfuse_calibration_test_" + name);

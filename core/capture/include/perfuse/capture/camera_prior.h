@@ -24,6 +24,11 @@ struct CameraPrior {
   std::array<std::vector<double>, 3> mean;
   std::array<std::vector<std::vector<double>>, 3> components;
   std::array<std::vector<double>, 3> variances;
+  // held_out_residuals[c]: N rows of #grid, each training curve (unit peak) minus its least-squares
+  // reconstruction κ μ + Σ a_m v_m by the mean and first k components of the other N − 1 curves (k clipped
+  // to N − 2): the representation error of a camera the prior has not seen (spectral_calibration.h,
+  // CalibrationOptions::prior_representation_error).
+  std::array<std::vector<std::vector<double>>, 3> held_out_residuals;
   int cameras = 0;          // N
   std::string description;  // for camera.json and messages, e.g. "41 cameras x A, 8 components"
 };

@@ -95,6 +95,12 @@ struct CalibrationOptions {
   // not like the measured ones (measured: the analytic camera at 8 bit and JPEG, χ² 10–134 against 1–8).
   double prior_chi_squared_limit = 3;
   double prior_chi_squared_ratio = 5;
+  // In that χ², each patch's variance is its uncertainty² plus the learned prior's own representation
+  // error through the chart (CameraPrior::held_out_residuals, scaled to the learned curve's peak): the prior
+  // cannot represent a camera better than it represents the measured ones left out one at a time, so a
+  // misfit of that size is not evidence that the camera is unlike them (docs/calibration.md, "The misfit
+  // check scaled to the prior's representation error"). false: the patches' uncertainties alone.
+  bool prior_representation_error = true;
 };
 
 // How σ was chosen for one channel: per candidate the held-out patch RMS and the GCV score (both relative
@@ -107,7 +113,10 @@ struct SigmaChoice {
   // (PatchSample::uncertainty over its irradiance, at least `uncertainty_floor` of the mean observation):
   // about 1 or less where the curves explain the patches to within their noise and rounding.
   std::vector<double> chi_squared;
-  std::vector<double> evidence;  // −2 log marginal likelihood, minus its smallest over the candidates
+  // −2 log marginal likelihood, in dimensionless units (D over its RMS row norm, P over its mean), minus
+  // its smallest over the candidates; that smallest in `evidence_minimum`.
+  std::vector<double> evidence;
+  double evidence_minimum = 0;
   // The evidence's profiled noise ŝ = √(E / (n − m)) per candidate and the patches' measured noise (RMS
   // uncertainty over the irradiance, at least CalibrationOptions::noise_check_floor), both relative to the
   // mean observation; their ratio at the evidence's σ and whether it exceeded the limit (kEvidence only).
