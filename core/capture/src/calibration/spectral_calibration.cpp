@@ -444,10 +444,10 @@ std::vector<double> representation_variances(const LinearProblem& problem, const
 // CalibrationOptions::prior for channel c: the learned prior against the smoothness prior at its chosen σ
 // (whose evidence choose_sigma computed in the same dimensionless units; docs/calibration.md, "A prior
 // learned from measured cameras"); `curve` (the smoothness prior's) is replaced where the learned prior's
-// evidence is larger, unless the learned curve misfits the patches: its χ² per patch, against each patch's
-// uncertainty with the prior's own representation error added (CalibrationOptions::
-// prior_representation_error), over prior_chi_squared_limit and over prior_chi_squared_ratio times the
-// smoothness curve's — a camera unlike the measured ones.
+// evidence is larger, unless the learned curve misfits the patches — a camera unlike the measured ones: its
+// χ² per patch against each patch's uncertainty with the prior's own representation error added
+// (CalibrationOptions::prior_representation_error) over prior_chi_squared_limit, and its χ² against the
+// uncertainties alone over prior_chi_squared_ratio times the smoothness curve's.
 void choose_learned_prior(const LinearProblem& problem, const ChannelObservations& observed,
                           CalibrationResult& result, int c, Eigen::VectorXd& curve) {
   const CalibrationOptions& options = problem.options;
@@ -471,14 +471,19 @@ void choose_learned_prior(const LinearProblem& problem, const ChannelObservation
       options.prior_representation_error
           ? representation_variances(problem, result, *options.prior, c, learned_curve.maxCoeff())
           : std::vector<double>(n, 0.0);
-  double chi = 0;
-  for (int i = 0; i < n; ++i)
-    chi += std::pow(problem.D.row(rows[i]).dot(learned_curve) - observed.P[rows[i]], 2) /
-           (uncertainty[i] * uncertainty[i] + representation[i]) / n;
+  double chi = 0, chi_represented = 0;
+  for (int i = 0; i < n; ++i) {
+    const double squared = std::pow(problem.D.row(rows[i]).dot(learned_curve) - observed.P[rows[i]], 2);
+    chi += squared / (uncertainty[i] * uncertainty[i]) / n;
+    chi_represented += squared / (uncertainty[i] * uncertainty[i] + representation[i]) / n;
+  }
   choice.prior_chi_squared = chi;
+  choice.prior_chi_squared_represented = chi_represented;
+  // The limit asks whether the misfit exceeds what the photo's noise and the prior's own representation
+  // error allow; the ratio compares the two curves against the same patch uncertainties.
   const double smooth_chi = choice.chi_squared.empty() ? 0 : choice.chi_squared[choice.chosen];
   choice.prior_misfit =
-      chi > options.prior_chi_squared_limit && chi > options.prior_chi_squared_ratio * smooth_chi;
+      chi_represented > options.prior_chi_squared_limit && chi > options.prior_chi_squared_ratio * smooth_chi;
   choice.learned_prior = choice.prior_evidence_margin > 0 && !choice.prior_misfit;
   if (choice.learned_prior) curve = learned_curve;
 }
@@ -994,6 +999,7 @@ nlohmann::json learned_prior_json(const SigmaChoice& choice) {
           {"lambda", choice.prior_lambda},
           {"evidence_margin", choice.prior_evidence_margin},
           {"chi_squared_per_patch", choice.prior_chi_squared},
+          {"chi_squared_per_patch_with_representation_error", choice.prior_chi_squared_represented},
           {"misfit", choice.prior_misfit}};
 }
 

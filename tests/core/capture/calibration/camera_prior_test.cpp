@@ -83,6 +83,65 @@ TEST(CameraPrior, MeanAndVarianceOfTheTrainingCurves) {
   }
 }
 
+// The leave-one-out representation error (CameraPrior::held_out_residuals): with k = N − 2 components the
+// other N − 1 curves' mean and components span exactly those curves, so each residual is orthogonal to
+// every other (peak-normalised) curve, and to its own reconstruction; curves from a one-parameter linear
+// family (g₀ + s g₁, then scaled to unit peak) lie in a plane that the mean and one component span, so their
+// residuals vanish.
+TEST(CameraPrior, HeldOutResidualsAreWhatTheOtherCamerasCannotSpan) {
+  const WavelengthGrid grid;
+  const spectral::Spectrum light = spectral::light_spectrum("blackbody:3150", grid);
+  std::vector<CameraResponse> cameras;
+  for (double shift : {-12.0, -5.0, 0.0, 4.0, 9.0})
+    cameras.push_back(shifted_camera(grid, shift));
+  const CameraPrior prior = camera_prior(cameras, light, 10);
+  const auto normalised = [&](const CameraResponse& camera, int c) {
+    std::vector<double> row(grid.size());
+    double peak = 0;
+    for (int k = 0; k < grid.size(); ++k)
+      peak = std::max(peak, row[k] = camera.curves[c][k] * light[k]);
+    for (double& v : row)
+      v /= peak;
+    return row;
+  };
+  for (int c = 0; c < 3; ++c) {
+    ASSERT_EQ(prior.held_out_residuals[c].size(), cameras.size());
+    for (std::size_t i = 0; i < cameras.size(); ++i) {
+      const std::vector<double>& residual = prior.held_out_residuals[c][i];
+      const std::vector<double> own = normalised(cameras[i], c);
+      double norm = 0, own_dot = 0;
+      for (int k = 0; k < grid.size(); ++k)
+        norm += residual[k] * residual[k], own_dot += residual[k] * (own[k] - residual[k]);
+      EXPECT_GT(std::sqrt(norm), 1e-4) << "channel " << c << ", camera " << i;  // shifts are not a plane
+      EXPECT_NEAR(own_dot, 0, 1e-12) << "channel " << c << ", camera " << i;
+      for (std::size_t j = 0; j < cameras.size(); ++j) {
+        if (j == i) continue;
+        const std::vector<double> other = normalised(cameras[j], c);
+        double dot = 0;
+        for (int k = 0; k < grid.size(); ++k)
+          dot += residual[k] * other[k];
+        EXPECT_NEAR(dot, 0, 1e-10) << "channel " << c << ", camera " << i << " against " << j;
+      }
+    }
+  }
+  std::vector<CameraResponse> family;
+  for (double s : {0.0, 0.2, 0.5, 0.7, 1.0}) {
+    CameraResponse camera;
+    for (int c = 0; c < 3; ++c) {
+      camera.curves[c] = spectral::Spectrum(grid);
+      for (int k = 0; k < grid.size(); ++k)
+        camera.curves[c][k] =
+            gaussian(grid.nm(k), 450 + 70 * c, 25) + s * gaussian(grid.nm(k), 480 + 70 * c, 30);
+    }
+    family.push_back(camera);
+  }
+  const CameraPrior plane = camera_prior(family, light, 1);
+  for (int c = 0; c < 3; ++c)
+    for (const std::vector<double>& residual : plane.held_out_residuals[c])
+      for (double v : residual)
+        EXPECT_NEAR(v, 0, 1e-12) << "channel " << c;
+}
+
 TEST(CameraPrior, FolderLeavesOutByPrefixAndRefusesTooFew) {
   const testing::ScratchFolder folder;
   const WavelengthGrid grid;
@@ -177,7 +236,8 @@ TEST(CameraPrior, AnalyticCameraKeepsTheSmoothnessPriorWhenIdeal) {
 // The misfit check: on the analytic camera's 8-bit photo the evidence prefers the learned prior in blue
 // (the rounding hides how badly it fits), but its χ² per patch is several times the smoothness curve's, so
 // the channel keeps the smoothness prior and its curve equals the calibration's without the prior (measured
-// in the replay: χ² 10.5 against 1.1; the check off, blue's error grows). Skipped without ../shared/data.
+// in the replay: χ² 10.5 against 1.1, 8.0 with the prior's representation error added; the check off,
+// blue's error grows). Skipped without ../shared/data.
 TEST(CameraPrior, MisfitCheckKeepsTheSmoothnessPriorForAnUnlikeCamera) {
   const std::filesystem::path folder = testing::measured_cameras_folder();
   if (!std::filesystem::exists(folder)) GTEST_SKIP() << "skipped: camera curves " << folder << " are absent";
@@ -207,6 +267,61 @@ TEST(CameraPrior, MisfitCheckKeepsTheSmoothnessPriorForAnUnlikeCamera) {
   const CalibrationResult unchecked = calibrate_camera(chart, samples, options);
   EXPECT_TRUE(unchecked.sigma_choice[2].learned_prior);
   EXPECT_GT(curve_errors(truth, unchecked.response)[2], curve_errors(truth, smooth.response)[2]);
+}
+
+}  // namespace
+}  // namespace perfuse::capture
+
+namespace perfuse::capture {
+namespace {
+
+// The misfit check scaled to the prior's representation error (docs/calibration.md, "The misfit check
+// scaled to the prior's representation error"): the Nikon D850 and the Canon EOS 5D Mark III under the NIST
+// 4-LED light, 16-bit photos, their brand left out of the prior. The learned curves miss the clean patches
+// by more than their 0.1 % floor (χ² 3.7 / 12.7 without the representation error) but by less than the
+// prior represents the cameras it was not built from, so every channel takes the learned prior and every
+// curve is within 3 % of its peak (measured 1.75 % / 2.54 %, the figures without any check); with the
+// uncertainties alone a channel of each goes back to the smoothness prior and is worse than 5 % (6.1 /
+// 10.4 %). Skipped without ../shared/data.
+TEST(CameraPrior, LedPhotosKeepTheLearnedPriorWithTheRepresentationError) {
+  const std::filesystem::path folder = testing::measured_cameras_folder();
+  const std::string led = (std::filesystem::path(PERFUSE_SHARED_DATA_DIR) /
+                           "spectra/light_sources_incandescent_led_nist_380-780nm_5nm.csv")
+                              .string();
+  if (!std::filesystem::exists(folder) || !std::filesystem::exists(led))
+    GTEST_SKIP() << "skipped: " << folder << " or " << led << " is absent";
+  const testing::ScratchFolder scratch;
+  const WavelengthGrid grid;
+  const Chart chart = read_chart("colorchecker24", grid);
+  const std::string light = led + ":4-LED Yellow";
+  for (const std::string name : {"Nikon_D850", "Canon_EOS_5D_Mark_III"}) {
+    const CameraResponse truth = testing::camera_under(folder / (name + "_380_780_5.csv"), light, grid);
+    const ChartSamples samples = testing::degraded_chart_samples(chart, truth, 0, 0, scratch.path());
+    CalibrationOptions options;
+    options.grid = grid;
+    options.free_ends = parse_free_ends("R:long,B:short");
+    options.prior =
+        camera_prior(read_prior_cameras(folder.string(), grid, {name.substr(0, name.find('_') + 1)}),
+                     spectral::light_spectrum(light, grid));
+    const CalibrationResult scaled = calibrate_camera(chart, samples, options);
+    const auto errors = curve_errors(truth, scaled.response);
+    for (int c = 0; c < 3; ++c) {
+      const SigmaChoice& choice = scaled.sigma_choice[c];
+      EXPECT_TRUE(choice.learned_prior)
+          << name << ", channel " << c << ", chi2 " << choice.prior_chi_squared_represented;
+      EXPECT_LT(choice.prior_chi_squared_represented, choice.prior_chi_squared) << name << ", channel " << c;
+      EXPECT_LT(errors[c], 0.03) << name << ", channel " << c;
+    }
+    options.prior_representation_error = false;
+    const CalibrationResult unscaled = calibrate_camera(chart, samples, options);
+    const auto unscaled_errors = curve_errors(truth, unscaled.response);
+    bool misfit = false;
+    double worst = 0;
+    for (int c = 0; c < 3; ++c)
+      misfit |= unscaled.sigma_choice[c].prior_misfit, worst = std::max(worst, unscaled_errors[c]);
+    EXPECT_TRUE(misfit) << name;
+    EXPECT_GT(worst, 0.05) << name;
+  }
 }
 
 }  // namespace

@@ -90,16 +90,20 @@ struct CalibrationOptions {
   // smoothness prior alone.
   std::optional<CameraPrior> prior;
   // The learned prior's misfit check: a channel keeps the smoothness prior, whatever the evidence, where the
-  // learned curve's χ² per patch (SigmaChoice::chi_squared's, against the patches' uncertainties) exceeds
-  // both `prior_chi_squared_limit` and `prior_chi_squared_ratio` times the smoothness curve's — the camera is
-  // not like the measured ones (measured: the analytic camera at 8 bit and JPEG, χ² 10–134 against 1–8).
+  // learned curve's χ² per patch exceeds `prior_chi_squared_limit` (each patch's variance its uncertainty²
+  // plus, with `prior_representation_error`, the prior's own representation error through the chart) and
+  // its χ² against the uncertainties alone exceeds `prior_chi_squared_ratio` times the smoothness curve's —
+  // the camera is not like the measured ones (measured: the analytic camera at 8 bit and JPEG, χ² 8–98 with
+  // the representation error, 10–134 without, against the smoothness curve's 1–8).
   double prior_chi_squared_limit = 3;
   double prior_chi_squared_ratio = 5;
-  // In that χ², each patch's variance is its uncertainty² plus the learned prior's own representation
-  // error through the chart (CameraPrior::held_out_residuals, scaled to the learned curve's peak): the prior
-  // cannot represent a camera better than it represents the measured ones left out one at a time, so a
-  // misfit of that size is not evidence that the camera is unlike them (docs/calibration.md, "The misfit
-  // check scaled to the prior's representation error"). false: the patches' uncertainties alone.
+  // The representation error (SigmaChoice::prior_chi_squared_represented): per patch, the learned curve's
+  // peak² times the mean over the training cameras of (D_p r)², r a camera's leave-one-out residual
+  // (CameraPrior::held_out_residuals). The prior cannot represent a camera better than it represents the
+  // measured ones left out one at a time, so a misfit of that size is no sign of an unlike camera; without
+  // it a clean 16-bit patch's floor (0.1 % of the mean) refused the learned prior to the D850 and the Canon
+  // 5D Mark III under the 4-LED light (docs/calibration.md, "The misfit check scaled to the prior's
+  // representation error"). false: the uncertainties alone.
   bool prior_representation_error = true;
 };
 
@@ -131,8 +135,11 @@ struct SigmaChoice {
   bool learned_prior = false;
   double prior_lambda = 0;
   double prior_evidence_margin = 0;
-  double prior_chi_squared =
-      0;  // the learned curve's χ² per patch (the smoothness curve's: chi_squared[chosen])
+  // The learned curve's χ² per patch against the patches' uncertainties (the smoothness curve's:
+  // chi_squared[chosen]), and with the prior's representation error added to each patch's variance
+  // (CalibrationOptions::prior_representation_error).
+  double prior_chi_squared = 0;
+  double prior_chi_squared_represented = 0;
   bool prior_misfit = false;  // the misfit check kept the smoothness prior
   int chosen = -1;            // indices into candidates
 };
