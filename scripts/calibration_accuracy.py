@@ -15,6 +15,12 @@ normalised to mean 1 over the used patches) where the light is uneven. The γ 2.
 v -> v^(1/2.2) with oiiotool before sampling.
 
     /usr/bin/python3 scripts/calibration_accuracy.py --perfuse build/bin/perfuse > table.md
+
+With `--prior-cameras DIR` every `calibrate` also gets `--prior-cameras DIR --prior-light LIGHT` (the learned
+prior of docs/calibration.md, "A prior learned from measured cameras") and `--prior-leave-out` the camera's
+brand (the file name up to its first '_', so that no camera of the same make is in its prior; `--prior-leave-out
+PREFIXES` instead gives the prefixes for every row); a last column says which channels took the learned prior.
+`--charts`, `--lights` and `--rows` (substrings of the condition labels) select rows, for a shorter rerun.
 """
 import argparse
 import csv
@@ -111,6 +117,21 @@ def one_row(perfuse, folder, camera, light, chart, simulate, calibrate, encode_g
     return result, errors, irradiance_error
 
 
+def learned_cell(result):
+    """The channels whose curve is the learned prior's (camera.json's learned_prior.chosen), e.g. "R,G"."""
+    channels = result.get("sigma_choice", {}).get("channels", {})
+    chosen = [c for c in "RGB" if channels.get(c, {}).get("learned_prior", {}).get("chosen")]
+    return ",".join(chosen) or "none"
+
+
+def prior_arguments(args, camera, light):
+    """`calibrate`'s learned-prior options for one row (none without --prior-cameras)."""
+    if not args.prior_cameras:
+        return ()
+    leave_out = args.prior_leave_out if args.prior_leave_out is not None else camera.name.split("_")[0] + "_"
+    return ("--prior-cameras", args.prior_cameras, "--prior-light", light, "--prior-leave-out", leave_out)
+
+
 def guard_cell(result):
     """The evidence's misfit check per channel: ŝ / measured noise at the evidence's σ, * where it fired."""
     channels = result.get("sigma_choice", {}).get("channels", {})
@@ -125,6 +146,13 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--perfuse", default=str(SOURCE / "build" / "bin" / "perfuse"))
     parser.add_argument("--cameras", default=",".join(DEFAULT_CAMERAS), help="AMPAS camera names, comma-separated")
+    parser.add_argument("--prior-cameras", help="folder of measured camera CSVs: calibrate with the learned prior "
+                        "(e.g. ../shared/data/cameras/ampas)")
+    parser.add_argument("--prior-leave-out", help="prefixes left out of the prior for every row (default: the "
+                        "camera's brand)")
+    parser.add_argument("--charts", default="colorchecker24,ampas190", help="charts, comma-separated")
+    parser.add_argument("--lights", default="A,LED", help="A and/or LED (NIST 4-LED Yellow), comma-separated")
+    parser.add_argument("--rows", help="only conditions whose label contains one of these, comma-separated")
     args = parser.parse_args()
     missing = [p for p in (CAMERAS, LIGHTS, REFLECTANCES_190) if not p.exists()]
     if missing:
@@ -142,10 +170,13 @@ def main():
         ("ampas190", "even light, linear asserted", even + ("--pitch", "24"), ("--assume-linear",)),
         ("ampas190", "falloff 0.1 + 0.1 vertical, auto", uneven + ("--pitch", "24"), ("--assume-linear",)),
     ]
-    lights = ["A", f"{LIGHTS}:4-LED Yellow"]
+    conditions = [row for row in conditions if row[0] in args.charts.split(",")
+                  and (not args.rows or any(part in row[1] for part in args.rows.split(",")))]
+    lights = [{"A": "A", "LED": f"{LIGHTS}:4-LED Yellow"}[name] for name in args.lights.split(",")]
+    learned = " learned prior |" if args.prior_cameras else ""
     print("| camera | light | chart | condition | RMS R | RMS G | RMS B | peak error R/G/B nm "
-          "| held-out patch RMS R/G/B | σ R/G/B | γ | irradiance max error | ŝ / measured noise R/G/B |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| held-out patch RMS R/G/B | σ R/G/B | γ | irradiance max error | ŝ / measured noise R/G/B |" + learned)
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|" + ("---|" if learned else ""))
     with tempfile.TemporaryDirectory() as tmp:
         chart190 = virtual_chart(tmp)
         for name in args.cameras.split(","):
@@ -155,7 +186,8 @@ def main():
                     chart_arg = "colorchecker24" if chart == "colorchecker24" else chart190
                     with tempfile.TemporaryDirectory() as folder:
                         result, e, irradiance = one_row(args.perfuse, folder, camera, light, chart_arg, simulate,
-                                                        calibrate, encode[0] if encode else None)
+                                                        tuple(calibrate) + prior_arguments(args, camera, light),
+                                                        encode[0] if encode else None)
                     cv = result.get("cross_validation_rms_relative", {c: float("nan") for c in "RGB"})
                     if label.endswith("auto"):
                         label += f" ({result['provenance']['illumination_model']})"
@@ -166,7 +198,8 @@ def main():
                           + "/".join(f"{result['sigma'][c]:.2g}" for c in "RGB")
                           + f" | {result.get('gamma', 1):.3f} | "
                           + ("–" if irradiance is None else f"{irradiance:.4f}") + " | "
-                          + guard_cell(result) + " |", flush=True)
+                          + guard_cell(result) + " |" + (f" {learned_cell(result)} |" if learned else ""),
+                          flush=True)
 
 
 if __name__ == "__main__":
