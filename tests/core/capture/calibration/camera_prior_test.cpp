@@ -203,6 +203,30 @@ INSTANTIATE_TEST_SUITE_P(SonyAndPanasonic, MeasuredCameraDegraded,
                                                               std::string("Panasonic_DC-GX9")),
                                             ::testing::Values(0, 80)));
 
+// The analytic camera × 3150 K on the ColorChecker 24, photographed at `bits` (0: 16 bit), with the options
+// of the tests below (the smoothness prior alone) and the prior from every measured camera in `folder`.
+struct AnalyticPriorCase {
+  WavelengthGrid grid;
+  Chart chart;
+  CameraResponse truth;
+  ChartSamples samples;
+  CameraPrior prior;
+  CalibrationOptions options;
+};
+
+AnalyticPriorCase analytic_prior_case(const std::filesystem::path& folder, int bits,
+                                      const std::filesystem::path& scratch) {
+  AnalyticPriorCase analytic;
+  analytic.chart = read_chart("colorchecker24", analytic.grid);
+  analytic.truth = testing::camera_under(testing::analytic_camera_file(), "blackbody:3150", analytic.grid);
+  analytic.samples = testing::degraded_chart_samples(analytic.chart, analytic.truth, bits, 0, scratch);
+  analytic.prior = camera_prior(read_prior_cameras(folder.string(), analytic.grid),
+                                spectral::light_spectrum("blackbody:3150", analytic.grid));
+  analytic.options.grid = analytic.grid;
+  analytic.options.free_ends = parse_free_ends("R:long,B:short");
+  return analytic;
+}
+
 // "Ideal unchanged": on a camera unlike the measured ones (the analytic camera's dual-peaked red and narrow
 // blue, 16 bit, 3150 K) the evidence keeps the smoothness prior in every channel, so the curves are the
 // smoothness prior's exactly. Skipped without ../shared/data.
@@ -210,16 +234,10 @@ TEST(CameraPrior, AnalyticCameraKeepsTheSmoothnessPriorWhenIdeal) {
   const std::filesystem::path folder = testing::measured_cameras_folder();
   if (!std::filesystem::exists(folder)) GTEST_SKIP() << "skipped: camera curves " << folder << " are absent";
   const testing::ScratchFolder scratch;
-  const WavelengthGrid grid;
-  const Chart chart = read_chart("colorchecker24", grid);
-  const spectral::Spectrum light = spectral::light_spectrum("blackbody:3150", grid);
-  const CameraResponse truth = testing::camera_under(testing::analytic_camera_file(), "blackbody:3150", grid);
-  const ChartSamples samples = testing::degraded_chart_samples(chart, truth, 0, 0, scratch.path());
-  CalibrationOptions options;
-  options.grid = grid;
-  options.free_ends = parse_free_ends("R:long,B:short");
+  AnalyticPriorCase analytic = analytic_prior_case(folder, 0, scratch.path());
+  auto& [grid, chart, truth, samples, prior, options] = analytic;
   const CalibrationResult smooth = calibrate_camera(chart, samples, options);
-  options.prior = camera_prior(read_prior_cameras(folder.string(), grid), light);
+  options.prior = prior;
   const CalibrationResult learned = calibrate_camera(chart, samples, options);
   for (int c = 0; c < 3; ++c) {
     EXPECT_FALSE(learned.sigma_choice[c].learned_prior)
@@ -242,16 +260,10 @@ TEST(CameraPrior, MisfitCheckKeepsTheSmoothnessPriorForAnUnlikeCamera) {
   const std::filesystem::path folder = testing::measured_cameras_folder();
   if (!std::filesystem::exists(folder)) GTEST_SKIP() << "skipped: camera curves " << folder << " are absent";
   const testing::ScratchFolder scratch;
-  const WavelengthGrid grid;
-  const Chart chart = read_chart("colorchecker24", grid);
-  const spectral::Spectrum light = spectral::light_spectrum("blackbody:3150", grid);
-  const CameraResponse truth = testing::camera_under(testing::analytic_camera_file(), "blackbody:3150", grid);
-  const ChartSamples samples = testing::degraded_chart_samples(chart, truth, 8, 0, scratch.path());
-  CalibrationOptions options;
-  options.grid = grid;
-  options.free_ends = parse_free_ends("R:long,B:short");
+  AnalyticPriorCase analytic = analytic_prior_case(folder, 8, scratch.path());
+  auto& [grid, chart, truth, samples, prior, options] = analytic;
   const CalibrationResult smooth = calibrate_camera(chart, samples, options);
-  options.prior = camera_prior(read_prior_cameras(folder.string(), grid), light);
+  options.prior = prior;
   const CalibrationResult checked = calibrate_camera(chart, samples, options);
   const SigmaChoice& blue = checked.sigma_choice[2];
   EXPECT_GT(blue.prior_evidence_margin, 0);

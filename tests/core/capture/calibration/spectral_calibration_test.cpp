@@ -39,6 +39,19 @@ CameraResponse gaussian_camera(const WavelengthGrid& grid) {
 
 using testing::curve_errors;
 
+// The ColorChecker 24 on the default grid and gaussian_camera × CIE A: the set-up most tests here share.
+struct GaussianChart {
+  WavelengthGrid grid;
+  Chart chart;
+  CameraResponse filters;
+};
+
+GaussianChart gaussian_chart_under_a() {
+  const WavelengthGrid grid;
+  return {grid, read_chart("colorchecker24", grid),
+          spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid))};
+}
+
 std::filesystem::path temporary_file(const std::string& name) {
   return std::filesystem::temp_directory_path() / ("perfuse_calibration_test_" + name);
 }
@@ -59,10 +72,7 @@ CalibrationResult calibrate_through_photo(const Chart& chart, const CameraRespon
 }
 
 TEST(SpectralCalibration, RecoversAnAnalyticCameraUnderCieA) {
-  const WavelengthGrid grid;
-  const Chart chart = read_chart("colorchecker24", grid);
-  const CameraResponse filters =
-      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  const auto [grid, chart, filters] = gaussian_chart_under_a();
   CalibrationOptions options;
   options.grid = grid;
   ChartPhotoOptions photo_options;
@@ -78,10 +88,7 @@ TEST(SpectralCalibration, RecoversAnAnalyticCameraUnderCieA) {
 
 TEST(SpectralCalibration, IlluminationCorrectionUsesTheNeutralPatches) {
   // The recovered irradiance at the neutral patches is the simulated one (up to a common scale).
-  const WavelengthGrid grid;
-  const Chart chart = read_chart("colorchecker24", grid);
-  const CameraResponse filters =
-      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  const auto [grid, chart, filters] = gaussian_chart_under_a();
   ChartPhotoOptions photo_options;
   photo_options.illumination_falloff = 0.3;
   const ChartPhoto photo = simulate_chart_photo(chart, filters, photo_options);
@@ -125,10 +132,7 @@ std::vector<double> irradiance_errors(const Chart& chart, const std::vector<doub
 TEST(SpectralCalibration, SelfCalibratedIrradianceRecoversAFalloffInBothDirections) {
   // The ColorChecker 24's neutral patches are all in the bottom row: spring interpolation cannot see a
   // vertical falloff, the self-calibrated quadratic surface (auto for this chart) can.
-  const WavelengthGrid grid;
-  const Chart chart = read_chart("colorchecker24", grid);
-  const CameraResponse filters =
-      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  const auto [grid, chart, filters] = gaussian_chart_under_a();
   ChartPhotoOptions photo_options;
   photo_options.illumination_falloff = 0.1;
   photo_options.illumination_falloff_vertical = 0.1;
@@ -163,10 +167,7 @@ TEST(SpectralCalibration, SelfCalibratedIrradianceRecoversAFalloffInBothDirectio
 TEST(SpectralCalibration, EstimatesAKnownGammaFromTheNeutralPatches) {
   // A photo encoded as v^(1/γ) per pixel (Eq 3.11) under a falloff: the estimate recovers γ, and the curves
   // solved from the linearised samples match the ones from the linear photo.
-  const WavelengthGrid grid;
-  const Chart chart = read_chart("colorchecker24", grid);
-  const CameraResponse filters =
-      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  const auto [grid, chart, filters] = gaussian_chart_under_a();
   ChartPhotoOptions photo_options;
   photo_options.illumination_falloff = 0.1;
   const ChartPhoto photo = simulate_chart_photo(chart, filters, photo_options);
@@ -266,10 +267,7 @@ INSTANTIATE_TEST_SUITE_P(Ampas, RealCameraCalibration,
                                            "Sony_ILCE-7M3_380_780_5.csv"));
 
 TEST(SpectralCalibration, SaturatedPatchesAreExcludedWithAWarning) {
-  const WavelengthGrid grid;
-  const Chart chart = read_chart("colorchecker24", grid);
-  const CameraResponse filters =
-      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  const auto [grid, chart, filters] = gaussian_chart_under_a();
   ChartPhotoOptions photo_options;
   photo_options.exposure = 1.4;  // the white patch clips
   CalibrationOptions options;
@@ -289,10 +287,7 @@ TEST(SpectralCalibration, SaturatedPatchesAreExcludedWithAWarning) {
 }
 
 TEST(SpectralCalibration, TooFewPatchesForTheResolutionSaysSo) {
-  const WavelengthGrid grid;
-  const Chart chart = read_chart("colorchecker24", grid);
-  const CameraResponse filters =
-      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  const auto [grid, chart, filters] = gaussian_chart_under_a();
   const ChartPhoto photo = simulate_chart_photo(chart, filters);
   const ChartSamples samples = sample_chart(photo.image, chart, photo.corner_centres);
   CalibrationOptions options;
@@ -337,10 +332,7 @@ TEST(SpectralCalibration, ResampledChartIsReported) {
 }
 
 TEST(ChartSampling, PointsOutsideOrOutOfOrderAreErrors) {
-  const WavelengthGrid grid;
-  const Chart chart = read_chart("colorchecker24", grid);
-  const CameraResponse filters =
-      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  const auto [grid, chart, filters] = gaussian_chart_under_a();
   const ChartPhoto photo = simulate_chart_photo(chart, filters);
   std::array<Point2, 4> outside = photo.corner_centres;
   outside[1].x = photo.image.width() + 3;
@@ -360,10 +352,7 @@ TEST(ChartSampling, PointsOutsideOrOutOfOrderAreErrors) {
 
 TEST(ChartSampling, PatchCentresAndMeansAreTheSimulatedOnes) {
   // Noise-free, no falloff: every sampled mean is the patch's Eq 3.6 value times the exposure scale.
-  const WavelengthGrid grid;
-  const Chart chart = read_chart("colorchecker24", grid);
-  const CameraResponse filters =
-      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  const auto [grid, chart, filters] = gaussian_chart_under_a();
   ChartPhotoOptions photo_options;
   photo_options.illumination_falloff = 0;
   const ChartPhoto photo = simulate_chart_photo(chart, filters, photo_options);
@@ -388,10 +377,7 @@ TEST(ChartSampling, PatchCentresAndMeansAreTheSimulatedOnes) {
 
 TEST(ChartSimulation, BayerMosaicNoiseAndSnr) {
   // Without noise, the demosaiced patch interiors are the RGB render's (flat patches demosaic exactly).
-  const WavelengthGrid grid;
-  const Chart chart = read_chart("colorchecker24", grid);
-  const CameraResponse filters =
-      spectral::combined_with_light(gaussian_camera(grid), spectral::light_spectrum("A", grid));
+  const auto [grid, chart, filters] = gaussian_chart_under_a();
   ChartPhotoOptions rgb_options;
   rgb_options.illumination_falloff = 0;
   ChartPhotoOptions bayer_options = rgb_options;
