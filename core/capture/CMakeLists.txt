@@ -16,8 +16,10 @@ foreach(fragment IN LISTS PERFUSE_CAPTURE_COMPONENTS)
   include(${fragment})
 endforeach()
 
-# A static library needs at least one source: the capture suite's version of the core's.
-target_sources(perfuse_capture PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/capture_library.cpp)
+# The capture suite's version of the core's; what a camera's output does to a photo (chart simulation and the
+# inversion study share it).
+target_sources(perfuse_capture PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/capture_library.cpp
+                                       ${CMAKE_CURRENT_SOURCE_DIR}/src/photo_degradation.cpp)
 
 install(TARGETS perfuse_capture EXPORT PerfuseTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/perfuse DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "../photo_degradation.h"
 #include "perfuse/base/error.h"
 #include "perfuse/capture/raw_development.h"
 #include "perfuse/image/io.h"
@@ -211,28 +212,9 @@ image::Map degrade_chart_photo(const image::Map& photo, const ChartDegradation& 
                             degradation.jpeg_quality));
   if (degradation.jpeg_quality > 0 && jpeg.empty())
     throw Error(ErrorCode::kInvalidArgument, "chart degradation: a JPEG round trip needs a file path");
-  image::Map result = photo;
-  float* v = result.data();
-  const std::size_t n = result.pixel_count() * result.channels();
-  if (degradation.gamma) {
-    for (std::size_t i = 0; i < n; ++i)
-      v[i] = static_cast<float>(
-          std::pow(std::pow(std::max(v[i], 0.0f), 1 / 2.2), 2.2 + degradation.gamma_delta));
-  }
-  if (bits < 16) {
-    const double levels = std::pow(2.0, bits) - 1;
-    for (std::size_t i = 0; i < n; ++i)
-      v[i] = static_cast<float>(std::round(std::clamp<double>(v[i], 0, 1) * levels) / levels);
-  }
-  if (degradation.jpeg_quality > 0) {
-    image::WriteOptions options;
-    options.jpeg_quality = degradation.jpeg_quality;
-    options.pixel_type = image::PixelType::kUInt8;
-    result.metadata().clear();
-    image::write_map(result, jpeg, options);
-    result = image::read_map(jpeg);
-  }
-  return result;
+  // 16 bits is the photo as simulated (no rounding); a JPEG is 8 bit.
+  return detail::degrade_photo(photo, degradation.gamma, degradation.gamma_delta, bits < 16 ? bits : 0,
+                               degradation.jpeg_quality, jpeg);
 }
 
 }  // namespace perfuse::capture

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <random>
 
+#include "../photo_degradation.h"
 #include "perfuse/base/error.h"
 #include "perfuse/base/quantile.h"
 #include "perfuse/capture/raw_development.h"
@@ -73,24 +74,11 @@ image::Map apply_camera_effect(const image::Map& photo, const CameraEffect& effe
     v[i] = static_cast<float>(v[i] * exposure);
   if (effect.noise_photon > 0 || effect.noise_thermal > 0)
     mosaic_noise(out, effect.noise_photon, effect.noise_thermal, effect.seed);
-  if (effect.gamma) {
-    for (std::size_t i = 0; i < n; ++i)
-      v[i] = static_cast<float>(std::pow(std::pow(std::max(v[i], 0.0f), 1 / 2.2), 2.2 + effect.gamma_delta));
-  }
-  const int bits = effect.jpeg_quality > 0 ? 8 : effect.bits;
-  if (bits > 0) {
-    const double levels = std::pow(2.0, bits) - 1;
-    for (std::size_t i = 0; i < n; ++i)
-      v[i] = static_cast<float>(std::round(std::clamp<double>(v[i], 0, 1) * levels) / levels);
-  }
-  if (effect.jpeg_quality > 0) {
-    image::WriteOptions options;
-    options.jpeg_quality = effect.jpeg_quality;
-    out.metadata().clear();
-    image::write_map(out, scratch, options);
-    out = image::read_map(scratch);
-    v = out.data();
-  }
+  // Rounded to the photo's bit depth (8 under a JPEG), 16 bits included.
+  out = detail::degrade_photo(std::move(out), effect.gamma, effect.gamma_delta,
+                              effect.jpeg_quality > 0 ? 8 : std::max(effect.bits, 0), effect.jpeg_quality,
+                              scratch);
+  v = out.data();
   for (std::size_t i = 0; i < n; ++i)
     v[i] = static_cast<float>(v[i] / exposure);
   return out;
