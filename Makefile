@@ -1,6 +1,7 @@
 # A thin layer over scripts/install_deps.sh and CMake. The README's two commands:
 #   make demo   installs what is missing, builds, and runs the main job on the bundled sample
-#   make test   installs what is missing, builds, and runs every test (ends with ctest's summary)
+#   make test   installs what is missing, builds, and runs every test; then the sanitizer configuration
+#               (make sanitize) runs the C++ tests and every fuzz target briefly (ends with its summary)
 # The hardening configurations (docs/hardening.md), a second build folder built with clang:
 #   make sanitize  the C++ tests under ASan + UBSan + LSan, then every fuzz target briefly (ctest -L fuzz)
 #   make fuzz      every fuzz target for FUZZ_SECONDS each (default 600), its corpus kept between runs
@@ -40,17 +41,21 @@ demo:
 
 test: build
 	@cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 900
+	@$(MAKE) --no-print-directory sanitize
 
 bench: build
 	@bash scripts/install_deps.sh --bench
 	@/usr/bin/python3 bench/run_peers.py --build $(BUILD)
 
-# clang, ASan + UBSan, libFuzzer coverage; no benchmarks or host packages (they test nothing C++ adds).
+# clang, ASan + UBSan, libFuzzer coverage; no benchmarks or host packages (they test nothing C++ adds). Only the
+# C++ test executables and the fuzz targets are built. Its objects carry line tables (debug information), for
+# which ccache by default keys on the folder: CCACHE_NOHASHDIR lets every clone share them (a cached object's
+# line tables then name the folder that first compiled it; the reports' file:line stay right).
 sanitize-build: deps
 	@CC=clang CXX=clang++ cmake -S . -B $(SANITIZE_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo --log-level=WARNING \
 	  -DPERFUSE_FUZZ=ON -DPERFUSE_BUILD_BENCH=OFF -DPERFUSE_BUILD_BLENDER_ADDON=OFF \
 	  -DPERFUSE_BUILD_MAYA_PLUGIN=OFF -DPERFUSE_BUILD_HOUDINI_HDA=OFF $(CMAKE_FLAGS)
-	@$(SANITIZER_ENV) cmake --build $(SANITIZE_BUILD) -j $(JOBS)
+	@CCACHE_NOHASHDIR=1 $(SANITIZER_ENV) cmake --build $(SANITIZE_BUILD) -j $(JOBS) --target perfuse_cpp_tests perfuse_fuzz_targets
 
 sanitize: sanitize-build
 	@cd $(SANITIZE_BUILD) && $(SANITIZER_ENV) ctest --output-on-failure -j $(JOBS) --timeout 1800 -L 'cpp|fuzz'

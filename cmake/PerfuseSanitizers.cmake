@@ -26,7 +26,12 @@ set(PERFUSE_SANITIZER_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=a
 if(PERFUSE_FUZZ)
   list(APPEND PERFUSE_SANITIZER_FLAGS -fsanitize=fuzzer-no-link)
 endif()
-add_compile_options(${PERFUSE_SANITIZER_FLAGS} -g)
+# Line tables are all a report needs for its file:line frames, and cost far less to compile and link than
+# full -g (RelWithDebInfo's): the configuration is built by every `make test`.
+foreach(lang C CXX)
+  string(REGEX REPLACE "(^| )-g( |$)" " " CMAKE_${lang}_FLAGS_RELWITHDEBINFO "${CMAKE_${lang}_FLAGS_RELWITHDEBINFO}")
+endforeach()
+add_compile_options(${PERFUSE_SANITIZER_FLAGS} -gline-tables-only)
 add_link_options(-fsanitize=address,undefined -shared-libsan)
 execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libclang_rt.asan-x86_64.so
                 OUTPUT_VARIABLE PERFUSE_ASAN_RUNTIME OUTPUT_STRIP_TRAILING_WHITESPACE)

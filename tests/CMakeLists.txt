@@ -2,6 +2,10 @@
 # Every test asserts numbers against an independent expectation (analytic, published, a second method).
 include(GoogleTest)
 
+# Every GoogleTest executable (label cpp), so that the sanitizer configuration of `make test` builds just
+# them and the fuzz targets (the Makefile's sanitize-build), not the CLI's and the hosts' packaging.
+add_custom_target(perfuse_cpp_tests)
+
 # perfuse_add_gtest(NAME source... [LIBS lib...]) — one GoogleTest executable, its tests registered with ctest.
 function(perfuse_add_gtest name)
   cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
@@ -11,6 +15,7 @@ function(perfuse_add_gtest name)
   target_compile_definitions(${name} PRIVATE
     PERFUSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" PERFUSE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cpp)
+  add_dependencies(perfuse_cpp_tests ${name})
 endfunction()
 
 # Python and integration tests run in Debian's python3 with the freshly built library and CLI.

@@ -13,6 +13,7 @@ add_executable(parallel_std_test parallel_std_test.cpp ${PROJECT_SOURCE_DIR}/cor
 target_include_directories(parallel_std_test PRIVATE ${PROJECT_SOURCE_DIR}/core/include)
 target_link_libraries(parallel_std_test PRIVATE GTest::gtest_main Threads::Threads)
 gtest_discover_tests(parallel_std_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cpp)
+add_dependencies(perfuse_cpp_tests parallel_std_test)
 
 # The library, and the copy inside each Blender add-on zip (what a user installs).
 set(runtime_checked $<TARGET_FILE:perfuse_runtime>)
