@@ -100,9 +100,9 @@ inline constexpr const char* kTakeChunkFolder = "chunks";
 inline constexpr const char* kTakeChunkSchema = "perfuse.take_chunk";
 
 struct TakeSessionOptions {
-  std::filesystem::path rig;      // COLMAP text folder (cameras.txt, images.txt) or OpenCV calibration YAML file
-  std::string meshes;             // mesh path pattern, see expand_frame_pattern
-  std::filesystem::path out_dir;  // empty: the take folder itself
+  std::filesystem::path rig;  // COLMAP text folder (cameras.txt, images.txt) or OpenCV calibration YAML file
+  std::string meshes;         // mesh path pattern, see expand_frame_pattern
+  std::filesystem::path out_dir;                      // empty: the take folder itself
   std::map<std::string, std::string> camera_names;    // recorder camera → rig camera
   std::map<std::string, std::filesystem::path> dark;  // recorder camera → `perfuse dark fit` model
   std::optional<std::set<int>> frames;                // frame ids to develop; none: every group
