@@ -81,6 +81,49 @@ struct SkinInverse::Impl {
     *h = point / M;
   }
 
+  // Orientation: the dominant sign of the signed areas (returned per triangle); degenerate triangles (no
+  // area) are holes.
+  std::vector<double> orient_triangles(double extent) {
+    const auto& p = table->points();
+    std::vector<double> area(triangles.size());
+    double total = 0;
+    for (std::size_t t = 0; t < triangles.size(); ++t) {
+      const auto& a = p[triangles[t][0]];
+      const auto& b = p[triangles[t][1]];
+      const auto& c = p[triangles[t][2]];
+      area[t] = cross(b[0] - a[0], b[1] - a[1], c[0] - a[0], c[1] - a[1]);
+      total += area[t];
+    }
+    const double tiny = 1e-20 * extent * extent;
+    folded.resize(triangles.size());
+    degenerate.resize(triangles.size());
+    for (std::size_t t = 0; t < triangles.size(); ++t) {
+      degenerate[t] = std::abs(area[t]) <= tiny;
+      folded[t] = !degenerate[t] && (area[t] > 0) != (total > 0);
+    }
+    return area;
+  }
+
+  // The colour tolerance and, per triangle and vertex, the barycentric slack it gives (see `slack`).
+  void set_colour_slack(const std::vector<double>& area) {
+    const auto& p = table->points();
+    double largest = 1;
+    for (const auto& q : p)
+      largest = std::max({largest, std::abs(q[0]), std::abs(q[1])});
+    colour_tolerance = kColourRoundingSteps * std::ldexp(largest, -24);
+    slack.resize(triangles.size());
+    for (std::size_t t = 0; t < triangles.size(); ++t)
+      for (int c = 0; c < 3; ++c) {
+        // The height of vertex c over the opposite edge: twice the area over that edge's length.
+        const auto& u = p[triangles[t][(c + 1) % 3]];
+        const auto& v = p[triangles[t][(c + 2) % 3]];
+        const double edge = std::hypot(v[0] - u[0], v[1] - u[1]);
+        const double height = edge > 0 ? std::abs(area[t]) / edge : 0;
+        slack[t][c] =
+            height > 0 ? std::max(kBarycentricTolerance, colour_tolerance / height) : kBarycentricTolerance;
+      }
+  }
+
   void build_mesh() {
     const auto& p = table->points();
     triangles.reserve(std::size_t(M - 1) * (H - 1) * 2);
@@ -98,38 +141,8 @@ struct SkinInverse::Impl {
     const double extent = std::max(max_x - min_x, max_y - min_y);
     if (!(extent > 0))
       throw Error(ErrorCode::kInvalidArgument, "skin LUT: every cell has one normalised colour");
-    // Orientation: the dominant sign of the signed areas; degenerate triangles (no area) are holes.
-    std::vector<double> area(triangles.size());
-    double total = 0;
-    for (std::size_t t = 0; t < triangles.size(); ++t) {
-      const auto& a = p[triangles[t][0]];
-      const auto& b = p[triangles[t][1]];
-      const auto& c = p[triangles[t][2]];
-      area[t] = cross(b[0] - a[0], b[1] - a[1], c[0] - a[0], c[1] - a[1]);
-      total += area[t];
-    }
-    const double tiny = 1e-20 * extent * extent;
-    folded.resize(triangles.size());
-    degenerate.resize(triangles.size());
-    for (std::size_t t = 0; t < triangles.size(); ++t) {
-      degenerate[t] = std::abs(area[t]) <= tiny;
-      folded[t] = !degenerate[t] && (area[t] > 0) != (total > 0);
-    }
-    double largest = 1;
-    for (const auto& q : p)
-      largest = std::max({largest, std::abs(q[0]), std::abs(q[1])});
-    colour_tolerance = kColourRoundingSteps * std::ldexp(largest, -24);
-    slack.resize(triangles.size());
-    for (std::size_t t = 0; t < triangles.size(); ++t)
-      for (int c = 0; c < 3; ++c) {
-        // The height of vertex c over the opposite edge: twice the area over that edge's length.
-        const auto& u = p[triangles[t][(c + 1) % 3]];
-        const auto& v = p[triangles[t][(c + 2) % 3]];
-        const double edge = std::hypot(v[0] - u[0], v[1] - u[1]);
-        const double height = edge > 0 ? std::abs(area[t]) / edge : 0;
-        slack[t][c] =
-            height > 0 ? std::max(kBarycentricTolerance, colour_tolerance / height) : kBarycentricTolerance;
-      }
+    const std::vector<double> area = orient_triangles(extent);
+    set_colour_slack(area);
     // Buckets: about two triangles per bucket.
     const int side = std::clamp(static_cast<int>(std::sqrt(triangles.size() / 2.0)), 1, 2048);
     buckets_x = buckets_y = side;
@@ -531,7 +544,7 @@ InverseSample SkinInverse::solve(double x, double y, Workspace& w) const {
     case InversionMethod::kBilinear: {
       const int cell = chosen.triangle / 2;
       const int i = cell % (impl_->M - 1), j = cell / (impl_->M - 1);
-      double s, t;
+      double s = 0, t = 0;
       // A root further than this from the mesh inverse's answer is another sheet of the cell (or none).
       constexpr double kBilinearSheetCells = 0.5;
       if (impl_->inverse_bilinear(i, j, x, y, chosen.melanin_index - i, chosen.haemoglobin_index - j, &s,

@@ -125,6 +125,83 @@ struct FlowItem {
   int line = 0;
 };
 
+// Space, newlines and comments between a flow sequence's items, from `p`: returns where the next token
+// starts (`line` follows the newlines crossed).
+inline std::size_t skip_flow_space(std::string_view text, std::size_t p, int& line) {
+  while (p < text.size()) {
+    const char c = text[p];
+    if (c == '\n') {
+      ++line, ++p;
+    } else if (c == ' ' || c == '\t' || c == '\r') {
+      ++p;
+    } else if (c == '#') {
+      while (p < text.size() && text[p] != '\n')
+        ++p;
+    } else {
+      break;
+    }
+  }
+  return p;
+}
+
+// A quoted item of a flow sequence whose opening quote is at `p`: fills `found` and returns the offset
+// just past its closing quote.
+template <class Fail>
+std::size_t scan_quoted_item(std::string_view text, std::size_t p, int line, FlowItem& found, Fail&& fail) {
+  const char c = text[p];
+  const std::size_t begin = p + 1;
+  std::size_t q = begin;
+  for (; q < text.size() && text[q] != '\n'; ++q) {
+    if (c == '"' && text[q] == '\\') {
+      ++q;
+      if (q == text.size() || text[q] == '\n') break;
+    } else if (text[q] == c) {
+      if (c == '\'' && q + 1 < text.size() && text[q + 1] == '\'') {
+        ++q;  // '' is a quote inside single quotes
+        continue;
+      }
+      break;
+    }
+  }
+  if (q >= text.size() || text[q] != c)
+    fail(line, fmt::format("expected the closing {} on the same line", c));
+  found.text = text.substr(begin, q - begin);
+  found.quote = c;
+  if (c == '"' && !unescaped(found.text))
+    fail(line, "an escape other than \\\" \\\\ \\/ \\n \\t \\r in a quoted string");
+  return q + 1;
+}
+
+// A plain item of a flow sequence starting at `p`: fills `found` (its blanks trimmed) and returns where it
+// stops (at ',', ']', a comment or the line's end).
+template <class Fail>
+std::size_t scan_plain_item(std::string_view text, std::size_t p, int line, FlowItem& found, Fail&& fail) {
+  const char c = text[p];
+  if (std::string_view("&*!|>%@`}").find(c) != std::string_view::npos)
+    fail(line, fmt::format("a value in [ … ] starts with '{}' (anchors, tags and the like are not read)", c));
+  const std::size_t begin = p;
+  while (p < text.size() && text[p] != ',' && text[p] != ']' && text[p] != '\n' && text[p] != '\r' &&
+         !(text[p] == '#' && is_blank(text[p - 1]))) {
+    // A plain value in [ … ] holds no brackets or braces and no "key: value" (YAML's flow rules).
+    if (text[p] == '[' || text[p] == '{' || text[p] == '}')
+      fail(line,
+           fmt::format("'{}' inside a value in [ … ] (nested sequences and maps are not read)", text[p]));
+    if (text[p] == ':' &&
+        (p + 1 == text.size() || std::string_view(" \t\r\n,]").find(text[p + 1]) != std::string_view::npos))
+      fail(line, "a key: value in [ … ] (flow maps are not read; values only)");
+    ++p;
+  }
+  std::size_t end = p;
+  while (end > begin && is_blank(text[end - 1]))
+    --end;
+  found.text = text.substr(begin, end - begin);
+  if (has_leading_zero(found.text))
+    fail(line, fmt::format("the integer {} has a leading zero (OpenCV would read it as octal): write it "
+                           "in decimal",
+                           found.text));
+  return p;
+}
+
 // The flow sequence whose '[' is at `open` of `text`, item by item: calls `item(FlowItem)` for each and
 // returns the offset just past its ']' (`line` follows the newlines crossed). Throws through `fail(line,
 // message)` on anything outside the subset; scanning the same text again cannot fail.
@@ -135,20 +212,7 @@ std::size_t scan_flow_sequence(std::string_view text, std::size_t open, int& lin
   bool expect_item = false;  // after a ','
   bool any = false;
   for (;;) {
-    // Space, newlines and comments between items.
-    while (p < text.size()) {
-      const char c = text[p];
-      if (c == '\n') {
-        ++line, ++p;
-      } else if (c == ' ' || c == '\t' || c == '\r') {
-        ++p;
-      } else if (c == '#') {
-        while (p < text.size() && text[p] != '\n')
-          ++p;
-      } else {
-        break;
-      }
-    }
+    p = skip_flow_space(text, p, line);
     if (p == text.size())
       fail(line, fmt::format("expected ']' to close the sequence opened on line {}", open_line));
     const char c = text[p];
@@ -166,53 +230,8 @@ std::size_t scan_flow_sequence(std::string_view text, std::size_t open, int& lin
     if (c == '[' || c == '{') fail(line, "nested sequences and maps in [ … ] are not read (values only)");
     FlowItem found;
     found.line = line;
-    if (c == '"' || c == '\'') {
-      const std::size_t begin = p + 1;
-      std::size_t q = begin;
-      for (; q < text.size() && text[q] != '\n'; ++q) {
-        if (c == '"' && text[q] == '\\') {
-          ++q;
-          if (q == text.size() || text[q] == '\n') break;
-        } else if (text[q] == c) {
-          if (c == '\'' && q + 1 < text.size() && text[q + 1] == '\'') {
-            ++q;  // '' is a quote inside single quotes
-            continue;
-          }
-          break;
-        }
-      }
-      if (q >= text.size() || text[q] != c)
-        fail(line, fmt::format("expected the closing {} on the same line", c));
-      found.text = text.substr(begin, q - begin);
-      found.quote = c;
-      if (c == '"' && !unescaped(found.text))
-        fail(line, "an escape other than \\\" \\\\ \\/ \\n \\t \\r in a quoted string");
-      p = q + 1;
-    } else {
-      if (std::string_view("&*!|>%@`}").find(c) != std::string_view::npos)
-        fail(line,
-             fmt::format("a value in [ … ] starts with '{}' (anchors, tags and the like are not read)", c));
-      const std::size_t begin = p;
-      while (p < text.size() && text[p] != ',' && text[p] != ']' && text[p] != '\n' && text[p] != '\r' &&
-             !(text[p] == '#' && is_blank(text[p - 1]))) {
-        // A plain value in [ … ] holds no brackets or braces and no "key: value" (YAML's flow rules).
-        if (text[p] == '[' || text[p] == '{' || text[p] == '}')
-          fail(line,
-               fmt::format("'{}' inside a value in [ … ] (nested sequences and maps are not read)", text[p]));
-        if (text[p] == ':' && (p + 1 == text.size() ||
-                               std::string_view(" \t\r\n,]").find(text[p + 1]) != std::string_view::npos))
-          fail(line, "a key: value in [ … ] (flow maps are not read; values only)");
-        ++p;
-      }
-      std::size_t end = p;
-      while (end > begin && is_blank(text[end - 1]))
-        --end;
-      found.text = text.substr(begin, end - begin);
-      if (has_leading_zero(found.text))
-        fail(line, fmt::format("the integer {} has a leading zero (OpenCV would read it as octal): write it "
-                               "in decimal",
-                               found.text));
-    }
+    p = (c == '"' || c == '\'') ? scan_quoted_item(text, p, line, found, fail)
+                                : scan_plain_item(text, p, line, found, fail);
     item(found);
     any = true;
     expect_item = false;
@@ -448,6 +467,7 @@ class Parser {
   }
 
   // The value of `node` from `p` on its line (after "key:" or "- "); `indent`: its children's must be more.
+  // Returns where the node's text ends (its line's end, or past a flow sequence's line).
   std::size_t value(std::uint32_t node, std::size_t p, std::size_t end, int indent) {
     while (p < end && is_blank(text_[p]))
       ++p;
@@ -456,59 +476,77 @@ class Parser {
       return end;
     }
     const char c = text_[p];
+    if (c == '!') return tag_value(node, p, end, indent);
+    if (c == '[') return flow_value(node, p);
+    if (c == '"' || c == '\'') return quoted_value(node, p, end);
+    return plain_value(node, p, end);
+  }
+
+  // A tag (!!name) alone after the key: its map follows on the lines below.
+  std::size_t tag_value(std::uint32_t node, std::size_t p, std::size_t end, int indent) {
     Node& n = nodes_[node];
-    if (c == '!') {
-      std::size_t q = p + 2;
-      while (q < end && is_key_char(text_[q]))
+    std::size_t q = p + 2;
+    while (q < end && is_key_char(text_[q]))
+      ++q;
+    if (text_.substr(p, 2) != "!!" || q == p + 2 || q - p - 2 > 1000 || !rest_is_empty(q, end))
+      fail(line_, "expected a tag !!name alone after the key (such as !!opencv-matrix, with its map below)");
+    n.value_offset = offset(p + 2);
+    n.tag_size = static_cast<std::uint16_t>(q - p - 2);
+    pending_ = Pending{node, indent};
+    return end;
+  }
+
+  // A flow sequence [ … ], over as many lines as it takes.
+  std::size_t flow_value(std::uint32_t node, std::size_t p) {
+    Node& n = nodes_[node];
+    n.kind = Kind::kSequence;
+    n.flow = true;
+    n.value_offset = offset(p);
+    const std::size_t after = scan_flow_sequence(
+        text_, p, line_, [](const FlowItem&) {},
+        [this](int line, const std::string& message) { fail(line, message); });
+    n.value_size = offset(after - p);
+    // The rest of the line where ']' was.
+    std::size_t line_end = text_.find('\n', after);
+    if (line_end == std::string_view::npos) line_end = text_.size();
+    std::size_t content_end = line_end;
+    if (content_end > after && text_[content_end - 1] == '\r') --content_end;
+    if (!rest_is_empty(after, content_end)) fail(line_, "expected the end of the line after ']'");
+    return line_end;
+  }
+
+  // A quoted string, closed on its line.
+  std::size_t quoted_value(std::uint32_t node, std::size_t p, std::size_t end) {
+    const char c = text_[p];
+    Node& n = nodes_[node];
+    std::size_t q = p + 1;
+    for (; q < end; ++q) {
+      if (c == '"' && text_[q] == '\\') {
         ++q;
-      if (text_.substr(p, 2) != "!!" || q == p + 2 || q - p - 2 > 1000 || !rest_is_empty(q, end))
-        fail(line_,
-             "expected a tag !!name alone after the key (such as !!opencv-matrix, with its map below)");
-      n.value_offset = offset(p + 2);
-      n.tag_size = static_cast<std::uint16_t>(q - p - 2);
-      pending_ = Pending{node, indent};
-      return end;
-    }
-    if (c == '[') {
-      n.kind = Kind::kSequence;
-      n.flow = true;
-      n.value_offset = offset(p);
-      const std::size_t after = scan_flow_sequence(
-          text_, p, line_, [](const FlowItem&) {},
-          [this](int line, const std::string& message) { fail(line, message); });
-      n.value_size = offset(after - p);
-      // The rest of the line where ']' was.
-      std::size_t line_end = text_.find('\n', after);
-      if (line_end == std::string_view::npos) line_end = text_.size();
-      std::size_t content_end = line_end;
-      if (content_end > after && text_[content_end - 1] == '\r') --content_end;
-      if (!rest_is_empty(after, content_end)) fail(line_, "expected the end of the line after ']'");
-      return line_end;
-    }
-    if (c == '"' || c == '\'') {
-      std::size_t q = p + 1;
-      for (; q < end; ++q) {
-        if (c == '"' && text_[q] == '\\') {
+      } else if (text_[q] == c) {
+        if (c == '\'' && q + 1 < end && text_[q + 1] == '\'') {
           ++q;
-        } else if (text_[q] == c) {
-          if (c == '\'' && q + 1 < end && text_[q + 1] == '\'') {
-            ++q;
-            continue;
-          }
-          break;
+          continue;
         }
+        break;
       }
-      if (q >= end) fail(line_, fmt::format("expected the closing {} on the same line", c));
-      n.kind = Kind::kString;
-      n.value_offset = offset(p + 1);
-      n.value_size = offset(q - p - 1);
-      n.flow = c == '\'';  // for a string: single-quoted
-      if (c == '"' && !unescaped(text_.substr(p + 1, q - p - 1)))
-        fail(line_, "an escape other than \\\" \\\\ \\/ \\n \\t \\r in a quoted string");
-      if (!rest_is_empty(q + 1, end))
-        fail(line_, fmt::format("expected the end of the line after the closing {}", c));
-      return end;
     }
+    if (q >= end) fail(line_, fmt::format("expected the closing {} on the same line", c));
+    n.kind = Kind::kString;
+    n.value_offset = offset(p + 1);
+    n.value_size = offset(q - p - 1);
+    n.flow = c == '\'';  // for a string: single-quoted
+    if (c == '"' && !unescaped(text_.substr(p + 1, q - p - 1)))
+      fail(line_, "an escape other than \\\" \\\\ \\/ \\n \\t \\r in a quoted string");
+    if (!rest_is_empty(q + 1, end))
+      fail(line_, fmt::format("expected the end of the line after the closing {}", c));
+    return end;
+  }
+
+  // A plain scalar (its comment and trailing blanks dropped), or a refusal of what the subset does not read.
+  std::size_t plain_value(std::uint32_t node, std::size_t p, std::size_t end) {
+    const char c = text_[p];
+    Node& n = nodes_[node];
     if (c == '{') fail(line_, "a flow map { … } is not read: write its keys on lines of their own, indented");
     if (c == '-' && (p + 1 == end || is_blank(text_[p + 1])))
       fail(line_, "a sequence item on the line of its key: put the items on the lines below, indented more");
